@@ -1,0 +1,1 @@
+"""Matplotlib figures for reports (imports matplotlib; not imported by `jaxlap` itself)."""

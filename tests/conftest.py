@@ -1,0 +1,26 @@
+"""Test configuration: float64 everywhere, and the location of the shared reference data."""
+
+import os
+from pathlib import Path
+
+import jax
+import pytest
+
+jax.config.update("jax_enable_x64", True)
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def shared_dir() -> Path | None:
+    """The shared reference folder (``$JAXLAP_SHARED`` or ``../shared`` beside the checkout), if present."""
+    candidate = Path(os.environ.get("JAXLAP_SHARED", REPO.parent / "shared"))
+    return candidate if candidate.is_dir() else None
+
+
+@pytest.fixture(scope="session")
+def shared() -> Path:
+    """Path of the shared reference folder; skips the test when it is absent."""
+    path = shared_dir()
+    if path is None:
+        pytest.skip("shared reference data not found (set JAXLAP_SHARED or place it at ../shared)")
+    return path
