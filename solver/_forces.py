@@ -1,0 +1,124 @@
+"""Point-mass force model shared by the envelope and the speed passes (OpenLAP's vehicle model).
+
+Sign conventions as in OpenLAP: aero lift `< 0` is downforce, drag, rolling resistance and the uphill weight
+component are negative forces. Loads are in N, accelerations in m/s^2.
+"""
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from ._numerics import G
+from ._vehicle import Vehicle
+
+
+class PointLoads(NamedTuple):
+    """Forces at one speed and one mesh point (any broadcastable shape).
+
+    Attributes:
+      wz: Normal component of weight, N (> 0).
+      wy: Lateral component of weight from banking, N.
+      wx: Longitudinal component of weight, N (negative uphill).
+      downforce: Aero normal force, N (OpenLAP sign: < 0 pushes the car down).
+      drag: Aero drag force, N (< 0).
+      rolling: Rolling resistance force, N (< 0).
+    """
+
+    wz: jnp.ndarray
+    wy: jnp.ndarray
+    wx: jnp.ndarray
+    downforce: jnp.ndarray
+    drag: jnp.ndarray
+    rolling: jnp.ndarray
+
+    @property
+    def normal(self):
+        """Total normal load, N (> 0)."""
+        return self.wz - self.downforce
+
+    @property
+    def resistance(self):
+        """Drag + rolling resistance + weight component, N (negative when it slows the car)."""
+        return self.drag + self.rolling + self.wx
+
+
+class Friction(NamedTuple):
+    """Load-sensitive friction at a mesh point: mu(Fz) = mu + sensitivity * (rating - Fz) per tyre."""
+
+    mux: jnp.ndarray
+    dmx: jnp.ndarray
+    nx: jnp.ndarray
+    muy: jnp.ndarray
+    dmy: jnp.ndarray
+    ny: jnp.ndarray
+
+
+def aero_coefficients(vehicle: Vehicle):
+    """Half rho A times the scaled CL and CD, kg/m (multiply by v^2 for N)."""
+    q = 0.5 * vehicle.air_density * vehicle.frontal_area
+    return q * vehicle.cl_scale * vehicle.cl, q * vehicle.cd_scale * vehicle.cd
+
+
+def point_loads(vehicle: Vehicle, speed, grade, bank) -> PointLoads:
+    """Forces at `speed` (m/s) on a road with `grade` (rad, uphill positive) and `bank` (rad)."""
+    m = vehicle.mass
+    cl_half, cd_half = aero_coefficients(vehicle)
+    wz = m * G * jnp.cos(bank) * jnp.cos(grade)
+    downforce = cl_half * speed**2
+    return PointLoads(
+        wz=wz,
+        wy=-m * G * jnp.sin(bank),
+        wx=-m * G * jnp.sin(grade),
+        downforce=downforce,
+        drag=cd_half * speed**2,
+        rolling=vehicle.rolling_resistance * (wz - downforce),
+    )
+
+
+def friction(vehicle: Vehicle, track_grip) -> Friction:
+    """Friction parameters with the track and vehicle grip factors applied (they scale mu and sensitivity)."""
+    grip = track_grip * vehicle.grip_factor
+    return Friction(
+        mux=grip * vehicle.mu_x,
+        dmx=grip * vehicle.mu_x_sensitivity,
+        nx=vehicle.mu_x_load_rating * G,
+        muy=grip * vehicle.mu_y,
+        dmy=grip * vehicle.mu_y_sensitivity,
+        ny=vehicle.mu_y_load_rating * G,
+    )
+
+
+def drive_factors(vehicle: Vehicle):
+    """(mass fraction, aero fraction, number of wheels) on the driven axle(s)."""
+    if vehicle.drive == "RWD":
+        return 1.0 - vehicle.front_mass_fraction, 1.0 - vehicle.front_aero_fraction, 2.0
+    if vehicle.drive == "FWD":
+        return vehicle.front_mass_fraction, vehicle.front_aero_fraction, 2.0
+    return 1.0, 1.0, 4.0
+
+
+def lateral_limit(f: Friction, loads: PointLoads, sign, mass, include_banking: bool):
+    """Maximum lateral acceleration with four tyres at load normal/4 each, m/s^2 (signed by `sign`)."""
+    fz = loads.normal
+    ay = (sign * (f.muy + f.dmy * (f.ny - fz / 4)) * fz + (loads.wy if include_banking else 0.0)) / mass
+    return ay
+
+
+def traction_limit(f: Friction, loads: PointLoads, mass, factors):
+    """Maximum driving acceleration the driven wheels can transmit, m/s^2 (> 0)."""
+    f_drive, f_aero, wheels = factors
+    wd = (f_drive * loads.wz - f_aero * loads.downforce) / wheels
+    return (f.mux + f.dmx * (f.nx - wd)) * wd * wheels / mass
+
+
+def braking_limit(f: Friction, loads: PointLoads, mass):
+    """Maximum braking deceleration of all four wheels, m/s^2 (< 0)."""
+    fz = loads.normal
+    return -(f.mux + f.dmx * (f.nx - fz / 4)) * fz / mass
+
+
+def brake_pressure_per_force(vehicle: Vehicle):
+    """OpenLAP's brake model: line pressure per N of tyre braking force, Pa/N."""
+    piston_area = vehicle.brake_pistons * jnp.pi * vehicle.brake_piston_diameter**2 / 4
+    effective_radius = vehicle.brake_disc_diameter / 2 - vehicle.brake_pad_height / 2
+    return vehicle.tyre_radius / effective_radius / piston_area / vehicle.brake_pad_mu / 4

@@ -1,0 +1,248 @@
+"""The lap: cornering envelope, forward and backward passes, lap and sector times, channels."""
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from ._envelope import cornering_envelope
+from ._forces import aero_coefficients, brake_pressure_per_force, point_loads
+from ._numerics import G, interp_extrapolate, safe_div
+from ._passes import PointInputs, combine_passes, run_pass
+from ._powertrain import driveline_efficiency, engine_state, rev_limited_top_speed, tractive_table
+from ._track import Track
+from ._vehicle import Vehicle
+
+
+class LapSolution(NamedTuple):
+    """The solver's raw result (all JAX arrays, vmap-able).
+
+    Attributes:
+      lap_time: Lap time, s.
+      sector_times: Time per sector, each boundary segment counted in the sector it starts in (they add up to
+        the lap time), s, shape (n_sectors,).
+      sector_times_openlap: OpenLAP's sector times (max - min of the cumulative time inside each sector), s.
+      ok: True when the car completes the track (finite, positive speed everywhere).
+      channels: Per-point channels, name -> array (see `CHANNEL_UNITS`).
+    """
+
+    lap_time: jnp.ndarray
+    sector_times: jnp.ndarray
+    sector_times_openlap: jnp.ndarray
+    ok: jnp.ndarray
+    channels: dict
+
+
+CHANNEL_UNITS = {
+    "distance": "m",
+    "time": "s",
+    "speed": "m/s",
+    "speed_envelope": "m/s",
+    "long_acc": "m/s^2",
+    "lat_acc": "m/s^2",
+    "sum_acc": "m/s^2",
+    "throttle": "-",
+    "brake": "-",
+    "brake_pressure": "Pa",
+    "brake_force": "N",
+    "pedal_force": "N",
+    "gear": "-",
+    "engine_speed": "rpm",
+    "engine_torque": "N*m",
+    "engine_power": "W",
+    "wheel_torque": "N*m",
+    "tractive_force": "N",
+    "aero_drag_force": "N",
+    "aero_lift_force": "N",
+    "rolling_resistance_force": "N",
+    "weight_normal_force": "N",
+    "yaw_rate": "rad/s",
+    "steering_angle": "deg",
+    "road_wheel_angle": "deg",
+    "body_slip_angle": "deg",
+    "fuel_used": "kg",
+    "energy_used": "J",
+    "curvature": "1/m",
+    "elevation": "m",
+    "from_forward_pass": "-",
+}
+
+
+def _strict_minima(v):
+    """Envelope apexes: strict local minima (first sample of a flat valley), never the end points."""
+    n = v.shape[0]
+    falls_in = jnp.concatenate([jnp.zeros((1,), bool), v[1:] < v[:-1]])
+
+    # For each point, does the next *different* value lie above it? (a reverse scan over plateaus)
+    def body(rises_after, pair):
+        here, nxt = pair
+        rises = jnp.where(nxt != here, nxt > here, rises_after)
+        return rises, rises
+
+    _, rises = jax.lax.scan(body, False, (v[:-1], v[1:]), reverse=True)
+    rises = jnp.concatenate([rises, jnp.zeros((1,), bool)])
+    idx = jnp.arange(n)
+    return falls_in & rises & (idx > 0) & (idx < n - 1)
+
+
+def _pass_inputs(track: Track, v_max, apex, order, nxt, dx_index):
+    return PointInputs(
+        dx=track.dx[dx_index],
+        curvature=track.curvature[order],
+        grade=track.inclination[order],
+        bank=track.banking[order],
+        grip=track.grip[order],
+        v_max=v_max[order],
+        v_max_next=v_max[nxt],
+        apex=apex[order],
+    )
+
+
+def solve_lap(vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True) -> LapSolution:
+    """Solve a quasi-steady-state point-mass lap (OpenLAP's model) with two `lax.scan` passes.
+
+    Args:
+      vehicle: The car (every number a leaf).
+      track: The meshed track.
+      n_sectors: Number of sectors (static; sector numbers are 1..n_sectors).
+      flat_apex: Reproduce OpenLAP's flat three-point apex (the point after and before an envelope apex keeps the
+        apex speed). Default True for compatibility.
+
+    Returns:
+      A `LapSolution`. A car that cannot complete the track gets `ok = False` and an infinite lap time.
+    """
+    n = track.n_points
+    table = tractive_table(vehicle)
+    top_speed = rev_limited_top_speed(vehicle)
+    env = cornering_envelope(vehicle, track, table, top_speed)
+    v_max = env.speed
+    apex = _strict_minima(v_max)
+    idx = jnp.arange(n)
+
+    if track.closed:
+        start = jnp.argmin(v_max)
+        fwd_order = (start + idx) % n
+        bwd_order = (start - idx) % n
+        fwd = run_pass(
+            vehicle, table, top_speed, _pass_inputs(track, v_max, apex, fwd_order, (fwd_order + 1) % n, fwd_order),
+            v_max[start], 1, flat_apex,
+        )
+        bwd = run_pass(
+            vehicle, table, top_speed, _pass_inputs(track, v_max, apex, bwd_order, (bwd_order - 1) % n, bwd_order),
+            v_max[start], -1, flat_apex,
+        )
+        fwd_pos = (idx - start) % n
+        bwd_pos = (start - idx) % n
+    else:
+        fwd_order = idx
+        bwd_order = n - 1 - idx
+        fwd = run_pass(
+            vehicle, table, top_speed,
+            _pass_inputs(track, v_max, apex, fwd_order, jnp.minimum(idx + 1, n - 1), fwd_order),
+            jnp.zeros((), v_max.dtype), 1, flat_apex,
+        )
+        bwd = run_pass(
+            vehicle, table, top_speed,
+            _pass_inputs(track, v_max, apex, bwd_order, jnp.maximum(bwd_order - 1, 0), bwd_order),
+            v_max[n - 1], -1, flat_apex,
+        )
+        fwd_pos = idx
+        bwd_pos = n - 1 - idx
+    fwd = jax.tree.map(lambda a: a[fwd_pos], fwd)
+    bwd = jax.tree.map(lambda a: a[bwd_pos], bwd)
+    from_forward, sol = combine_passes(fwd, bwd)
+    v = sol.speed
+
+    # OpenLAP records no acceleration at an apex, and the envelope's throttle/brake there.
+    at_apex = apex & (v >= v_max)
+    ax = jnp.where(at_apex, 0.0, sol.ax)
+    throttle = jnp.where(at_apex, env.throttle, sol.throttle)
+    brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
+
+    # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
+    ok = jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
+    v_safe = jnp.where(v > 0, v, 1.0)
+    seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
+    if not track.closed:
+        seg = seg.at[0].set(seg[1])
+    time = jnp.cumsum(seg)
+    lap_time = jnp.where(ok, time[-1], jnp.inf)
+    sector = track.sector - 1
+    sector_times = jax.ops.segment_sum(seg, sector, num_segments=n_sectors)
+    big = jnp.asarray(jnp.inf, time.dtype)
+    t_max = jax.ops.segment_max(jnp.where(ok, time, big), sector, num_segments=n_sectors)
+    t_min = jax.ops.segment_min(jnp.where(ok, time, big), sector, num_segments=n_sectors)
+    sector_times_openlap = t_max - t_min
+
+    channels = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
+    channels["from_forward_pass"] = from_forward
+    return LapSolution(lap_time, sector_times, sector_times_openlap, ok, channels)
+
+
+def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure, time):
+    """OpenLAP's post-processing: forces, engine state, steering, yaw rate and fuel along the lap."""
+    m = vehicle.mass
+    loads = point_loads(vehicle, v, track.inclination, track.banking)
+    cl_half, cd_half = aero_coefficients(vehicle)
+    weight_normal = -m * G * jnp.cos(track.banking) * jnp.cos(track.inclination)
+    lift = cl_half * v**2
+    drag = cd_half * v**2
+    rolling = vehicle.rolling_resistance * jnp.abs(weight_normal + lift)
+    beta = brake_pressure_per_force(vehicle)
+    brake_force = brake_pressure / beta
+    phi = jnp.pi * vehicle.master_cylinder_diameter**2 / 4 / vehicle.pedal_ratio * 2
+    # Steering (OpenLAP's linear bicycle model): C [delta; beta] = [m v^2 r + m g sin(bank); 0].
+    a = (1 - vehicle.front_mass_fraction) * vehicle.wheelbase
+    b = -vehicle.front_mass_fraction * vehicle.wheelbase
+    cf, cr = vehicle.front_cornering_stiffness, vehicle.rear_cornering_stiffness
+    c11, c12, c21, c22 = 2 * cf, 2 * (cf + cr), 2 * cf * a, 2 * (cf * a + cr * b)
+    rhs = m * v**2 * track.curvature + m * G * jnp.sin(track.banking)
+    det = c11 * c22 - c12 * c21
+    delta_slip = c22 * rhs / det
+    body_slip = -c21 * rhs / det
+    road_wheel = delta_slip + jnp.arctan(vehicle.wheelbase * track.curvature)
+    omega, torque, power = engine_state(vehicle, table)
+    engine_speed = interp_extrapolate(v, table.speed, omega)
+    engine_torque = throttle * interp_extrapolate(v, table.speed, torque)
+    engine_power = throttle * interp_extrapolate(v, table.speed, power)
+    tractive = throttle * vehicle.power_factor * interp_extrapolate(v, table.speed, table.force)
+    wheel_torque = tractive * vehicle.tyre_radius
+    nearest = jnp.clip(jnp.searchsorted(table.speed, v), 1, table.speed.shape[0] - 1)
+    left_closer = (v - table.speed[nearest - 1]) <= (table.speed[nearest] - v)
+    gear = jnp.where(left_closer, table.gear[nearest - 1], table.gear[nearest])
+    energy = jnp.cumsum(tractive * track.dx / driveline_efficiency(vehicle))
+    fuel = energy / (vehicle.thermal_efficiency * vehicle.fuel_lhv)
+    del loads
+    return {
+        "distance": track.distance,
+        "time": time,
+        "speed": v,
+        "speed_envelope": v_max,
+        "long_acc": ax,
+        "lat_acc": ay,
+        "sum_acc": jnp.sqrt(ax**2 + ay**2),
+        "throttle": throttle,
+        "brake": (brake_pressure > 0).astype(v.dtype),
+        "brake_pressure": brake_pressure,
+        "brake_force": brake_force,
+        "pedal_force": brake_pressure * phi,
+        "gear": gear,
+        "engine_speed": engine_speed * 60 / (2 * jnp.pi),
+        "engine_torque": engine_torque,
+        "engine_power": engine_power,
+        "wheel_torque": wheel_torque,
+        "tractive_force": tractive,
+        "aero_drag_force": drag,
+        "aero_lift_force": lift,
+        "rolling_resistance_force": rolling,
+        "weight_normal_force": weight_normal,
+        "yaw_rate": v * track.curvature,
+        "steering_angle": jnp.degrees(road_wheel) * vehicle.steering_rack_ratio,
+        "road_wheel_angle": jnp.degrees(road_wheel),
+        "body_slip_angle": jnp.degrees(body_slip),
+        "fuel_used": fuel,
+        "energy_used": energy,
+        "curvature": track.curvature,
+        "elevation": track.elevation,
+    }

@@ -1,0 +1,126 @@
+"""Powertrain: tractive force envelope from the torque curve, ratios and efficiencies (OpenVEHICLE's model).
+
+Everything is written in `jax.numpy` as a function of the vehicle's leaves, so it can be differentiated with
+respect to ratios, efficiencies and the torque curve. The ideal gear choice (maximum force over gears) lives in
+one place, `best_gear`.
+"""
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float, Int
+
+from ._numerics import interp_zero_outside
+from ._vehicle import Vehicle
+
+SPEED_STEP = 0.5 / 3.6  # m/s, OpenVEHICLE's nominal speed-grid step (0.5 km/h)
+
+
+class GearCurves(NamedTuple):
+    """Vehicle speed and wheel force along the torque curve, per gear (shape (n_gears, n_curve)).
+
+    Attributes:
+      speed: Vehicle speed at each torque-curve point in each gear, m/s.
+      force: Tractive force at the contact patch, N (before `power_factor`).
+    """
+
+    speed: Float[Array, "n_gears n_curve"]
+    force: Float[Array, "n_gears n_curve"]
+
+
+class TractiveTable(NamedTuple):
+    """OpenVEHICLE's tractive-force table on its speed grid (v = 0 first).
+
+    Attributes:
+      speed: Speed grid, m/s, shape (m,).
+      force: Best-gear tractive force without `power_factor`, N.
+      gear: Best gear (1-based) at each speed.
+    """
+
+    speed: Float[Array, " m"]
+    force: Float[Array, " m"]
+    gear: Int[Array, " m"]
+
+
+def overall_ratios(vehicle: Vehicle) -> Float[Array, " n_gears"]:
+    """Engine-to-wheel reduction in each gear (primary x gear x final), -."""
+    return vehicle.primary_drive * vehicle.gear_ratios * vehicle.final_drive
+
+
+def driveline_efficiency(vehicle: Vehicle) -> Float[Array, ""]:
+    """Product of primary, gearbox and final drive efficiencies, -."""
+    return vehicle.primary_efficiency * vehicle.gearbox_efficiency * vehicle.final_efficiency
+
+
+def gear_curves(vehicle: Vehicle) -> GearCurves:
+    """Vehicle speed (m/s) and tractive force (N) at every torque-curve point in every gear."""
+    ratio = overall_ratios(vehicle)[:, None]
+    speed = vehicle.engine_speed[None, :] / ratio * vehicle.tyre_radius
+    force = vehicle.engine_torque[None, :] * ratio * driveline_efficiency(vehicle) / vehicle.tyre_radius
+    return GearCurves(speed, force)
+
+
+def rev_limited_top_speed(vehicle: Vehicle) -> Float[Array, ""]:
+    """Highest speed of the torque curve in top gear (OpenLAP's `veh.v_max`), m/s."""
+    return jnp.max(gear_curves(vehicle).speed)
+
+
+def best_gear(curves: GearCurves, speed: Float[Array, "..."]) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
+    """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
+
+    Returns the force (N) and the 1-based gear (the lowest gear wins a tie).
+    """
+    per_gear = jnp.stack([interp_zero_outside(speed, s, f) for s, f in zip(curves.speed, curves.force)])
+    return jnp.max(per_gear, axis=0), jnp.argmax(per_gear, axis=0) + 1
+
+
+def tractive_table(vehicle: Vehicle) -> TractiveTable:
+    """OpenVEHICLE's tractive-force table: v = 0, then `speed_grid_points` speeds from v_min to v_max.
+
+    The grid length is the vehicle's static `speed_grid_points`; its end points follow the leaves, so changing
+    a ratio moves the grid without changing shapes.
+    """
+    curves = gear_curves(vehicle)
+    grid = jnp.linspace(jnp.min(curves.speed), jnp.max(curves.speed), vehicle.speed_grid_points)
+    force, gear = best_gear(curves, grid)
+    zero = jnp.zeros((1,), grid.dtype)
+    return TractiveTable(
+        jnp.concatenate([zero, grid]), jnp.concatenate([force[:1], force]), jnp.concatenate([gear[:1], gear])
+    )
+
+
+def engine_force(vehicle: Vehicle, table: TractiveTable, speed: Float[Array, "..."]) -> Float[Array, "..."]:
+    """Available tractive force at `speed` (m/s), N, including `power_factor`; 0 beyond the grid."""
+    return interp_zero_outside(speed, table.speed, vehicle.power_factor * table.force)
+
+
+def engine_state(vehicle: Vehicle, table: TractiveTable):
+    """Engine speed (rad/s), engine torque (N*m) and engine power (W) along the tractive table."""
+    ratio = overall_ratios(vehicle)[table.gear - 1]
+    omega = table.speed / vehicle.tyre_radius * ratio
+    torque = table.force * vehicle.tyre_radius / ratio / driveline_efficiency(vehicle)
+    return omega, torque, torque * omega
+
+
+def shift_points(vehicle: Vehicle, table: TractiveTable):
+    """Ideal up-shift points along the table (eager, NumPy values).
+
+    Returns a list of dicts, one per gear change: from/to gear, speed (m/s) and engine speed before/after (rad/s).
+    """
+    import numpy as np
+
+    gear = np.asarray(table.gear)
+    speed = np.asarray(table.speed)
+    ratio = np.asarray(overall_ratios(vehicle))
+    radius = float(vehicle.tyre_radius)
+    changes = np.nonzero(np.diff(gear) != 0)[0]
+    return [
+        {
+            "from_gear": int(gear[i]),
+            "to_gear": int(gear[i + 1]),
+            "speed": float(speed[i + 1]),
+            "engine_speed_before": float(speed[i] / radius * ratio[gear[i] - 1]),
+            "engine_speed_after": float(speed[i + 1] / radius * ratio[gear[i + 1] - 1]),
+        }
+        for i in changes
+    ]
