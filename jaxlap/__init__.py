@@ -1,7 +1,34 @@
-"""jaxlap: a JAX-vectorised, differentiable lap time simulator (OpenLAP-compatible)."""
+"""jaxlap: a JAX-vectorised, differentiable lap time simulator (OpenLAP-compatible).
+
+Typical use:
+
+    import jaxlap
+    car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
+    track = jaxlap.load_track(jaxlap.examples.track)
+    result = jaxlap.simulate(car, track)
+    result.lap_time, result.sector_times, result.channels["speed"]
+
+The engines are importable as `jaxlap.solver` and `jaxlap.tyre`.
+"""
+
+import importlib.metadata
 
 import solver as solver
+import tyre as tyre
 
+from . import examples as examples
+from ._api import lap_time as lap_time
+from ._api import load_track as load_track
+from ._api import load_vehicle as load_vehicle
+from ._api import simulate as simulate
 from ._car import Car as Car
+from ._params import PARAMETER_NAMES as PARAMETER_NAMES
+from ._params import params as params
+from ._params import with_params as with_params
+from ._result import LapResult as LapResult
 from ._track import Track as Track
 from ._track import TrackInfo as TrackInfo
+from .io.saved import load as load_saved
+from .io.saved import save as save
+
+__version__ = importlib.metadata.version("jaxlap")

@@ -4,6 +4,23 @@ The solver knows nothing about files: it takes a `Vehicle` and a `Track` (both P
 computes the cornering envelope, the forward/backward speed passes and the lap result.
 """
 
+from ._checks import VEHICLE_RULES as VEHICLE_RULES
+from ._checks import check_inputs as check_inputs
+from ._checks import vehicle_valid as vehicle_valid
+from ._envelope import Envelope as Envelope
+from ._envelope import cornering_envelope as cornering_envelope
+from ._lap import CHANNEL_UNITS as CHANNEL_UNITS
+from ._lap import LapSolution as LapSolution
+from ._lap import solve_lap as solve_lap
+from ._powertrain import GearCurves as GearCurves
+from ._powertrain import TractiveTable as TractiveTable
+from ._powertrain import best_gear as best_gear
+from ._powertrain import engine_force as engine_force
+from ._powertrain import engine_state as engine_state
+from ._powertrain import gear_curves as gear_curves
+from ._powertrain import rev_limited_top_speed as rev_limited_top_speed
+from ._powertrain import shift_points as shift_points
+from ._powertrain import tractive_table as tractive_table
 from ._track import Track as Track
 from ._vehicle import DriveType as DriveType
 from ._vehicle import Vehicle as Vehicle

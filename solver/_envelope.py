@@ -20,7 +20,7 @@ from ._track import Track
 from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
-DRAG_COMPENSATION_ITERATIONS = 64  # fixed count (differentiable); converged points stop changing
+DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference tracks need at most 12
 
 
 class Envelope(NamedTuple):
@@ -30,7 +30,7 @@ class Envelope(NamedTuple):
       speed: Maximum steady cornering speed, m/s.
       throttle: Throttle (0..1) needed to hold that speed against drag.
       brake_pressure: Brake pressure needed to hold it downhill, Pa.
-      converged: False where the drag-compensation loop had not converged after its fixed iteration count.
+      converged: False where the drag-compensation loop stopped at its iteration bound.
     """
 
     speed: jnp.ndarray
@@ -66,46 +66,64 @@ def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
 def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top_speed) -> Envelope:
     """Maximum cornering speed at each mesh point, with OpenLAP's drag-compensation loop.
 
-    The loop lowers the speed until the tyres can also hold it against drag (friction ellipse). It runs a fixed
-    number of iterations so that it stays differentiable; points that converge stop changing.
+    Where drag takes part of the tyres' grip (friction ellipse), OpenLAP lowers the speed step by step to
+    sqrt((ay_available - g sin(bank)) / r) - 1 mm/s until the remaining lateral grip suffices. The loop runs as
+    a `lax.while_loop` (no gradient); its result is then given the implicit-function derivative of the
+    balance ay_available(v) = ay_needed(v), so gradients flow without differentiating through the loop.
     """
     r = track.curvature
     bank = track.banking
     f = friction(vehicle, track.grip)
     m = vehicle.mass
-    beta = brake_pressure_per_force(vehicle)
     factors = drive_factors(vehicle)
     s = jnp.sign(r)
     corner = r != 0
+    g_sin_bank = G * jnp.sin(bank)
 
-    def evaluate(v):
+    def available_ay(v):
+        """Lateral acceleration left after holding speed against drag (m/s^2), and the drag deceleration."""
         loads = point_loads(vehicle, v, track.inclination, bank)
         ax_drag = loads.resistance / m
         ay_max = lateral_limit(f, loads, s, m, include_banking=False)
-        ay_needed = v**2 * r + G * jnp.sin(bank)
-        # Holding speed needs throttle (ax_drag <= 0) or, downhill, braking.
-        ax_acc = traction_limit(f, loads, m, factors)
-        ax_dec = braking_limit(f, loads, m)
-        ax_tyre = jnp.where(ax_drag <= 0, ax_acc, ax_dec)
-        ay = ay_max * safe_sqrt(1 - safe_div(ax_drag, ax_tyre) ** 2)
-        ellipse = safe_sqrt(1 - safe_div(ay_needed, ay_max) ** 2)
-        power = engine_force(vehicle, table, v) / m
-        throttle = jnp.clip(safe_div(jnp.minimum(-ax_drag, ax_acc * ellipse), power, 1.0), 0.0, 1.0)
-        brake = jnp.maximum(jnp.maximum(ax_drag, -ax_dec * ellipse) * m, 0.0) * beta
-        throttle = jnp.where(ax_drag <= 0, throttle, 0.0)
-        brake = jnp.where(ax_drag <= 0, 0.0, brake)
-        short = corner & (safe_div(ay, ay_needed, 1.0) < 1)
-        return ay, throttle, brake, short
+        ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, factors), braking_limit(f, loads, m))
+        return ay_max * safe_sqrt(1 - safe_div(ax_drag, ax_tyre) ** 2), ay_max, ax_drag, loads
 
-    def body(_, state):
-        v, _converged = state
-        ay, _, _, short = evaluate(v)
-        v_new = safe_sqrt(safe_div(ay - G * jnp.sin(bank), r)) - DRAG_COMPENSATION_STEP
-        return jnp.where(short, v_new, v), ~short
+    def short_of_grip(v):
+        ay = available_ay(v)[0]
+        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1)
+
+    def cond(state):
+        i, v = state
+        return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short_of_grip(v))
+
+    def body(state):
+        i, v = state
+        ay = available_ay(v)[0]
+        v_new = safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
+        return i + 1, jnp.where(short_of_grip(v), v_new, v)
 
     v0 = _steady_corner_speed(vehicle, track, top_speed)
-    v, _ = jax.lax.fori_loop(0, DRAG_COMPENSATION_ITERATIONS, body, (v0, jnp.zeros(r.shape, bool)))
-    _, throttle, brake, short = evaluate(v)
-    throttle = jnp.where(corner, throttle, 1.0)
-    brake = jnp.where(corner, brake, 0.0)
-    return Envelope(v, throttle, brake, ~short)
+    _, v_loop = jax.lax.while_loop(cond, body, (0, jax.lax.stop_gradient(v0)))
+    v_loop = jax.lax.stop_gradient(v_loop)
+    adjusted = v_loop < jax.lax.stop_gradient(v0)
+
+    # Implicit derivative of the drag-compensated speed: balance(v, theta) = ay_available - ay_needed = 0.
+    def balance(v):
+        return available_ay(v)[0] - (v**2 * r + g_sin_bank)
+
+    value, slope = jax.jvp(balance, (v_loop,), (jnp.ones_like(v_loop),))
+    slope = jax.lax.stop_gradient(jnp.where(slope != 0, slope, 1.0))
+    v_implicit = v_loop - (value - jax.lax.stop_gradient(value)) / slope
+    v = jnp.where(adjusted, v_implicit, v0)
+
+    ay, ay_max, ax_drag, loads = available_ay(v)
+    ay_needed = v**2 * r + g_sin_bank
+    ellipse = safe_sqrt(1 - safe_div(ay_needed, ay_max) ** 2)
+    ax_acc = traction_limit(f, loads, m, factors)
+    power = engine_force(vehicle, table, v) / m
+    throttle = jnp.clip(safe_div(jnp.minimum(-ax_drag, ax_acc * ellipse), power, 1.0), 0.0, 1.0)
+    brake = jnp.maximum(jnp.maximum(ax_drag, -braking_limit(f, loads, m) * ellipse) * m, 0.0)
+    uphill_or_flat = ax_drag <= 0
+    throttle = jnp.where(corner, jnp.where(uphill_or_flat, throttle, 0.0), 1.0)
+    brake = jnp.where(corner & ~uphill_or_flat, brake * brake_pressure_per_force(vehicle), 0.0)
+    return Envelope(v, throttle, brake, ~short_of_grip(v))

@@ -2,15 +2,15 @@
 
 from typing import NamedTuple
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from ._checks import check_inputs, vehicle_valid
 from ._envelope import cornering_envelope
-from ._forces import aero_coefficients, brake_pressure_per_force, point_loads
-from ._numerics import G, interp_extrapolate, safe_div
+from ._forces import aero_coefficients, brake_pressure_per_force
+from ._numerics import G
 from ._passes import PointInputs, combine_passes, run_pass
-from ._powertrain import driveline_efficiency, engine_state, rev_limited_top_speed, tractive_table
+from ._powertrain import driveline_efficiency, engine_state, rev_limited_top_speed, table_interp, tractive_table
 from ._track import Track
 from ._vehicle import Vehicle
 
@@ -99,7 +99,9 @@ def _pass_inputs(track: Track, v_max, apex, order, nxt, dx_index):
     )
 
 
-def solve_lap(vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True) -> LapSolution:
+def solve_lap(
+    vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True, throw: bool = False
+) -> LapSolution:
     """Solve a quasi-steady-state point-mass lap (OpenLAP's model) with two `lax.scan` passes.
 
     Args:
@@ -108,11 +110,16 @@ def solve_lap(vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: 
       n_sectors: Number of sectors (static; sector numbers are 1..n_sectors).
       flat_apex: Reproduce OpenLAP's flat three-point apex (the point after and before an envelope apex keeps the
         apex speed). Default True for compatibility.
+      throw: Raise (via `equinox.error_if`, so call it under `eqx.filter_jit`) when an input is out of range.
+        With False, a bad input only makes `ok` False, which is what batched sweeps want.
 
     Returns:
       A `LapSolution`. A car that cannot complete the track gets `ok = False` and an infinite lap time.
     """
     n = track.n_points
+    valid = vehicle_valid(vehicle)
+    if throw:
+        vehicle = check_inputs(vehicle, track)
     table = tractive_table(vehicle)
     top_speed = rev_limited_top_speed(vehicle)
     env = cornering_envelope(vehicle, track, table, top_speed)
@@ -161,7 +168,7 @@ def solve_lap(vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: 
     brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
-    ok = jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
+    ok = valid & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
     v_safe = jnp.where(v > 0, v, 1.0)
     seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
     if not track.closed:
@@ -183,7 +190,6 @@ def solve_lap(vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: 
 def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure, time):
     """OpenLAP's post-processing: forces, engine state, steering, yaw rate and fuel along the lap."""
     m = vehicle.mass
-    loads = point_loads(vehicle, v, track.inclination, track.banking)
     cl_half, cd_half = aero_coefficients(vehicle)
     weight_normal = -m * G * jnp.cos(track.banking) * jnp.cos(track.inclination)
     lift = cl_half * v**2
@@ -203,17 +209,16 @@ def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure,
     body_slip = -c21 * rhs / det
     road_wheel = delta_slip + jnp.arctan(vehicle.wheelbase * track.curvature)
     omega, torque, power = engine_state(vehicle, table)
-    engine_speed = interp_extrapolate(v, table.speed, omega)
-    engine_torque = throttle * interp_extrapolate(v, table.speed, torque)
-    engine_power = throttle * interp_extrapolate(v, table.speed, power)
-    tractive = throttle * vehicle.power_factor * interp_extrapolate(v, table.speed, table.force)
+    engine_speed = table_interp(table, omega, v, extrapolate=True)
+    engine_torque = throttle * table_interp(table, torque, v, extrapolate=True)
+    engine_power = throttle * table_interp(table, power, v, extrapolate=True)
+    tractive = throttle * vehicle.power_factor * table_interp(table, table.force, v, extrapolate=True)
     wheel_torque = tractive * vehicle.tyre_radius
     nearest = jnp.clip(jnp.searchsorted(table.speed, v), 1, table.speed.shape[0] - 1)
     left_closer = (v - table.speed[nearest - 1]) <= (table.speed[nearest] - v)
     gear = jnp.where(left_closer, table.gear[nearest - 1], table.gear[nearest])
     energy = jnp.cumsum(tractive * track.dx / driveline_efficiency(vehicle))
     fuel = energy / (vehicle.thermal_efficiency * vehicle.fuel_lhv)
-    del loads
     return {
         "distance": track.distance,
         "time": time,

@@ -20,12 +20,3 @@ def safe_div(num, den, fallback=0.0):
 def interp_zero_outside(x, xp, fp):
     """Linear interpolation of (xp, fp) at x, 0 outside [xp[0], xp[-1]] (MATLAB interp1 with 0 extrapolation)."""
     return jnp.interp(x, xp, fp, left=0.0, right=0.0)
-
-
-def interp_extrapolate(x, xp, fp):
-    """Linear interpolation of (xp, fp) at x with linear extrapolation beyond both ends."""
-    inner = jnp.interp(x, xp, fp)
-    slope_lo = (fp[1] - fp[0]) / (xp[1] - xp[0])
-    slope_hi = (fp[-1] - fp[-2]) / (xp[-1] - xp[-2])
-    return jnp.where(x < xp[0], fp[0] + slope_lo * (x - xp[0]),
-                     jnp.where(x > xp[-1], fp[-1] + slope_hi * (x - xp[-1]), inner))

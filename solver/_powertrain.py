@@ -89,9 +89,28 @@ def tractive_table(vehicle: Vehicle) -> TractiveTable:
     )
 
 
+def table_interp(table: TractiveTable, values, speed, extrapolate: bool = False):
+    """Linear interpolation of `values` (one per table speed) at `speed` (m/s).
+
+    Uses the grid's structure (v = 0, then a uniform grid) to find the interval directly instead of searching,
+    which keeps the per-step cost of the speed passes low. Beyond the grid: 0, or linear extrapolation.
+    """
+    n = table.speed.shape[0]
+    v_lo, v_hi = table.speed[1], table.speed[-1]
+    h = (v_hi - v_lo) / (n - 2)
+    k = jnp.where(speed < v_lo, 0, jnp.floor((speed - v_lo) / h).astype(int) + 1)
+    k = jnp.clip(k, 0, n - 2)
+    x0, x1 = table.speed[k], table.speed[k + 1]
+    w = (speed - x0) / (x1 - x0)
+    y = values[k] + w * (values[k + 1] - values[k])
+    if extrapolate:
+        return y
+    return jnp.where((speed < 0) | (speed > v_hi), 0.0, y)
+
+
 def engine_force(vehicle: Vehicle, table: TractiveTable, speed: Float[Array, "..."]) -> Float[Array, "..."]:
     """Available tractive force at `speed` (m/s), N, including `power_factor`; 0 beyond the grid."""
-    return interp_zero_outside(speed, table.speed, vehicle.power_factor * table.force)
+    return vehicle.power_factor * table_interp(table, table.force, speed)
 
 
 def engine_state(vehicle: Vehicle, table: TractiveTable):

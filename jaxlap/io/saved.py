@@ -1,0 +1,140 @@
+"""Save built cars and tracks and load them back without their workbooks (like OpenLAP's .mat files).
+
+Supported objects: `jaxlap.Car`, `jaxlap.Track`, `jaxlap.TrackInfo` (and the `solver.Vehicle` and
+`solver.Track` inside them).
+
+Format, version 1. Every array leaf is stored under its dotted field path from the saved object
+(``vehicle.mass``, ``mesh.curvature``, ``x``), with its dtype and shape. A JSON description, stored as entry
+``__jaxlap__``, holds::
+
+    {"format": "jaxlap.saved", "version": 1,
+     "root": {"class": "jaxlap.Car",                # class of this module
+              "static": {"name": "...", ...},       # static fields (str, int, bool, nested lists for tuples)
+              "arrays": ["..."],                    # array fields of this module (their entries: path + name)
+              "children": {"vehicle": {...}}}}      # nested modules, the same structure
+
+Two containers are written, chosen by the file suffix:
+
+* ``.npz`` (default): a NumPy archive with one array per dotted path, plus ``__jaxlap__`` as a 0-d unicode
+  array. It loads without pickling.
+* ``.json``: one JSON object, the description above plus ``"arrays": {path: {"dtype", "shape", "data"}}`` with
+  the values as (nested) lists of numbers. Python floats print with round-trip precision, so it is exact too.
+
+Loading rebuilds each module with its constructor, so the usual checks run, and `jnp.asarray` turns the stored
+arrays into leaves (under JAX's default 32-bit mode float64 arrays come back as float32).
+"""
+
+import dataclasses
+import json
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+import solver
+from jaxlap._car import Car
+from jaxlap._track import Track, TrackInfo
+
+FORMAT = "jaxlap.saved"
+VERSION = 1
+_DESCRIPTION = "__jaxlap__"
+_CLASSES: dict[str, type[eqx.Module]] = {
+    "jaxlap.Car": Car,
+    "jaxlap.Track": Track,
+    "jaxlap.TrackInfo": TrackInfo,
+    "solver.Vehicle": solver.Vehicle,
+    "solver.Track": solver.Track,
+}
+_NAMES = {cls: name for name, cls in _CLASSES.items()}
+
+
+def _describe(module: eqx.Module, prefix: str, arrays: dict[str, np.ndarray]) -> dict:
+    """The JSON node of `module`; its arrays are added to `arrays` under their dotted paths."""
+    if type(module) not in _NAMES:
+        raise TypeError(f"cannot save a {type(module).__name__}; supported: {', '.join(_CLASSES)}")
+    node = {"class": _NAMES[type(module)], "static": {}, "arrays": [], "children": {}}
+    for field in dataclasses.fields(module):
+        value = getattr(module, field.name)
+        if field.metadata.get("static", False):
+            node["static"][field.name] = value
+        elif isinstance(value, eqx.Module):
+            node["children"][field.name] = _describe(value, f"{prefix}{field.name}.", arrays)
+        else:
+            node["arrays"].append(field.name)
+            arrays[prefix + field.name] = np.asarray(value)
+    return node
+
+
+def _tuples(value):
+    """JSON lists back to the tuples that static fields hold."""
+    return tuple(_tuples(v) for v in value) if isinstance(value, list) else value
+
+
+def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module:
+    """Rebuild the module described by `node`."""
+    if node["class"] not in _CLASSES:
+        raise ValueError(f"unknown class {node['class']!r} in saved file")
+    kwargs = {name: _tuples(value) for name, value in node["static"].items()}
+    kwargs |= {name: jnp.asarray(arrays[prefix + name]) for name in node["arrays"]}
+    kwargs |= {name: _build(child, f"{prefix}{name}.", arrays) for name, child in node["children"].items()}
+    return _CLASSES[node["class"]](**kwargs)
+
+
+def save(obj: Car | Track | TrackInfo, path) -> Path:
+    """Save a car, track or track info.
+
+    Args:
+      obj: What to save.
+      path: Output file; ``.json`` writes the JSON container, anything else the ``.npz`` one (NumPy appends
+        ``.npz`` when the name lacks it).
+
+    Returns:
+      The path written.
+    """
+    path = Path(path)
+    arrays: dict[str, np.ndarray] = {}
+    description = {"format": FORMAT, "version": VERSION, "root": _describe(obj, "", arrays)}
+    if path.suffix.lower() == ".json":
+        description["arrays"] = {
+            key: {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.tolist()} for key, a in arrays.items()
+        }
+        path.write_text(json.dumps(description, indent=1))
+        return path
+    if path.suffix.lower() != ".npz":
+        path = path.with_name(path.name + ".npz")
+    np.savez(path, **arrays, **{_DESCRIPTION: np.asarray(json.dumps(description))})
+    return path
+
+
+def load(path) -> Car | Track | TrackInfo:
+    """Load what `save` wrote.
+
+    Args:
+      path: A ``.npz`` or ``.json`` file written by `save`.
+
+    Returns:
+      The saved object, rebuilt.
+
+    Raises:
+      ValueError: The file is not a jaxlap saved file or has a newer format version.
+    """
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        description = json.loads(path.read_text())
+        arrays = {
+            key: np.asarray(entry["data"], dtype=np.dtype(entry["dtype"])).reshape(entry["shape"])
+            for key, entry in description.get("arrays", {}).items()
+        }
+    else:
+        with np.load(path, allow_pickle=False) as archive:
+            if _DESCRIPTION not in archive.files:
+                raise ValueError(f"{path}: not a jaxlap saved file (no {_DESCRIPTION!r} entry)")
+            description = json.loads(str(archive[_DESCRIPTION]))
+            arrays = {key: archive[key] for key in archive.files if key != _DESCRIPTION}
+    if description.get("format") != FORMAT:
+        raise ValueError(f"{path}: not a jaxlap saved file (format {description.get('format')!r})")
+    if description.get("version", 0) > VERSION:
+        raise ValueError(f"{path}: format version {description['version']} is newer than this jaxlap "
+                         f"(reads up to {VERSION})")
+    return _build(description["root"], "", arrays)

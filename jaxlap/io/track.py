@@ -1,0 +1,280 @@
+"""Load an OpenTRACK file (shape-data workbook or logged-data CSV) and mesh it as OpenLAP does.
+
+The meshing follows `openlap.md` §c: coarse curvature points, a uniform mesh, pchip curvature, linear elevation,
+banking and grip, 'previous' sectors, the map with its closed-track closures, the inclination with its end-point rule
+and 5-point smoothing, and the Direction/Mirror edits.
+"""
+
+import dataclasses
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+import solver
+
+from .._track import Track, TrackInfo
+from .logged_data import moving_average, read_logged_data
+from .track_workbook import ShapeData, read_track_workbook
+
+
+@dataclasses.dataclass(frozen=True)
+class _Coarse:
+    """Coarse channels before meshing: (position [m], value) arrays per channel, SI units and radians."""
+
+    info: TrackInfo
+    length: float
+    curvature: tuple[np.ndarray, np.ndarray]
+    elevation: tuple[np.ndarray, np.ndarray]
+    banking: tuple[np.ndarray, np.ndarray]
+    grip: tuple[np.ndarray, np.ndarray]
+    sector: tuple[np.ndarray, np.ndarray]
+
+
+def pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Shape-preserving piecewise cubic Hermite interpolation with extrapolation (MATLAB `pchip`).
+
+    Interior slopes are the weighted harmonic mean of the neighbouring secants (0 where they change sign); the end
+    slopes use the one-sided three-point formula, limited to keep the shape (Fritsch-Carlson), as in MATLAB and
+    `scipy.interpolate.PchipInterpolator(extrapolate=True)`. Beyond the ends the end cubics are continued.
+
+    Args:
+      x: Strictly increasing breakpoints, shape (k,).
+      y: Values at the breakpoints, shape (k,).
+      xq: Query points, shape (m,).
+
+    Returns:
+      The interpolated values, shape (m,).
+    """
+    x, y, xq = (np.asarray(a, dtype=np.float64) for a in (x, y, xq))
+    if x.shape[0] == 1:
+        return np.full(xq.shape, y[0])
+    h = np.diff(x)
+    delta = np.diff(y) / h
+    d = np.full(x.shape, delta[0]) if x.shape[0] == 2 else np.zeros_like(x)
+    if x.shape[0] > 2:
+        w1, w2 = 2 * h[1:] + h[:-1], h[1:] + 2 * h[:-1]
+        same = np.sign(delta[1:]) * np.sign(delta[:-1]) > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            harmonic = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
+        d[1:-1] = np.where(same, harmonic, 0.0)
+        for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], delta[0], delta[1])), (-1, (h[-1], h[-2], delta[-1], delta[-2]))):
+            slope = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
+            if np.sign(slope) != np.sign(m0):
+                slope = 0.0
+            elif np.sign(m0) != np.sign(m1) and abs(slope) > abs(3 * m0):
+                slope = 3 * m0
+            d[end] = slope
+    k = np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 2)
+    t = xq - x[k]
+    c3 = (d[k] + d[k + 1] - 2 * delta[k]) / h[k]
+    c2 = (delta[k] - d[k]) / h[k] - c3
+    return ((c3 / h[k] * t + c2) * t + d[k]) * t + y[k]
+
+
+def _linear(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """Linear interpolation with linear extrapolation beyond both ends (constant for a single point)."""
+    if x.shape[0] == 1:
+        return np.full(xq.shape, y[0])
+    out = np.interp(xq, x, y)
+    left, right = xq < x[0], xq > x[-1]
+    out[left] = y[0] + (xq[left] - x[0]) * (y[1] - y[0]) / (x[1] - x[0])
+    out[right] = y[-1] + (xq[right] - x[-1]) * (y[-1] - y[-2]) / (x[-1] - x[-2])
+    return out
+
+
+def _previous(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
+    """'previous' interpolation: the value of the last breakpoint at or before each query (the first one before x[0])."""
+    return y[np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 1)]
+
+
+def _coarse_from_shape(shape: ShapeData) -> _Coarse:
+    """OpenLAP's shape-data pre-processing (`openlap.md` §c, steps 1-5; the kappa split never triggers)."""
+    kind = -shape.segment_type if shape.info.mirror == "On" else shape.segment_type
+    # Merge consecutive straights.
+    merged: list[list[float]] = []
+    for t, length, radius in zip(kind, shape.length, shape.radius):
+        if t == 0 and merged and merged[-1][0] == 0:
+            merged[-1][1] += length
+        else:
+            merged.append([t, length, radius])
+    seg = np.asarray(merged, dtype=np.float64)
+    end = np.cumsum(seg[:, 1])
+    start = end - seg[:, 1]
+    length = float(end[-1])
+    xs, rs = [], []
+    for t, l_seg, radius, s0, s1 in zip(seg[:, 0], seg[:, 1], seg[:, 2], start, end):
+        if t == 0:
+            xs += [s0, s1]
+            rs += [0.0, 0.0]
+        else:
+            xs.append(s0 + l_seg / 2)
+            rs.append(t / radius)
+
+    def within(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        keep = points[:, 0] <= length
+        return points[keep, 0], points[keep, 1]
+
+    sectors = shape.sectors[shape.sectors[:, 0] < length]
+    if sectors.shape[0] == 0:
+        raise ValueError(f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m")
+    sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
+    bank_x, bank = within(shape.banking)
+    return _Coarse(
+        info=shape.info,
+        length=length,
+        curvature=(np.asarray(xs), np.asarray(rs)),
+        elevation=within(shape.elevation),
+        banking=(bank_x, np.deg2rad(bank)),
+        grip=within(shape.grip),
+        sector=(sectors[:, 0], sectors[:, 1]),
+    )
+
+
+def mesh_points(length: float, mesh_size: float) -> np.ndarray:
+    """Uniform mesh positions: 0, h, 2h, ... <= L, with L appended when the last of them falls short of L.
+
+    With h = 1 m this is OpenLAP's rule (0, 1, ..., floor(L), plus L when L is fractional) and reproduces its point
+    count. For other h we append L whenever it is not already a mesh point (tolerance 1e-9 h), so the mesh always
+    ends at L; OpenLAP instead steps to floor(L) and can stop short of an integer L (`openlap.md` §g item 2).
+
+    Args:
+      length: Track length L, m.
+      mesh_size: Mesh spacing h, m.
+
+    Returns:
+      The positions, m, shape (n,).
+    """
+    tol = 1e-9 * mesh_size
+    count = int(np.floor(length / mesh_size + 1e-9))
+    x = mesh_size * np.arange(count + 1, dtype=np.float64)
+    x[-1] = min(x[-1], length)
+    if length - x[-1] > tol:
+        x = np.append(x, length)
+    return x
+
+
+def _findpeaks(y: np.ndarray) -> np.ndarray:
+    """0-based indices of strict local maxima (first sample of a flat top), never the end points (MATLAB findpeaks)."""
+    starts = np.flatnonzero(np.concatenate(([True], np.diff(y) != 0)))
+    v = y[starts]
+    peak = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] > v[2:])) + 1
+    return starts[peak]
+
+
+def _grade(z: np.ndarray, x: np.ndarray, closed: bool) -> np.ndarray:
+    """Road grade angle, rad, positive uphill, smoothed over 5 points (OpenLAP's incl with its sign flipped).
+
+    atan(dZ/dx) over each segment; the last point repeats the last segment for an open track and takes
+    (second-to-last + first segment) / 2 for a closed one (`openlap.md` §g item 19).
+    """
+    seg = np.arctan(np.diff(z) / np.diff(x))
+    last = (seg[-2] + seg[0]) / 2 if closed and seg.shape[0] > 1 else seg[-1]
+    return moving_average(np.append(seg, last), 5)
+
+
+def _map(x: np.ndarray, dx: np.ndarray, r: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Map X, Y, m: chain the segments along the heading sum(dx * r), closing the heading on closed tracks."""
+    heading = np.cumsum(dx * r)
+    if closed:
+        residual = np.mod(heading[-1], 2 * np.pi)
+        if residual > np.pi:
+            residual -= 2 * np.pi
+        heading = heading - x / x[-1] * residual
+    step_x, step_y = dx[:-1] * np.cos(heading[:-1]), dx[:-1] * np.sin(heading[:-1])
+    return np.concatenate(([0.0], np.cumsum(step_x))), np.concatenate(([0.0], np.cumsum(step_y)))
+
+
+def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
+    """Mesh the coarse channels and apply the map edits (`openlap.md` §c Meshing, Map, Apexes, Map edit)."""
+    length = coarse.length
+    if not np.isfinite(mesh_size) or mesh_size <= 0:
+        raise ValueError(f"mesh_size must be a finite length > 0 m, got {mesh_size}")
+    if mesh_size > length:
+        raise ValueError(f"mesh_size {mesh_size} m is larger than the track length {length} m")
+    closed = coarse.info.config == "Closed"
+    x = mesh_points(length, mesh_size)
+    dx = np.diff(x)
+    dx = np.append(dx, dx[-1])
+    r = pchip(*coarse.curvature, x)
+    z = _linear(*coarse.elevation, x)
+    bank = _linear(*coarse.banking, x)
+    grip = _linear(*coarse.grip, x)
+    sector = _previous(*coarse.sector, x)
+    px, py = _map(x, dx, r, closed)
+    if coarse.info.direction == "Backward":
+        r, bank = -r[::-1], -bank[::-1]
+        z, grip, sector, px, py = (a[::-1] for a in (z, grip, sector, px, py))
+    if closed:
+        frac = x / length
+        px, py, z, bank = (a - frac * (a[-1] - a[0]) for a in (px, py, z, bank))
+    mesh = solver.Track(
+        distance=jnp.asarray(x),
+        dx=jnp.asarray(dx),
+        curvature=jnp.asarray(r),
+        elevation=jnp.asarray(z),
+        inclination=jnp.asarray(_grade(z, x, closed)),
+        banking=jnp.asarray(bank),
+        grip=jnp.asarray(grip),
+        sector=jnp.asarray(np.rint(sector).astype(np.int32)),
+        closed=closed,
+    )
+    return Track(
+        mesh=mesh,
+        x=jnp.asarray(px),
+        y=jnp.asarray(py),
+        apex=jnp.asarray(_findpeaks(np.abs(r)).astype(np.int32)),
+        mesh_size=jnp.asarray(np.float64(mesh_size)),
+        info=coarse.info,
+    )
+
+
+def load_track(
+    path: str | Path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1
+) -> Track:
+    """Load and mesh an OpenTRACK track file.
+
+    The suffix picks the format: `.xlsx` is a shape-data workbook, `.csv` a logged-data file. Both are meshed
+    OpenLAP's way (`openlap.md` §c), converted to SI: banking in rad, inclination as the road grade angle in rad,
+    positive uphill (minus OpenLAP's incl), curvature in 1/m, left positive.
+
+    Deviations from OpenLAP, chosen deliberately:
+      * Mesh end: points 0, h, 2h, ... <= L, with L appended unless it is already a mesh point (see `mesh_points`);
+        identical to OpenLAP at h = 1 m.
+      * Direction Backward flips every channel including the grip factor (OpenLAP's typo leaves grip unflipped) and
+        the apexes are found on the flipped curvature (OpenLAP's apex index is off by one). The inclination is always
+        recomputed from the final elevation, which equals OpenLAP's for every forward track and for closed ones.
+      * Sector positions before the first Sectors row take the first sector (where MATLAB's 'previous' has no value).
+      * Mirror On negates the curvature only, not the banking, as OpenLAP does.
+
+    Args:
+      path: A `.xlsx` shape-data workbook or a `.csv` logged-data file.
+      mesh_size: Mesh spacing, m (> 0 and at most the track length; OpenLAP's default is 1 m).
+      log_mode: Curvature source for logged data: "speed & latacc" (a_y / v^2) or "speed & yaw" (yaw rate / v).
+      filter_dt: Moving-average window for logged data, s.
+
+    Returns:
+      The meshed `jaxlap.Track`.
+
+    Raises:
+      ValueError: An unsupported suffix, an invalid mesh_size, or any reader error (the message names the file,
+        sheet or line, row and parameter).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".xlsx":
+        coarse = _coarse_from_shape(read_track_workbook(path))
+    elif suffix == ".csv":
+        log = read_logged_data(path, log_mode=log_mode, filter_dt=filter_dt)
+        coarse = _Coarse(
+            info=log.info,
+            length=float(log.distance[-1]),
+            curvature=(log.distance, log.curvature),
+            elevation=(log.distance, log.elevation),
+            banking=(log.distance, log.banking),
+            grip=(log.distance, log.grip),
+            sector=(log.distance, log.sector),
+        )
+    else:
+        raise ValueError(f"{path}: unsupported track file suffix {path.suffix!r}; expected .xlsx or .csv")
+    return _mesh(coarse, float(mesh_size))

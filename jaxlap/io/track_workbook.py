@@ -1,0 +1,202 @@
+"""Reader for the OpenTRACK shape-data workbook (sheets Info, Shape, Elevation, Banking, Grip Factors, Sectors).
+
+The layout is OpenLAP's (`openlap.md` §A2): Info holds seven values in column B by position, Shape holds one
+segment per row (Type, Section Length [m], Corner Radius [m]) under a header row, and the four point sheets hold
+(position [m], value) pairs under a header row. Rows whose cells are all empty are ignored, as OpenLAP does.
+"""
+
+import dataclasses
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import openpyxl
+
+from .._track import TrackInfo
+
+SEGMENT_TYPES = {"straight": 0, "left": 1, "right": -1}
+INFO_FIELDS = ("name", "country", "city", "type", "config", "direction", "mirror")
+INFO_LABELS = ("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror")
+INFO_CHOICES = {"config": ("Closed", "Open"), "direction": ("Forward", "Backward"), "mirror": ("On", "Off")}
+
+
+@dataclasses.dataclass(frozen=True)
+class ShapeData:
+    """The contents of a shape-data workbook, as plain NumPy arrays in the workbook's units.
+
+    Attributes:
+      info: Name, country, city, type, configuration, direction and mirror from the Info sheet.
+      segment_type: Segment type per Shape row: 0 straight, +1 left, -1 right, shape (m,).
+      length: Section length per segment, m, shape (m,).
+      radius: Corner radius per segment, m (`inf` for straights), shape (m,).
+      elevation: (point [m], elevation [m]) pairs, shape (k, 2).
+      banking: (point [m], banking [deg]) pairs, shape (k, 2).
+      grip: (start point [m], grip factor [-]) pairs, shape (k, 2).
+      sectors: (start point [m], sector number) pairs, shape (k, 2).
+    """
+
+    info: TrackInfo
+    segment_type: np.ndarray
+    length: np.ndarray
+    radius: np.ndarray
+    elevation: np.ndarray
+    banking: np.ndarray
+    grip: np.ndarray
+    sectors: np.ndarray
+
+
+def check_choice(value, choices: tuple[str, ...], where: str) -> str:
+    """Return `value` spelled as in `choices` (case-insensitive), or raise a ValueError naming `where`."""
+    text = "" if value is None else str(value).strip()
+    for choice in choices:
+        if text.lower() == choice.lower():
+            return choice
+    raise ValueError(f"{where}: got {value!r}, expected one of {', '.join(map(repr, choices))}")
+
+
+def _number(value, where: str) -> float:
+    """Convert a cell to float, or raise a ValueError naming `where`."""
+    if isinstance(value, bool):
+        value = None
+    try:
+        result = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: expected a number, got {value!r}") from None
+    if not math.isfinite(result):
+        raise ValueError(f"{where}: expected a finite number, got {value!r}")
+    return result
+
+
+def _data_rows(sheet, width: int, where: str):
+    """Yield (spreadsheet row number, cells) for the rows below the header that are not entirely empty.
+
+    A row with some but not all of its `width` cells empty is skipped with a warning (OpenLAP omits it silently).
+    """
+    for row_number, row in enumerate(sheet.iter_rows(min_row=2, max_col=width, values_only=True), start=2):
+        cells = tuple(row) + (None,) * (width - len(row))
+        empty = [c is None or (isinstance(c, str) and not c.strip()) for c in cells]
+        if all(empty):
+            continue
+        if any(empty):
+            warnings.warn(f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3)
+            continue
+        yield row_number, cells
+
+
+def _read_info(sheet, where: str, path: Path) -> TrackInfo:
+    rows = list(sheet.iter_rows(min_row=1, max_row=7, max_col=2, values_only=True))
+    values = [(row[1] if len(row) > 1 else None) for row in rows] + [None] * (7 - len(rows))
+    fields = {}
+    for row_number, (field, label, value) in enumerate(zip(INFO_FIELDS, INFO_LABELS, values), start=1):
+        cell = f"{where}, row {row_number} (cell B{row_number}), parameter {label}"
+        if field in INFO_CHOICES:
+            fields[field] = check_choice(value, INFO_CHOICES[field], cell)
+        else:
+            fields[field] = "" if value is None else str(value).strip()
+    fields["name"] = fields["name"] or path.stem
+    return TrackInfo(**fields, source=str(path), mode="shape data")
+
+
+def _read_points(sheet, where: str, label: str) -> np.ndarray:
+    points = []
+    for row_number, (a, b) in _data_rows(sheet, 2, where):
+        cell = f"{where}, row {row_number}"
+        value = _number(b, f"{cell}, column B ({label})")
+        if label == "Grip Factor [-]" and value <= 0:
+            raise ValueError(f"{cell}, column B ({label}): expected a grip factor > 0, got {value}")
+        if label == "Sector" and (value < 1 or value != round(value)):
+            raise ValueError(f"{cell}, column B ({label}): expected a positive integer, got {value}")
+        points.append((_number(a, f"{cell}, column A (point [m])"), value))
+        if len(points) > 1 and points[-1][0] <= points[-2][0]:
+            raise ValueError(
+                f"{cell}: point {points[-1][0]} m must be greater than the previous point {points[-2][0]} m"
+            )
+    return np.asarray(points, dtype=np.float64).reshape(-1, 2)
+
+
+def _read_shape(sheet, where: str):
+    types, lengths, radii = [], [], []
+    for row_number, (kind, length, radius) in _data_rows(sheet, 3, where):
+        cell = f"{where}, row {row_number}"
+        seg = check_choice(kind, ("Straight", "Left", "Right"), f"{cell}, column A (segment Type)").lower()
+        length = _number(length, f"{cell}, column B (Section Length [m])")
+        radius = _number(radius, f"{cell}, column C (Corner Radius [m])")
+        if length <= 0:
+            raise ValueError(f"{cell}, column B (Section Length [m]): expected a length > 0 m, got {length}")
+        if seg == "straight":
+            if radius != 0:
+                warnings.warn(
+                    f"{cell}: Straight with Corner Radius {radius} m (expected 0); treated as a straight",
+                    UserWarning,
+                    stacklevel=3,
+                )
+            radius = math.inf
+        elif radius <= 0:
+            raise ValueError(
+                f"{cell}, column C (Corner Radius [m]): a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
+            )
+        types.append(SEGMENT_TYPES[seg])
+        lengths.append(length)
+        radii.append(radius)
+    if not types:
+        raise ValueError(f"{where}: empty Shape sheet; expected at least one segment row (Type, Length, Radius)")
+    return np.asarray(types, dtype=np.int64), np.asarray(lengths), np.asarray(radii)
+
+
+def read_track_workbook(path: str | Path) -> ShapeData:
+    """Read an OpenTRACK shape-data workbook.
+
+    Empty Elevation, Banking, Grip Factors or Sectors sheets default to a flat, unbanked track with grip 1 and a
+    single sector.
+
+    Args:
+      path: The .xlsx file.
+
+    Returns:
+      The workbook contents (`ShapeData`), banking still in degrees.
+
+    Raises:
+      ValueError: A missing sheet, an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown
+        segment type, a section length <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell, point
+        positions that do not increase, a grip factor <= 0 or a sector that is not a positive integer. The message
+        names the file, sheet, row and parameter.
+    """
+    path = Path(path)
+    workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)
+    try:
+        sheets = {}
+        for name in ("Info", "Shape", "Elevation", "Banking", "Grip Factors", "Sectors"):
+            if name not in workbook.sheetnames:
+                raise ValueError(
+                    f"{path}: missing sheet {name!r} (found {workbook.sheetnames}); "
+                    "not an OpenTRACK shape-data workbook?"
+                )
+            sheets[name] = workbook[name]
+        info = _read_info(sheets["Info"], f"{path}, sheet Info", path)
+        segment_type, length, radius = _read_shape(sheets["Shape"], f"{path}, sheet Shape")
+        points = {
+            name: _read_points(sheets[name], f"{path}, sheet {name}", label)
+            for name, label in (
+                ("Elevation", "Elevation [m]"),
+                ("Banking", "Banking [deg]"),
+                ("Grip Factors", "Grip Factor [-]"),
+                ("Sectors", "Sector"),
+            )
+        }
+    finally:
+        workbook.close()
+    defaults = {"Elevation": 0.0, "Banking": 0.0, "Grip Factors": 1.0, "Sectors": 1.0}
+    for name, value in defaults.items():
+        if points[name].shape[0] == 0:
+            points[name] = np.array([[0.0, value]])
+    return ShapeData(
+        info=info,
+        segment_type=segment_type,
+        length=length,
+        radius=radius,
+        elevation=points["Elevation"],
+        banking=points["Banking"],
+        grip=points["Grip Factors"],
+        sectors=points["Sectors"],
+    )

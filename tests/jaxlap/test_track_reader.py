@@ -1,0 +1,253 @@
+"""OpenTRACK readers: the shape-data workbook and the logged-data CSV, their errors, and every shared track."""
+
+import math
+
+import numpy as np
+import openpyxl
+import pytest
+
+from jaxlap.io.logged_data import moving_average, read_logged_data
+from jaxlap.io.track import load_track
+from jaxlap.io.track_workbook import read_track_workbook
+
+INFO = ("Test Track", "Nowhere", "Town", "Permanent", "Closed", "Forward", "Off")
+
+
+def write_workbook(path, shape, info=INFO, elevation=((0, 0), (1, 0)), banking=((0, 0), (1, 0)),
+                   grip=((0, 1), (1, 1)), sectors=((0, 1),), skip_sheet=None):
+    """Write a shape-data workbook with the OpenTRACK layout; `shape` rows are (type, length, radius)."""
+    wb = openpyxl.Workbook()
+    wb.remove(wb.active)
+    sheets = {
+        "Info": (None, list(zip(("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror"), info))),
+        "Shape": (("Type", "Section Length", "Corner Radius"), shape),
+        "Elevation": (("Point [m]", "Elevation [m]"), elevation),
+        "Banking": (("Point [m]", "Banking [deg]"), banking),
+        "Grip Factors": (("Start Point [m]", "Grip Factor [-]"), grip),
+        "Sectors": (("Start Point [m]", "Sector"), sectors),
+    }
+    for name, (header, rows) in sheets.items():
+        if name == skip_sheet:
+            continue
+        ws = wb.create_sheet(name)
+        if header:
+            ws.append(header)
+        for row in rows:
+            ws.append(list(row))
+    wb.save(path)
+    return path
+
+
+LOG_HEADER = [
+    "Format,OpenTRACK,,,,,,", "Name,Log Test,,,,,,", "Country,X,,,,,,", "City,Y,,,,,,", "Type,Permanent,,,,,,",
+    "Config,{config},,,,,,", "Direction,Forward,,,,,,", "Mirror,{mirror},,,,,,", "Export Frequency,{freq},Hz,,,,,",
+    ",,,,,,,", "Distance,Speed,Yaw Velocity,Lateral Acceleration,Elevation,Banking,Grip Factor,Sector",
+    "{units},,", ",,,,,,,",
+]
+
+
+def write_log(path, rows, units="m,km/h,deg/s,G,m,deg", config="Open", mirror="Off", freq=10, newline="\r\n"):
+    """Write an OpenTRACK logged-data CSV with the given data rows (lists of 8 values)."""
+    header = "\n".join(LOG_HEADER).format(config=config, mirror=mirror, freq=freq, units=units).split("\n")
+    lines = header + [",".join(str(v) for v in row) for row in rows]
+    path.write_bytes((newline.join(lines) + newline).encode())
+    return path
+
+
+def circle_log(n=200, radius=50.0, speed_kmh=72.0):
+    """Rows of a constant-speed, constant-radius left-hand log (1 m apart) with a duplicate distance."""
+    v = speed_kmh / 3.6
+    rows = [[i, speed_kmh, math.degrees(v / radius), v**2 / radius / 9.81, 100 + 0.01 * i, 0, 1, 1 + (i >= n // 2)]
+            for i in range(n)]
+    return rows[:5] + [[4] + rows[4][1:]] + rows[5:]
+
+
+# ---- shape-data workbook ---------------------------------------------------------------------------------------
+
+
+def test_workbook_contents(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0), ("Left", 20, 10), ("Right", 5, 30)],
+                          banking=((0, 2), (125, 2)))
+    data = read_track_workbook(path)
+    assert data.info.name == "Test Track" and data.info.config == "Closed" and data.info.mode == "shape data"
+    np.testing.assert_array_equal(data.segment_type, [0, 1, -1])
+    np.testing.assert_array_equal(data.length, [100, 20, 5])
+    np.testing.assert_array_equal(data.radius, [math.inf, 10, 30])
+    np.testing.assert_array_equal(data.banking, [[0, 2], [125, 2]])
+
+
+def test_workbook_empty_point_sheets_default(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=(), banking=(), grip=(), sectors=())
+    track = load_track(path, mesh_size=1.0)
+    assert np.all(np.asarray(track.elevation) == 0) and np.all(np.asarray(track.mesh.grip) == 1)
+    assert track.n_sectors == 1
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"shape": [("Straight", 10, 0), ("Wiggle", 5, 3)]}, r"sheet Shape, row 3, column A \(segment Type\).*'Wiggle'"),
+        ({"shape": [("Left", 10, 0)]}, r"sheet Shape, row 2, column C \(Corner Radius \[m\]\).*radius > 0"),
+        ({"shape": [("Right", 10, -5)]}, r"sheet Shape, row 2, column C.*radius > 0 m, got -5"),
+        ({"shape": [("Straight", 10, 0), ("Straight", 0, 0)]}, r"sheet Shape, row 3, column B \(Section Length.*> 0 m"),
+        ({"shape": [("Straight", -3, 0)]}, r"row 2, column B.*got -3"),
+        ({"shape": []}, r"sheet Shape: empty Shape sheet"),
+        ({"shape": [("Straight", "ten", 0)]}, r"sheet Shape, row 2, column B.*expected a number, got 'ten'"),
+        ({"shape": [("Straight", 10, 0)], "elevation": ((0, 0), ("x", 1))}, r"sheet Elevation, row 3, column A"),
+        ({"shape": [("Straight", 10, 0)], "skip_sheet": "Banking"}, r"missing sheet 'Banking'"),
+        ({"shape": [("Straight", 10, 0)], "info": INFO[:4] + ("Loop", "Forward", "Off")},
+         r"sheet Info, row 5 \(cell B5\), parameter Configuration: got 'Loop', expected one of 'Closed', 'Open'"),
+        ({"shape": [("Straight", 10, 0)], "info": INFO[:5] + ("Reverse", "Off")},
+         r"sheet Info, row 6 .*parameter Direction.*'Forward', 'Backward'"),
+        ({"shape": [("Straight", 10, 0)], "info": INFO[:6] + ("Yes",)}, r"row 7 .*parameter Mirror.*'On', 'Off'"),
+        ({"shape": [("Straight", 10, 0)], "elevation": ((5, 0), (5, 1))}, r"sheet Elevation, row 3: point 5.0 m"),
+        ({"shape": [("Straight", 10, 0)], "grip": ((0, 0),)}, r"sheet Grip Factors, row 2.*grip factor > 0"),
+        ({"shape": [("Straight", 10, 0)], "sectors": ((0, 1.5),)}, r"sheet Sectors, row 2.*positive integer"),
+    ],
+)
+def test_workbook_errors(tmp_path, kwargs, match):
+    path = write_workbook(tmp_path / "bad.xlsx", **kwargs)
+    with pytest.raises(ValueError, match=match) as info:
+        load_track(path)
+    assert str(path) in str(info.value)
+
+
+def test_straight_with_radius_warns(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)])
+    with pytest.warns(UserWarning, match=r"sheet Shape, row 3: Straight with Corner Radius 200.0 m"):
+        track = load_track(path, mesh_size=1.0)
+    assert np.all(np.asarray(track.curvature) == 0)
+
+
+def test_unsupported_suffix(tmp_path):
+    with pytest.raises(ValueError, match=r"unsupported track file suffix '.txt'"):
+        load_track(tmp_path / "track.txt")
+
+
+# ---- logged-data CSV -------------------------------------------------------------------------------------------
+
+
+def test_moving_average_matches_matlab_smooth():
+    y = np.array([1.0, 4.0, 2.0, 8.0, 5.0, 7.0, 3.0])
+    # MATLAB smooth(y, 5): windows of 1, 3, 5, 5, 5, 3, 1 points.
+    expected = [1.0, 7 / 3, 4.0, 26 / 5, 5.0, 5.0, 3.0]
+    np.testing.assert_allclose(moving_average(y, 5), expected, rtol=1e-15)
+    np.testing.assert_allclose(moving_average(y, 6), expected, rtol=1e-15)  # even span -> 5
+    np.testing.assert_array_equal(moving_average(y, 2), y)
+    np.testing.assert_allclose(moving_average(y, 99), [1.0, 7 / 3, 4.0, 30 / 7, 5.0, 5.0, 3.0], rtol=1e-15)
+
+
+@pytest.mark.parametrize("newline", ["\r\n", "\n"])
+@pytest.mark.parametrize("log_mode", ["speed & latacc", "speed & yaw"])
+def test_logged_circle(tmp_path, newline, log_mode):
+    path = write_log(tmp_path / "log.csv", circle_log(), newline=newline)
+    log = read_logged_data(path, log_mode=log_mode)
+    np.testing.assert_array_equal(log.distance, np.arange(200.0))  # duplicate distance 4 dropped
+    np.testing.assert_allclose(log.curvature, 1 / 50.0, rtol=1e-12)
+    np.testing.assert_allclose(log.elevation, 100 + 0.01 * np.arange(200), rtol=1e-12)
+    track = load_track(path, mesh_size=1.0, log_mode=log_mode)
+    assert track.n_points == 200 and track.info.mode == "logged data" and not track.closed
+    np.testing.assert_allclose(np.asarray(track.curvature), 1 / 50.0, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(track.mesh.inclination), math.atan(0.01), rtol=1e-9)
+    assert track.n_sectors == 2
+
+
+def test_logged_units_and_mirror(tmp_path):
+    v = 20.0
+    rows = [[i / 1000, v * 3600 / 1609.344, v / 50 * 60 / (2 * math.pi), v**2 / 50 / 0.3048, 0, 0.1, 1, 1]
+            for i in range(100)]
+    path = write_log(tmp_path / "log.csv", rows, units="km,mph,rpm,ft/s/s,ft,rad", mirror="On")
+    for mode in ("speed & latacc", "speed & yaw"):
+        log = read_logged_data(path, log_mode=mode)
+        np.testing.assert_allclose(log.distance[-1], 99.0, rtol=1e-12)
+        np.testing.assert_allclose(log.curvature, -1 / 50.0, rtol=1e-9)
+        np.testing.assert_allclose(log.banking, 0.1, rtol=1e-12)
+
+
+def test_logged_smoothing_span(tmp_path):
+    rows = circle_log()
+    rows[100][3] *= 2  # a spike in lateral acceleration
+    path = write_log(tmp_path / "log.csv", rows, freq=50)  # span round(50 * 0.1) = 5
+    log = read_logged_data(path)
+    raw = np.full(200, 1 / 50.0)
+    raw[99] *= 2  # row 100 is distance 99 once the duplicate distance is dropped
+    np.testing.assert_allclose(log.curvature, moving_average(moving_average(raw, 5), 5), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"units": "m,km/h,furlong/s,G,m,deg"}, r"line 12, column 3 \(yaw velocity\): unknown unit 'furlong/s'; "
+                                                r"accepted units: rad/s, deg/s, rpm, rps"),
+        ({"units": "yd,km/h,deg/s,G,m,deg"}, r"line 12, column 1 \(distance\).*accepted units: m, km, miles, ft"),
+        ({"units": "m,km/h,deg/s,G,m,grad"}, r"column 6 \(banking\): unknown unit 'grad'"),
+        ({"config": "Loop"}, r"line 6, field 2 \(Config\): got 'Loop'"),
+        ({"mirror": "Maybe"}, r"line 8, field 2 \(Mirror\)"),
+        ({"freq": "fast"}, r"line 9, field 2 \(Export Frequency\)"),
+    ],
+)
+def test_logged_header_errors(tmp_path, kwargs, match):
+    path = write_log(tmp_path / "bad.csv", circle_log(), **kwargs)
+    with pytest.raises(ValueError, match=match) as info:
+        load_track(path)
+    assert str(path) in str(info.value)
+
+
+def test_logged_data_errors(tmp_path):
+    rows = circle_log()
+    short = write_log(tmp_path / "short.csv", rows[:10] + [[10, 72, 1, 0.1]] + rows[11:])
+    with pytest.raises(ValueError, match=r"short.csv, line 24: expected 8 columns, found 4"):
+        load_track(short)
+    text = write_log(tmp_path / "text.csv", rows[:3] + [[3, "fast", 1, 0.1, 0, 0, 1, 1]])
+    with pytest.raises(ValueError, match=r"text.csv, line 17, column 2: expected a number, got 'fast'"):
+        load_track(text)
+    empty = write_log(tmp_path / "empty.csv", [])
+    with pytest.raises(ValueError, match=r"no data lines"):
+        load_track(empty)
+    with pytest.raises(ValueError, match=r"log_mode must be one of"):
+        load_track(write_log(tmp_path / "ok.csv", rows), log_mode="speed only")
+
+
+# ---- shared OpenLAP files --------------------------------------------------------------------------------------
+
+SHARED_TRACKS = [
+    "Spa-Francorchamps.xlsx", "Autodromo Nazionale Monza.xlsx", "Donington Park.xlsx",
+    "Indianapolis Motor Speedway.xlsx", "FSAE Skidpad.xlsx", "caltech-fsae/2019_Endurance.xlsx",
+]
+
+
+@pytest.mark.parametrize("name", SHARED_TRACKS)
+def test_shared_shape_tracks_load(shared, name):
+    track = load_track(shared / "data/openlap" / name)
+    assert track.closed and track.n_points > 100
+    assert np.all(np.isfinite(np.asarray(track.curvature)))
+    np.testing.assert_allclose([track.x[-1], track.y[-1]], [track.x[0], track.y[0]], atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["Formula 1.xlsx", "OpenVEHICLE tmp.xlsx"])
+def test_shared_vehicle_workbooks_rejected(shared, name):
+    with pytest.raises(ValueError, match=r"missing sheet 'Shape'.*not an OpenTRACK shape-data workbook"):
+        load_track(shared / "data/openlap" / name)
+
+
+def test_shared_blank_templates_rejected(shared):
+    # The blank shape template has three sample Shape rows, but its Info cells hold the instructions.
+    with pytest.raises(ValueError, match=r"sheet Info, row 5 \(cell B5\), parameter Configuration"):
+        load_track(shared / "data/openlap/OpenTRACK Shape Data tmp.xlsx")
+    with pytest.raises(ValueError, match=r"line 6, field 2 \(Config\): got 'Type Here'"):
+        load_track(shared / "data/openlap/OpenTRACK Logged Data tmp.csv")
+
+
+@pytest.mark.parametrize("log_mode", ["speed & latacc", "speed & yaw"])
+def test_shared_logged_tracks_load(shared, log_mode):
+    ricard = load_track(shared / "data/openlap/Paul Ricard Data.csv", log_mode=log_mode)
+    assert ricard.closed and ricard.info.name == "Paul Ricard"
+    assert float(ricard.length) == 5762.0 and ricard.n_points == 11525
+    np.testing.assert_allclose([ricard.x[-1], ricard.y[-1]], [ricard.x[0], ricard.y[0]], atol=1e-6)
+    portaria = load_track(shared / "data/openlap/Portaria Data.csv", log_mode=log_mode)
+    assert not portaria.closed and portaria.info.mirror == "On"
+    np.testing.assert_allclose(float(portaria.length), 3008.0, rtol=1e-12)  # km -> m
+    elevation = np.asarray(portaria.elevation)
+    assert elevation[0] == pytest.approx(379, abs=1) and elevation[-1] == pytest.approx(551, abs=2)
+    for track in (ricard, portaria):
+        assert np.all(np.isfinite(np.asarray(track.curvature)))

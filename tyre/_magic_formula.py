@@ -1,0 +1,468 @@
+"""Magic Formula 5.2 / 6.1 tyre model: the coefficient Module and the steady-state force and moment equations.
+
+Equation numbers are those of Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), as implemented by MFeval 4.3.1
+(with the Besselink et al. 2010 forms where MFeval uses them). Turn slip is not modelled (ζ0…ζ8 = 1). Inputs and
+outputs are ISO-W, SI: N, m, rad, Pa, m/s.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import warnings
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike
+
+from ._numerics import cos_atan, guarded_div, sgn, sign0, signed_combined_slip
+from ._tir import TirFile, format_tir, read_tir, si_factor
+
+_EPS = 1e-6  # εx = εy = εK = εv (MFeval)
+
+# Coefficients read by the equations: name -> (section, default, versions that use it).
+_BOTH, _V61, _V52 = (52, 61), (61,), (52,)
+
+
+def _block(section: str, names: str, default: float = 0.0, versions: tuple[int, ...] = _BOTH):
+    return {n: (section, default, versions) for n in names.split()}
+
+
+COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
+    **_block("MODEL", "LONGVL", 16.7),
+    **_block("DIMENSION", "UNLOADED_RADIUS", 0.3),
+    **_block("VERTICAL", "FNOMIN", 4000.0),
+    **_block("OPERATING_CONDITIONS", "NOMPRES INFLPRES", 0.0, _V61),
+    **_block("SCALING_COEFFICIENTS", "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA "
+             "LVYKA LS", 1.0),
+    **_block("SCALING_COEFFICIENTS", "LKYC LKZC", 1.0, _V61),
+    **_block("SCALING_COEFFICIENTS", "LGAX LGAY LGAZ", 1.0, _V52),
+    **_block("LONGITUDINAL_COEFFICIENTS", "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 "
+             "PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1"),
+    **_block("LONGITUDINAL_COEFFICIENTS", "PPX1 PPX2 PPX3 PPX4 RBX3", 0.0, _V61),
+    **_block("LATERAL_COEFFICIENTS", "PCY1 PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PKY1 PKY2 PKY3 PHY1 PHY2 PVY1 PVY2 "
+             "PVY3 PVY4 RBY1 RBY2 RBY3 RCY1 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3 RVY4 RVY5 RVY6"),
+    **_block("LATERAL_COEFFICIENTS", "PEY5 PKY5 PKY6 PKY7 PPY1 PPY2 PPY3 PPY4 PPY5 RBY4", 0.0, _V61),
+    **_block("LATERAL_COEFFICIENTS", "PKY4", 2.0, _V61),
+    **_block("LATERAL_COEFFICIENTS", "PHY3", 0.0, _V52),
+    **_block("ALIGNING_COEFFICIENTS", "QBZ1 QBZ2 QBZ3 QBZ4 QBZ5 QBZ9 QBZ10 QCZ1 QDZ1 QDZ2 QDZ3 QDZ4 QDZ6 QDZ7 QDZ8 "
+             "QDZ9 QEZ1 QEZ2 QEZ3 QEZ4 QEZ5 QHZ1 QHZ2 QHZ3 QHZ4 SSZ1 SSZ2 SSZ3 SSZ4"),
+    **_block("ALIGNING_COEFFICIENTS", "QDZ10 QDZ11 PPZ1 PPZ2", 0.0, _V61),
+}
+
+# Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
+_MF52_FIXED = {"PKY4": 2.0}
+
+_FITTYP_VERSION = {6: 52, 21: 52, 61: 61, 62: 61}
+_SKIP_SECTIONS = ("MDI_HEADER", "UNITS")
+_MODEL_NUMBERS = ("LONGVL", "VXLOW", "ROAD_INCREMENT")
+
+
+class MagicFormula(eqx.Module):
+    """A Magic Formula 5.2 / 6.1 tyre: coefficients as differentiable leaves, file metadata static.
+
+    Attributes:
+      params: Every numeric .tir value by its upper-case key, in SI units (0-d arrays or floats): coefficients,
+        scaling factors, FNOMIN (N), UNLOADED_RADIUS (m), NOMPRES/INFLPRES (Pa), LONGVL (m/s), ...
+      fittyp: FITTYP of the file (6, 21 = MF 5.2; 61, 62 = MF 6.1/6.2).
+      tyreside: TYRESIDE as written ('LEFT', 'RIGHT', 'UNKNOWN', ...); it does not change the evaluation.
+      mirrored: If True, the tyre is evaluated as its mirror image (see `mirror`).
+      name: File name (or another label).
+      source: Parsed file, kept for writing the model back; None for models built in code.
+    """
+
+    params: dict[str, Array | float]
+    fittyp: int = eqx.field(static=True, default=61)
+    tyreside: str = eqx.field(static=True, default="UNKNOWN")
+    mirrored: bool = eqx.field(static=True, default=False)
+    name: str = eqx.field(static=True, default="")
+    source: TirFile | None = eqx.field(static=True, default=None)
+
+    @property
+    def version(self) -> int:
+        """Magic Formula version of the equations: 52 or 61 (MF 6.2 evaluates Fx, Fy, Mz as 6.1)."""
+        return _FITTYP_VERSION[self.fittyp]
+
+    def __getitem__(self, key: str):
+        """Coefficient by its .tir name (case-insensitive)."""
+        return self.params[key.upper()]
+
+
+class Forces(eqx.Module):
+    """Magic Formula outputs (ISO-W, SI), all broadcast to the shape of the inputs.
+
+    Attributes:
+      fx: Longitudinal force, combined slip, N.
+      fy: Lateral force, combined slip, N.
+      mz: Aligning moment, combined slip, N·m.
+      fx0: Pure-slip longitudinal force, N.
+      fy0: Pure-slip lateral force, N.
+      mux: Longitudinal friction coefficient μx (4.E13).
+      muy: Lateral friction coefficient μy (4.E23).
+      kxk: Longitudinal slip stiffness Kxκ (4.E15), N.
+      kya: Cornering stiffness Kyα (4.E25), N/rad.
+      kyg: Camber stiffness Kyγ0 (4.E30), N/rad.
+      trail: Pneumatic trail t (4.E73), m.
+      mzr: Residual aligning torque Mzr (4.E75), N·m.
+    """
+
+    fx: Array
+    fy: Array
+    mz: Array
+    fx0: Array
+    fy0: Array
+    mux: Array
+    muy: Array
+    kxk: Array
+    kya: Array
+    kyg: Array
+    trail: Array
+    mzr: Array
+
+
+def _shape_curve(b, c, e, x):
+    """The Magic Formula sin-curve argument C·atan{B·x − E·(B·x − atan(B·x))}."""
+    bx = b * x
+    return c * jnp.arctan(bx - e * (bx - jnp.arctan(bx)))
+
+
+def _common(p, fz, gamma, pressure, version):
+    """Nominal load, dfz, dpi (4.E1, 4.E2)."""
+    fz0 = p["FNOMIN"] * p["LFZO"]
+    dfz = (fz - fz0) / fz0
+    if version == 52:
+        dpi = jnp.zeros_like(dfz)
+    else:
+        nompres = p["NOMPRES"]
+        dpi = (pressure - nompres) / nompres
+    return fz0, dfz, dpi
+
+
+def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign):
+    """Pure lateral slip quantities (4.E19–4.E30). Returns a dict of intermediates, ``fy0`` among them."""
+    if version == 52:
+        gamma_s = gamma_s * p["LGAY"]
+    muy = (p["PDY1"] + p["PDY2"] * dfz) * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2) \
+        * (1 - p["PDY3"] * gamma_s**2) * lmuy_s  # 4.E23
+    dy = muy * fz  # 4.E22
+    cy = p["PCY1"] * p["LCY"]  # 4.E21
+    pky4 = 2.0 if version == 52 else p["PKY4"]
+    kya = p["PKY1"] * fz0 * (1 + p["PPY1"] * dpi) * (1 - p["PKY3"] * jnp.abs(gamma_s)) * jnp.sin(
+        pky4 * jnp.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma_s**2) * (1 + p["PPY2"] * dpi)))
+    ) * p["LKY"]  # 4.E25
+    svyg = fz * (p["PVY3"] + p["PVY4"] * dfz) * gamma_s * p["LKYC"] * lmuy_p  # 4.E28
+    if version == 52:
+        kyg0 = (p["PHY3"] * kya + fz * (p["PVY3"] + p["PVY4"] * dfz)) * p["LKYC"]
+        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + p["PHY3"] * gamma_s * p["LKYC"]
+    else:
+        kyg0 = fz * (p["PKY6"] + p["PKY7"] * dfz) * (1 + p["PPY5"] * dpi) * p["LKYC"]  # 4.E30
+        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(kyg0 * gamma_s - svyg, kya, _EPS)  # 4.E27
+    svy = fz * (p["PVY1"] + p["PVY2"] * dfz) * p["LVY"] * lmuy_p + svyg  # 4.E29
+    alpha_y = alpha_s + shy  # 4.E20
+    sign_a = sgn(alpha_y) if ey_sign == "alpha_y" else sgn(alpha_s)
+    ey_base = (p["PEY1"] + p["PEY2"] * dfz) * p["LEY"]
+    ey_pos = ey_base * (1 + p["PEY5"] * gamma_s**2 - (p["PEY3"] + p["PEY4"] * gamma_s))
+    ey_neg = ey_base * (1 + p["PEY5"] * gamma_s**2 + (p["PEY3"] + p["PEY4"] * gamma_s))
+    ey = jnp.where(sign_a > 0, ey_pos, ey_neg)  # 4.E24
+    by = guarded_div(kya, cy * dy, _EPS)  # 4.E26
+    fy0 = dy * jnp.sin(_shape_curve(by, cy, ey, alpha_y)) + svy  # 4.E19
+    return dict(fy0=fy0, muy=muy, dy=dy, cy=cy, by=by, ey=ey, ey_pos=ey_pos, ey_neg=ey_neg, kya=kya, kyg0=kyg0,
+                shy=shy, svy=svy)
+
+
+def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
+    """Pure longitudinal slip quantities (4.E9–4.E18). Returns a dict of intermediates, ``fx0`` among them."""
+    if version == 52:
+        gamma = gamma * p["LGAX"]
+    cx = p["PCX1"] * p["LCX"]  # 4.E11
+    mux = (p["PDX1"] + p["PDX2"] * dfz) * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2) \
+        * (1 - p["PDX3"] * gamma**2) * lmux_s  # 4.E13
+    dx = mux * fz  # 4.E12
+    kxk = fz * (p["PKX1"] + p["PKX2"] * dfz) * jnp.exp(p["PKX3"] * dfz) * (1 + p["PPX1"] * dpi + p["PPX2"] * dpi**2) \
+        * p["LKX"]  # 4.E15
+    shx = (p["PHX1"] + p["PHX2"] * dfz) * p["LHX"]  # 4.E17
+    svx = fz * (p["PVX1"] + p["PVX2"] * dfz) * p["LVX"] * lmux_p  # 4.E18
+    kappa_x = kappa + shx  # 4.E10
+    ex_base = (p["PEX1"] + p["PEX2"] * dfz + p["PEX3"] * dfz**2) * p["LEX"]
+    ex = ex_base * (1 - p["PEX4"] * sign0(kappa_x))  # 4.E14
+    bx = guarded_div(kxk, cx * dx, _EPS)  # 4.E16
+    fx0 = dx * jnp.sin(_shape_curve(bx, cx, ex, kappa_x)) + svx  # 4.E9
+    return dict(fx0=fx0, mux=mux, dx=dx, cx=cx, bx=bx, ex=ex, ex_pos=ex_base * (1 - p["PEX4"]),
+                ex_neg=ex_base * (1 + p["PEX4"]), kxk=kxk, shx=shx, svx=svx)
+
+
+def _g_weight(b, c, e, x, shift):
+    """Cosine weighting function cos[C·atan{B·x − E(...)}] / (the same at x = shift) (4.E51/52, 4.E59/60)."""
+    return jnp.cos(_shape_curve(b, c, e, x)) / jnp.cos(_shape_curve(b, c, e, shift))
+
+
+def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign):
+    lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign)
+    if version == 52:
+        gamma_s = gamma_s * p["LGAY"]
+    byk = (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]  # 4.E62
+    eyk = p["REY1"] + p["REY2"] * dfz  # 4.E64
+    shyk = p["RHY1"] + p["RHY2"] * dfz  # 4.E65
+    gyk = _g_weight(byk, p["RCY1"], eyk, kappa + shyk, shyk)  # 4.E59-61
+    dvyk = lat["muy"] * fz * (p["RVY1"] + p["RVY2"] * dfz + p["RVY3"] * gamma_s) \
+        * cos_atan(p["RVY4"] * alpha_s)  # 4.E67
+    svyk = dvyk * jnp.sin(p["RVY5"] * jnp.arctan(p["RVY6"] * kappa)) * p["LVYKA"]  # 4.E66
+    lat["gyk"] = gyk
+    lat["fy"] = gyk * lat["fy0"] + svyk  # 4.E58
+    return lat
+
+
+def evaluate(model: MagicFormula, fz, kappa, alpha, gamma, pressure, vx, *, alpha_star: bool,
+             gamma_star: bool, a_mu: float, ey_sign: str) -> Forces:
+    """The Magic Formula at broadcast inputs (ISO-W, SI); see `tyre.forces` for the arguments."""
+    p = model.params
+    version = model.version
+    fz = jnp.maximum(fz, 0.0)
+    fz0, dfz, dpi = _common(p, fz, gamma, pressure, version)
+    sgn_vx = sgn(vx)
+    tan_alpha = jnp.tan(alpha)
+    alpha_s = tan_alpha * sgn_vx if alpha_star else alpha  # 4.E3
+    gamma_s = jnp.sin(gamma) if gamma_star else gamma  # 4.E4
+
+    # 4.E7/4.E8 without speed decay (λμV = 0): λμ* = λμ, λμ' = Aμ·λμ*/(1 + (Aμ − 1)·λμ*).
+    def prime(lam):
+        return a_mu * lam / (1 + (a_mu - 1) * lam)
+
+    lmux_s, lmuy_s = p["LMUX"], p["LMUY"]
+    lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s))
+    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s),
+                            ey_sign)
+
+    # Combined longitudinal force (4.E50-57).
+    gamma_xa = gamma_s * p["LGAX"] if version == 52 else gamma_s
+    bxa = (p["RBX1"] + p["RBX3"] * gamma_xa**2) * cos_atan(p["RBX2"] * kappa) * p["LXAL"]  # 4.E54
+    exa = p["REX1"] + p["REX2"] * dfz  # 4.E56
+    gxa = _g_weight(bxa, p["RCX1"], exa, alpha_s + p["RHX1"], p["RHX1"])  # 4.E51-53
+    fx = gxa * lon["fx0"]  # 4.E50
+
+    # Aligning moment (4.E31-49, 4.E71-78).
+    gamma_z = gamma_s * p["LGAZ"] if version == 52 else gamma_s
+    r0 = p["UNLOADED_RADIUS"]
+    vc = jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2)  # |Vc| with Vcy = tan(α)·|Vcx|
+    cos_alpha_p = vx / (vc + _EPS)  # 4.E6/6a: Vcx/Vc'
+    kya_p = lat["kya"] + _EPS * sgn(lat["kya"])  # 4.E39
+    shf = lat["shy"] + lat["svy"] / kya_p  # 4.E38
+    alpha_r = alpha_s + shf  # 4.E37
+    sht = p["QHZ1"] + p["QHZ2"] * dfz + (p["QHZ3"] + p["QHZ4"] * dfz) * gamma_z  # 4.E35
+    alpha_t = alpha_s + sht  # 4.E34
+    bt = (p["QBZ1"] + p["QBZ2"] * dfz + p["QBZ3"] * dfz**2) * (1 + p["QBZ4"] * gamma_z + p["QBZ5"] * jnp.abs(gamma_z)) \
+        * p["LKY"] / lmuy_s  # (A58)
+    ct = p["QCZ1"]  # 4.E41
+    dt0 = fz * (r0 / fz0) * (p["QDZ1"] + p["QDZ2"] * dfz) * (1 - p["PPZ1"] * dpi) * p["LTR"] * sgn_vx  # 4.E42
+    dt = dt0 * (1 + p["QDZ3"] * gamma_z + p["QDZ4"] * gamma_z**2)  # (A60)
+    et = (p["QEZ1"] + p["QEZ2"] * dfz + p["QEZ3"] * dfz**2) \
+        * (1 + (p["QEZ4"] + p["QEZ5"] * gamma_z) * (2 / math.pi) * jnp.arctan(bt * ct * alpha_t))  # 4.E44
+    br = p["QBZ9"] * p["LKY"] / lmuy_s + p["QBZ10"] * lat["by"] * lat["cy"]  # 4.E45
+    dr = fz * r0 * ((p["QDZ6"] + p["QDZ7"] * dfz) * p["LRES"]
+                    + ((p["QDZ8"] + p["QDZ9"] * dfz) * (1 + p["PPZ2"] * dpi)
+                       + (p["QDZ10"] + p["QDZ11"] * dfz) * jnp.abs(gamma_z)) * gamma_z * p["LKZC"]) \
+        * lmuy_s * vx / vc  # 4.E47 (MFeval: with Vcx/Vc, no εv)
+    slip_ratio = lon["kxk"] / kya_p * kappa
+    alpha_t_eq = signed_combined_slip(alpha_t, slip_ratio)  # 4.E77
+    alpha_r_eq = signed_combined_slip(alpha_r, slip_ratio)  # 4.E78
+    trail = dt * jnp.cos(_shape_curve(bt, ct, et, alpha_t_eq)) * cos_alpha_p  # 4.E73
+    mzr = dr * jnp.cos(jnp.arctan(br * alpha_r_eq))  # 4.E75 (Cr = 1)
+    lat0 = pure_lateral(p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s),
+                        ey_sign)
+    fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
+    s = r0 * (p["SSZ1"] + p["SSZ2"] * (lat["fy"] / fz0) + (p["SSZ3"] + p["SSZ4"] * dfz) * gamma_z) * p["LS"]  # 4.E76
+    mz = -trail * fy_prime + mzr + s * fx  # 4.E71/72
+
+    out = Forces(fx=fx, fy=lat["fy"], mz=mz, fx0=lon["fx0"], fy0=lat["fy0"], mux=lon["mux"], muy=lat["muy"],
+                 kxk=lon["kxk"], kya=lat["kya"], kyg=lat["kyg0"], trail=trail, mzr=mzr)
+    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, kappa, alpha, gamma, pressure, vx)))
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
+
+
+def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None = None) -> MagicFormula:
+    """Build a `MagicFormula` from a parsed file; values converted to SI.
+
+    Args:
+      tir: Parsed .tir file.
+      fittyp: Force the equations' FITTYP (e.g. 6 to evaluate a FITTYP 5 MF-Tyre 5.0 file as MF 5.2).
+      name: Label of the model (default: the file name).
+
+    Raises:
+      ValueError: for an unsupported or missing FITTYP, or unknown units; the message names the file and key.
+    """
+    where = tir.path or "<string>"
+    if fittyp is None:
+        written = tir.get("FITTYP", "MODEL")
+        if written is None:
+            fmt = str(tir.get("PROPERTY_FILE_FORMAT", "MODEL", "")).upper()
+            if fmt not in ("PAC2002", "MF_05"):
+                raise ValueError(f"{where}: [MODEL] has no FITTYP and PROPERTY_FILE_FORMAT = {fmt!r} does not "
+                                 "identify the Magic Formula version (expected FITTYP 6, 21, 61 or 62)")
+            fittyp = 6
+        elif not isinstance(written, int) or written not in _FITTYP_VERSION:
+            line = _line_of(tir, "FITTYP")
+            hint = (" (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)"
+                    if written == 5 else "")
+            raise ValueError(f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
+                             "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)")
+        else:
+            fittyp = written
+    if fittyp not in _FITTYP_VERSION:
+        raise ValueError(f"fittyp={fittyp} is not supported; supported: 6, 21, 61, 62")
+    version = _FITTYP_VERSION[fittyp]
+    factors = tir.unit_factors()
+    params: dict[str, float] = {}
+    for sec in tir.sections:
+        if sec.name in _SKIP_SECTIONS:
+            continue
+        for key, value in sec.entries:
+            if sec.name == "MODEL" and key not in _MODEL_NUMBERS:
+                continue
+            if isinstance(value, (int, float)) and key not in params:
+                params[key] = float(value) * si_factor(key, factors)
+    missing = []
+    for key, (_, default, versions) in COEFFICIENTS.items():
+        if key not in params:
+            if version in versions:
+                missing.append(key)
+            params[key] = default
+    if version == 61 and "INFLPRES" in missing and "NOMPRES" not in missing:
+        params["INFLPRES"] = params["NOMPRES"]
+    if version == 52:
+        params.update(_MF52_FIXED)
+    if missing:
+        shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
+        warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
+    if version == 61 and params["NOMPRES"] <= 0:
+        raise ValueError(f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got "
+                         f"{params['NOMPRES']})")
+    if params["FNOMIN"] <= 0:
+        raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
+    arrays = {k: jnp.asarray(v) for k, v in params.items()}
+    side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
+    label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
+    return MagicFormula(params=arrays, fittyp=fittyp, tyreside=side, name=label, source=tir)
+
+
+def _line_of(tir: TirFile, key: str) -> str:
+    if tir.path is None:
+        return ""
+    try:
+        lines = pathlib.Path(tir.path).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return ""
+    for i, line in enumerate(lines, start=1):
+        if line.strip().upper().startswith(key) and "=" in line:
+            return f", line {i}"
+    return ""
+
+
+def load_tir(path: str | pathlib.Path, *, fittyp: int | None = None) -> MagicFormula:
+    """Read a .tir file into a `MagicFormula` (evaluated exactly as written: no grip factor, no mirroring).
+
+    Args:
+      path: The .tir file.
+      fittyp: Override the file's FITTYP (e.g. 6 for an MF-Tyre 5.0 FITTYP 5 file).
+
+    Returns:
+      The model; missing coefficients take MFeval's defaults (0, scaling factors 1, PKY4 = 2) with a warning
+      naming them.
+
+    Raises:
+      ValueError: for a malformed file or an unsupported FITTYP, naming the file, line and key.
+    """
+    return model_from_tir(read_tir(path), fittyp=fittyp)
+
+
+def tir_text(model: MagicFormula) -> str:
+    """.tir file text of a model, SI units, coefficient values exactly as in ``model.params``."""
+    source = model.source
+    if source is None:
+        source = TirFile(sections=(), path=None)
+    values: dict[tuple[str, str], float] = {}
+    present = set()
+    for sec in source.sections:
+        for key, _ in sec.entries:
+            if sec.name == "MODEL" and key == "FITTYP":
+                values[(sec.name, key)] = model.fittyp
+            elif key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS):
+                values[(sec.name, key)] = float(model.params[key])
+                present.add(key)
+    extra: dict[str, dict[str, float]] = {}
+    if source.get("FITTYP", "MODEL") is None:
+        extra.setdefault("MODEL", {})["FITTYP"] = model.fittyp
+    if model.source is None or source.get("TYRESIDE", "MODEL") is None:
+        extra.setdefault("MODEL", {})["TYRESIDE"] = model.tyreside
+    for key, value in model.params.items():
+        if key not in present:
+            section = COEFFICIENTS.get(key, ("EXTRA_COEFFICIENTS",))[0]
+            extra.setdefault(section, {})[key] = float(value)
+    if model.source is None:
+        extra = {"MDI_HEADER": {"FILE_TYPE": "tir", "FILE_VERSION": 3.0, "FILE_FORMAT": "ASCII"},
+                 "UNITS": {"LENGTH": "meter", "FORCE": "newton", "ANGLE": "radians", "MASS": "kg",
+                           "TIME": "second"}, **extra}
+    return format_tir(source, values, extra)
+
+
+def save_tir(model: MagicFormula, path: str | pathlib.Path) -> pathlib.Path:
+    """Write a model as a .tir file (SI units); reading it back gives identical coefficient values.
+
+    Returns:
+      The path written.
+    """
+    path = pathlib.Path(path)
+    path.write_text(tir_text(model), encoding="utf-8")
+    return path
+
+
+def forces(model: MagicFormula, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike,
+           pressure: ArrayLike | None = None, vx: ArrayLike | None = None, alpha_star: bool = False, *,
+           gamma_star: bool | None = None, a_mu: float = 1.0, ey_sign: str = "alpha_y") -> Forces:
+    """Steady-state combined-slip forces and aligning moment of a Magic Formula tyre.
+
+    Main arguments (arrays broadcast against each other; ISO-W axes, SI units):
+      model: The tyre (`load_tir`).
+      fz: Normal load, N (≥ 0; negative values are treated as 0).
+      kappa: Longitudinal slip ratio κ (−1 = locked wheel).
+      alpha: Slip angle α, rad (in ISO-W a positive α gives a negative Fy).
+      gamma: Inclination angle γ, rad.
+      pressure: Inflation pressure, Pa; None uses the file's INFLPRES (ignored by MF 5.2).
+      vx: Forward speed of the contact centre, m/s; None uses the file's LONGVL.
+
+    Other arguments (conventions; the defaults are TNO MF-Tyre's and MFeval useMode 211's):
+      alpha_star: Use α* = tan(α)·sgn(Vcx) (book 4.E3) instead of α* = α.
+      gamma_star: Use γ* = sin(γ) (4.E4) instead of γ* = γ; None ties it to ``alpha_star`` as MFeval does.
+      a_mu: Aμ of 4.E8 (1 as in MFeval/MF-Tyre; the book suggests 10); only matters when LMUX/LMUY ≠ 1.
+      ey_sign: ``"alpha_y"`` for sgn(αy) in Ey (book, MFeval) or ``"alpha"`` for sgn(α*) (teasit).
+
+    Returns:
+      A `Forces` with ``fx, fy, mz, mux, muy`` and the diagnostics ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
+    """
+    if ey_sign not in ("alpha_y", "alpha"):
+        raise ValueError(f"ey_sign must be 'alpha_y' or 'alpha', got {ey_sign!r}")
+    gamma_star = alpha_star if gamma_star is None else gamma_star
+    p = model.params
+    pressure = p["INFLPRES"] if pressure is None else pressure
+    vx = p["LONGVL"] if vx is None else vx
+    sign = -1.0 if model.mirrored else 1.0
+    out = evaluate(model, fz, kappa, sign * jnp.asarray(alpha), sign * jnp.asarray(gamma), pressure, vx,
+                   alpha_star=alpha_star, gamma_star=gamma_star, a_mu=a_mu, ey_sign=ey_sign)
+    if model.mirrored:
+        out = eqx.tree_at(lambda f: (f.fy, f.fy0, f.mz, f.mzr), out, (-out.fy, -out.fy0, -out.mz, -out.mzr))
+    return out
+
+
+def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
+    """A copy of ``model`` with coefficients set by their .tir names, e.g. ``replace(model, LMUY=0.75)``.
+
+    Raises:
+      KeyError: for a name the model does not have.
+    """
+    params = dict(model.params)
+    for key, value in coefficients.items():
+        name = key.upper()
+        if name not in params:
+            raise KeyError(f"{model.name or 'model'} has no coefficient {key!r}")
+        params[name] = jnp.asarray(value)
+    return eqx.tree_at(lambda m: m.params, model, params)
