@@ -6,7 +6,8 @@ from ._track import Track
 
 
 def _runs(mask: np.ndarray, closed: bool) -> list[tuple[int, int]]:
-    """(first, last) index of each contiguous run of True; on a closed track a run across the start counts once."""
+    """(first, last) index of each contiguous run of True; on a closed track a run across the start counts
+    once."""
     edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
     runs = list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
     if closed and len(runs) > 1 and mask[0] and mask[-1]:
@@ -23,9 +24,9 @@ def track_report(track: Track, corner_curvature: float = 1e-3) -> dict:
 
     Returns:
       A dict with name, config, direction, mirror, mode, length_m, n_points, mesh_size_m, n_corners,
-      corner_curvature_1pm, apex_indices, apex_distances_m, sectors (list of dicts with sector, start_m, end_m,
-      length_m), elevation_min_m, elevation_max_m, elevation_range_m, max_abs_curvature_1pm and min_radius_m
-      (inf for a straight track).
+      corner_curvature_1pm, apex_indices, apex_distances_m, sectors (list of dicts with sector, start_m,
+      end_m, length_m), elevation_min_m, elevation_max_m, elevation_range_m, max_abs_curvature_1pm and
+      min_radius_m (inf for a straight track).
     """
     distance = np.asarray(track.distance)
     curvature = np.abs(np.asarray(track.curvature))
@@ -79,10 +80,12 @@ def format_track_report(report: dict) -> str:
         f"  Geometric apexes:  {len(report['apex_distances_m'])}" + (f" at {apexes} m" if apexes else ""),
         f"  Elevation:         {report['elevation_min_m']:.1f} to {report['elevation_max_m']:.1f} m "
         f"(range {report['elevation_range_m']:.1f} m)",
-        f"  Max |curvature|:   {report['max_abs_curvature_1pm']:.4g} 1/m (min radius {report['min_radius_m']:.4g} m)",
+        f"  Max |curvature|:   {report['max_abs_curvature_1pm']:.4g} 1/m "
+        f"(min radius {report['min_radius_m']:.4g} m)",
         "  Sectors:",
     ]
     lines += [
-        f"    {s['sector']}: {s['start_m']:.1f} to {s['end_m']:.1f} m ({s['length_m']:.1f} m)" for s in report["sectors"]
+        f"    {s['sector']}: {s['start_m']:.1f} to {s['end_m']:.1f} m ({s['length_m']:.1f} m)"
+        for s in report["sectors"]
     ]
     return "\n".join(lines)

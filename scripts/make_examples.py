@@ -22,13 +22,23 @@ OUT = Path(__file__).resolve().parents[1] / "jaxlap" / "examples"
 RPM = 2 * math.pi / 60  # rad/s per rpm
 N_PER_DEG = 180 / math.pi  # N/rad per N/deg
 
-# A restricted 600 cc four-cylinder: torque rises to ~60 N*m around 9000 rpm and falls off towards the 13000 rpm
-# rev limit (the 20 mm intake restrictor chokes the top end); peak power ~64 kW near 11000 rpm.
+# A restricted 600 cc four-cylinder: torque rises to ~60 N*m around 9000 rpm and falls off towards the
+# 13000 rpm rev limit (the 20 mm intake restrictor chokes the top end); peak power ~64 kW near 11000 rpm.
 TORQUE_CURVE = (  # (rpm, N*m)
-    (3000, 38.0), (4000, 42.0), (5000, 47.0), (6000, 52.0), (7000, 56.0), (8000, 59.0),
-    (9000, 60.0), (10000, 59.0), (11000, 56.0), (12000, 51.0), (13000, 45.0),
+    (3000, 38.0),
+    (4000, 42.0),
+    (5000, 47.0),
+    (6000, 52.0),
+    (7000, 56.0),
+    (8000, 59.0),
+    (9000, 60.0),
+    (10000, 59.0),
+    (11000, 56.0),
+    (12000, 51.0),
+    (13000, 45.0),
 )
-# Six-speed sequential motorcycle gearbox with the usual spread; first gear tops out at ~64 km/h, sixth at ~146 km/h.
+# Six-speed sequential motorcycle gearbox with the usual spread; first gear tops out at ~64 km/h, sixth at
+# ~146 km/h.
 GEARS = (2.75, 2.00, 1.67, 1.44, 1.30, 1.21)
 PRIMARY, FINAL, TYRE_RADIUS = 2.11, 3.00, 0.228  # gear primary drive, 39/13 chain, 18 in tyre on a 10 in rim
 
@@ -58,8 +68,8 @@ def fsae_car() -> Car:
         grip_factor=jnp.asarray(1.0),
         tyre_radius=jnp.asarray(TYRE_RADIUS),
         rolling_resistance=jnp.asarray(-0.012),  # soft racing slicks
-        # Racing slicks on a dry autocross surface: mu ~1.5 (braking/traction) and ~1.6 (cornering) at 80 kg per
-        # tyre (about a quarter of the car plus some downforce), dropping by 0.03 per 100 N above that.
+        # Racing slicks on a dry autocross surface: mu ~1.5 (braking/traction) and ~1.6 (cornering) at 80 kg
+        # per tyre (about a quarter of the car plus some downforce), dropping by 0.03 per 100 N above that.
         mu_x=jnp.asarray(1.5),
         mu_x_load_rating=jnp.asarray(80.0),
         mu_x_sensitivity=jnp.asarray(0.0003),
@@ -84,14 +94,18 @@ def fsae_car() -> Car:
         drive="RWD",
         speed_grid_points=speed_grid_points(engine_speed, np.array(GEARS), PRIMARY, FINAL, TYRE_RADIUS),
     )
-    return Car(vehicle=vehicle, name="jaxlap FSAE example", type="Open Wheel", source="scripts/make_examples.py")
+    return Car(
+        vehicle=vehicle, name="jaxlap FSAE example", type="Open Wheel", source="scripts/make_examples.py"
+    )
 
 
-def corner(direction: str, radius: float, angle_deg: float, piece: float = 1.0) -> list[tuple[str, float, float]]:
+def corner(
+    direction: str, radius: float, angle_deg: float, piece: float = 1.0
+) -> list[tuple[str, float, float]]:
     """A constant-radius corner as a short entry piece, a long middle piece and a short exit piece.
 
-    OpenLAP puts one curvature point at the centre of each piece and interpolates between them, so the curvature
-    is exactly 1/radius from the entry centre to the exit centre.
+    OpenLAP puts one curvature point at the centre of each piece and interpolates between them, so the
+    curvature is exactly 1/radius from the entry centre to the exit centre.
     """
     arc = radius * math.radians(angle_deg)
     return [(direction, piece, radius), (direction, arc - 2 * piece, radius), (direction, piece, radius)]
@@ -180,8 +194,12 @@ ADJUSTABLE = (16, 31)
 
 def autocross_rows() -> list[tuple[str, float, float]]:
     """Shape rows of the closed autocross lap."""
-    turned = sum(math.radians(a) * (1 if d == "Left" else -1) for kind, *rest in AUTOCROSS if kind == "C"
-                 for d, _, a in [rest])
+    turned = sum(
+        math.radians(a) * (1 if d == "Left" else -1)
+        for kind, *rest in AUTOCROSS
+        if kind == "C"
+        for d, _, a in [rest]
+    )
     assert abs(turned - 2 * math.pi) < 1e-9, f"autocross turns {math.degrees(turned)} deg, not 360"
     layout = close_layout(AUTOCROSS, ADJUSTABLE)
     assert all(0 < item[1] <= 80 for item in layout if item[0] == "S"), layout

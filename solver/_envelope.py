@@ -21,6 +21,7 @@ from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference tracks need at most 12
+BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
 
 
 class Envelope(NamedTuple):
@@ -90,7 +91,7 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
 
     def short_of_grip(v):
         ay = available_ay(v)[0]
-        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1)
+        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - BALANCE_TOLERANCE)
 
     def cond(state):
         i, v = state

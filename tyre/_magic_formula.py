@@ -1,7 +1,9 @@
 """Magic Formula 5.2 / 6.1 tyre model: the coefficient Module and the steady-state force and moment equations.
 
-Equation numbers are those of Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), as implemented by MFeval 4.3.1
-(with the Besselink et al. 2010 forms where MFeval uses them). Turn slip is not modelled (ζ0…ζ8 = 1). Inputs and
+Equation numbers are those of Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), as implemented by
+MFeval 4.3.1
+(with the Besselink et al. 2010 forms where MFeval uses them). Turn slip is not modelled (ζ0…ζ8 = 1).
+Inputs and
 outputs are ISO-W, SI: N, m, rad, Pa, m/s.
 """
 
@@ -34,20 +36,32 @@ COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
     **_block("DIMENSION", "UNLOADED_RADIUS", 0.3),
     **_block("VERTICAL", "FNOMIN", 4000.0),
     **_block("OPERATING_CONDITIONS", "NOMPRES INFLPRES", 0.0, _V61),
-    **_block("SCALING_COEFFICIENTS", "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA "
-             "LVYKA LS", 1.0),
+    **_block(
+        "SCALING_COEFFICIENTS",
+        "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA LVYKA LS",
+        1.0,
+    ),
     **_block("SCALING_COEFFICIENTS", "LKYC LKZC", 1.0, _V61),
     **_block("SCALING_COEFFICIENTS", "LGAX LGAY LGAZ", 1.0, _V52),
-    **_block("LONGITUDINAL_COEFFICIENTS", "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 "
-             "PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1"),
+    **_block(
+        "LONGITUDINAL_COEFFICIENTS",
+        "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 "
+        "PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1",
+    ),
     **_block("LONGITUDINAL_COEFFICIENTS", "PPX1 PPX2 PPX3 PPX4 RBX3", 0.0, _V61),
-    **_block("LATERAL_COEFFICIENTS", "PCY1 PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PKY1 PKY2 PKY3 PHY1 PHY2 PVY1 PVY2 "
-             "PVY3 PVY4 RBY1 RBY2 RBY3 RCY1 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3 RVY4 RVY5 RVY6"),
+    **_block(
+        "LATERAL_COEFFICIENTS",
+        "PCY1 PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PKY1 PKY2 PKY3 PHY1 PHY2 PVY1 PVY2 "
+        "PVY3 PVY4 RBY1 RBY2 RBY3 RCY1 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3 RVY4 RVY5 RVY6",
+    ),
     **_block("LATERAL_COEFFICIENTS", "PEY5 PKY5 PKY6 PKY7 PPY1 PPY2 PPY3 PPY4 PPY5 RBY4", 0.0, _V61),
     **_block("LATERAL_COEFFICIENTS", "PKY4", 2.0, _V61),
     **_block("LATERAL_COEFFICIENTS", "PHY3", 0.0, _V52),
-    **_block("ALIGNING_COEFFICIENTS", "QBZ1 QBZ2 QBZ3 QBZ4 QBZ5 QBZ9 QBZ10 QCZ1 QDZ1 QDZ2 QDZ3 QDZ4 QDZ6 QDZ7 QDZ8 "
-             "QDZ9 QEZ1 QEZ2 QEZ3 QEZ4 QEZ5 QHZ1 QHZ2 QHZ3 QHZ4 SSZ1 SSZ2 SSZ3 SSZ4"),
+    **_block(
+        "ALIGNING_COEFFICIENTS",
+        "QBZ1 QBZ2 QBZ3 QBZ4 QBZ5 QBZ9 QBZ10 QCZ1 QDZ1 QDZ2 QDZ3 QDZ4 QDZ6 QDZ7 QDZ8 "
+        "QDZ9 QEZ1 QEZ2 QEZ3 QEZ4 QEZ5 QHZ1 QHZ2 QHZ3 QHZ4 SSZ1 SSZ2 SSZ3 SSZ4",
+    ),
     **_block("ALIGNING_COEFFICIENTS", "QDZ10 QDZ11 PPZ1 PPZ2", 0.0, _V61),
 }
 
@@ -63,7 +77,8 @@ class MagicFormula(eqx.Module):
     """A Magic Formula 5.2 / 6.1 tyre: coefficients as differentiable leaves, file metadata static.
 
     Attributes:
-      params: Every numeric .tir value by its upper-case key, in SI units (0-d arrays or floats): coefficients,
+      params: Every numeric .tir value by its upper-case key, in SI units (0-d arrays or floats):
+      coefficients,
         scaling factors, FNOMIN (N), UNLOADED_RADIUS (m), NOMPRES/INFLPRES (Pa), LONGVL (m/s), ...
       fittyp: FITTYP of the file (6, 21 = MF 5.2; 61, 62 = MF 6.1/6.2).
       tyreside: TYRESIDE as written ('LEFT', 'RIGHT', 'UNKNOWN', ...); it does not change the evaluation.
@@ -143,21 +158,34 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
     """Pure lateral slip quantities (4.E19–4.E30). Returns a dict of intermediates, ``fy0`` among them."""
     if version == 52:
         gamma_s = gamma_s * p["LGAY"]
-    muy = (p["PDY1"] + p["PDY2"] * dfz) * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2) \
-        * (1 - p["PDY3"] * gamma_s**2) * lmuy_s  # 4.E23
+    muy = (
+        (p["PDY1"] + p["PDY2"] * dfz)
+        * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2)
+        * (1 - p["PDY3"] * gamma_s**2)
+        * lmuy_s
+    )  # 4.E23
     dy = muy * fz  # 4.E22
     cy = p["PCY1"] * p["LCY"]  # 4.E21
     pky4 = 2.0 if version == 52 else p["PKY4"]
-    kya = p["PKY1"] * fz0 * (1 + p["PPY1"] * dpi) * (1 - p["PKY3"] * jnp.abs(gamma_s)) * jnp.sin(
-        pky4 * jnp.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma_s**2) * (1 + p["PPY2"] * dpi)))
-    ) * p["LKY"]  # 4.E25
+    kya = (
+        p["PKY1"]
+        * fz0
+        * (1 + p["PPY1"] * dpi)
+        * (1 - p["PKY3"] * jnp.abs(gamma_s))
+        * jnp.sin(
+            pky4 * jnp.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma_s**2) * (1 + p["PPY2"] * dpi)))
+        )
+        * p["LKY"]
+    )  # 4.E25
     svyg = fz * (p["PVY3"] + p["PVY4"] * dfz) * gamma_s * p["LKYC"] * lmuy_p  # 4.E28
     if version == 52:
         kyg0 = (p["PHY3"] * kya + fz * (p["PVY3"] + p["PVY4"] * dfz)) * p["LKYC"]
         shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + p["PHY3"] * gamma_s * p["LKYC"]
     else:
         kyg0 = fz * (p["PKY6"] + p["PKY7"] * dfz) * (1 + p["PPY5"] * dpi) * p["LKYC"]  # 4.E30
-        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(kyg0 * gamma_s - svyg, kya, _EPS)  # 4.E27
+        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(
+            kyg0 * gamma_s - svyg, kya, _EPS
+        )  # 4.E27
     svy = fz * (p["PVY1"] + p["PVY2"] * dfz) * p["LVY"] * lmuy_p + svyg  # 4.E29
     alpha_y = alpha_s + shy  # 4.E20
     sign_a = sgn(alpha_y) if ey_sign == "alpha_y" else sgn(alpha_s)
@@ -167,8 +195,20 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
     ey = jnp.where(sign_a > 0, ey_pos, ey_neg)  # 4.E24
     by = guarded_div(kya, cy * dy, _EPS)  # 4.E26
     fy0 = dy * jnp.sin(_shape_curve(by, cy, ey, alpha_y)) + svy  # 4.E19
-    return dict(fy0=fy0, muy=muy, dy=dy, cy=cy, by=by, ey=ey, ey_pos=ey_pos, ey_neg=ey_neg, kya=kya, kyg0=kyg0,
-                shy=shy, svy=svy)
+    return dict(
+        fy0=fy0,
+        muy=muy,
+        dy=dy,
+        cy=cy,
+        by=by,
+        ey=ey,
+        ey_pos=ey_pos,
+        ey_neg=ey_neg,
+        kya=kya,
+        kyg0=kyg0,
+        shy=shy,
+        svy=svy,
+    )
 
 
 def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
@@ -176,11 +216,20 @@ def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
     if version == 52:
         gamma = gamma * p["LGAX"]
     cx = p["PCX1"] * p["LCX"]  # 4.E11
-    mux = (p["PDX1"] + p["PDX2"] * dfz) * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2) \
-        * (1 - p["PDX3"] * gamma**2) * lmux_s  # 4.E13
+    mux = (
+        (p["PDX1"] + p["PDX2"] * dfz)
+        * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2)
+        * (1 - p["PDX3"] * gamma**2)
+        * lmux_s
+    )  # 4.E13
     dx = mux * fz  # 4.E12
-    kxk = fz * (p["PKX1"] + p["PKX2"] * dfz) * jnp.exp(p["PKX3"] * dfz) * (1 + p["PPX1"] * dpi + p["PPX2"] * dpi**2) \
-        * p["LKX"]  # 4.E15
+    kxk = (
+        fz
+        * (p["PKX1"] + p["PKX2"] * dfz)
+        * jnp.exp(p["PKX3"] * dfz)
+        * (1 + p["PPX1"] * dpi + p["PPX2"] * dpi**2)
+        * p["LKX"]
+    )  # 4.E15
     shx = (p["PHX1"] + p["PHX2"] * dfz) * p["LHX"]  # 4.E17
     svx = fz * (p["PVX1"] + p["PVX2"] * dfz) * p["LVX"] * lmux_p  # 4.E18
     kappa_x = kappa + shx  # 4.E10
@@ -188,8 +237,19 @@ def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
     ex = ex_base * (1 - p["PEX4"] * sign0(kappa_x))  # 4.E14
     bx = guarded_div(kxk, cx * dx, _EPS)  # 4.E16
     fx0 = dx * jnp.sin(_shape_curve(bx, cx, ex, kappa_x)) + svx  # 4.E9
-    return dict(fx0=fx0, mux=mux, dx=dx, cx=cx, bx=bx, ex=ex, ex_pos=ex_base * (1 - p["PEX4"]),
-                ex_neg=ex_base * (1 + p["PEX4"]), kxk=kxk, shx=shx, svx=svx)
+    return dict(
+        fx0=fx0,
+        mux=mux,
+        dx=dx,
+        cx=cx,
+        bx=bx,
+        ex=ex,
+        ex_pos=ex_base * (1 - p["PEX4"]),
+        ex_neg=ex_base * (1 + p["PEX4"]),
+        kxk=kxk,
+        shx=shx,
+        svx=svx,
+    )
 
 
 def _g_weight(b, c, e, x, shift):
@@ -201,20 +261,35 @@ def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lm
     lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign)
     if version == 52:
         gamma_s = gamma_s * p["LGAY"]
-    byk = (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]  # 4.E62
+    byk = (
+        (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]
+    )  # 4.E62
     eyk = p["REY1"] + p["REY2"] * dfz  # 4.E64
     shyk = p["RHY1"] + p["RHY2"] * dfz  # 4.E65
     gyk = _g_weight(byk, p["RCY1"], eyk, kappa + shyk, shyk)  # 4.E59-61
-    dvyk = lat["muy"] * fz * (p["RVY1"] + p["RVY2"] * dfz + p["RVY3"] * gamma_s) \
-        * cos_atan(p["RVY4"] * alpha_s)  # 4.E67
+    dvyk = (
+        lat["muy"] * fz * (p["RVY1"] + p["RVY2"] * dfz + p["RVY3"] * gamma_s) * cos_atan(p["RVY4"] * alpha_s)
+    )  # 4.E67
     svyk = dvyk * jnp.sin(p["RVY5"] * jnp.arctan(p["RVY6"] * kappa)) * p["LVYKA"]  # 4.E66
     lat["gyk"] = gyk
     lat["fy"] = gyk * lat["fy0"] + svyk  # 4.E58
     return lat
 
 
-def evaluate(model: MagicFormula, fz, kappa, alpha, gamma, pressure, vx, *, alpha_star: bool,
-             gamma_star: bool, a_mu: float, ey_sign: str) -> Forces:
+def evaluate(
+    model: MagicFormula,
+    fz,
+    kappa,
+    alpha,
+    gamma,
+    pressure,
+    vx,
+    *,
+    alpha_star: bool,
+    gamma_star: bool,
+    a_mu: float,
+    ey_sign: str,
+) -> Forces:
     """The Magic Formula at broadcast inputs (ISO-W, SI); see `tyre.forces` for the arguments."""
     p = model.params
     version = model.version
@@ -231,8 +306,9 @@ def evaluate(model: MagicFormula, fz, kappa, alpha, gamma, pressure, vx, *, alph
 
     lmux_s, lmuy_s = p["LMUX"], p["LMUY"]
     lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s))
-    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s),
-                            ey_sign)
+    lat = _lateral_combined(
+        p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign
+    )
 
     # Combined longitudinal force (4.E50-57).
     gamma_xa = gamma_s * p["LGAX"] if version == 52 else gamma_s
@@ -244,38 +320,74 @@ def evaluate(model: MagicFormula, fz, kappa, alpha, gamma, pressure, vx, *, alph
     # Aligning moment (4.E31-49, 4.E71-78).
     gamma_z = gamma_s * p["LGAZ"] if version == 52 else gamma_s
     r0 = p["UNLOADED_RADIUS"]
-    vc = jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2)  # |Vc| with Vcy = tan(α)·|Vcx|
-    cos_alpha_p = vx / (vc + _EPS)  # 4.E6/6a: Vcx/Vc'
+    cos_alpha_p = vx / (
+        jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2) + _EPS
+    )  # 4.E6/6a: Vcx/Vc', Vcy = tan(α)·|Vcx|
     kya_p = lat["kya"] + _EPS * sgn(lat["kya"])  # 4.E39
     shf = lat["shy"] + lat["svy"] / kya_p  # 4.E38
     alpha_r = alpha_s + shf  # 4.E37
     sht = p["QHZ1"] + p["QHZ2"] * dfz + (p["QHZ3"] + p["QHZ4"] * dfz) * gamma_z  # 4.E35
     alpha_t = alpha_s + sht  # 4.E34
-    bt = (p["QBZ1"] + p["QBZ2"] * dfz + p["QBZ3"] * dfz**2) * (1 + p["QBZ4"] * gamma_z + p["QBZ5"] * jnp.abs(gamma_z)) \
-        * p["LKY"] / lmuy_s  # (A58)
+    bt = (
+        (p["QBZ1"] + p["QBZ2"] * dfz + p["QBZ3"] * dfz**2)
+        * (1 + p["QBZ4"] * gamma_z + p["QBZ5"] * jnp.abs(gamma_z))
+        * p["LKY"]
+        / lmuy_s
+    )  # (A58)
     ct = p["QCZ1"]  # 4.E41
     dt0 = fz * (r0 / fz0) * (p["QDZ1"] + p["QDZ2"] * dfz) * (1 - p["PPZ1"] * dpi) * p["LTR"] * sgn_vx  # 4.E42
     dt = dt0 * (1 + p["QDZ3"] * gamma_z + p["QDZ4"] * gamma_z**2)  # (A60)
-    et = (p["QEZ1"] + p["QEZ2"] * dfz + p["QEZ3"] * dfz**2) \
-        * (1 + (p["QEZ4"] + p["QEZ5"] * gamma_z) * (2 / math.pi) * jnp.arctan(bt * ct * alpha_t))  # 4.E44
+    et = (p["QEZ1"] + p["QEZ2"] * dfz + p["QEZ3"] * dfz**2) * (
+        1 + (p["QEZ4"] + p["QEZ5"] * gamma_z) * (2 / math.pi) * jnp.arctan(bt * ct * alpha_t)
+    )  # 4.E44
     br = p["QBZ9"] * p["LKY"] / lmuy_s + p["QBZ10"] * lat["by"] * lat["cy"]  # 4.E45
-    dr = fz * r0 * ((p["QDZ6"] + p["QDZ7"] * dfz) * p["LRES"]
-                    + ((p["QDZ8"] + p["QDZ9"] * dfz) * (1 + p["PPZ2"] * dpi)
-                       + (p["QDZ10"] + p["QDZ11"] * dfz) * jnp.abs(gamma_z)) * gamma_z * p["LKZC"]) \
-        * lmuy_s * vx / vc  # 4.E47 (MFeval: with Vcx/Vc, no εv)
+    dr = (
+        fz
+        * r0
+        * (
+            (p["QDZ6"] + p["QDZ7"] * dfz) * p["LRES"]
+            + (
+                (p["QDZ8"] + p["QDZ9"] * dfz) * (1 + p["PPZ2"] * dpi)
+                + (p["QDZ10"] + p["QDZ11"] * dfz) * jnp.abs(gamma_z)
+            )
+            * gamma_z
+            * p["LKZC"]
+        )
+        * lmuy_s
+        * sgn_vx
+        * jnp.cos(alpha_s)
+    )  # 4.E47 (MFeval: cos α* instead of cos α')
     slip_ratio = lon["kxk"] / kya_p * kappa
     alpha_t_eq = signed_combined_slip(alpha_t, slip_ratio)  # 4.E77
     alpha_r_eq = signed_combined_slip(alpha_r, slip_ratio)  # 4.E78
     trail = dt * jnp.cos(_shape_curve(bt, ct, et, alpha_t_eq)) * cos_alpha_p  # 4.E73
     mzr = dr * jnp.cos(jnp.arctan(br * alpha_r_eq))  # 4.E75 (Cr = 1)
-    lat0 = pure_lateral(p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s),
-                        ey_sign)
-    fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
-    s = r0 * (p["SSZ1"] + p["SSZ2"] * (lat["fy"] / fz0) + (p["SSZ3"] + p["SSZ4"] * dfz) * gamma_z) * p["LS"]  # 4.E76
+    if version == 52:
+        fy_prime = lat["gyk"] * lat["fy0"]  # 4.E74 (MF 5.2: at the actual γ)
+    else:
+        lat0 = pure_lateral(
+            p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign
+        )
+        fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
+    s = (
+        r0 * (p["SSZ1"] + p["SSZ2"] * (lat["fy"] / fz0) + (p["SSZ3"] + p["SSZ4"] * dfz) * gamma_z) * p["LS"]
+    )  # 4.E76
     mz = -trail * fy_prime + mzr + s * fx  # 4.E71/72
 
-    out = Forces(fx=fx, fy=lat["fy"], mz=mz, fx0=lon["fx0"], fy0=lat["fy0"], mux=lon["mux"], muy=lat["muy"],
-                 kxk=lon["kxk"], kya=lat["kya"], kyg=lat["kyg0"], trail=trail, mzr=mzr)
+    out = Forces(
+        fx=fx,
+        fy=lat["fy"],
+        mz=mz,
+        fx0=lon["fx0"],
+        fy0=lat["fy0"],
+        mux=lon["mux"],
+        muy=lat["muy"],
+        kxk=lon["kxk"],
+        kya=lat["kya"],
+        kyg=lat["kyg0"],
+        trail=trail,
+        mzr=mzr,
+    )
     shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, kappa, alpha, gamma, pressure, vx)))
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
 
@@ -297,15 +409,22 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         if written is None:
             fmt = str(tir.get("PROPERTY_FILE_FORMAT", "MODEL", "")).upper()
             if fmt not in ("PAC2002", "MF_05"):
-                raise ValueError(f"{where}: [MODEL] has no FITTYP and PROPERTY_FILE_FORMAT = {fmt!r} does not "
-                                 "identify the Magic Formula version (expected FITTYP 6, 21, 61 or 62)")
+                raise ValueError(
+                    f"{where}: [MODEL] has no FITTYP and PROPERTY_FILE_FORMAT = {fmt!r} does not "
+                    "identify the Magic Formula version (expected FITTYP 6, 21, 61 or 62)"
+                )
             fittyp = 6
         elif not isinstance(written, int) or written not in _FITTYP_VERSION:
             line = _line_of(tir, "FITTYP")
-            hint = (" (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)"
-                    if written == 5 else "")
-            raise ValueError(f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
-                             "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)")
+            hint = (
+                " (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)"
+                if written == 5
+                else ""
+            )
+            raise ValueError(
+                f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
+                "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)"
+            )
         else:
             fittyp = written
     if fittyp not in _FITTYP_VERSION:
@@ -333,10 +452,13 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         params.update(_MF52_FIXED)
     if missing:
         shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
-        warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
+        warnings.warn(
+            f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3
+        )
     if version == 61 and params["NOMPRES"] <= 0:
-        raise ValueError(f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got "
-                         f"{params['NOMPRES']})")
+        raise ValueError(
+            f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
+        )
     if params["FNOMIN"] <= 0:
         raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
     arrays = {k: jnp.asarray(v) for k, v in params.items()}
@@ -383,10 +505,14 @@ def tir_text(model: MagicFormula) -> str:
     values: dict[tuple[str, str], float] = {}
     present = set()
     for sec in source.sections:
+        if sec.name in _SKIP_SECTIONS:
+            continue
         for key, _ in sec.entries:
             if sec.name == "MODEL" and key == "FITTYP":
                 values[(sec.name, key)] = model.fittyp
-            elif key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS):
+            elif (
+                key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS)
+            ):
                 values[(sec.name, key)] = float(model.params[key])
                 present.add(key)
     extra: dict[str, dict[str, float]] = {}
@@ -399,9 +525,17 @@ def tir_text(model: MagicFormula) -> str:
             section = COEFFICIENTS.get(key, ("EXTRA_COEFFICIENTS",))[0]
             extra.setdefault(section, {})[key] = float(value)
     if model.source is None:
-        extra = {"MDI_HEADER": {"FILE_TYPE": "tir", "FILE_VERSION": 3.0, "FILE_FORMAT": "ASCII"},
-                 "UNITS": {"LENGTH": "meter", "FORCE": "newton", "ANGLE": "radians", "MASS": "kg",
-                           "TIME": "second"}, **extra}
+        extra = {
+            "MDI_HEADER": {"FILE_TYPE": "tir", "FILE_VERSION": 3.0, "FILE_FORMAT": "ASCII"},
+            "UNITS": {
+                "LENGTH": "meter",
+                "FORCE": "newton",
+                "ANGLE": "radians",
+                "MASS": "kg",
+                "TIME": "second",
+            },
+            **extra,
+        }
     return format_tir(source, values, extra)
 
 
@@ -416,9 +550,20 @@ def save_tir(model: MagicFormula, path: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
-def forces(model: MagicFormula, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLike, gamma: ArrayLike,
-           pressure: ArrayLike | None = None, vx: ArrayLike | None = None, alpha_star: bool = False, *,
-           gamma_star: bool | None = None, a_mu: float = 1.0, ey_sign: str = "alpha_y") -> Forces:
+def forces(
+    model: MagicFormula,
+    fz: ArrayLike,
+    kappa: ArrayLike,
+    alpha: ArrayLike,
+    gamma: ArrayLike,
+    pressure: ArrayLike | None = None,
+    vx: ArrayLike | None = None,
+    alpha_star: bool = False,
+    *,
+    gamma_star: bool | None = None,
+    a_mu: float = 1.0,
+    ey_sign: str = "alpha_y",
+) -> Forces:
     """Steady-state combined-slip forces and aligning moment of a Magic Formula tyre.
 
     Main arguments (arrays broadcast against each other; ISO-W axes, SI units):
@@ -446,8 +591,19 @@ def forces(model: MagicFormula, fz: ArrayLike, kappa: ArrayLike, alpha: ArrayLik
     pressure = p["INFLPRES"] if pressure is None else pressure
     vx = p["LONGVL"] if vx is None else vx
     sign = -1.0 if model.mirrored else 1.0
-    out = evaluate(model, fz, kappa, sign * jnp.asarray(alpha), sign * jnp.asarray(gamma), pressure, vx,
-                   alpha_star=alpha_star, gamma_star=gamma_star, a_mu=a_mu, ey_sign=ey_sign)
+    out = evaluate(
+        model,
+        fz,
+        kappa,
+        sign * jnp.asarray(alpha),
+        sign * jnp.asarray(gamma),
+        pressure,
+        vx,
+        alpha_star=alpha_star,
+        gamma_star=gamma_star,
+        a_mu=a_mu,
+        ey_sign=ey_sign,
+    )
     if model.mirrored:
         out = eqx.tree_at(lambda f: (f.fy, f.fy0, f.mz, f.mzr), out, (-out.fy, -out.fy0, -out.mz, -out.mzr))
     return out

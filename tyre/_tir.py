@@ -1,8 +1,10 @@
 """Tyre Property File (.tir) reader and writer, in plain Python (no JAX).
 
 A .tir file (ADAMS/MDI "TeimOrbit" format) is a list of ``[SECTION]`` blocks holding ``KEY = value $ comment``
-lines, comment lines starting with ``$`` or ``!``, and optional numeric tables introduced by a ``{col col}`` header
-(``[SHAPE]``, ``[DEFLECTION_LOAD_CURVE]``). Keys are case-insensitive and stored upper-case; values are ``int``,
+lines, comment lines starting with ``$`` or ``!``, and optional numeric tables introduced by a ``{col
+col}`` header
+(``[SHAPE]``, ``[DEFLECTION_LOAD_CURVE]``). Keys are case-insensitive and stored upper-case; values are
+``int``,
 ``float``, ``str`` (single-quoted in the file) or ``None`` (blank).
 """
 
@@ -19,26 +21,83 @@ _SECTION = re.compile(r"^\[\s*([A-Za-z0-9_]+)\s*\]\s*(?:[$!].*)?$")
 _ENTRY = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)\s*=(.*)$")
 
 # SI factor of each unit token of the [UNITS] section.
-_LENGTH = {"meter": 1.0, "meters": 1.0, "m": 1.0, "mm": 1e-3, "millimeter": 1e-3, "cm": 1e-2, "centimeter": 1e-2,
-           "km": 1e3, "inch": 0.0254, "in": 0.0254, "foot": 0.3048, "feet": 0.3048, "ft": 0.3048}
-_FORCE = {"newton": 1.0, "n": 1.0, "kn": 1e3, "kilonewton": 1e3, "kilo_newton": 1e3, "lbf": 4.4482216152605,
-          "pound_force": 4.4482216152605, "kgf": 9.80665}
-_ANGLE = {"radian": 1.0, "radians": 1.0, "rad": 1.0, "degree": math.pi / 180, "degrees": math.pi / 180,
-          "deg": math.pi / 180}
-_MASS = {"kg": 1.0, "kilogram": 1.0, "gram": 1e-3, "g": 1e-3, "pound_mass": 0.45359237, "lbm": 0.45359237,
-         "slug": 14.59390294, "tonne": 1e3}
-_TIME = {"second": 1.0, "seconds": 1.0, "sec": 1.0, "s": 1.0, "millisecond": 1e-3, "ms": 1e-3, "minute": 60.0,
-         "hour": 3600.0}
+_LENGTH = {
+    "meter": 1.0,
+    "meters": 1.0,
+    "m": 1.0,
+    "mm": 1e-3,
+    "millimeter": 1e-3,
+    "cm": 1e-2,
+    "centimeter": 1e-2,
+    "km": 1e3,
+    "inch": 0.0254,
+    "in": 0.0254,
+    "foot": 0.3048,
+    "feet": 0.3048,
+    "ft": 0.3048,
+}
+_FORCE = {
+    "newton": 1.0,
+    "n": 1.0,
+    "kn": 1e3,
+    "kilonewton": 1e3,
+    "kilo_newton": 1e3,
+    "lbf": 4.4482216152605,
+    "pound_force": 4.4482216152605,
+    "kgf": 9.80665,
+}
+_ANGLE = {
+    "radian": 1.0,
+    "radians": 1.0,
+    "rad": 1.0,
+    "degree": math.pi / 180,
+    "degrees": math.pi / 180,
+    "deg": math.pi / 180,
+}
+_MASS = {
+    "kg": 1.0,
+    "kilogram": 1.0,
+    "gram": 1e-3,
+    "g": 1e-3,
+    "pound_mass": 0.45359237,
+    "lbm": 0.45359237,
+    "slug": 14.59390294,
+    "tonne": 1e3,
+}
+_TIME = {
+    "second": 1.0,
+    "seconds": 1.0,
+    "sec": 1.0,
+    "s": 1.0,
+    "millisecond": 1e-3,
+    "ms": 1e-3,
+    "minute": 60.0,
+    "hour": 3600.0,
+}
 
 # Physical dimension (powers of length, force, angle, mass, time) of the dimensional keys; all other keys are
 # dimensionless Magic Formula coefficients and are not converted.
 _DIMENSIONS: dict[str, tuple[int, int, int, int, int]] = {
-    **{k: (1, 0, 0, 0, 0) for k in ("UNLOADED_RADIUS", "WIDTH", "RIM_RADIUS", "RIM_WIDTH", "BOTTOM_OFFST",
-                                     "ELLIPS_MAX_STEP", "ROAD_INCREMENT", "MC_CONTOUR_A", "MC_CONTOUR_B")},
+    **{
+        k: (1, 0, 0, 0, 0)
+        for k in (
+            "UNLOADED_RADIUS",
+            "WIDTH",
+            "RIM_RADIUS",
+            "RIM_WIDTH",
+            "BOTTOM_OFFST",
+            "ELLIPS_MAX_STEP",
+            "ROAD_INCREMENT",
+            "MC_CONTOUR_A",
+            "MC_CONTOUR_B",
+        )
+    },
     **{k: (0, 1, 0, 0, 0) for k in ("FNOMIN", "FZMIN", "FZMAX")},
     **{k: (-2, 1, 0, 0, 0) for k in ("INFLPRES", "NOMPRES", "PRESMIN", "PRESMAX")},
-    **{k: (-1, 1, 0, 0, 0) for k in ("VERTICAL_STIFFNESS", "BOTTOM_STIFF", "LONGITUDINAL_STIFFNESS",
-                                     "LATERAL_STIFFNESS")},
+    **{
+        k: (-1, 1, 0, 0, 0)
+        for k in ("VERTICAL_STIFFNESS", "BOTTOM_STIFF", "LONGITUDINAL_STIFFNESS", "LATERAL_STIFFNESS")
+    },
     "YAW_STIFFNESS": (1, 1, -1, 0, 0),
     "VERTICAL_DAMPING": (-1, 1, 0, 0, 1),
     **{k: (0, 0, 1, 0, 0) for k in ("ALPMIN", "ALPMAX", "CAMMIN", "CAMMAX")},
@@ -47,7 +106,13 @@ _DIMENSIONS: dict[str, tuple[int, int, int, int, int]] = {
     **{k: (2, 0, 0, 1, 0) for k in ("IXX", "IYY", "BELT_IXX", "BELT_IYY")},
     "GRAVITY": (1, 0, 0, 0, -2),
 }
-_SI_UNITS = (("LENGTH", "meter"), ("FORCE", "newton"), ("ANGLE", "radians"), ("MASS", "kg"), ("TIME", "second"))
+_SI_UNITS = (
+    ("LENGTH", "meter"),
+    ("FORCE", "newton"),
+    ("ANGLE", "radians"),
+    ("MASS", "kg"),
+    ("TIME", "second"),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -105,8 +170,10 @@ class TirFile:
             try:
                 factors[quantity] = table[str(unit).strip().lower()]
             except KeyError:
-                raise ValueError(f"{self.path}: [UNITS] {quantity} = {unit!r} is not a known unit "
-                                 f"(known: {', '.join(sorted(table))})") from None
+                raise ValueError(
+                    f"{self.path}: [UNITS] {quantity} = {unit!r} is not a known unit "
+                    f"(known: {', '.join(sorted(table))})"
+                ) from None
         return factors
 
 
@@ -173,8 +240,10 @@ def parse_tir(text: str, path: str | None = None) -> TirFile:
             try:
                 table.append(tuple(float(tok) for tok in line.split("$", 1)[0].split()))
             except ValueError:
-                raise ValueError(f"{where}, section [{name}]: cannot read {line!r} (expected KEY = value "
-                                 "or a row of numbers)") from None
+                raise ValueError(
+                    f"{where}, section [{name}]: cannot read {line!r} (expected KEY = value "
+                    "or a row of numbers)"
+                ) from None
     close()
     return TirFile(tuple(sections), path)
 
@@ -210,8 +279,11 @@ def _format_value(value: TirValue) -> str:
     return repr(float(value))
 
 
-def format_tir(tir: TirFile, values: dict[tuple[str, str], TirValue] | None = None,
-               extra: dict[str, dict[str, TirValue]] | None = None) -> str:
+def format_tir(
+    tir: TirFile,
+    values: dict[tuple[str, str], TirValue] | None = None,
+    extra: dict[str, dict[str, TirValue]] | None = None,
+) -> str:
     """Text of a .tir file, in SI units.
 
     Args:

@@ -1,9 +1,9 @@
 """Reader for the OpenTRACK logged-data CSV and its pre-processing into coarse track channels.
 
-File layout (`openlap.md` §A3): lines 1-12 are a header whose value is the second field (2 Name, 3 Country, 4 City,
-5 Type, 6 Config, 7 Direction, 8 Mirror, 9 Export Frequency [Hz]; line 12 holds the units), line 13 is skipped, and
-line 14 onwards holds the data columns by position: distance, speed, yaw velocity, lateral acceleration, elevation,
-banking, grip factor, sector. CRLF and LF line endings are both accepted.
+File layout (`openlap.md` §A3): lines 1-12 are a header whose value is the second field (2 Name, 3 Country, 4
+City, 5 Type, 6 Config, 7 Direction, 8 Mirror, 9 Export Frequency [Hz]; line 12 holds the units), line 13 is
+skipped, and line 14 onwards holds the data columns by position: distance, speed, yaw velocity, lateral
+acceleration, elevation, banking, grip factor, sector. CRLF and LF line endings are both accepted.
 """
 
 import csv
@@ -39,7 +39,8 @@ class LoggedTrack:
     Attributes:
       info: Header values (name, country, city, type, config, direction, mirror).
       distance: Unique logged distance, shifted to start at 0, m, shape (k,).
-      curvature: Curvature from the chosen log mode, smoothed twice, mirrored if Mirror is On, 1/m, shape (k,).
+      curvature: Curvature from the chosen log mode, smoothed twice, mirrored if Mirror is On, 1/m, shape
+        (k,).
       elevation: Smoothed elevation, m, shape (k,).
       banking: Smoothed banking, rad, shape (k,).
       grip: Grip factor (not smoothed), -, shape (k,).
@@ -60,8 +61,8 @@ class LoggedTrack:
 def moving_average(y: np.ndarray, span: int) -> np.ndarray:
     """Moving average with MATLAB `smooth(y, span)` semantics.
 
-    An even span is reduced by one; near the ends the window shrinks symmetrically (1, 3, 5, ... points), so the
-    first and last samples are unchanged.
+    An even span is reduced by one; near the ends the window shrinks symmetrically (1, 3, 5, ... points), so
+    the first and last samples are unchanged.
 
     Args:
       y: Samples, shape (k,).
@@ -94,10 +95,10 @@ def read_logged_data(
 ) -> LoggedTrack:
     """Read an OpenTRACK logged-data CSV and pre-process it as OpenLAP does (`openlap.md` §c, §f).
 
-    Steps: convert to SI; keep the first sample of each distinct distance (sorted); smooth speed, yaw velocity,
-    lateral acceleration, elevation and banking with a moving average of span round(frequency * filter_dt); shift the
-    distance to start at 0; curvature = gain * yaw / v ("speed & yaw") or gain * a_y / v^2 ("speed & latacc");
-    smooth the curvature again with the same span; negate it when Mirror is On.
+    Steps: convert to SI; keep the first sample of each distinct distance (sorted); smooth speed, yaw
+    velocity, lateral acceleration, elevation and banking with a moving average of span round(frequency *
+    filter_dt); shift the distance to start at 0; curvature = gain * yaw / v ("speed & yaw") or gain * a_y /
+    v^2 ("speed & latacc"); smooth the curvature again with the same span; negate it when Mirror is On.
 
     Args:
       path: The CSV file.
@@ -127,15 +128,23 @@ def read_logged_data(
         return fields[1].strip() if len(fields) > 1 else ""
 
     fields = {"name": header(2) or path.stem, "country": header(3), "city": header(4), "type": header(5)}
-    for line, field, label in ((6, "config", "Config"), (7, "direction", "Direction"), (8, "mirror", "Mirror")):
-        fields[field] = check_choice(header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})")
+    for line, field, label in (
+        (6, "config", "Config"),
+        (7, "direction", "Direction"),
+        (8, "mirror", "Mirror"),
+    ):
+        fields[field] = check_choice(
+            header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})"
+        )
     info = TrackInfo(**fields, source=str(path), mode="logged data")
     try:
         frequency = float(header(9))
     except ValueError:
         frequency = math.nan
     if not (math.isfinite(frequency) and frequency > 0):
-        raise ValueError(f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}")
+        raise ValueError(
+            f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}"
+        )
 
     units = lines[11] + [""] * N_COLUMNS
     factors = []
@@ -172,9 +181,13 @@ def read_logged_data(
     bad_grip = np.flatnonzero(data[:, 6] <= 0)
     bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
     if bad_grip.size:
-        raise ValueError(f"{path}, line {line_numbers[bad_grip[0]]}, column 7 (grip factor): expected a value > 0")
+        raise ValueError(
+            f"{path}, line {line_numbers[bad_grip[0]]}, column 7 (grip factor): expected a value > 0"
+        )
     if bad_sector.size:
-        raise ValueError(f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer")
+        raise ValueError(
+            f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer"
+        )
 
     _, first = np.unique(data[:, 0], return_index=True)
     data = data[first]

@@ -1,8 +1,8 @@
 """Load an OpenTRACK file (shape-data workbook or logged-data CSV) and mesh it as OpenLAP does.
 
-The meshing follows `openlap.md` §c: coarse curvature points, a uniform mesh, pchip curvature, linear elevation,
-banking and grip, 'previous' sectors, the map with its closed-track closures, the inclination with its end-point rule
-and 5-point smoothing, and the Direction/Mirror edits.
+The meshing follows `openlap.md` §c: coarse curvature points, a uniform mesh, pchip curvature, linear
+elevation, banking and grip, 'previous' sectors, the map with its closed-track closures, the inclination with
+its end-point rule and 5-point smoothing, and the Direction/Mirror edits.
 """
 
 import dataclasses
@@ -34,9 +34,10 @@ class _Coarse:
 def pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
     """Shape-preserving piecewise cubic Hermite interpolation with extrapolation (MATLAB `pchip`).
 
-    Interior slopes are the weighted harmonic mean of the neighbouring secants (0 where they change sign); the end
-    slopes use the one-sided three-point formula, limited to keep the shape (Fritsch-Carlson), as in MATLAB and
-    `scipy.interpolate.PchipInterpolator(extrapolate=True)`. Beyond the ends the end cubics are continued.
+    Interior slopes are the weighted harmonic mean of the neighbouring secants (0 where they change sign);
+    the end slopes use the one-sided three-point formula, limited to keep the shape (Fritsch-Carlson), as in
+    MATLAB and `scipy.interpolate.PchipInterpolator(extrapolate=True)`. Beyond the ends the end cubics are
+    continued.
 
     Args:
       x: Strictly increasing breakpoints, shape (k,).
@@ -58,7 +59,10 @@ def pchip(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
         with np.errstate(divide="ignore", invalid="ignore"):
             harmonic = (w1 + w2) / (w1 / delta[:-1] + w2 / delta[1:])
         d[1:-1] = np.where(same, harmonic, 0.0)
-        for end, (h0, h1, m0, m1) in ((0, (h[0], h[1], delta[0], delta[1])), (-1, (h[-1], h[-2], delta[-1], delta[-2]))):
+        for end, (h0, h1, m0, m1) in (
+            (0, (h[0], h[1], delta[0], delta[1])),
+            (-1, (h[-1], h[-2], delta[-1], delta[-2])),
+        ):
             slope = ((2 * h0 + h1) * m0 - h0 * m1) / (h0 + h1)
             if np.sign(slope) != np.sign(m0):
                 slope = 0.0
@@ -84,7 +88,8 @@ def _linear(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
 
 
 def _previous(x: np.ndarray, y: np.ndarray, xq: np.ndarray) -> np.ndarray:
-    """'previous' interpolation: the value of the last breakpoint at or before each query (the first one before x[0])."""
+    """'previous' interpolation: the value of the last breakpoint at or before each query (the first one
+    before x[0])."""
     return y[np.clip(np.searchsorted(x, xq, side="right") - 1, 0, x.shape[0] - 1)]
 
 
@@ -117,7 +122,9 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
 
     sectors = shape.sectors[shape.sectors[:, 0] < length]
     if sectors.shape[0] == 0:
-        raise ValueError(f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m")
+        raise ValueError(
+            f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m"
+        )
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
     bank_x, bank = within(shape.banking)
     return _Coarse(
@@ -134,9 +141,10 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
 def mesh_points(length: float, mesh_size: float) -> np.ndarray:
     """Uniform mesh positions: 0, h, 2h, ... <= L, with L appended when the last of them falls short of L.
 
-    With h = 1 m this is OpenLAP's rule (0, 1, ..., floor(L), plus L when L is fractional) and reproduces its point
-    count. For other h we append L whenever it is not already a mesh point (tolerance 1e-9 h), so the mesh always
-    ends at L; OpenLAP instead steps to floor(L) and can stop short of an integer L (`openlap.md` §g item 2).
+    With h = 1 m this is OpenLAP's rule (0, 1, ..., floor(L), plus L when L is fractional) and reproduces its
+    point count. For other h we append L whenever it is not already a mesh point (tolerance 1e-9 h), so the
+    mesh always ends at L; OpenLAP instead steps to floor(L) and can stop short of an integer L (`openlap.md`
+    §g item 2).
 
     Args:
       length: Track length L, m.
@@ -155,7 +163,8 @@ def mesh_points(length: float, mesh_size: float) -> np.ndarray:
 
 
 def _findpeaks(y: np.ndarray) -> np.ndarray:
-    """0-based indices of strict local maxima (first sample of a flat top), never the end points (MATLAB findpeaks)."""
+    """0-based indices of strict local maxima (first sample of a flat top), never the end points (MATLAB
+    findpeaks)."""
     starts = np.flatnonzero(np.concatenate(([True], np.diff(y) != 0)))
     v = y[starts]
     peak = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] > v[2:])) + 1
@@ -235,30 +244,33 @@ def load_track(
     """Load and mesh an OpenTRACK track file.
 
     The suffix picks the format: `.xlsx` is a shape-data workbook, `.csv` a logged-data file. Both are meshed
-    OpenLAP's way (`openlap.md` §c), converted to SI: banking in rad, inclination as the road grade angle in rad,
-    positive uphill (minus OpenLAP's incl), curvature in 1/m, left positive.
+    OpenLAP's way (`openlap.md` §c), converted to SI: banking in rad, inclination as the road grade angle in
+    rad, positive uphill (minus OpenLAP's incl), curvature in 1/m, left positive.
 
     Deviations from OpenLAP, chosen deliberately:
-      * Mesh end: points 0, h, 2h, ... <= L, with L appended unless it is already a mesh point (see `mesh_points`);
-        identical to OpenLAP at h = 1 m.
-      * Direction Backward flips every channel including the grip factor (OpenLAP's typo leaves grip unflipped) and
-        the apexes are found on the flipped curvature (OpenLAP's apex index is off by one). The inclination is always
-        recomputed from the final elevation, which equals OpenLAP's for every forward track and for closed ones.
-      * Sector positions before the first Sectors row take the first sector (where MATLAB's 'previous' has no value).
+      * Mesh end: points 0, h, 2h, ... <= L, with L appended unless it is already a mesh point (see
+        `mesh_points`); identical to OpenLAP at h = 1 m.
+      * Direction Backward flips every channel including the grip factor (OpenLAP's typo leaves grip
+        unflipped) and the apexes are found on the flipped curvature (OpenLAP's apex index is off by one).
+        The inclination is always recomputed from the final elevation, which equals OpenLAP's for every
+        forward track and for closed ones.
+      * Sector positions before the first Sectors row take the first sector (where MATLAB's 'previous' has no
+        value).
       * Mirror On negates the curvature only, not the banking, as OpenLAP does.
 
     Args:
       path: A `.xlsx` shape-data workbook or a `.csv` logged-data file.
       mesh_size: Mesh spacing, m (> 0 and at most the track length; OpenLAP's default is 1 m).
-      log_mode: Curvature source for logged data: "speed & latacc" (a_y / v^2) or "speed & yaw" (yaw rate / v).
+      log_mode: Curvature source for logged data: "speed & latacc" (a_y / v^2) or "speed & yaw" (yaw rate /
+        v).
       filter_dt: Moving-average window for logged data, s.
 
     Returns:
       The meshed `jaxlap.Track`.
 
     Raises:
-      ValueError: An unsupported suffix, an invalid mesh_size, or any reader error (the message names the file,
-        sheet or line, row and parameter).
+      ValueError: An unsupported suffix, an invalid mesh_size, or any reader error (the message names the
+        file, sheet or line, row and parameter).
     """
     path = Path(path)
     suffix = path.suffix.lower()

@@ -1,8 +1,10 @@
-"""Reader for the OpenTRACK shape-data workbook (sheets Info, Shape, Elevation, Banking, Grip Factors, Sectors).
+"""Reader for the OpenTRACK shape-data workbook (sheets Info, Shape, Elevation, Banking, Grip Factors,
+Sectors).
 
 The layout is OpenLAP's (`openlap.md` §A2): Info holds seven values in column B by position, Shape holds one
-segment per row (Type, Section Length [m], Corner Radius [m]) under a header row, and the four point sheets hold
-(position [m], value) pairs under a header row. Rows whose cells are all empty are ignored, as OpenLAP does.
+segment per row (Type, Section Length [m], Corner Radius [m]) under a header row, and the four point sheets
+hold (position [m], value) pairs under a header row. Rows whose cells are all empty are ignored, as OpenLAP
+does.
 """
 
 import dataclasses
@@ -71,7 +73,8 @@ def _number(value, where: str) -> float:
 def _data_rows(sheet, width: int, where: str):
     """Yield (spreadsheet row number, cells) for the rows below the header that are not entirely empty.
 
-    A row with some but not all of its `width` cells empty is skipped with a warning (OpenLAP omits it silently).
+    A row with some but not all of its `width` cells empty is skipped with a warning (OpenLAP omits it
+    silently).
     """
     for row_number, row in enumerate(sheet.iter_rows(min_row=2, max_col=width, values_only=True), start=2):
         cells = tuple(row) + (None,) * (width - len(row))
@@ -79,7 +82,9 @@ def _data_rows(sheet, width: int, where: str):
         if all(empty):
             continue
         if any(empty):
-            warnings.warn(f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3)
+            warnings.warn(
+                f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3
+            )
             continue
         yield row_number, cells
 
@@ -134,21 +139,24 @@ def _read_shape(sheet, where: str):
             radius = math.inf
         elif radius <= 0:
             raise ValueError(
-                f"{cell}, column C (Corner Radius [m]): a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
+                f"{cell}, column C (Corner Radius [m]): "
+                f"a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
             )
         types.append(SEGMENT_TYPES[seg])
         lengths.append(length)
         radii.append(radius)
     if not types:
-        raise ValueError(f"{where}: empty Shape sheet; expected at least one segment row (Type, Length, Radius)")
+        raise ValueError(
+            f"{where}: empty Shape sheet; expected at least one segment row (Type, Length, Radius)"
+        )
     return np.asarray(types, dtype=np.int64), np.asarray(lengths), np.asarray(radii)
 
 
 def read_track_workbook(path: str | Path) -> ShapeData:
     """Read an OpenTRACK shape-data workbook.
 
-    Empty Elevation, Banking, Grip Factors or Sectors sheets default to a flat, unbanked track with grip 1 and a
-    single sector.
+    Empty Elevation, Banking, Grip Factors or Sectors sheets default to a flat, unbanked track with grip 1
+    and a single sector.
 
     Args:
       path: The .xlsx file.
@@ -158,9 +166,9 @@ def read_track_workbook(path: str | Path) -> ShapeData:
 
     Raises:
       ValueError: A missing sheet, an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown
-        segment type, a section length <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell, point
-        positions that do not increase, a grip factor <= 0 or a sector that is not a positive integer. The message
-        names the file, sheet, row and parameter.
+        segment type, a section length <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell,
+        point positions that do not increase, a grip factor <= 0 or a sector that is not a positive integer.
+        The message names the file, sheet, row and parameter.
     """
     path = Path(path)
     workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)

@@ -59,13 +59,19 @@ class Param:
     aliases: tuple[str, ...] = ()
 
 
-#: The numeric ``Info`` rows, in OpenLAP order. Rows with a default are optional because they do not change the
-#: lap: brakes (post-processing only), cornering stiffness (steering post-processing), fuel (post-processing),
-#: shift time (straight-line test only), and the scale multipliers (a missing multiplier means no scaling).
+#: The numeric ``Info`` rows, in OpenLAP order. Rows with a default are optional because they do not change
+#: the lap: brakes (post-processing only), cornering stiffness (steering post-processing), fuel
+#: (post-processing), shift time (straight-line test only), and the scale multipliers (a missing multiplier
+#: means no scaling).
 PARAMS: tuple[Param, ...] = (
     Param("mass", "Total Mass", "mass", "positive", aliases=("Mass", "Vehicle Mass")),
-    Param("front_mass_fraction", "Front Mass Distribution", "percent", "fraction",
-          aliases=("Front Weight Distribution", "Weight Distribution Front")),
+    Param(
+        "front_mass_fraction",
+        "Front Mass Distribution",
+        "percent",
+        "fraction",
+        aliases=("Front Weight Distribution", "Weight Distribution Front"),
+    ),
     Param("wheelbase", "Wheelbase", "length", "positive"),
     Param("steering_rack_ratio", "Steering Rack Ratio", "-", "positive", aliases=("Steering Ratio",)),
     Param("cl", "Lift Coefficient CL", "-", aliases=("Lift Coefficient", "CL")),
@@ -78,12 +84,30 @@ PARAMS: tuple[Param, ...] = (
     Param("brake_disc_diameter", "Disc Outer Diameter", "length", "positive", 0.25),
     Param("brake_pad_height", "Pad Height", "length", "positive", 0.04),
     Param("brake_pad_mu", "Pad Friction Coefficient", "-", "positive", 0.45),
-    Param("brake_pistons", "Caliper Number of Pistons", "-", "positive", 6.0,
-          aliases=("Calliper Number of Pistons",)),
-    Param("brake_piston_diameter", "Caliper Piston Diameter", "length", "positive", 0.04,
-          aliases=("Calliper Piston Diameter",)),
-    Param("master_cylinder_diameter", "Master Cylinder Piston Diameter", "length", "positive", 0.025,
-          aliases=("Master Cylinder Diameter",)),
+    Param(
+        "brake_pistons",
+        "Caliper Number of Pistons",
+        "-",
+        "positive",
+        6.0,
+        aliases=("Calliper Number of Pistons",),
+    ),
+    Param(
+        "brake_piston_diameter",
+        "Caliper Piston Diameter",
+        "length",
+        "positive",
+        0.04,
+        aliases=("Calliper Piston Diameter",),
+    ),
+    Param(
+        "master_cylinder_diameter",
+        "Master Cylinder Piston Diameter",
+        "length",
+        "positive",
+        0.025,
+        aliases=("Master Cylinder Diameter",),
+    ),
     Param("pedal_ratio", "Pedal Ratio", "-", "positive", 4.0),
     Param("grip_factor", "Grip Factor Multiplier", "-", "positive", 1.0),
     Param("tyre_radius", "Tyre Radius", "length", "positive", aliases=("Tire Radius", "Wheel Radius")),
@@ -94,17 +118,29 @@ PARAMS: tuple[Param, ...] = (
     Param("mu_y", "Lateral Friction Coefficient", "-", "positive"),
     Param("mu_y_load_rating", "Lateral Friction Load Rating", "mass", "positive"),
     Param("mu_y_sensitivity", "Lateral Friction Sensitivity", "1/N"),
-    Param("front_cornering_stiffness", "Front Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi),
-    Param("rear_cornering_stiffness", "Rear Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi),
+    Param(
+        "front_cornering_stiffness",
+        "Front Cornering Stiffness",
+        "stiffness",
+        "positive",
+        900.0 * 180 / math.pi,
+    ),
+    Param(
+        "rear_cornering_stiffness", "Rear Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi
+    ),
     Param("power_factor", "Power Factor Multiplier", "-", "positive", 1.0),
     Param("thermal_efficiency", "Thermal Efficiency", "-", "efficiency", 0.3),
     Param("fuel_lhv", "Fuel Lower Heating Value", "energy", "positive", 4.72e7, aliases=("Fuel LHV",)),
     Param("shift_time", "Gear Shift Time", "time", default=0.01, aliases=("Shift Time",)),
     Param("primary_efficiency", "Primary Gear Efficiency", "-", "efficiency"),
-    Param("final_efficiency", "Final Gear Efficiency", "-", "efficiency", aliases=("Final Drive Efficiency",)),
+    Param(
+        "final_efficiency", "Final Gear Efficiency", "-", "efficiency", aliases=("Final Drive Efficiency",)
+    ),
     Param("gearbox_efficiency", "Gearbox Efficiency", "-", "efficiency"),
     Param("primary_drive", "Primary Gear Reduction", "-", "positive", aliases=("Primary Reduction",)),
-    Param("final_drive", "Final Gear Reduction", "-", "positive", aliases=("Final Drive Ratio", "Final Drive")),
+    Param(
+        "final_drive", "Final Gear Reduction", "-", "positive", aliases=("Final Drive Ratio", "Final Drive")
+    ),
 )
 
 _CHECKS = {
@@ -185,8 +221,9 @@ def _read_info(sheet, path: Path):
             units = _UNITS[param.kind]
             unit_key = _unit_key(unit) or next(iter(units))
             if unit_key not in units:
-                raise ValueError(f"{where} ({param.field}): unit {unit!r} not understood, expected one of "
-                                 f"{list(units)}")
+                raise ValueError(
+                    f"{where} ({param.field}): unit {unit!r} not understood, expected one of {list(units)}"
+                )
             check, expected = _CHECKS[param.check]
             number = _number(value, f"{where} ({param.field})", f"{expected} in {unit_key}")
             si = number * units[unit_key]
@@ -201,13 +238,17 @@ def _read_info(sheet, path: Path):
 def _gear_ratios(gears: list[tuple[int, float, int]], path: Path) -> list[float]:
     """Gear ratios in gear order; the gear numbers must be 1..n."""
     if not gears:
-        raise ValueError(f"{path}: sheet 'Info': no gear ratios (rows '1st Gear Ratio', '2nd Gear Ratio', ...; "
-                         "expected at least one number > 0)")
+        raise ValueError(
+            f"{path}: sheet 'Info': no gear ratios (rows '1st Gear Ratio', '2nd Gear Ratio', ...; "
+            "expected at least one number > 0)"
+        )
     gears = sorted(gears)
     for expected, (number, _, row_number) in enumerate(gears, start=1):
         if number != expected:
-            raise ValueError(f"{path}: sheet 'Info', row {row_number}: gear {number} given but gear {expected} "
-                             "is missing (gears must be numbered 1..n)")
+            raise ValueError(
+                f"{path}: sheet 'Info', row {row_number}: gear {number} given but gear {expected} "
+                "is missing (gears must be numbered 1..n)"
+            )
     return [ratio for _, ratio, _ in gears]
 
 
@@ -224,8 +265,10 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
     speed_unit = _header_unit(header[0], "rpm")
     speed_factors = {"rpm": 2 * math.pi / 60, "rad/s": 1.0}
     if speed_unit not in speed_factors:
-        raise ValueError(f"{path}: sheet 'Torque Curve', row 1: engine speed unit {speed_unit!r} not understood, "
-                         "expected 'rpm' or 'rad/s'")
+        raise ValueError(
+            f"{path}: sheet 'Torque Curve', row 1: engine speed unit {speed_unit!r} not understood, "
+            "expected 'rpm' or 'rad/s'"
+        )
     if _header_unit(header[1], "nm") not in ("nm", "n*m", "n.m", "n-m"):
         raise ValueError(f"{path}: sheet 'Torque Curve', row 1: torque unit must be N*m, got {header[1]!r}")
     speeds, torques = [], []
@@ -239,18 +282,26 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
         if torque < 0:
             raise ValueError(f"{where}, torque: expected a torque >= 0 in N*m, got {row[1]!r}")
         if speeds and speed * speed_factors[speed_unit] <= speeds[-1]:
-            raise ValueError(f"{where}, engine speed: expected engine speeds strictly increasing, got {row[0]!r} "
-                             "after a larger or equal value")
+            raise ValueError(
+                f"{where}, engine speed: expected engine speeds strictly increasing, got {row[0]!r} "
+                "after a larger or equal value"
+            )
         speeds.append(speed * speed_factors[speed_unit])
         torques.append(torque)
     if len(speeds) < 2:
-        raise ValueError(f"{path}: sheet 'Torque Curve': expected at least 2 points (engine speed, torque), "
-                         f"got {len(speeds)}")
+        raise ValueError(
+            f"{path}: sheet 'Torque Curve': expected at least 2 points (engine speed, torque), "
+            f"got {len(speeds)}"
+        )
     return np.asarray(speeds), np.asarray(torques)
 
 
 def speed_grid_points(
-    engine_speed: np.ndarray, gear_ratios: np.ndarray, primary_drive: float, final_drive: float, tyre_radius: float
+    engine_speed: np.ndarray,
+    gear_ratios: np.ndarray,
+    primary_drive: float,
+    final_drive: float,
+    tyre_radius: float,
 ) -> int:
     """Length of OpenLAP's tractive-force speed grid (without the v = 0 point).
 
@@ -265,7 +316,9 @@ def speed_grid_points(
       floor((v_max - v_min) / (0.5 km/h)), with v_min and v_max the lowest and highest vehicle speed over all
       gears and torque-curve points.
     """
-    speed = np.outer(1.0 / (primary_drive * np.asarray(gear_ratios) * final_drive), engine_speed) * tyre_radius
+    speed = (
+        np.outer(1.0 / (primary_drive * np.asarray(gear_ratios) * final_drive), engine_speed) * tyre_radius
+    )
     return math.floor((speed.max() - speed.min()) / SPEED_GRID_STEP)
 
 
@@ -274,8 +327,8 @@ def load_vehicle(path) -> Car:
 
     Required ``Info`` rows: Total Mass, Front Mass Distribution, Wheelbase, Steering Rack Ratio, Lift and Drag
     Coefficient, Front Aero Distribution, Frontal Area, Air Density, Tyre Radius, Rolling Resistance, the six
-    friction rows, Drive Type, the three efficiencies, Primary and Final Gear Reduction and at least a
-    "1st Gear Ratio". Optional rows and their defaults (none changes the lap): CL/CD Scale, Grip Factor and Power
+    friction rows, Drive Type, the three efficiencies, Primary and Final Gear Reduction and at least a "1st
+    Gear Ratio". Optional rows and their defaults (none changes the lap): CL/CD Scale, Grip Factor and Power
     Factor Multiplier 1; Disc Outer Diameter 250 mm, Pad Height 40 mm, Pad Friction Coefficient 0.45, Caliper
     Number of Pistons 6, Caliper Piston Diameter 40 mm, Master Cylinder Piston Diameter 25 mm, Pedal Ratio 4;
     Front/Rear Cornering Stiffness 900 N/deg; Thermal Efficiency 0.3, Fuel Lower Heating Value 4.72e7 J/kg;
@@ -288,41 +341,56 @@ def load_vehicle(path) -> Car:
       The car; `Car.vehicle.speed_grid_points` is OpenLAP's grid length for these ratios.
 
     Raises:
-      ValueError: A missing sheet or required row, a non-numeric or out-of-range value, an unknown unit or drive
-        type, no gear ratios, or a torque curve with fewer than 2 points, negative torque or engine speeds that
-        do not increase strictly. The message names the file, sheet, row and parameter.
+      ValueError: A missing sheet or required row, a non-numeric or out-of-range value, an unknown unit or
+        drive type, no gear ratios, or a torque curve with fewer than 2 points, negative torque or engine
+        speeds that do not increase strictly. The message names the file, sheet, row and parameter.
     """
     path = Path(path)
     workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)
     try:
         values, text, gears, extra = _read_info(_sheet(workbook, "Info", path), path)
+        for param in PARAMS:
+            if param.field not in values:
+                if param.default is None:
+                    unit = next(iter(_UNITS[param.kind]))
+                    raise ValueError(
+                        f"{path}: sheet 'Info': missing required parameter {param.description!r} "
+                        f"({param.field}), expected {_CHECKS[param.check][1]} in {unit}"
+                    )
+                values[param.field] = param.default
+        if "drive" not in text:
+            raise ValueError(
+                f"{path}: sheet 'Info': missing required parameter 'Drive Type' (drive), "
+                "expected 'RWD', 'FWD' or 'AWD'"
+            )
+        drive, row_number = text["drive"]
+        if drive.upper() not in ("RWD", "FWD", "AWD"):
+            raise ValueError(
+                f"{path}: sheet 'Info', row {row_number}, 'Drive Type' (drive): expected 'RWD', 'FWD' "
+                f"or 'AWD', got {drive!r}"
+            )
+        ratios = _gear_ratios(gears, path)
         engine_speed, engine_torque = _read_torque_curve(_sheet(workbook, "Torque Curve", path), path)
     finally:
         workbook.close()
-    for param in PARAMS:
-        if param.field not in values:
-            if param.default is None:
-                unit = next(iter(_UNITS[param.kind]))
-                raise ValueError(f"{path}: sheet 'Info': missing required parameter {param.description!r} "
-                                 f"({param.field}), expected {_CHECKS[param.check][1]} in {unit}")
-            values[param.field] = param.default
-    if "drive" not in text:
-        raise ValueError(f"{path}: sheet 'Info': missing required parameter 'Drive Type' (drive), "
-                         "expected 'RWD', 'FWD' or 'AWD'")
-    drive, row_number = text["drive"]
-    if drive.upper() not in ("RWD", "FWD", "AWD"):
-        raise ValueError(f"{path}: sheet 'Info', row {row_number}, 'Drive Type' (drive): expected 'RWD', 'FWD' "
-                         f"or 'AWD', got {drive!r}")
-    ratios = _gear_ratios(gears, path)
     if extra:
-        warnings.warn(f"{path}: sheet 'Info': rows not recognised, kept in Car.extra_rows: "
-                      + ", ".join(f"{d!r}" for d, _, _ in extra), stacklevel=2)
+        warnings.warn(
+            f"{path}: sheet 'Info': rows not recognised, kept in Car.extra_rows: "
+            + ", ".join(f"{d!r}" for d, _, _ in extra),
+            stacklevel=2,
+        )
     points = speed_grid_points(
-        engine_speed, np.asarray(ratios), values["primary_drive"], values["final_drive"], values["tyre_radius"]
+        engine_speed,
+        np.asarray(ratios),
+        values["primary_drive"],
+        values["final_drive"],
+        values["tyre_radius"],
     )
     if points < 2:
-        raise ValueError(f"{path}: sheet 'Torque Curve': the engine speed range gives a vehicle speed range under "
-                         f"{2 * SPEED_GRID_STEP:.3f} m/s; expected a wider torque curve")
+        raise ValueError(
+            f"{path}: sheet 'Torque Curve': the engine speed range gives a vehicle speed range under "
+            f"{2 * SPEED_GRID_STEP:.3f} m/s; expected a wider torque curve"
+        )
     vehicle = solver.Vehicle(
         **{name: jnp.asarray(value) for name, value in values.items()},
         gear_ratios=jnp.asarray(ratios),
@@ -331,5 +399,10 @@ def load_vehicle(path) -> Car:
         drive=drive.upper(),
         speed_grid_points=points,
     )
-    return Car(vehicle=vehicle, name=text.get("name", (path.stem,))[0], type=text.get("type", ("",))[0],
-               extra_rows=tuple(extra), source=str(path))
+    return Car(
+        vehicle=vehicle,
+        name=text.get("name", (path.stem,))[0],
+        type=text.get("type", ("",))[0],
+        extra_rows=tuple(extra),
+        source=str(path),
+    )

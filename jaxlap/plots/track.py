@@ -1,4 +1,5 @@
-"""Report figures of a meshed track: the map coloured by curvature, curvature and elevation against distance."""
+"""Report figures of a meshed track: the map coloured by curvature, curvature and elevation against
+distance."""
 
 import pathlib
 
@@ -26,9 +27,18 @@ def _sector_starts(track: Track) -> list[tuple[float, int]]:
 def _mark_sectors(ax, track: Track) -> None:
     for k, (start, number) in enumerate(_sector_starts(track)):
         if k:
-            ax.axvline(start, color="0.4", linestyle="--", linewidth=0.8, label="sector boundary" if k == 1 else None)
-        ax.annotate(f"S{number}", (start, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
-                    textcoords="offset points", fontsize=8, color="0.3")
+            ax.axvline(
+                start, color="0.4", linestyle="--", linewidth=0.8, label="sector boundary" if k == 1 else None
+            )
+        ax.annotate(
+            f"S{number}",
+            (start, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(3, -12),
+            textcoords="offset points",
+            fontsize=8,
+            color="0.3",
+        )
 
 
 def _map(track: Track, path: pathlib.Path) -> None:
@@ -42,9 +52,21 @@ def _map(track: Track, path: pathlib.Path) -> None:
     ax.add_collection(lines)
     ax.plot(x[0], y[0], "o", color="k", markersize=7, label="start")
     k = min(max(len(x) // 40, 1), len(x) - 1)
-    ax.annotate("", xy=(x[k], y[k]), xytext=(x[0], y[0]),
-                arrowprops={"arrowstyle": "-|>", "color": "k", "linewidth": 1.5, "mutation_scale": 18})
-    ax.plot([], [], color="k", marker=r"$\rightarrow$", linestyle="none", markersize=10, label="direction of travel")
+    ax.annotate(
+        "",
+        xy=(x[k], y[k]),
+        xytext=(x[0], y[0]),
+        arrowprops={"arrowstyle": "-|>", "color": "k", "linewidth": 1.5, "mutation_scale": 18},
+    )
+    ax.plot(
+        [],
+        [],
+        color="k",
+        marker=r"$\rightarrow$",
+        linestyle="none",
+        markersize=10,
+        label="direction of travel",
+    )
     ax.set_aspect("equal", adjustable="datalim")
     ax.autoscale_view()
     ax.set_xlabel("X [m]")
@@ -57,7 +79,9 @@ def _map(track: Track, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _profile(track: Track, path: pathlib.Path, values: np.ndarray, ylabel: str, title: str, label: str) -> None:
+def _profile(
+    track: Track, path: pathlib.Path, values: np.ndarray, ylabel: str, title: str, label: str
+) -> None:
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     ax.plot(np.asarray(track.distance), values, linewidth=1.0, label=label)
     _mark_sectors(ax, track)
@@ -85,6 +109,8 @@ def plot_track(track: Track, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / name for name in ("track_map.png", "track_curvature.png", "track_elevation.png")]
     _map(track, paths[0])
-    _profile(track, paths[1], np.asarray(track.curvature), "Curvature [1/m] (left > 0)", "curvature", "curvature")
+    _profile(
+        track, paths[1], np.asarray(track.curvature), "Curvature [1/m] (left > 0)", "curvature", "curvature"
+    )
     _profile(track, paths[2], np.asarray(track.elevation), "Elevation [m]", "elevation", "elevation")
     return paths

@@ -33,8 +33,9 @@ def test_blank_vehicle_template(tmp_path):
     path = write_vehicle_workbook(tmp_path / "blank.xlsx")
     info = cells(path, "Info")
     assert info[0] == ("Category", "Description", "Value", "Unit", "Comment")
-    assert [row[1] for row in info[-10:]] == [f"{n}{s} Gear Ratio" for n, s in
-                                               zip(range(1, 11), ["st", "nd", "rd"] + ["th"] * 7, strict=True)]
+    assert [row[1] for row in info[-10:]] == [
+        f"{n}{s} Gear Ratio" for n, s in zip(range(1, 11), ["st", "nd", "rd"] + ["th"] * 7, strict=True)
+    ]
     assert all(row[4] for row in info[1:42]), "every parameter row has a help text"
     assert cells(path, "Torque Curve") == [("Engine Speed [rpm]", "Torque [Nm]")]
     with pytest.raises(ValueError, match="missing required parameter 'Total Mass'"):
@@ -62,7 +63,10 @@ def test_reference_vehicle_round_trip(shared, tmp_path, workbook):
     car = load_vehicle(shared / "data/openlap" / workbook)
     copy = load_vehicle(write_vehicle_workbook(tmp_path / "car.xlsx", car))
     assert_same_car(dataclasses.replace(copy, source=car.source), car)
-    ours, theirs = cells(tmp_path / "car.xlsx", "Info", 4), cells(shared / "data/openlap" / workbook, "Info", 4)
+    ours, theirs = (
+        cells(tmp_path / "car.xlsx", "Info", 4),
+        cells(shared / "data/openlap" / workbook, "Info", 4),
+    )
     assert [row[1] for row in ours] == [row[1] for row in theirs][: len(ours)]  # OpenLAP's positional order
 
 
@@ -74,7 +78,8 @@ def test_blank_track_template(tmp_path):
     workbook = openpyxl.load_workbook(path)
     assert workbook.sheetnames == TRACK_SHEETS
     assert [row[:2] for row in cells(path, "Info")] == [
-        (label, None) for label in ("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror")]
+        (label, None) for label in ("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror")
+    ]
     assert all(row[2] for row in cells(path, "Info")), "help text in column C"
     assert cells(path, "Shape") == [("Type", "Section Length", "Corner Radius")]
     for sheet in TRACK_SHEETS[1:]:
@@ -94,10 +99,16 @@ def test_blank_track_template_matches_openlap_layout(shared, tmp_path):
 def test_filled_track_workbook(tmp_path):
     shape = [("Straight", 50.0, 0.0), ("Left", 1.0, 10.0), ("Left", 29.4, 10.0), ("Left", 1.0, 10.0)]
     info = TrackInfo(name="Test", country="Nowhere", config="Open")
-    path = write_track_workbook(tmp_path / "t.xlsx", shape=shape, elevation=[(0, 1), (81.4, 2)],
-                                sectors=[(0, 1), (40, 2)], info=info)
+    path = write_track_workbook(
+        tmp_path / "t.xlsx", shape=shape, elevation=[(0, 1), (81.4, 2)], sectors=[(0, 1), (40, 2)], info=info
+    )
     assert [row[:2] for row in cells(path, "Info")][:5] == [
-        ("Name", "Test"), ("Country", "Nowhere"), ("City", ""), ("Type", ""), ("Configuration", "Open")]
+        ("Name", "Test"),
+        ("Country", "Nowhere"),
+        ("City", None),
+        ("Type", None),
+        ("Configuration", "Open"),
+    ]
     assert cells(path, "Shape")[1:] == shape
     assert cells(path, "Elevation")[1:] == [(0, 1), (81.4, 2)]
     assert cells(path, "Banking")[1:] == [(0, 0), (81.4, 0)]

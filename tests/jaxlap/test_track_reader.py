@@ -1,4 +1,5 @@
-"""OpenTRACK readers: the shape-data workbook and the logged-data CSV, their errors, and every shared track."""
+"""OpenTRACK readers: the shape-data workbook and the logged-data CSV, their errors, and every shared
+track."""
 
 import math
 
@@ -13,13 +14,24 @@ from jaxlap.io.track_workbook import read_track_workbook
 INFO = ("Test Track", "Nowhere", "Town", "Permanent", "Closed", "Forward", "Off")
 
 
-def write_workbook(path, shape, info=INFO, elevation=((0, 0), (1, 0)), banking=((0, 0), (1, 0)),
-                   grip=((0, 1), (1, 1)), sectors=((0, 1),), skip_sheet=None):
+def write_workbook(
+    path,
+    shape,
+    info=INFO,
+    elevation=((0, 0), (1, 0)),
+    banking=((0, 0), (1, 0)),
+    grip=((0, 1), (1, 1)),
+    sectors=((0, 1),),
+    skip_sheet=None,
+):
     """Write a shape-data workbook with the OpenTRACK layout; `shape` rows are (type, length, radius)."""
     wb = openpyxl.Workbook()
     wb.remove(wb.active)
     sheets = {
-        "Info": (None, list(zip(("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror"), info))),
+        "Info": (
+            None,
+            list(zip(("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror"), info)),
+        ),
         "Shape": (("Type", "Section Length", "Corner Radius"), shape),
         "Elevation": (("Point [m]", "Elevation [m]"), elevation),
         "Banking": (("Point [m]", "Banking [deg]"), banking),
@@ -39,10 +51,19 @@ def write_workbook(path, shape, info=INFO, elevation=((0, 0), (1, 0)), banking=(
 
 
 LOG_HEADER = [
-    "Format,OpenTRACK,,,,,,", "Name,Log Test,,,,,,", "Country,X,,,,,,", "City,Y,,,,,,", "Type,Permanent,,,,,,",
-    "Config,{config},,,,,,", "Direction,Forward,,,,,,", "Mirror,{mirror},,,,,,", "Export Frequency,{freq},Hz,,,,,",
-    ",,,,,,,", "Distance,Speed,Yaw Velocity,Lateral Acceleration,Elevation,Banking,Grip Factor,Sector",
-    "{units},,", ",,,,,,,",
+    "Format,OpenTRACK,,,,,,",
+    "Name,Log Test,,,,,,",
+    "Country,X,,,,,,",
+    "City,Y,,,,,,",
+    "Type,Permanent,,,,,,",
+    "Config,{config},,,,,,",
+    "Direction,Forward,,,,,,",
+    "Mirror,{mirror},,,,,,",
+    "Export Frequency,{freq},Hz,,,,,",
+    ",,,,,,,",
+    "Distance,Speed,Yaw Velocity,Lateral Acceleration,Elevation,Banking,Grip Factor,Sector",
+    "{units},,",
+    ",,,,,,,",
 ]
 
 
@@ -57,17 +78,31 @@ def write_log(path, rows, units="m,km/h,deg/s,G,m,deg", config="Open", mirror="O
 def circle_log(n=200, radius=50.0, speed_kmh=72.0):
     """Rows of a constant-speed, constant-radius left-hand log (1 m apart) with a duplicate distance."""
     v = speed_kmh / 3.6
-    rows = [[i, speed_kmh, math.degrees(v / radius), v**2 / radius / 9.81, 100 + 0.01 * i, 0, 1, 1 + (i >= n // 2)]
-            for i in range(n)]
+    rows = [
+        [
+            i,
+            speed_kmh,
+            math.degrees(v / radius),
+            v**2 / radius / 9.81,
+            100 + 0.01 * i,
+            0,
+            1,
+            1 + (i >= n // 2),
+        ]
+        for i in range(n)
+    ]
     return rows[:5] + [[4] + rows[4][1:]] + rows[5:]
 
 
-# ---- shape-data workbook ---------------------------------------------------------------------------------------
+# ---- shape-data workbook -----------------------------------------------------------------------------------
 
 
 def test_workbook_contents(tmp_path):
-    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0), ("Left", 20, 10), ("Right", 5, 30)],
-                          banking=((0, 2), (125, 2)))
+    path = write_workbook(
+        tmp_path / "t.xlsx",
+        [("Straight", 100, 0), ("Left", 20, 10), ("Right", 5, 30)],
+        banking=((0, 2), (125, 2)),
+    )
     data = read_track_workbook(path)
     assert data.info.name == "Test Track" and data.info.config == "Closed" and data.info.mode == "shape data"
     np.testing.assert_array_equal(data.segment_type, [0, 1, -1])
@@ -77,7 +112,9 @@ def test_workbook_contents(tmp_path):
 
 
 def test_workbook_empty_point_sheets_default(tmp_path):
-    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=(), banking=(), grip=(), sectors=())
+    path = write_workbook(
+        tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=(), banking=(), grip=(), sectors=()
+    )
     track = load_track(path, mesh_size=1.0)
     assert np.all(np.asarray(track.elevation) == 0) and np.all(np.asarray(track.mesh.grip) == 1)
     assert track.n_sectors == 1
@@ -86,21 +123,41 @@ def test_workbook_empty_point_sheets_default(tmp_path):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"shape": [("Straight", 10, 0), ("Wiggle", 5, 3)]}, r"sheet Shape, row 3, column A \(segment Type\).*'Wiggle'"),
+        (
+            {"shape": [("Straight", 10, 0), ("Wiggle", 5, 3)]},
+            r"sheet Shape, row 3, column A \(segment Type\).*'Wiggle'",
+        ),
         ({"shape": [("Left", 10, 0)]}, r"sheet Shape, row 2, column C \(Corner Radius \[m\]\).*radius > 0"),
         ({"shape": [("Right", 10, -5)]}, r"sheet Shape, row 2, column C.*radius > 0 m, got -5"),
-        ({"shape": [("Straight", 10, 0), ("Straight", 0, 0)]}, r"sheet Shape, row 3, column B \(Section Length.*> 0 m"),
+        (
+            {"shape": [("Straight", 10, 0), ("Straight", 0, 0)]},
+            r"sheet Shape, row 3, column B \(Section Length.*> 0 m",
+        ),
         ({"shape": [("Straight", -3, 0)]}, r"row 2, column B.*got -3"),
         ({"shape": []}, r"sheet Shape: empty Shape sheet"),
         ({"shape": [("Straight", "ten", 0)]}, r"sheet Shape, row 2, column B.*expected a number, got 'ten'"),
-        ({"shape": [("Straight", 10, 0)], "elevation": ((0, 0), ("x", 1))}, r"sheet Elevation, row 3, column A"),
+        (
+            {"shape": [("Straight", 10, 0)], "elevation": ((0, 0), ("x", 1))},
+            r"sheet Elevation, row 3, column A",
+        ),
         ({"shape": [("Straight", 10, 0)], "skip_sheet": "Banking"}, r"missing sheet 'Banking'"),
-        ({"shape": [("Straight", 10, 0)], "info": INFO[:4] + ("Loop", "Forward", "Off")},
-         r"sheet Info, row 5 \(cell B5\), parameter Configuration: got 'Loop', expected one of 'Closed', 'Open'"),
-        ({"shape": [("Straight", 10, 0)], "info": INFO[:5] + ("Reverse", "Off")},
-         r"sheet Info, row 6 .*parameter Direction.*'Forward', 'Backward'"),
-        ({"shape": [("Straight", 10, 0)], "info": INFO[:6] + ("Yes",)}, r"row 7 .*parameter Mirror.*'On', 'Off'"),
-        ({"shape": [("Straight", 10, 0)], "elevation": ((5, 0), (5, 1))}, r"sheet Elevation, row 3: point 5.0 m"),
+        (
+            {"shape": [("Straight", 10, 0)], "info": INFO[:4] + ("Loop", "Forward", "Off")},
+            r"sheet Info, row 5 \(cell B5\), parameter Configuration: "
+            r"got 'Loop', expected one of 'Closed', 'Open'",
+        ),
+        (
+            {"shape": [("Straight", 10, 0)], "info": INFO[:5] + ("Reverse", "Off")},
+            r"sheet Info, row 6 .*parameter Direction.*'Forward', 'Backward'",
+        ),
+        (
+            {"shape": [("Straight", 10, 0)], "info": INFO[:6] + ("Yes",)},
+            r"row 7 .*parameter Mirror.*'On', 'Off'",
+        ),
+        (
+            {"shape": [("Straight", 10, 0)], "elevation": ((5, 0), (5, 1))},
+            r"sheet Elevation, row 3: point 5.0 m",
+        ),
         ({"shape": [("Straight", 10, 0)], "grip": ((0, 0),)}, r"sheet Grip Factors, row 2.*grip factor > 0"),
         ({"shape": [("Straight", 10, 0)], "sectors": ((0, 1.5),)}, r"sheet Sectors, row 2.*positive integer"),
     ],
@@ -124,7 +181,7 @@ def test_unsupported_suffix(tmp_path):
         load_track(tmp_path / "track.txt")
 
 
-# ---- logged-data CSV -------------------------------------------------------------------------------------------
+# ---- logged-data CSV ---------------------------------------------------------------------------------------
 
 
 def test_moving_average_matches_matlab_smooth():
@@ -154,8 +211,10 @@ def test_logged_circle(tmp_path, newline, log_mode):
 
 def test_logged_units_and_mirror(tmp_path):
     v = 20.0
-    rows = [[i / 1000, v * 3600 / 1609.344, v / 50 * 60 / (2 * math.pi), v**2 / 50 / 0.3048, 0, 0.1, 1, 1]
-            for i in range(100)]
+    rows = [
+        [i / 1000, v * 3600 / 1609.344, v / 50 * 60 / (2 * math.pi), v**2 / 50 / 0.3048, 0, 0.1, 1, 1]
+        for i in range(100)
+    ]
     path = write_log(tmp_path / "log.csv", rows, units="km,mph,rpm,ft/s/s,ft,rad", mirror="On")
     for mode in ("speed & latacc", "speed & yaw"):
         log = read_logged_data(path, log_mode=mode)
@@ -177,9 +236,15 @@ def test_logged_smoothing_span(tmp_path):
 @pytest.mark.parametrize(
     "kwargs, match",
     [
-        ({"units": "m,km/h,furlong/s,G,m,deg"}, r"line 12, column 3 \(yaw velocity\): unknown unit 'furlong/s'; "
-                                                r"accepted units: rad/s, deg/s, rpm, rps"),
-        ({"units": "yd,km/h,deg/s,G,m,deg"}, r"line 12, column 1 \(distance\).*accepted units: m, km, miles, ft"),
+        (
+            {"units": "m,km/h,furlong/s,G,m,deg"},
+            r"line 12, column 3 \(yaw velocity\): unknown unit 'furlong/s'; "
+            r"accepted units: rad/s, deg/s, rpm, rps",
+        ),
+        (
+            {"units": "yd,km/h,deg/s,G,m,deg"},
+            r"line 12, column 1 \(distance\).*accepted units: m, km, miles, ft",
+        ),
         ({"units": "m,km/h,deg/s,G,m,grad"}, r"column 6 \(banking\): unknown unit 'grad'"),
         ({"config": "Loop"}, r"line 6, field 2 \(Config\): got 'Loop'"),
         ({"mirror": "Maybe"}, r"line 8, field 2 \(Mirror\)"),
@@ -208,11 +273,15 @@ def test_logged_data_errors(tmp_path):
         load_track(write_log(tmp_path / "ok.csv", rows), log_mode="speed only")
 
 
-# ---- shared OpenLAP files --------------------------------------------------------------------------------------
+# ---- shared OpenLAP files ----------------------------------------------------------------------------------
 
 SHARED_TRACKS = [
-    "Spa-Francorchamps.xlsx", "Autodromo Nazionale Monza.xlsx", "Donington Park.xlsx",
-    "Indianapolis Motor Speedway.xlsx", "FSAE Skidpad.xlsx", "caltech-fsae/2019_Endurance.xlsx",
+    "Spa-Francorchamps.xlsx",
+    "Autodromo Nazionale Monza.xlsx",
+    "Donington Park.xlsx",
+    "Indianapolis Motor Speedway.xlsx",
+    "FSAE Skidpad.xlsx",
+    "caltech-fsae/2019_Endurance.xlsx",
 ]
 
 

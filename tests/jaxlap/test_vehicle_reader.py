@@ -112,7 +112,14 @@ def test_missing_and_extra_rows_do_not_shift_parameters(tmp_path):
         car = load_vehicle(write(tmp_path / "edited.xlsx", rows=rows))
     assert car.extra_rows == (("Seat Colour", "red", "-"), ("Anti-roll Bar Stiffness", "120", "N*m/deg"))
     assert float(car.vehicle.pedal_ratio) == 4.0  # documented default
-    for field in ("tyre_radius", "mu_x", "final_drive", "mass", "gearbox_efficiency", "rear_cornering_stiffness"):
+    for field in (
+        "tyre_radius",
+        "mu_x",
+        "final_drive",
+        "mass",
+        "gearbox_efficiency",
+        "rear_cornering_stiffness",
+    ):
         assert float(getattr(car.vehicle, field)) == float(getattr(reference, field)), field
     np.testing.assert_array_equal(car.vehicle.gear_ratios, reference.gear_ratios)
 
@@ -165,7 +172,11 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (replace("2nd Gear Ratio", "x"), TORQUE, r"row 44.*gear ratio"),
         (without("2nd Gear Ratio"), TORQUE, r"gear 3 given but gear 2 is missing"),
         ([r for r in ROWS if "Gear Ratio" not in r[0]], TORQUE, r"no gear ratios"),
-        (replace("Drive Type", "4WD"), TORQUE, r"row 36, 'Drive Type' \(drive\): expected 'RWD', 'FWD' or 'AWD'"),
+        (
+            replace("Drive Type", "4WD"),
+            TORQUE,
+            r"row 36, 'Drive Type' \(drive\): expected 'RWD', 'FWD' or 'AWD'",
+        ),
         (replace("Wheelbase", 1.5, "ft"), TORQUE, r"row 6.*wheelbase.*unit 'ft'"),
         (ROWS + [("Total Mass", 300, "kg")], TORQUE, r"'Total Mass': parameter already given in row 4"),
         (ROWS, [(4000, 40.0), (4000, 50.0)], r"'Torque Curve', row 3, engine speed.*strictly increasing"),
@@ -195,24 +206,51 @@ def test_torque_curve_units(tmp_path):
     vehicle = load_vehicle(write(tmp_path / "car.xlsx", torque=torque, torque_header=header)).vehicle
     np.testing.assert_allclose(vehicle.engine_speed, [100.0, 1000.0])
     with pytest.raises(ValueError, match=r"row 1: engine speed unit 'rps'"):
-        load_vehicle(write(tmp_path / "bad.xlsx", torque=torque, torque_header=("Speed [rps]", "Torque [Nm]")))
+        load_vehicle(
+            write(tmp_path / "bad.xlsx", torque=torque, torque_header=("Speed [rps]", "Torque [Nm]"))
+        )
 
 
 # summary.json key -> (Vehicle field, factor from the summary's unit to SI)
 SUMMARY = {
-    "M": ("mass", 1), "df": ("front_mass_fraction", 1), "L": ("wheelbase", 1), "rack": ("steering_rack_ratio", 1),
-    "Cl": ("cl", 1), "Cd": ("cd", 1), "factor_Cl": ("cl_scale", 1), "factor_Cd": ("cd_scale", 1),
-    "da": ("front_aero_fraction", 1), "A": ("frontal_area", 1), "rho": ("air_density", 1),
-    "br_disc_d": ("brake_disc_diameter", 1), "br_pad_h": ("brake_pad_height", 1), "br_pad_mu": ("brake_pad_mu", 1),
-    "br_nop": ("brake_pistons", 1), "br_pist_d": ("brake_piston_diameter", 1e-3),
-    "br_mast_d": ("master_cylinder_diameter", 1e-3), "br_ped_r": ("pedal_ratio", 1),
-    "factor_grip": ("grip_factor", 1), "tyre_radius": ("tyre_radius", 1), "Cr": ("rolling_resistance", 1),
-    "mu_x": ("mu_x", 1), "mu_x_M": ("mu_x_load_rating", 1), "sens_x": ("mu_x_sensitivity", 1),
-    "mu_y": ("mu_y", 1), "mu_y_M": ("mu_y_load_rating", 1), "sens_y": ("mu_y_sensitivity", 1),
-    "CF": ("front_cornering_stiffness", 180 / math.pi), "CR": ("rear_cornering_stiffness", 180 / math.pi),
-    "factor_power": ("power_factor", 1), "n_thermal": ("thermal_efficiency", 1), "fuel_LHV": ("fuel_lhv", 1),
-    "shift_time": ("shift_time", 1), "n_primary": ("primary_efficiency", 1), "n_final": ("final_efficiency", 1),
-    "n_gearbox": ("gearbox_efficiency", 1), "ratio_primary": ("primary_drive", 1), "ratio_final": ("final_drive", 1),
+    "M": ("mass", 1),
+    "df": ("front_mass_fraction", 1),
+    "L": ("wheelbase", 1),
+    "rack": ("steering_rack_ratio", 1),
+    "Cl": ("cl", 1),
+    "Cd": ("cd", 1),
+    "factor_Cl": ("cl_scale", 1),
+    "factor_Cd": ("cd_scale", 1),
+    "da": ("front_aero_fraction", 1),
+    "A": ("frontal_area", 1),
+    "rho": ("air_density", 1),
+    "br_disc_d": ("brake_disc_diameter", 1),
+    "br_pad_h": ("brake_pad_height", 1),
+    "br_pad_mu": ("brake_pad_mu", 1),
+    "br_nop": ("brake_pistons", 1),
+    "br_pist_d": ("brake_piston_diameter", 1e-3),
+    "br_mast_d": ("master_cylinder_diameter", 1e-3),
+    "br_ped_r": ("pedal_ratio", 1),
+    "factor_grip": ("grip_factor", 1),
+    "tyre_radius": ("tyre_radius", 1),
+    "Cr": ("rolling_resistance", 1),
+    "mu_x": ("mu_x", 1),
+    "mu_x_M": ("mu_x_load_rating", 1),
+    "sens_x": ("mu_x_sensitivity", 1),
+    "mu_y": ("mu_y", 1),
+    "mu_y_M": ("mu_y_load_rating", 1),
+    "sens_y": ("mu_y_sensitivity", 1),
+    "CF": ("front_cornering_stiffness", 180 / math.pi),
+    "CR": ("rear_cornering_stiffness", 180 / math.pi),
+    "factor_power": ("power_factor", 1),
+    "n_thermal": ("thermal_efficiency", 1),
+    "fuel_LHV": ("fuel_lhv", 1),
+    "shift_time": ("shift_time", 1),
+    "n_primary": ("primary_efficiency", 1),
+    "n_final": ("final_efficiency", 1),
+    "n_gearbox": ("gearbox_efficiency", 1),
+    "ratio_primary": ("primary_drive", 1),
+    "ratio_final": ("final_drive", 1),
 }
 CASES = [
     ("Formula 1.xlsx", "Formula_1__Spa-Francorchamps"),
@@ -235,6 +273,10 @@ def test_reference_vehicles(shared, workbook, case):
     speed = np.outer(1 / (v.primary_drive * v.gear_ratios * v.final_drive), v.engine_speed) * v.tyre_radius
     assert speed.min() == pytest.approx(reference["v_min"], rel=1e-12)
     assert speed.max() == pytest.approx(reference["v_max"], rel=1e-12)
-    grid = np.loadtxt(shared / "reference/openlap" / case / "vehicle_tractive_force.csv", delimiter=",",
-                      skiprows=1, usecols=0)
+    grid = np.loadtxt(
+        shared / "reference/openlap" / case / "vehicle_tractive_force.csv",
+        delimiter=",",
+        skiprows=1,
+        usecols=0,
+    )
     assert v.speed_grid_points == grid.shape[0] - 1  # the reference grid has the extra v = 0 point

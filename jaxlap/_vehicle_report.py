@@ -1,0 +1,116 @@
+"""A summary of a car for design reports: mass, aero, driveline, top speeds, straight-line times, engine peaks."""
+
+import math
+
+import numpy as np
+
+import solver
+from solver._drag import straight_line
+
+from ._car import Car
+
+RPM = 2 * math.pi / 60  # rad/s per rpm
+KPH = 1 / 3.6  # m/s per km/h
+
+
+def _engine_peaks(vehicle: solver.Vehicle, samples: int = 2001) -> dict:
+    """Peak torque and power of the linearly interpolated torque curve, with their engine speeds."""
+    omega_curve = np.asarray(vehicle.engine_speed, float)
+    torque_curve = np.asarray(vehicle.engine_torque, float)
+    omega = np.linspace(omega_curve[0], omega_curve[-1], samples)
+    power = np.interp(omega, omega_curve, torque_curve) * omega
+    k_torque, k_power = int(np.argmax(torque_curve)), int(np.argmax(power))
+    return {
+        "peak_torque_Nm": float(torque_curve[k_torque]),
+        "peak_torque_rpm": float(omega_curve[k_torque] / RPM),
+        "peak_power_W": float(power[k_power]),
+        "peak_power_rpm": float(omega[k_power] / RPM),
+        "max_rpm": float(omega_curve[-1] / RPM),
+    }
+
+
+def vehicle_report(car: Car) -> dict:
+    """Summarise a car (figures as OpenVEHICLE and OpenDRAG compute them).
+
+    Args:
+      car: The car.
+
+    Returns:
+      A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times
+      frontal area; OpenLAP signs, negative = downforce / drag), drive, rev_limited_top_speed_mps,
+      drag_limited_top_speed_mps, top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m
+      (from the top speed reached to rest), gears (list of dicts with gear, ratio, overall_ratio,
+      upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
+      peak_power_W, peak_power_rpm and max_rpm. Speeds in m/s, times in s.
+    """
+    veh = car.vehicle
+    table = solver.tractive_table(veh)
+    drag = straight_line(veh)
+    shifts = {s["from_gear"]: s for s in solver.shift_points(veh, table)}
+    reduction = float(veh.primary_drive) * float(veh.final_drive)
+    gears = []
+    for i, ratio in enumerate(np.asarray(veh.gear_ratios, float)):
+        shift = shifts.get(i + 1)
+        gears.append(
+            {
+                "gear": i + 1,
+                "ratio": float(ratio),
+                "overall_ratio": float(ratio) * reduction,
+                "upshift_speed_mps": None if shift is None else shift["speed"],
+                "rpm_before": None if shift is None else shift["engine_speed_before"] / RPM,
+                "rpm_after": None if shift is None else shift["engine_speed_after"] / RPM,
+            }
+        )
+    area = float(veh.frontal_area)
+    cl, cd = float(veh.cl * veh.cl_scale), float(veh.cd * veh.cd_scale)
+    return {
+        "name": car.name,
+        "type": car.type,
+        "mass_kg": float(veh.mass),
+        "front_mass_pct": 100 * float(veh.front_mass_fraction),
+        "cl": cl,
+        "cd": cd,
+        "cl_a_m2": cl * area,
+        "cd_a_m2": cd * area,
+        "drive": veh.drive,
+        "rev_limited_top_speed_mps": float(solver.rev_limited_top_speed(veh)),
+        "drag_limited_top_speed_mps": float(drag.drag_limited_top_speed),
+        "top_speed_reached_mps": float(drag.top_speed),
+        "time_0_100_kph_s": float(drag.time_0_100_kph),
+        "time_75m_s": float(drag.time_75m),
+        "braking_distance_m": float(drag.braking_distance),
+        "gears": gears,
+        **_engine_peaks(veh),
+    }
+
+
+def _speed(v: float) -> str:
+    return f"{v:.2f} m/s ({v / KPH:.1f} km/h)"
+
+
+def format_vehicle_report(report: dict) -> str:
+    """The report of `vehicle_report` as readable text, with units on every figure."""
+    r = report
+    rows = [
+        ("mass", f"{r['mass_kg']:.1f} kg, {r['front_mass_pct']:.1f} % on the front axle"),
+        ("aero", f"CL {r['cl']:.3f}, CD {r['cd']:.3f}, ClA {r['cl_a_m2']:.3f} m^2, CdA {r['cd_a_m2']:.3f} m^2"),
+        ("drive", r["drive"]),
+        ("peak torque", f"{r['peak_torque_Nm']:.1f} N*m at {r['peak_torque_rpm']:.0f} rpm"),
+        ("peak power", f"{r['peak_power_W'] / 1e3:.1f} kW at {r['peak_power_rpm']:.0f} rpm"),
+        ("engine speed limit", f"{r['max_rpm']:.0f} rpm"),
+        ("rev-limited top speed", _speed(r["rev_limited_top_speed_mps"])),
+        ("drag-limited top speed", _speed(r["drag_limited_top_speed_mps"])),
+        ("top speed reached", _speed(r["top_speed_reached_mps"]) + " (straight-line test)"),
+        ("0-100 km/h", f"{r['time_0_100_kph_s']:.3f} s"),
+        ("75 m from rest", f"{r['time_75m_s']:.3f} s"),
+        ("braking to rest", f"{r['braking_distance_m']:.1f} m from the top speed reached"),
+    ]
+    title = f"Vehicle: {r['name']}" + (f" ({r['type']})" if r["type"] else "")
+    lines = [title, *(f"  {label:<24}{text}" for label, text in rows)]
+    lines.append(f"  {'gear':<6}{'ratio':>7}{'overall':>9}   {'up-shift at':<24}rpm before -> after")
+    for g in r["gears"]:
+        shift = "-"
+        if g["upshift_speed_mps"] is not None:
+            shift = f"{_speed(g['upshift_speed_mps']):<24}{g['rpm_before']:.0f} -> {g['rpm_after']:.0f} rpm"
+        lines.append(f"  {g['gear']:<6}{g['ratio']:7.3f}{g['overall_ratio']:9.3f}   {shift}")
+    return "\n".join(lines)

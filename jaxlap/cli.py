@@ -1,0 +1,245 @@
+"""The `jaxlap` command line: lap, drag, vehicle, track, new, tyre."""
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import examples
+
+EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
+
+
+def _enable_x64() -> None:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+
+
+def _parse_set(items: list[str]) -> dict:
+    """NAME=VALUE pairs; a comma-separated VALUE is a vector (e.g. gear_ratios=2.6,2.1,1.8)."""
+    changes = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
+        try:
+            values = [float(x) for x in text.split(",")]
+        except ValueError:
+            raise ValueError(f"--set {name}: {text!r} is not a number (or comma-separated numbers)") from None
+        changes[name.strip()] = values[0] if len(values) == 1 and "," not in text else values
+    return changes
+
+
+def _load_car(args):
+    import jax.numpy as jnp
+
+    from ._api import load_vehicle
+    from ._params import with_params
+
+    car = load_vehicle(args.vehicle)
+    changes = _parse_set(getattr(args, "set", None) or [])
+    changes = {k: jnp.asarray(v) if isinstance(v, list) else v for k, v in changes.items()}
+    return with_params(car, **changes)
+
+
+def _load_track(args):
+    from ._api import load_track
+
+    return load_track(args.track, mesh_size=args.mesh_size, log_mode=args.log_mode, filter_dt=args.filter_dt)
+
+
+def _format_lap(result) -> str:
+    k = result.kpis
+    lines = [
+        f"{result.car} @ {result.track}",
+        f"  lap time            {result.lap_time:10.3f} s",
+        "  sector   time [s]   OpenLAP-style [s]",
+    ]
+    for i, (t, t_ol) in enumerate(zip(result.sector_times, result.sector_times_openlap), 1):
+        lines.append(f"  {i:6d} {t:10.3f} {t_ol:12.3f}")
+    lines += [
+        f"  speed min/mean/max  {k['speed_min_mps'] * 3.6:6.1f} / {k['speed_mean_mps'] * 3.6:6.1f} / "
+        f"{k['speed_max_mps'] * 3.6:6.1f} km/h",
+        f"  max lateral acc     {abs(k['lat_acc_max_mps2']) / 9.81:6.2f} g",
+        f"  max long. acc/dec   {k['long_acc_max_mps2'] / 9.81:6.2f} / {k['long_acc_min_mps2'] / 9.81:6.2f} g",
+        f"  in corners          {k['percent_in_corners']:6.1f} %",
+        f"  accelerating        {k['percent_in_accel']:6.1f} %   full throttle {k['percent_in_full_throttle']:6.1f} %",
+        f"  braking             {k['percent_in_decel']:6.1f} %   coasting {k['percent_in_coast']:6.1f} %",
+        f"  gear shifts         {k['gear_shifts']:6d}",
+        f"  energy used         {k['energy_used_J'] / 1e3:8.1f} kJ (at the engine)",
+        f"  fuel used           {k['fuel_used_kg']:10.4f} kg",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_lap(args) -> int:
+    _enable_x64()
+    from ._api import simulate
+
+    car = _load_car(args)
+    track = _load_track(args)
+    result = simulate(car, track)
+    if args.json:
+        print(json.dumps(result.summary(), indent=2))
+        if args.out:
+            _write_lap(result, car, track, args.out)
+        return 0
+    print(_format_lap(result))
+    if args.out:
+        for path in _write_lap(result, car, track, args.out):
+            print(f"  wrote {path}")
+    return 0
+
+
+def _write_lap(result, car, track, out):
+    from .plots.lap import plot_lap
+
+    return result.write(out) + plot_lap(result, car, track, out)
+
+
+def cmd_drag(args) -> int:
+    _enable_x64()
+    from ._vehicle_report import format_vehicle_report, vehicle_report
+
+    car = _load_car(args)
+    report = vehicle_report(car)
+    keys = ("time_0_100_kph_s", "time_75m_s", "top_speed_mps", "rev_limited_top_speed_mps",
+            "drag_limited_top_speed_mps")
+    print(format_vehicle_report({k: v for k, v in report.items() if k in keys or k == "name"}))
+    return 0
+
+
+def cmd_vehicle(args) -> int:
+    _enable_x64()
+    from ._vehicle_report import format_vehicle_report, vehicle_report
+
+    car = _load_car(args)
+    print(format_vehicle_report(vehicle_report(car)))
+    if args.save:
+        from .io.saved import save
+
+        print(f"  saved {save(car, args.save)}")
+    if args.out:
+        from .plots.vehicle import plot_vehicle
+
+        for path in plot_vehicle(car, args.out):
+            print(f"  wrote {path}")
+    return 0
+
+
+def cmd_track(args) -> int:
+    _enable_x64()
+    from ._track_report import format_track_report, track_report
+
+    track = _load_track(args)
+    print(format_track_report(track_report(track)))
+    if args.save:
+        from .io.saved import save
+
+        print(f"  saved {save(track, args.save)}")
+    if args.out:
+        from .plots.track import plot_track
+
+        for path in plot_track(track, args.out):
+            print(f"  wrote {path}")
+    return 0
+
+
+def cmd_new(args) -> int:
+    from .io.templates import write_track_workbook, write_vehicle_workbook
+
+    path = Path(args.path)
+    if path.exists() and not args.force:
+        raise ValueError(f"{path} exists; use --force to overwrite")
+    written = write_vehicle_workbook(path) if args.kind == "vehicle" else write_track_workbook(path)
+    print(f"wrote blank {args.kind} workbook {written}")
+    return 0
+
+
+def cmd_tyre(args) -> int:
+    _enable_x64()
+    import tyre
+
+    from .plots.tyre import plot_tyre
+
+    model = tyre.load_tir(args.file)
+    for path in plot_tyre(model, args.out):
+        print(f"wrote {path}")
+    return 0
+
+
+def _add_vehicle(p, with_set=True):
+    p.add_argument("vehicle", nargs="?", default=str(examples.vehicle),
+                   help="OpenLAP vehicle workbook (.xlsx) or saved car (.npz); default: the bundled FSAE car")
+    if with_set:
+        p.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="change a parameter by canonical name in SI units (repeatable), e.g. --set mass=270")
+
+
+def _add_track_options(p):
+    p.add_argument("--mesh-size", type=float, default=0.5, help="mesh spacing in m (default 0.5)")
+    p.add_argument("--log-mode", default="speed & latacc", choices=["speed & latacc", "speed & yaw"],
+                   help="curvature source for logged-data CSV tracks")
+    p.add_argument("--filter-dt", type=float, default=0.1, help="moving-average window for logged data, s")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="jaxlap", description="Differentiable lap time simulation (OpenLAP model).",
+                                     epilog=EPILOG)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("lap", help="simulate a lap (default: the bundled FSAE car on the bundled track)")
+    _add_vehicle(p)
+    p.add_argument("track", nargs="?", default=str(examples.track),
+                   help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz)")
+    _add_track_options(p)
+    p.add_argument("--out", help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here")
+    p.add_argument("--json", action="store_true", help="print only the summary JSON")
+    p.set_defaults(func=cmd_lap)
+
+    p = sub.add_parser("drag", help="straight-line test: 0-100 km/h, 75 m acceleration, top speed")
+    _add_vehicle(p)
+    p.set_defaults(func=cmd_drag)
+
+    p = sub.add_parser("vehicle", help="print the built car and plot its powertrain and GGV envelope")
+    _add_vehicle(p)
+    p.add_argument("--out", help="write PNG plots here")
+    p.add_argument("--save", help="save the built car (.npz) for reuse without the workbook")
+    p.set_defaults(func=cmd_vehicle)
+
+    p = sub.add_parser("track", help="print the meshed track and plot its map, curvature and elevation")
+    p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
+    _add_track_options(p)
+    p.add_argument("--out", help="write PNG plots here")
+    p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")
+    p.set_defaults(func=cmd_track)
+
+    p = sub.add_parser("new", help="write a blank OpenLAP-layout workbook to start from")
+    p.add_argument("kind", choices=["vehicle", "track"])
+    p.add_argument("path")
+    p.add_argument("--force", action="store_true", help="overwrite an existing file")
+    p.set_defaults(func=cmd_new)
+
+    p = sub.add_parser("tyre", help="tyre tools")
+    tyre_sub = p.add_subparsers(dest="tyre_command", required=True)
+    q = tyre_sub.add_parser("plot", help="plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse")
+    q.add_argument("file", help=".tir file")
+    q.add_argument("--out", default=".", help="output folder (default: current folder)")
+    q.set_defaults(func=cmd_tyre)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the `jaxlap` console script; errors print one line and exit with status 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, OSError, KeyError) as err:
+        message = err.args[0] if isinstance(err, KeyError) and err.args else err
+        print(f"jaxlap: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

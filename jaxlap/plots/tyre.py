@@ -1,0 +1,105 @@
+"""Tyre figures: Fy(α), Fx(κ) at several loads, μ vs load, friction ellipse at combined slip."""
+
+from __future__ import annotations
+
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import tyre  # noqa: E402
+
+
+def _loads(model) -> np.ndarray:
+    return float(model["FNOMIN"]) * np.array([0.25, 0.5, 1.0, 1.5])
+
+
+def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
+    """Write the standard tyre plots of a Magic Formula model as PNG files (A4-readable, ISO-W signs).
+
+    Args:
+      model: The tyre (e.g. from `tyre.load_tir`), evaluated at γ = 0 and its INFLPRES.
+      out_dir: Folder for the figures (created if needed).
+
+    Returns:
+      Paths of the written files: ``fy_alpha.png``, ``fx_kappa.png``, ``mu_load.png``,
+      ``friction_ellipse.png``.
+    """
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    title = model.name or "tyre"
+    loads = _loads(model)
+    alpha = np.deg2rad(np.linspace(-15.0, 15.0, 301))
+    kappa = np.linspace(-0.3, 0.3, 301)
+    paths = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        path = out / name
+        fig.savefig(path, dpi=150)
+        plt.close(fig)
+        paths.append(path)
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    for fz in loads:
+        ax.plot(
+            np.rad2deg(alpha),
+            np.asarray(tyre.forces(model, fz, 0.0, alpha, 0.0).fy),
+            label=f"Fz = {fz:.0f} N",
+        )
+    ax.set(
+        xlabel="slip angle α [deg]",
+        ylabel="lateral force Fy [N]",
+        title=f"{title}: pure lateral slip (ISO-W)",
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "fy_alpha.png")
+
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    for fz in loads:
+        ax.plot(kappa, np.asarray(tyre.forces(model, fz, kappa, 0.0, 0.0).fx), label=f"Fz = {fz:.0f} N")
+    ax.set(
+        xlabel="slip ratio κ [-]",
+        ylabel="longitudinal force Fx [N]",
+        title=f"{title}: pure longitudinal slip",
+    )
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "fx_kappa.png")
+
+    fz_sweep = np.linspace(0.1, 2.0, 100) * float(model["FNOMIN"])
+    res = tyre.forces(model, fz_sweep, 0.0, 0.0, 0.0)
+    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    ax.plot(fz_sweep, np.asarray(res.mux), label="μx (longitudinal)")
+    ax.plot(fz_sweep, np.asarray(res.muy), label="μy (lateral)")
+    ax.set(xlabel="normal load Fz [N]", ylabel="peak friction coefficient μ [-]", title=f"{title}: μ vs load")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    save(fig, "mu_load.png")
+
+    fig, ax = plt.subplots(figsize=(6.0, 6.0))
+    fz = float(model["FNOMIN"])
+    k = np.linspace(-0.3, 0.3, 121)
+    for a_deg in (1.0, 2.0, 4.0, 8.0, 12.0):
+        for sign in (1.0, -1.0):
+            r = tyre.forces(model, fz, k, sign * np.deg2rad(a_deg), 0.0)
+            ax.plot(
+                np.asarray(r.fy),
+                np.asarray(r.fx),
+                color=plt.cm.viridis(a_deg / 12.0),
+                label=f"|α| = {a_deg:g}°" if sign > 0 else None,
+            )
+    ax.set(
+        xlabel="lateral force Fy [N]",
+        ylabel="longitudinal force Fx [N]",
+        title=f"{title}: combined slip at Fz = {fz:.0f} N",
+    )
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(title="κ sweep ±0.3 at")
+    save(fig, "friction_ellipse.png")
+    return paths

@@ -1,0 +1,113 @@
+"""Report figures of a car: tractive force per gear against resistance, the engine curve, the GGV map."""
+
+import math
+import pathlib
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+import solver  # noqa: E402
+from solver._drag import drag_limited_top_speed  # noqa: E402
+from solver._ggv import ggv, ggv_speeds  # noqa: E402
+
+from .._car import Car  # noqa: E402
+
+_FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
+_DPI = 200
+_RPM = 2 * math.pi / 60  # rad/s per rpm
+_GGV_CURVES = 5  # speeds drawn in the GGV figure
+
+
+def _tractive_force(car: Car, path: pathlib.Path) -> None:
+    veh = car.vehicle
+    curves = solver.gear_curves(veh)
+    table = solver.tractive_table(veh)
+    speed = np.asarray(table.speed)
+    power_factor = float(veh.power_factor)
+    loads = solver._forces.point_loads(veh, table.speed, 0.0, 0.0)
+    drag, rolling = -np.asarray(loads.drag), -np.asarray(loads.rolling)
+    v_drag = float(drag_limited_top_speed(veh, table))
+    fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
+    for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):
+        ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
+    ax.plot(speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope")
+    ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
+    ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
+    ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
+    ax.axvline(v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h")
+    ax.set_xlabel("vehicle speed [km/h]")
+    ax.set_ylabel("force [N]")
+    ax.set_title(f"{car.name}: tractive force (flat road)")
+    ax.set_xlim(0, speed[-1] * 3.6 * 1.02)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2, loc="upper right")
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+
+
+def _engine(car: Car, path: pathlib.Path) -> None:
+    veh = car.vehicle
+    omega = np.asarray(veh.engine_speed, float)
+    torque = np.asarray(veh.engine_torque, float) * float(veh.power_factor)
+    fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
+    (t_line,) = ax.plot(omega / _RPM, torque, color="tab:blue", marker="o", markersize=3, label="torque")
+    ax.set_xlabel("engine speed [rpm]")
+    ax.set_ylabel("torque [N*m]", color="tab:blue")
+    ax.grid(alpha=0.3)
+    ax_power = ax.twinx()
+    (p_line,) = ax_power.plot(omega / _RPM, torque * omega / 1e3, color="tab:red", marker="s", markersize=3,
+                              label="power")
+    ax_power.set_ylabel("power [kW]", color="tab:red")
+    ax.set_ylim(bottom=0)
+    ax_power.set_ylim(bottom=0)
+    ax.legend(handles=[t_line, p_line], loc="lower right")
+    ax.set_title(f"{car.name}: engine curve (x power factor)")
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+
+
+def _ggv(car: Car, path: pathlib.Path) -> None:
+    all_speeds = ggv_speeds(car.vehicle)
+    speeds = all_speeds[np.unique(np.linspace(0, len(all_speeds) - 1, _GGV_CURVES).round().astype(int))]
+    g = ggv(car.vehicle, speeds, openlap_order=False)
+    fig, ax = plt.subplots(figsize=(6.0, 6.0), constrained_layout=True)
+    colours = plt.cm.viridis(np.linspace(0, 0.9, len(speeds)))
+    for v, ax_row, ay_row, colour in zip(speeds, np.asarray(g.ax), np.asarray(g.ay), colours):
+        ax.plot(ay_row / 9.81, ax_row / 9.81, color=colour, label=f"{v * 3.6:.0f} km/h")
+    ax.axhline(0, color="0.5", linewidth=0.6)
+    ax.axvline(0, color="0.5", linewidth=0.6)
+    ax.set_xlabel("lateral acceleration [g]")
+    ax.set_ylabel("longitudinal acceleration [g]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(title="speed", fontsize=8)
+    ax.set_title(f"{car.name}: GGV envelope (flat road)")
+    fig.savefig(path, dpi=_DPI)
+    plt.close(fig)
+
+
+def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
+    """Write the car's report figures as PNG files.
+
+    Args:
+      car: The car.
+      out_dir: Folder to write into (created if missing).
+
+    Returns:
+      The paths written: vehicle_tractive_force.png (force per gear, the ideal envelope, aero drag, rolling
+      resistance and their sum against speed, with the drag-limited top speed), vehicle_engine.png (torque and
+      power against engine speed) and vehicle_ggv.png (ax against ay at a few speeds).
+    """
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = {"vehicle_tractive_force.png": _tractive_force, "vehicle_engine.png": _engine, "vehicle_ggv.png": _ggv}
+    paths = []
+    for name, draw in figures.items():
+        draw(car, out / name)
+        paths.append(out / name)
+    return paths

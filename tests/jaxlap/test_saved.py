@@ -1,0 +1,112 @@
+"""Tests of saving and reloading built cars and tracks."""
+
+import dataclasses
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import solver
+from jaxlap import Car, Track, TrackInfo, examples
+from jaxlap.io.saved import load, save
+from jaxlap.io.vehicle_workbook import load_vehicle
+
+
+def statics(module):
+    """Static fields of a module and of every module inside it, by dotted path."""
+    out = {}
+    for field in dataclasses.fields(module):
+        value = getattr(module, field.name)
+        if isinstance(value, (Car, Track, TrackInfo, solver.Vehicle, solver.Track)):
+            out |= {f"{field.name}.{k}": v for k, v in statics(value).items()}
+        elif field.metadata.get("static", False):
+            out[field.name] = value
+    return out
+
+
+def assert_identical(a, b):
+    assert type(a) is type(b)
+    assert jax.tree.structure(a) == jax.tree.structure(b)
+    assert jax.tree.all(
+        jax.tree.map(
+            lambda x, y: x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y, equal_nan=True),
+            a,
+            b,
+        )
+    )
+    assert statics(a) == statics(b)
+
+
+def small_track() -> Track:
+    n = 5
+    mesh = solver.Track(
+        distance=jnp.arange(n, dtype=float),
+        dx=jnp.ones(n),
+        curvature=jnp.asarray([0, 0.1, 1 / 3, 0.1, 0]),
+        elevation=jnp.linspace(0, 1, n),
+        inclination=jnp.full(n, -0.25),
+        banking=jnp.zeros(n),
+        grip=jnp.ones(n),
+        sector=jnp.asarray([1, 1, 2, 2, 2]),
+        closed=False,
+    )
+    info = TrackInfo(name="T", country="C", city="X", type="Temporary", config="Open", source="test")
+    return Track(
+        mesh=mesh,
+        x=jnp.arange(n, dtype=float) ** 0.5,
+        y=jnp.zeros(n),
+        apex=jnp.asarray([2]),
+        mesh_size=jnp.asarray(1.0),
+        info=info,
+    )
+
+
+def example_car() -> Car:
+    car = load_vehicle(examples.vehicle)
+    return dataclasses.replace(car, extra_rows=(("Anti-roll Bar", "12", "N*m/deg"), ("Colour", "red", "-")))
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+@pytest.mark.parametrize("make", [example_car, small_track, lambda: small_track().info])
+def test_round_trip_is_exact(tmp_path, suffix, make):
+    obj = make()
+    path = save(obj, tmp_path / f"obj{suffix}")
+    assert path.suffix == suffix
+    assert_identical(load(path), obj)
+
+
+def test_float32_leaves_keep_their_dtype(tmp_path):
+    car = example_car()
+    car32 = jax.tree.map(lambda x: x.astype(jnp.float32), car)
+    for suffix in (".npz", ".json"):
+        assert_identical(load(save(car32, tmp_path / f"car{suffix}")), car32)
+
+
+def test_loaded_track_round_trip(tmp_path):
+    track_io = pytest.importorskip("jaxlap.io.track")
+    track = track_io.load_track(examples.track)
+    assert_identical(load(save(track, tmp_path / "track.npz")), track)
+
+
+def test_npz_layout(tmp_path):
+    path = save(example_car(), tmp_path / "car")  # suffix added
+    assert path.name == "car.npz"
+    with np.load(path, allow_pickle=False) as archive:
+        assert "vehicle.mass" in archive.files and "vehicle.gear_ratios" in archive.files
+        description = json.loads(str(archive["__jaxlap__"]))
+    assert description["format"] == "jaxlap.saved" and description["version"] == 1
+    assert description["root"]["class"] == "jaxlap.Car"
+    assert description["root"]["children"]["vehicle"]["static"]["drive"] == "RWD"
+
+
+def test_bad_files(tmp_path):
+    np.savez(tmp_path / "other.npz", a=np.zeros(2))
+    with pytest.raises(ValueError, match="not a jaxlap saved file"):
+        load(tmp_path / "other.npz")
+    (tmp_path / "new.json").write_text(json.dumps({"format": "jaxlap.saved", "version": 99, "root": {}}))
+    with pytest.raises(ValueError, match="version 99 is newer"):
+        load(tmp_path / "new.json")
+    with pytest.raises(TypeError, match="cannot save"):
+        save(small_track().mesh.distance, tmp_path / "x.npz")

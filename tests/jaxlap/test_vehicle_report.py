@@ -1,0 +1,71 @@
+"""Vehicle report (figures and text) and the vehicle report figures."""
+
+import math
+
+import pytest
+
+import jaxlap
+import solver
+from jaxlap._vehicle_report import format_vehicle_report, vehicle_report
+from jaxlap.plots.vehicle import plot_vehicle
+
+
+@pytest.fixture(scope="module")
+def car():
+    return jaxlap.load_vehicle(jaxlap.examples.vehicle)
+
+
+@pytest.fixture(scope="module")
+def report(car):
+    return vehicle_report(car)
+
+
+def test_report_fields(car, report):
+    veh = car.vehicle
+    assert report["name"] == car.name
+    assert report["mass_kg"] == pytest.approx(float(veh.mass))
+    assert report["front_mass_pct"] == pytest.approx(100 * float(veh.front_mass_fraction))
+    assert report["cl_a_m2"] == pytest.approx(float(veh.cl * veh.cl_scale * veh.frontal_area))
+    assert report["cd_a_m2"] == pytest.approx(float(veh.cd * veh.cd_scale * veh.frontal_area))
+    assert report["drive"] == veh.drive
+    assert report["rev_limited_top_speed_mps"] == pytest.approx(float(solver.rev_limited_top_speed(veh)))
+    assert 0 < report["top_speed_reached_mps"] <= report["drag_limited_top_speed_mps"] + 1e-3
+    assert report["drag_limited_top_speed_mps"] <= report["rev_limited_top_speed_mps"] + 1e-6
+    assert 0 < report["time_0_100_kph_s"] < report["time_75m_s"] < 10
+    assert report["braking_distance_m"] > 0
+    assert report["peak_power_W"] >= max(
+        float(t * w) for t, w in zip(veh.engine_torque, veh.engine_speed)
+    ) * (1 - 1e-6)
+    assert report["peak_torque_Nm"] == pytest.approx(float(max(veh.engine_torque)))
+
+
+def test_report_gears(car, report):
+    gears = report["gears"]
+    assert [g["gear"] for g in gears] == list(range(1, car.vehicle.n_gears + 1))
+    assert gears[-1]["upshift_speed_mps"] is None
+    shifts = [g for g in gears[:-1]]
+    speeds = [g["upshift_speed_mps"] for g in shifts]
+    assert speeds == sorted(speeds)
+    for g in shifts:
+        assert g["rpm_after"] < g["rpm_before"] <= report["max_rpm"] * (1 + 1e-6)
+        overall = float(car.vehicle.primary_drive * car.vehicle.final_drive) * g["ratio"]
+        assert g["overall_ratio"] == pytest.approx(overall)
+        wheel_rpm = g["upshift_speed_mps"] / float(car.vehicle.tyre_radius) * 60 / (2 * math.pi)
+        assert g["rpm_before"] == pytest.approx(wheel_rpm * overall, rel=0.02)
+
+
+def test_formatted_report_has_units(report):
+    text = format_vehicle_report(report)
+    assert report["name"] in text
+    for unit in ("kg", "m^2", "N*m", "kW", "rpm", "m/s", "km/h", " s", " m "):
+        assert unit in text
+    assert f"{report['time_0_100_kph_s']:.3f} s" in text
+    assert len(text.splitlines()) == 14 + len(report["gears"])
+
+
+def test_plot_vehicle_writes_pngs(car, tmp_path):
+    paths = plot_vehicle(car, tmp_path / "figures")
+    assert [p.name for p in paths] == ["vehicle_tractive_force.png", "vehicle_engine.png", "vehicle_ggv.png"]
+    for p in paths:
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert p.stat().st_size > 10_000
