@@ -1,4 +1,4 @@
-"""A summary of a car for design reports: mass, aero, driveline, top speeds, straight-line times, engine peaks."""
+"""A summary of a car for design reports: mass, aero, driveline, top speeds, straight-line times, engine."""
 
 import math
 
@@ -93,7 +93,10 @@ def format_vehicle_report(report: dict) -> str:
     r = report
     rows = [
         ("mass", f"{r['mass_kg']:.1f} kg, {r['front_mass_pct']:.1f} % on the front axle"),
-        ("aero", f"CL {r['cl']:.3f}, CD {r['cd']:.3f}, ClA {r['cl_a_m2']:.3f} m^2, CdA {r['cd_a_m2']:.3f} m^2"),
+        (
+            "aero",
+            f"CL {r['cl']:.3f}, CD {r['cd']:.3f}, ClA {r['cl_a_m2']:.3f} m^2, CdA {r['cd_a_m2']:.3f} m^2",
+        ),
         ("drive", r["drive"]),
         ("peak torque", f"{r['peak_torque_Nm']:.1f} N*m at {r['peak_torque_rpm']:.0f} rpm"),
         ("peak power", f"{r['peak_power_W'] / 1e3:.1f} kW at {r['peak_power_rpm']:.0f} rpm"),

@@ -100,13 +100,17 @@ def _write_lap(result, car, track, out):
 
 def cmd_drag(args) -> int:
     _enable_x64()
-    from ._vehicle_report import format_vehicle_report, vehicle_report
+    from ._vehicle_report import vehicle_report
 
     car = _load_car(args)
-    report = vehicle_report(car)
-    keys = ("time_0_100_kph_s", "time_75m_s", "top_speed_mps", "rev_limited_top_speed_mps",
-            "drag_limited_top_speed_mps")
-    print(format_vehicle_report({k: v for k, v in report.items() if k in keys or k == "name"}))
+    r = vehicle_report(car)
+    print(f"Straight-line test (OpenDRAG model): {car.name}")
+    print(f"  0-100 km/h               {r['time_0_100_kph_s']:8.3f} s")
+    print(f"  75 m from rest           {r['time_75m_s']:8.3f} s")
+    print(f"  top speed reached        {r['top_speed_reached_mps'] * 3.6:8.1f} km/h")
+    print(f"  drag-limited top speed   {r['drag_limited_top_speed_mps'] * 3.6:8.1f} km/h")
+    print(f"  rev-limited top speed    {r['rev_limited_top_speed_mps'] * 3.6:8.1f} km/h")
+    print(f"  braking to rest          {r['braking_distance_m']:8.1f} m")
     return 0
 
 

@@ -24,3 +24,9 @@ from ._powertrain import tractive_table as tractive_table
 from ._track import Track as Track
 from ._vehicle import DriveType as DriveType
 from ._vehicle import Vehicle as Vehicle
+from ._drag import DragResult as DragResult
+from ._drag import drag_limited_top_speed as drag_limited_top_speed
+from ._drag import straight_line as straight_line
+from ._ggv import GGV as GGV
+from ._ggv import ggv as ggv
+from ._ggv import ggv_speeds as ggv_speeds

@@ -14,7 +14,14 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._forces import braking_limit, drive_factors, friction, point_loads, traction_limit
-from ._powertrain import TractiveTable, driveline_efficiency, engine_force, gear_curves, overall_ratios, tractive_table
+from ._powertrain import (
+    TractiveTable,
+    driveline_efficiency,
+    engine_force,
+    gear_curves,
+    overall_ratios,
+    tractive_table,
+)
 from ._vehicle import Vehicle
 
 DRAG_LIMIT_ACCELERATION = 0.05  # m/s^2, OpenDRAG's "drag limited" threshold on the net acceleration
@@ -38,7 +45,8 @@ class DragResult(NamedTuple):
       drag_limited_top_speed: Speed where the tractive envelope equals drag + rolling resistance, m/s
         (the rev-limited top speed if it never does).
       braking_time: Time from the end of the acceleration phase to rest, s (NaN if the run ends first).
-      braking_distance: Distance from the end of the acceleration phase to rest, m (NaN if the run ends first).
+      braking_distance: Distance from the end of the acceleration phase to rest, m (NaN if the run ends
+        first).
     """
 
     time: Float[Array, " n"]
@@ -69,8 +77,8 @@ def upshift_speeds(vehicle: Vehicle, table: TractiveTable) -> Float[Array, " n_u
 def held_gear_force(vehicle: Vehicle, speed, gear):
     """Tractive force (N) in a held `gear` (1-based) at `speed` (m/s), with `power_factor`.
 
-    The torque curve gets a 0 rad/s point (OpenDRAG's prepended 0 rpm, at the first torque) and is 0 beyond its
-    highest engine speed.
+    The torque curve gets a 0 rad/s point (OpenDRAG's prepended 0 rpm, at the first torque) and is 0 beyond
+    its highest engine speed.
     """
     ratio = overall_ratios(vehicle)[gear - 1]
     omega = speed / vehicle.tyre_radius * ratio
@@ -93,7 +101,7 @@ def _flat_accelerations(vehicle: Vehicle, speed):
 
 
 def drag_limited_top_speed(vehicle: Vehicle, table: TractiveTable | None = None) -> Float[Array, ""]:
-    """Speed (m/s) where the tractive envelope, capped by the traction limit, equals drag + rolling resistance.
+    """Speed (m/s) where the tractive envelope, capped by traction, equals drag + rolling resistance.
 
     Found on the tractive table (first sign change of the net force, linearly interpolated); the rev-limited
     top speed (the table's last speed) if the net force stays positive, 0 if the car cannot move off.

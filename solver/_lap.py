@@ -69,18 +69,23 @@ CHANNEL_UNITS = {
 }
 
 
-def _strict_minima(v):
-    """Envelope apexes: strict local minima (first sample of a flat valley), never the end points."""
+def _strict_minima(v, rtol: float = 1e-12):
+    """Envelope apexes: strict local minima (first sample of a flat valley), never the end points.
+
+    Values within `rtol` (relative) of each other count as equal, so round-off noise along a constant-radius
+    corner does not create or move apexes.
+    """
     n = v.shape[0]
-    falls_in = jnp.concatenate([jnp.zeros((1,), bool), v[1:] < v[:-1]])
+    tol = rtol * jnp.abs(v)
+    falls_in = jnp.concatenate([jnp.zeros((1,), bool), v[1:] < v[:-1] - tol[1:]])
 
     # For each point, does the next *different* value lie above it? (a reverse scan over plateaus)
     def body(rises_after, pair):
-        here, nxt = pair
-        rises = jnp.where(nxt != here, nxt > here, rises_after)
+        here, nxt, t = pair
+        rises = jnp.where(jnp.abs(nxt - here) > t, nxt > here, rises_after)
         return rises, rises
 
-    _, rises = jax.lax.scan(body, False, (v[:-1], v[1:]), reverse=True)
+    _, rises = jax.lax.scan(body, False, (v[:-1], v[1:], tol[:-1]), reverse=True)
     rises = jnp.concatenate([rises, jnp.zeros((1,), bool)])
     idx = jnp.arange(n)
     return falls_in & rises & (idx > 0) & (idx < n - 1)
@@ -168,7 +173,7 @@ def solve_lap(
     brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
-    ok = valid & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
+    ok = valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
     v_safe = jnp.where(v > 0, v, 1.0)
     seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
     if not track.closed:

@@ -1,7 +1,7 @@
 """Pacejka Magic Formula 5.2 / 6.1 tyre models: .tir files, JAX evaluation, coefficient grids, grip scaling.
 
-All inputs and outputs use ISO-W axes and SI units (N, m, rad, Pa, m/s). `tyre` imports no other jaxlap
-package.
+All inputs and outputs use ISO-W axes and SI units (N, m, rad, Pa, m/s).
+`tyre` imports no other jaxlap package.
 """
 
 from ._conventions import iso_to_sae as iso_to_sae

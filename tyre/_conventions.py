@@ -8,8 +8,8 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-# Channels whose sign flips between SAE (z down) and ISO-W (z up); FZ becomes positive for compression in
-# ISO-W;
+# Channels whose sign flips between SAE (z down) and ISO-W (z up); FZ becomes positive for compression
+# in ISO-W;
 # FX, MX, IA (inclination), SL (slip ratio) are unchanged.
 _SAE_ISO_FLIP = ("alpha", "fy", "mz", "my")
 _CHANNELS = ("fz", "kappa", "alpha", "gamma", "fx", "fy", "mx", "my", "mz")

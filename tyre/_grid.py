@@ -1,11 +1,9 @@
 """Magic Formula coefficients tabulated over (inclination angle, normal load, pressure), and grip scaling.
 
-Each grid node holds the physically meaningful pure-slip quantities of the Magic Formula at that condition
-(μ, the slip stiffness K, the shape C, the curvature E for positive and negative slip, the shifts SH and
-SV). They
-are interpolated with C¹ tensor-product cubic Hermite splines (node values reproduced exactly, clamped
-outside the
-axes), and B = K/(C·D) is formed afterwards, so the interpolation stays smooth and differentiable.
+Each grid node holds the physically meaningful pure-slip quantities of the Magic Formula at that condition (μ,
+the slip stiffness K, the shape C, the curvature E for positive and negative slip, the shifts SH and SV). They
+are interpolated with C¹ tensor-product cubic Hermite splines (node values reproduced exactly, clamped outside
+the axes), and B = K/(C·D) is formed afterwards, so the interpolation stays smooth and differentiable.
 """
 
 from __future__ import annotations
@@ -35,9 +33,9 @@ class CoefficientGrid(eqx.Module):
       fz: Normal loads, N, increasing, shape (nF,).
       pressure: Inflation pressures, Pa, increasing, shape (np,).
       values: Arrays of shape (nγ, nF, np) by name: the lateral set ``muy`` (–), ``kya`` (N/rad), ``cy``,
-        ``ey_pos``/``ey_neg`` (E for αy ≥ 0 / < 0), ``shy`` (rad), ``svy`` (N), and optionally the
-        longitudinal set
-        ``mux``, ``kxk`` (N), ``cx``, ``ex_pos``/``ex_neg``, ``shx``, ``svx`` (N).
+        ``ey_pos``/``ey_neg`` (E for αy ≥ 0 / < 0), ``shy`` (rad), ``svy`` (N), and
+        optionally the longitudinal set ``mux``, ``kxk`` (N), ``cx``, ``ex_pos``/``ex_neg``, ``shx``,
+        ``svx`` (N).
     """
 
     gamma: Array
@@ -88,8 +86,8 @@ class GridForces(eqx.Module):
 def _hermite_weights(nodes: Array, q: Array) -> Array:
     """Weights w (shape q.shape + (n,)) such that the C¹ cubic Hermite interpolant of y at q is w @ y.
 
-    Slopes are the three-point non-uniform finite differences (one-sided at the ends); q is clamped to the
-    axis.
+    Slopes are the three-point non-uniform finite differences (one-sided at the ends); q is clamped to
+    the axis.
     """
     n = nodes.shape[0]
     if n == 1:
@@ -312,10 +310,10 @@ def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):
     """Scale the friction (peak forces) of a tyre by ``factor`` without changing its slip stiffnesses.
 
     For a `MagicFormula` this multiplies LMUX and LMUY (so Dx, Dy and, with Aμ = 1, SVx, SVy scale by
-    ``factor``, while Kxκ and Kyα stay the same because B = K/(C·D) grows); for a `CoefficientGrid` it
-    multiplies
-    μx, μy, SVx and SVy, which is the same change except for the small camber part SVyγ/Kyα of the MF 6.1 SHy
-    (4.E27), which a grid cannot separate. Typical use: 0.75, because rig data over-predicts friction.
+    ``factor``, while Kxκ and Kyα stay the same because B = K/(C·D) grows); for a `CoefficientGrid`
+    it multiplies μx, μy, SVx and SVy, which is the same change except for the small camber part SVyγ/Kyα
+    of the MF 6.1 SHy (4.E27), which a grid cannot separate. Typical use: 0.75, because rig data
+    over-predicts friction.
     """
     if isinstance(tyre, CoefficientGrid):
         values = {k: v * factor if k in _GRIP_SCALED else v for k, v in tyre.values.items()}

@@ -1,10 +1,8 @@
 """Magic Formula 5.2 / 6.1 tyre model: the coefficient Module and the steady-state force and moment equations.
 
-Equation numbers are those of Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), as implemented by
-MFeval 4.3.1
-(with the Besselink et al. 2010 forms where MFeval uses them). Turn slip is not modelled (ζ0…ζ8 = 1).
-Inputs and
-outputs are ISO-W, SI: N, m, rad, Pa, m/s.
+Equation numbers are those of Pacejka, *Tire and Vehicle Dynamics*, 3rd ed. (2012), as implemented by MFeval
+4.3.1 (with the Besselink et al. 2010 forms where MFeval uses them). Turn slip is not modelled (ζ0…ζ8 = 1).
+Inputs and outputs are ISO-W, SI: N, m, rad, Pa, m/s.
 """
 
 from __future__ import annotations

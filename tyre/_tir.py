@@ -1,11 +1,9 @@
 """Tyre Property File (.tir) reader and writer, in plain Python (no JAX).
 
 A .tir file (ADAMS/MDI "TeimOrbit" format) is a list of ``[SECTION]`` blocks holding ``KEY = value $ comment``
-lines, comment lines starting with ``$`` or ``!``, and optional numeric tables introduced by a ``{col
-col}`` header
-(``[SHAPE]``, ``[DEFLECTION_LOAD_CURVE]``). Keys are case-insensitive and stored upper-case; values are
-``int``,
-``float``, ``str`` (single-quoted in the file) or ``None`` (blank).
+lines, comment lines starting with ``$`` or ``!``, and optional numeric tables introduced by a ``{col col}``
+header (``[SHAPE]``, ``[DEFLECTION_LOAD_CURVE]``). Keys are case-insensitive and stored upper-case; values are
+``int``, ``float``, ``str`` (single-quoted in the file) or ``None`` (blank).
 """
 
 from __future__ import annotations

@@ -34,11 +34,15 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):
         ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
-    ax.plot(speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope")
+    ax.plot(
+        speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope"
+    )
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
     ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
-    ax.axvline(v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h")
+    ax.axvline(
+        v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h"
+    )
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("force [N]")
     ax.set_title(f"{car.name}: tractive force (flat road)")
@@ -60,8 +64,9 @@ def _engine(car: Car, path: pathlib.Path) -> None:
     ax.set_ylabel("torque [N*m]", color="tab:blue")
     ax.grid(alpha=0.3)
     ax_power = ax.twinx()
-    (p_line,) = ax_power.plot(omega / _RPM, torque * omega / 1e3, color="tab:red", marker="s", markersize=3,
-                              label="power")
+    (p_line,) = ax_power.plot(
+        omega / _RPM, torque * omega / 1e3, color="tab:red", marker="s", markersize=3, label="power"
+    )
     ax_power.set_ylabel("power [kW]", color="tab:red")
     ax.set_ylim(bottom=0)
     ax_power.set_ylim(bottom=0)
@@ -105,7 +110,11 @@ def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    figures = {"vehicle_tractive_force.png": _tractive_force, "vehicle_engine.png": _engine, "vehicle_ggv.png": _ggv}
+    figures = {
+        "vehicle_tractive_force.png": _tractive_force,
+        "vehicle_engine.png": _engine,
+        "vehicle_ggv.png": _ggv,
+    }
     paths = []
     for name, draw in figures.items():
         draw(car, out / name)

@@ -43,7 +43,7 @@ def test_report_gears(car, report):
     gears = report["gears"]
     assert [g["gear"] for g in gears] == list(range(1, car.vehicle.n_gears + 1))
     assert gears[-1]["upshift_speed_mps"] is None
-    shifts = [g for g in gears[:-1]]
+    shifts = gears[:-1]
     speeds = [g["upshift_speed_mps"] for g in shifts]
     assert speeds == sorted(speeds)
     for g in shifts:

@@ -1,5 +1,6 @@
 """Straight-line test (OpenDRAG): analytic cases, plausibility on real cars, and a NumPy transcription."""
 
+import dataclasses
 import math
 
 import jax.numpy as jnp
@@ -26,9 +27,18 @@ def constant_force_car(**overrides):
     No drag, no rolling resistance and far more grip than force, so a = 3200 N / 400 kg = 8 m/s^2.
     """
     fields = dict(
-        gear_ratios=jnp.asarray([1.0]), engine_speed=jnp.asarray([100.0, 2000.0]),
-        engine_torque=jnp.asarray([100.0, 100.0]), mass=400.0, cd=0.0, cl=0.0, rolling_resistance=0.0,
-        mu_x=10.0, mu_x_sensitivity=0.0, primary_efficiency=1.0, final_efficiency=1.0, gearbox_efficiency=1.0,
+        gear_ratios=jnp.asarray([1.0]),
+        engine_speed=jnp.asarray([100.0, 2000.0]),
+        engine_torque=jnp.asarray([100.0, 100.0]),
+        mass=400.0,
+        cd=0.0,
+        cl=0.0,
+        rolling_resistance=0.0,
+        mu_x=10.0,
+        mu_x_sensitivity=0.0,
+        primary_efficiency=1.0,
+        final_efficiency=1.0,
+        gearbox_efficiency=1.0,
         shift_time=0.0,
     )
     fields.update(overrides)
@@ -54,8 +64,11 @@ def test_rev_limit_ends_acceleration_then_braking_to_rest():
     r = straight_line(veh, t_max=12.0)
     v_rev = 62.5
     assert float(r.top_speed) == pytest.approx(v_rev, abs=8.0 * 1e-3)
-    brake = float(solver._forces.braking_limit(solver._forces.friction(veh, 1.0),
-                                               solver._forces.point_loads(veh, 0.0, 0.0, 0.0), 400.0))
+    brake = float(
+        solver._forces.braking_limit(
+            solver._forces.friction(veh, 1.0), solver._forces.point_loads(veh, 0.0, 0.0, 0.0), 400.0
+        )
+    )
     assert float(r.braking_distance) == pytest.approx(float(r.top_speed) ** 2 / (-2 * brake), rel=1e-3)
     assert float(r.braking_time) == pytest.approx(float(r.top_speed) / -brake, abs=2e-3)
     assert float(r.speed[-1]) == 0.0
@@ -69,7 +82,7 @@ def test_shift_time_cuts_engine_force():
     assert len(shifts) == 1
     k = shifts[0] + 1
     a = np.asarray(r.acceleration)
-    assert np.all(a[k:k + 100] == 0.0) and a[k + 100] > 0  # 100 steps of 1 ms without engine force
+    assert np.all(a[k : k + 100] == 0.0) and a[k + 100] > 0  # 100 steps of 1 ms without engine force
     # First gear is left at its rev limit (its ideal range ends there): 2000 / 16 * 0.25 m/s.
     assert float(r.speed[k]) == pytest.approx(31.25, abs=16e-3)
 
@@ -96,7 +109,9 @@ def _numpy_drag(veh, dt, n_steps):
             gear, shift_left = target, round(float(veh.shift_time) / dt)
         omega = v / radius * g_ratio[gear - 1]
         torque = np.interp(omega, omega_curve, torque_curve, left=0.0, right=0.0)
-        power = 0.0 if shift_left > 0 else float(veh.power_factor) * torque * g_ratio[gear - 1] * eff / radius / m
+        power = (
+            0.0 if shift_left > 0 else float(veh.power_factor) * torque * g_ratio[gear - 1] * eff / radius / m
+        )
         wz, down = m * G, cl * v**2
         wd = (fd * wz - fa * down) / wheels
         traction = (mux + dmx * (nx - wd)) * wd * wheels / m
@@ -124,8 +139,9 @@ def test_reference_f1_is_traction_limited_up_to_100_kph(shared):
     assert 2.5 < float(r.time_75m) < 4.5
     k = int(np.argmax(np.asarray(r.speed) >= 20.0))  # above 7000 rpm in first gear, where the torque rises
     loads = solver._forces.point_loads(veh, r.speed[k], 0.0, 0.0)
-    traction = solver._forces.traction_limit(solver._forces.friction(veh, 1.0), loads, veh.mass,
-                                             solver._forces.drive_factors(veh))
+    traction = solver._forces.traction_limit(
+        solver._forces.friction(veh, 1.0), loads, veh.mass, solver._forces.drive_factors(veh)
+    )
     assert float(held_gear_force(veh, r.speed[k], r.gear[k]) / veh.mass) > float(traction)
     v_drag = float(r.drag_limited_top_speed)
     assert v_drag < float(solver.rev_limited_top_speed(veh))
@@ -148,7 +164,7 @@ def test_example_car_is_plausible():
 def test_drag_limited_below_rev_limit_when_drag_is_large(shared):
     veh = vehicle_from_reference(shared, "f1")
     v_rev = float(solver.rev_limited_top_speed(veh))
-    draggy = veh.__class__(**{**{f: getattr(veh, f) for f in veh.__dataclass_fields__}, "cd_scale": 3.0})
+    draggy = dataclasses.replace(veh, cd_scale=3.0)
     v_drag = float(drag_limited_top_speed(draggy))
     assert v_drag < float(drag_limited_top_speed(veh)) < v_rev
     # At the crossing, engine force balances drag + rolling resistance.
@@ -157,5 +173,5 @@ def test_drag_limited_below_rev_limit_when_drag_is_large(shared):
     assert float(solver.engine_force(draggy, table, v_drag)) == pytest.approx(
         -float(loads.drag + loads.rolling), rel=1e-4
     )
-    slick = veh.__class__(**{**{f: getattr(veh, f) for f in veh.__dataclass_fields__}, "cd_scale": 0.0})
+    slick = dataclasses.replace(veh, cd_scale=0.0)
     assert float(drag_limited_top_speed(slick)) == pytest.approx(v_rev, rel=1e-12)

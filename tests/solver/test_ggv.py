@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 import solver
-
 from solver._ggv import ggv, ggv_speeds
 from tests.solver.reference import CASES, case_dir, read_csv, vehicle_from_reference
 from tests.solver.test_powertrain import simple_vehicle

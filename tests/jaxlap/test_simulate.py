@@ -1,0 +1,125 @@
+"""End to end: workbooks -> simulate, with_params, lap_time, exports, every shared track."""
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxlap
+
+OPENLAP = "data/openlap"
+
+
+@pytest.fixture(scope="module")
+def example():
+    return jaxlap.load_vehicle(jaxlap.examples.vehicle), jaxlap.load_track(jaxlap.examples.track)
+
+
+def test_fsae_reference_through_readers(shared):
+    """FSAE Car @ 2019 Endurance from the workbooks at 1 m: OpenLAP MATLAB gives 101.8126 s."""
+    car = jaxlap.load_vehicle(shared / OPENLAP / "caltech-fsae" / "FSAE Car.xlsx")
+    track = jaxlap.load_track(shared / OPENLAP / "caltech-fsae" / "2019_Endurance.xlsx", mesh_size=1.0)
+    result = jaxlap.simulate(car, track)
+    assert result.lap_time == pytest.approx(101.81260171980115, abs=5e-5)
+    assert sum(result.sector_times) == pytest.approx(result.lap_time, rel=1e-12)
+    ref = json.loads((shared / "reference/openlap/FSAE_Car__2019_Endurance/summary.json").read_text())["results"]
+    assert result.kpis["speed_min_mps"] == pytest.approx(ref["v_min_mps"], rel=1e-5)
+    assert result.kpis["speed_max_mps"] == pytest.approx(ref["v_max_mps"], rel=1e-5)
+    assert result.kpis["lat_acc_max_mps2"] == pytest.approx(ref["lat_acc_max_mps2"], rel=1e-4)
+    assert result.kpis["percent_in_corners"] == pytest.approx(ref["percent_in_corners"])
+    assert result.kpis["percent_in_accel"] == pytest.approx(ref["percent_in_accel"], abs=1.0)
+
+
+@pytest.mark.parametrize(
+    "name", ["Spa-Francorchamps.xlsx", "Autodromo Nazionale Monza.xlsx", "Donington Park.xlsx",
+             "Indianapolis Motor Speedway.xlsx", "FSAE Skidpad.xlsx", "Paul Ricard Data.csv", "Portaria Data.csv"]
+)
+def test_every_shared_track_is_sensible(shared, name):
+    """Finite positive speed everywhere (the standing start of an open track aside), below top speed."""
+    car = jaxlap.load_vehicle(shared / OPENLAP / "Formula 1.xlsx")
+    for mode in (["speed & latacc", "speed & yaw"] if name.endswith(".csv") else ["speed & latacc"]):
+        track = jaxlap.load_track(shared / OPENLAP / name, mesh_size=1.0, log_mode=mode)
+        result = jaxlap.simulate(car, track)
+        v = result.channels["speed"][0 if track.closed else 1:]
+        assert np.all(np.isfinite(v)) and np.all(v > 0)
+        assert v.max() <= result.kpis["vehicle_top_speed_mps"] + 1e-9
+        assert 0 < result.lap_time < track.length / 10
+
+
+def test_skidpad_lap_matches_circle_speed(shared):
+    """OpenLAP's skidpad (R = 9.125 m circles): in the middle of a circle the speed is the steady-state value."""
+    car = jaxlap.load_vehicle(shared / OPENLAP / "caltech-fsae" / "FSAE Car.xlsx")
+    track = jaxlap.load_track(shared / OPENLAP / "FSAE Skidpad.xlsx", mesh_size=0.5)
+    result = jaxlap.simulate(car, track)
+    middle = np.abs(np.asarray(track.curvature) - 1 / 9.125) < 1e-9
+    assert middle.sum() > 50
+    v = result.channels["speed"][middle]
+    # mu(Fz) with load sensitivity and downforce: solve mu(Fz/4)*Fz = m v^2 / R by fixed point.
+    m, g, r = 250.0, 9.81, 9.125
+    d = 0.5 * 1.225 * 0.486 * 1.768
+    speed = 10.0
+    for _ in range(200):
+        fz = m * g + d * speed**2
+        mu = 2.0 + 1e-4 * (250 * g - fz / 4)
+        speed = math.sqrt(mu * fz * r / m)
+    assert np.all(v <= speed + 1e-6)
+    assert np.median(v) == pytest.approx(speed, rel=2e-3)  # drag compensation takes a little
+
+
+def test_with_params_and_params(example):
+    car, track = example
+    p = jaxlap.params(car)
+    assert set(p) == set(jaxlap.PARAMETER_NAMES) and "final_drive" in p and "gear_ratios" in p
+    heavier = jaxlap.with_params(car, mass=float(p["mass"]) + 20, cl=float(p["cl"]) * 0.5)
+    assert float(jaxlap.params(heavier)["mass"]) == float(p["mass"]) + 20
+    assert jaxlap.simulate(heavier, track).lap_time > jaxlap.simulate(car, track).lap_time
+    with pytest.raises(ValueError, match="valid names are"):
+        jaxlap.with_params(car, masss=1.0)
+    with pytest.raises(ValueError, match="mass must be > 0"):
+        jaxlap.with_params(car, mass=-5.0)
+    with pytest.raises(ValueError, match="finite"):
+        jaxlap.with_params(car, cl=float("nan"))
+    with pytest.raises(ValueError, match="gear_ratios must all be > 0"):
+        jaxlap.with_params(car, gear_ratios=[2.0, -1.0])
+    with pytest.raises(ValueError, match="scalar"):
+        jaxlap.with_params(car, mass=[1.0, 2.0])
+
+
+def test_lap_time_is_pure_jit_vmap(example):
+    car, track = example
+    expected = jaxlap.simulate(car, track).lap_time
+    assert float(jax.jit(jaxlap.lap_time)(car, track)) == pytest.approx(expected, rel=1e-12)
+    masses = jnp.array([280.0, 300.0, 320.0])
+    batch = jax.vmap(lambda m: jaxlap.lap_time(jaxlap.with_params(car, mass=m), track))(masses)
+    singles = [jaxlap.simulate(jaxlap.with_params(car, mass=float(m)), track).lap_time for m in masses]
+    np.testing.assert_allclose(batch, singles, rtol=1e-12)
+    # A failed setup in a batch is flagged (inf), the others are untouched.
+    grips = jnp.array([1.0, 0.0])
+    flagged = jax.vmap(lambda k: jaxlap.lap_time(jaxlap.with_params(car, grip_factor=k), track))(grips)
+    assert np.isfinite(flagged[0]) and np.isinf(flagged[1])
+
+
+def test_simulate_errors(example):
+    car, track = example
+    with pytest.raises(ValueError, match="cannot complete"):
+        jaxlap.simulate(jaxlap.with_params(car, grip_factor=0.0), track)
+    with pytest.raises(ValueError, match="smoothing"):
+        jaxlap.simulate(car, track, smoothing=0.1)
+
+
+def test_exports(example, tmp_path):
+    car, track = example
+    result = jaxlap.simulate(car, track)
+    paths = result.write(tmp_path)
+    summary = json.loads(paths[0].read_text())
+    assert summary["lap_time_s"] == pytest.approx(result.lap_time)
+    assert len(summary["sector_times_s"]) == track.n_sectors
+    header = paths[1].read_text().splitlines()[0]
+    assert "speed [m/s]" in header and "distance [m]" in header
+    assert len(paths[1].read_text().splitlines()) == track.n_points + 1
+    lines = paths[2].read_text().splitlines()
+    rows = lines[lines.index(next(l for l in lines if l.startswith("time,"))) + 2:]
+    assert len(rows) == pytest.approx(result.lap_time * 50, abs=2)
