@@ -1,0 +1,95 @@
+"""Lap solver timings: compile time, one compiled lap, vmap over 1/64/1024 cars, gradient cost, vs a NumPy loop.
+
+Run by hand: `python benchmarks/bench_lap.py [--shared ../shared] [--json out.json]`. Uses the FSAE Car @ 2019
+Endurance reference case at 1 m (1825 points) when the shared data is present, else the bundled example at 1 m.
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import jaxlap  # noqa: E402
+import solver  # noqa: E402
+from benchmarks.numpy_lap import lap as numpy_lap  # noqa: E402
+from solver._lap import _strict_minima  # noqa: E402
+
+
+def best_of(fn, repeats):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn())
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--shared", default=str(Path(__file__).resolve().parents[2] / "shared"))
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    shared = Path(args.shared)
+    if shared.is_dir():
+        car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
+        track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
+    else:
+        car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
+        track = jaxlap.load_track(jaxlap.examples.track, mesh_size=1.0)
+    vehicle, mesh = car.vehicle, track.mesh
+    results = {"case": f"{car.name} @ {track.name}", "n_points": track.n_points}
+
+    lap = jax.jit(lambda v: solver.solve_lap(v, mesh).lap_time)
+    t0 = time.perf_counter()
+    compiled = lap.lower(vehicle).compile()
+    results["compile_s"] = time.perf_counter() - t0
+    results["lap_ms"] = best_of(lambda: compiled(vehicle), 50) * 1e3
+
+    # NumPy loop of the same passes (envelope and table precomputed, as they are vectorised work in both).
+    table = solver.tractive_table(vehicle)
+    env = solver.cornering_envelope(vehicle, mesh, table, solver.rev_limited_top_speed(vehicle))
+    apex = np.asarray(_strict_minima(env.speed))
+    args_np = (vehicle, mesh, np.asarray(env.speed), np.asarray(table.speed), np.asarray(table.force), apex)
+    results["numpy_loop_ms"] = best_of(lambda: numpy_lap(*args_np), 5) * 1e3
+
+    masses = {b: jnp.linspace(230.0, 270.0, b) for b in (1, 64, 1024)}
+    batched = jax.jit(jax.vmap(lambda m: solver.solve_lap(jaxlap.with_params(car, mass=m).vehicle, mesh).lap_time))
+    for b, m in masses.items():
+        batched(m).block_until_ready()
+        results[f"vmap_{b}_laps_per_s"] = b / best_of(lambda: batched(m), 5 if b < 1024 else 3)
+
+    grad = jax.jit(jax.grad(lambda c: jaxlap.lap_time(c, track)))
+    jax.block_until_ready(grad(car))
+    results["grad_all_params_ms"] = best_of(lambda: grad(car), 10) * 1e3
+    names = ("cl", "mass", "final_drive")
+    fwd = jax.jit(jax.jacfwd(lambda x: jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(names, x))), track)))
+    x0 = jnp.array([float(jaxlap.params(car)[n]) for n in names])
+    fwd(x0).block_until_ready()
+    results["jacfwd_3_params_ms"] = best_of(lambda: fwd(x0), 10) * 1e3
+
+    results["machine"] = {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "jax": jax.__version__,
+        "dtype": "float64",
+    }
+    for k, v in results.items():
+        print(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
+    print(f"{'speed-up vs NumPy loop':28s} {results['numpy_loop_ms'] / results['lap_ms']:.1f}x")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()
