@@ -14,6 +14,16 @@ from ._track import Track
 SAVED_SUFFIXES = (".npz",)
 
 
+def _load_saved(path: Path, cls):
+    """A saved object of class `cls` from a .npz file, or a ValueError saying what the file holds instead."""
+    from .io.saved import load
+
+    obj = load(path)
+    if not isinstance(obj, cls):
+        raise ValueError(f"{path}: holds a {type(obj).__name__}, not a saved {cls.__name__}")
+    return obj
+
+
 def load_vehicle(path) -> Car:
     """Read a car from an OpenLAP vehicle workbook (.xlsx) or a saved car (.npz).
 
@@ -22,12 +32,7 @@ def load_vehicle(path) -> Car:
     """
     path = Path(path)
     if path.suffix.lower() in SAVED_SUFFIXES:
-        from .io.saved import load
-
-        car = load(path)
-        if not isinstance(car, Car):
-            raise ValueError(f"{path}: holds a {type(car).__name__}, not a saved car")
-        return car
+        return _load_saved(path, Car)
     from .io.vehicle_workbook import load_vehicle as read_workbook
 
     return read_workbook(path)
@@ -44,12 +49,7 @@ def load_track(path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", f
     """
     path = Path(path)
     if path.suffix.lower() in SAVED_SUFFIXES:
-        from .io.saved import load
-
-        track = load(path)
-        if not isinstance(track, Track):
-            raise ValueError(f"{path}: holds a {type(track).__name__}, not a saved track")
-        return track
+        return _load_saved(path, Track)
     from .io.track import load_track as read_track
 
     return read_track(path, mesh_size=mesh_size, log_mode=log_mode, filter_dt=filter_dt)

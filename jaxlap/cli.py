@@ -114,21 +114,26 @@ def cmd_drag(args) -> int:
     return 0
 
 
+def _save_and_plot(obj, args, plot) -> None:
+    """The shared tail of `jaxlap vehicle` and `jaxlap track`: --save the built object, --out its plots."""
+    if args.save:
+        from .io.saved import save
+
+        print(f"  saved {save(obj, args.save)}")
+    if args.out:
+        for path in plot(obj, args.out):
+            print(f"  wrote {path}")
+
+
 def cmd_vehicle(args) -> int:
     _enable_x64()
     from ._vehicle_report import format_vehicle_report, vehicle_report
 
+    from .plots.vehicle import plot_vehicle
+
     car = _load_car(args)
     print(format_vehicle_report(vehicle_report(car)))
-    if args.save:
-        from .io.saved import save
-
-        print(f"  saved {save(car, args.save)}")
-    if args.out:
-        from .plots.vehicle import plot_vehicle
-
-        for path in plot_vehicle(car, args.out):
-            print(f"  wrote {path}")
+    _save_and_plot(car, args, plot_vehicle)
     return 0
 
 
@@ -136,17 +141,11 @@ def cmd_track(args) -> int:
     _enable_x64()
     from ._track_report import format_track_report, track_report
 
+    from .plots.track import plot_track
+
     track = _load_track(args)
     print(format_track_report(track_report(track)))
-    if args.save:
-        from .io.saved import save
-
-        print(f"  saved {save(track, args.save)}")
-    if args.out:
-        from .plots.track import plot_track
-
-        for path in plot_track(track, args.out):
-            print(f"  wrote {path}")
+    _save_and_plot(track, args, plot_track)
     return 0
 
 

@@ -123,3 +123,21 @@ def test_exports(example, tmp_path):
     lines = paths[2].read_text().splitlines()
     rows = lines[lines.index(next(l for l in lines if l.startswith("time,"))) + 2:]
     assert len(rows) == pytest.approx(result.lap_time * 50, abs=2)
+
+
+def test_backward_direction_lap(example, tmp_path):
+    """The example track driven Backward: a finite lap with positive speed everywhere, close to the forward one."""
+    import openpyxl
+
+    car, track = example
+    wb = openpyxl.load_workbook(jaxlap.examples.track)
+    info = wb["Info"]
+    row = next(r for r in range(1, 8) if str(info.cell(r, 2).value).strip() == "Forward")
+    info.cell(row, 2).value = "Backward"
+    path = tmp_path / "backward.xlsx"
+    wb.save(path)
+    backward = jaxlap.load_track(path)
+    result = jaxlap.simulate(car, backward)
+    assert np.all(result.channels["speed"] > 0)
+    forward = jaxlap.simulate(car, track).lap_time
+    assert result.lap_time == pytest.approx(forward, rel=0.05) and result.lap_time != forward
