@@ -14,9 +14,26 @@ G = 9.81
 
 def _params(vehicle):
     """Plain floats of the vehicle leaves the pass needs."""
-    names = ("mass", "air_density", "frontal_area", "cl", "cd", "cl_scale", "cd_scale", "rolling_resistance",
-             "grip_factor", "mu_x", "mu_x_sensitivity", "mu_x_load_rating", "mu_y", "mu_y_sensitivity",
-             "mu_y_load_rating", "front_mass_fraction", "front_aero_fraction", "power_factor")
+    names = (
+        "mass",
+        "air_density",
+        "frontal_area",
+        "cl",
+        "cd",
+        "cl_scale",
+        "cd_scale",
+        "rolling_resistance",
+        "grip_factor",
+        "mu_x",
+        "mu_x_sensitivity",
+        "mu_x_load_rating",
+        "mu_y",
+        "mu_y_sensitivity",
+        "mu_y_load_rating",
+        "front_mass_fraction",
+        "front_aero_fraction",
+        "power_factor",
+    )
     p = {n: float(getattr(vehicle, n)) for n in names}
     if vehicle.drive == "RWD":
         p["drive"] = (1 - p["front_mass_fraction"], 1 - p["front_aero_fraction"], 2.0)

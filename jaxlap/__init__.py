@@ -28,7 +28,7 @@ from ._params import with_params as with_params
 from ._result import LapResult as LapResult
 from ._track import Track as Track
 from ._track import TrackInfo as TrackInfo
-from .io.saved import load as load_saved
+from .io.saved import load as load_saved  # noqa: F401  (public name: jaxlap.load_saved)
 from .io.saved import save as save
 
 __version__ = importlib.metadata.version("jaxlap")

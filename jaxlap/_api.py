@@ -38,7 +38,9 @@ def load_vehicle(path) -> Car:
     return read_workbook(path)
 
 
-def load_track(path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1) -> Track:
+def load_track(
+    path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1
+) -> Track:
     """Read and mesh a track: OpenTRACK shape-data workbook (.xlsx), logged-data CSV (.csv) or saved (.npz).
 
     Args:

@@ -89,8 +89,12 @@ class LapResult:
                 data.append(np.interp(samples, t, y))
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
-            for key, value in (("Format", "jaxlap export"), ("Venue", self.track), ("Vehicle", self.car),
-                               ("Frequency [Hz]", f"{frequency:g}")):
+            for key, value in (
+                ("Format", "jaxlap export"),
+                ("Venue", self.track),
+                ("Vehicle", self.car),
+                ("Frequency [Hz]", f"{frequency:g}"),
+            ):
                 writer.writerow([key, value])
             writer.writerow([])
             writer.writerow(["time"] + names)
@@ -138,8 +142,9 @@ def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
     }
 
 
-def from_solution(sol: solver.LapSolution, sector: np.ndarray, top_speed: float, car: str, track: str,
-                  settings: dict) -> LapResult:
+def from_solution(
+    sol: solver.LapSolution, sector: np.ndarray, top_speed: float, car: str, track: str, settings: dict
+) -> LapResult:
     """Convert the solver's JAX result to a `LapResult`."""
     channels = {name: np.asarray(value) for name, value in sol.channels.items()}
     channels["gear"] = channels["gear"].astype(int)

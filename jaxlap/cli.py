@@ -7,7 +7,9 @@ from pathlib import Path
 
 from . import examples
 
-EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
+EPILOG = (
+    "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
+)
 
 
 def _enable_x64() -> None:
@@ -128,7 +130,6 @@ def _save_and_plot(obj, args, plot) -> None:
 def cmd_vehicle(args) -> int:
     _enable_x64()
     from ._vehicle_report import format_vehicle_report, vehicle_report
-
     from .plots.vehicle import plot_vehicle
 
     car = _load_car(args)
@@ -140,7 +141,6 @@ def cmd_vehicle(args) -> int:
 def cmd_track(args) -> int:
     _enable_x64()
     from ._track_report import format_track_report, track_report
-
     from .plots.track import plot_track
 
     track = _load_track(args)
@@ -173,29 +173,46 @@ def cmd_tyre(args) -> int:
 
 
 def _add_vehicle(p, with_set=True):
-    p.add_argument("vehicle", nargs="?", default=str(examples.vehicle),
-                   help="OpenLAP vehicle workbook (.xlsx) or saved car (.npz); default: the bundled FSAE car")
+    p.add_argument(
+        "vehicle",
+        nargs="?",
+        default=str(examples.vehicle),
+        help="OpenLAP vehicle workbook (.xlsx) or saved car (.npz); default: the bundled FSAE car",
+    )
     if with_set:
-        p.add_argument("--set", action="append", metavar="NAME=VALUE",
-                       help="change a parameter by canonical name in SI units (repeatable), e.g. --set mass=270")
+        p.add_argument(
+            "--set",
+            action="append",
+            metavar="NAME=VALUE",
+            help="change a parameter by canonical name in SI units (repeatable), e.g. --set mass=270",
+        )
 
 
 def _add_track_options(p):
     p.add_argument("--mesh-size", type=float, default=0.5, help="mesh spacing in m (default 0.5)")
-    p.add_argument("--log-mode", default="speed & latacc", choices=["speed & latacc", "speed & yaw"],
-                   help="curvature source for logged-data CSV tracks")
+    p.add_argument(
+        "--log-mode",
+        default="speed & latacc",
+        choices=["speed & latacc", "speed & yaw"],
+        help="curvature source for logged-data CSV tracks",
+    )
     p.add_argument("--filter-dt", type=float, default=0.1, help="moving-average window for logged data, s")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="jaxlap", description="Differentiable lap time simulation (OpenLAP model).",
-                                     epilog=EPILOG)
+    parser = argparse.ArgumentParser(
+        prog="jaxlap", description="Differentiable lap time simulation (OpenLAP model).", epilog=EPILOG
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("lap", help="simulate a lap (default: the bundled FSAE car on the bundled track)")
     _add_vehicle(p)
-    p.add_argument("track", nargs="?", default=str(examples.track),
-                   help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz)")
+    p.add_argument(
+        "track",
+        nargs="?",
+        default=str(examples.track),
+        help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz)",
+    )
     _add_track_options(p)
     p.add_argument("--out", help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here")
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
@@ -212,7 +229,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_vehicle)
 
     p = sub.add_parser("track", help="print the meshed track and plot its map, curvature and elevation")
-    p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
+    p.add_argument(
+        "track", nargs="?", default=str(examples.track), help="track file (default: bundled track)"
+    )
     _add_track_options(p)
     p.add_argument("--out", help="write PNG plots here")
     p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")

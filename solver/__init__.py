@@ -7,8 +7,14 @@ computes the cornering envelope, the forward/backward speed passes and the lap r
 from ._checks import VEHICLE_RULES as VEHICLE_RULES
 from ._checks import check_inputs as check_inputs
 from ._checks import vehicle_valid as vehicle_valid
+from ._drag import DragResult as DragResult
+from ._drag import drag_limited_top_speed as drag_limited_top_speed
+from ._drag import straight_line as straight_line
 from ._envelope import Envelope as Envelope
 from ._envelope import cornering_envelope as cornering_envelope
+from ._ggv import GGV as GGV
+from ._ggv import ggv as ggv
+from ._ggv import ggv_speeds as ggv_speeds
 from ._lap import CHANNEL_UNITS as CHANNEL_UNITS
 from ._lap import LapSolution as LapSolution
 from ._lap import solve_lap as solve_lap
@@ -24,9 +30,3 @@ from ._powertrain import tractive_table as tractive_table
 from ._track import Track as Track
 from ._vehicle import DriveType as DriveType
 from ._vehicle import Vehicle as Vehicle
-from ._drag import DragResult as DragResult
-from ._drag import drag_limited_top_speed as drag_limited_top_speed
-from ._drag import straight_line as straight_line
-from ._ggv import GGV as GGV
-from ._ggv import ggv as ggv
-from ._ggv import ggv_speeds as ggv_speeds

@@ -42,9 +42,13 @@ def check_inputs(vehicle: Vehicle, track: Track) -> Vehicle:
         value = getattr(vehicle, name)
         if isinstance(value, (jax.Array, float, int)) or hasattr(value, "shape"):
             vehicle = eqx.error_if(
-                vehicle, ~jnp.all(jnp.isfinite(jnp.asarray(value))), f"Vehicle.{name} must be finite (got NaN/inf)"
+                vehicle,
+                ~jnp.all(jnp.isfinite(jnp.asarray(value))),
+                f"Vehicle.{name} must be finite (got NaN/inf)",
             )
     for name, rule, message in VEHICLE_RULES:
-        vehicle = eqx.error_if(vehicle, ~jnp.all(rule(jnp.asarray(getattr(vehicle, name)))), f"Vehicle.{message}")
+        vehicle = eqx.error_if(
+            vehicle, ~jnp.all(rule(jnp.asarray(getattr(vehicle, name)))), f"Vehicle.{message}"
+        )
     vehicle = eqx.error_if(vehicle, ~jnp.all(track.dx > 0), "Track.dx must be > 0 m at every point")
     return vehicle

@@ -6,13 +6,13 @@ import jax
 import jax.numpy as jnp
 
 from ._forces import (
+    brake_pressure_per_force,
+    braking_limit,
     drive_factors,
     friction,
     lateral_limit,
     point_loads,
     traction_limit,
-    braking_limit,
-    brake_pressure_per_force,
 )
 from ._numerics import G, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force

@@ -10,7 +10,13 @@ from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
 from ._numerics import G
 from ._passes import PointInputs, combine_passes, run_pass
-from ._powertrain import driveline_efficiency, engine_state, rev_limited_top_speed, table_interp, tractive_table
+from ._powertrain import (
+    driveline_efficiency,
+    engine_state,
+    rev_limited_top_speed,
+    table_interp,
+    tractive_table,
+)
 from ._track import Track
 from ._vehicle import Vehicle
 
@@ -137,12 +143,22 @@ def solve_lap(
         fwd_order = (start + idx) % n
         bwd_order = (start - idx) % n
         fwd = run_pass(
-            vehicle, table, top_speed, _pass_inputs(track, v_max, apex, fwd_order, (fwd_order + 1) % n, fwd_order),
-            v_max[start], 1, flat_apex,
+            vehicle,
+            table,
+            top_speed,
+            _pass_inputs(track, v_max, apex, fwd_order, (fwd_order + 1) % n, fwd_order),
+            v_max[start],
+            1,
+            flat_apex,
         )
         bwd = run_pass(
-            vehicle, table, top_speed, _pass_inputs(track, v_max, apex, bwd_order, (bwd_order - 1) % n, bwd_order),
-            v_max[start], -1, flat_apex,
+            vehicle,
+            table,
+            top_speed,
+            _pass_inputs(track, v_max, apex, bwd_order, (bwd_order - 1) % n, bwd_order),
+            v_max[start],
+            -1,
+            flat_apex,
         )
         fwd_pos = (idx - start) % n
         bwd_pos = (start - idx) % n
@@ -150,14 +166,22 @@ def solve_lap(
         fwd_order = idx
         bwd_order = n - 1 - idx
         fwd = run_pass(
-            vehicle, table, top_speed,
+            vehicle,
+            table,
+            top_speed,
             _pass_inputs(track, v_max, apex, fwd_order, jnp.minimum(idx + 1, n - 1), fwd_order),
-            jnp.zeros((), v_max.dtype), 1, flat_apex,
+            jnp.zeros((), v_max.dtype),
+            1,
+            flat_apex,
         )
         bwd = run_pass(
-            vehicle, table, top_speed,
+            vehicle,
+            table,
+            top_speed,
             _pass_inputs(track, v_max, apex, bwd_order, jnp.maximum(bwd_order - 1, 0), bwd_order),
-            v_max[n - 1], -1, flat_apex,
+            v_max[n - 1],
+            -1,
+            flat_apex,
         )
         fwd_pos = idx
         bwd_pos = n - 1 - idx
@@ -173,7 +197,9 @@ def solve_lap(
     brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
-    ok = valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1:] > 0)
+    ok = (
+        valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1 :] > 0)
+    )
     v_safe = jnp.where(v > 0, v, 1.0)
     seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
     if not track.closed:

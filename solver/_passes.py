@@ -13,8 +13,8 @@ import jax
 import jax.numpy as jnp
 
 from ._forces import (
-    braking_limit,
     brake_pressure_per_force,
+    braking_limit,
     drive_factors,
     friction,
     lateral_limit,
@@ -72,7 +72,9 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     ax_traction = traction_limit(f, loads, m, factors) * ellipse
     ax_power = engine_force(vehicle, table, v) / m
     demand = jnp.minimum(ax_traction, ax_needed)
-    throttle = jnp.where(ax_power > 0, jnp.clip(safe_div(demand, ax_power), 0.0, 1.0), jnp.where(demand > 0, 1.0, 0.0))
+    throttle = jnp.where(
+        ax_power > 0, jnp.clip(safe_div(demand, ax_power), 0.0, 1.0), jnp.where(demand > 0, 1.0, 0.0)
+    )
     ax_throttle = throttle * ax_power
     # Brake branch: brake only as much as needed.
     ax_brake = jnp.maximum(braking_limit(f, loads, m) * ellipse, ax_needed)
@@ -86,7 +88,9 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     return v_next, ax, ay, throttle, brake
 
 
-def run_pass(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex):
+def run_pass(
+    vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex
+):
     """Scan one pass over `inputs` (in pass order) from speed `v_start` at the first point.
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a

@@ -65,7 +65,9 @@ def rev_limited_top_speed(vehicle: Vehicle) -> Float[Array, ""]:
     return jnp.max(gear_curves(vehicle).speed)
 
 
-def best_gear(curves: GearCurves, speed: Float[Array, "..."]) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
+def best_gear(
+    curves: GearCurves, speed: Float[Array, "..."]
+) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
     """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
 
     Returns the force (N) and the 1-based gear (the lowest gear wins a tie).

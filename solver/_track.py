@@ -36,7 +36,16 @@ class Track(eqx.Module):
     def __check_init__(self):
         shapes = {
             name: getattr(getattr(self, name), "shape", None)
-            for name in ("distance", "dx", "curvature", "elevation", "inclination", "banking", "grip", "sector")
+            for name in (
+                "distance",
+                "dx",
+                "curvature",
+                "elevation",
+                "inclination",
+                "banking",
+                "grip",
+                "sector",
+            )
         }
         if len(set(shapes.values())) != 1:
             raise ValueError(f"Track arrays must all have the same shape (n,), got {shapes}")

@@ -16,10 +16,17 @@ def plot_speed_trace(result, path) -> Path:
     """Speed and cornering envelope vs distance, with throttle/brake and gear below."""
     ch = result.channels
     d = ch["distance"]
-    fig, axes = plt.subplots(3, 1, figsize=A4_LANDSCAPE, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]})
+    fig, axes = plt.subplots(
+        3, 1, figsize=A4_LANDSCAPE, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]}
+    )
     ax = axes[0]
-    ax.plot(d, np.minimum(ch["speed_envelope"], ch["speed"].max() * 1.3) * 3.6, color="0.6", lw=1,
-            label="cornering envelope (clipped)")
+    ax.plot(
+        d,
+        np.minimum(ch["speed_envelope"], ch["speed"].max() * 1.3) * 3.6,
+        color="0.6",
+        lw=1,
+        label="cornering envelope (clipped)",
+    )
     ax.plot(d, ch["speed"] * 3.6, color="C0", lw=1.5, label="speed")
     ax.set_ylabel("speed [km/h]")
     ax.set_title(f"{result.car} @ {result.track}: lap {result.lap_time:.3f} s")
@@ -76,8 +83,13 @@ def plot_gg(result, car, path) -> Path:
     vmax = float(ch["speed"].max())
     env = solver.ggv(car.vehicle, speeds=np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
     for i, v in enumerate(np.asarray(env.speed)):
-        ax.plot(np.asarray(env.ay[i]) / g, np.asarray(env.ax[i]) / g, color=plt.cm.turbo(i / 3), lw=1,
-                label=f"GGV envelope at {v * 3.6:.0f} km/h")
+        ax.plot(
+            np.asarray(env.ay[i]) / g,
+            np.asarray(env.ax[i]) / g,
+            color=plt.cm.turbo(i / 3),
+            lw=1,
+            label=f"GGV envelope at {v * 3.6:.0f} km/h",
+        )
     sc = ax.scatter(ch["lat_acc"] / g, ch["long_acc"] / g, c=ch["speed"] * 3.6, s=4, cmap="turbo")
     fig.colorbar(sc, ax=ax, label="speed [km/h]")
     ax.set_xlabel("lateral acceleration [g]")

@@ -17,8 +17,14 @@ def test_lap_with_set_and_out(tmp_path, capsys):
     assert main(["lap", "--set", "mass=320", "--set", "cl=-2.5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "lap time" in out and "sector" in out
-    for name in ("summary.json", "channels.csv", "export_50Hz.csv", "speed_trace.png", "track_speed.png",
-                 "gg.png"):
+    for name in (
+        "summary.json",
+        "channels.csv",
+        "export_50Hz.csv",
+        "speed_trace.png",
+        "track_speed.png",
+        "gg.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
@@ -40,8 +46,12 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
 
 @pytest.mark.parametrize(
     "argv, message",
-    [(["lap", "missing.xlsx"], "missing.xlsx"), (["lap", "--set", "mas=3"], "valid names"),
-     (["lap", "--set", "mass=-3"], "mass must be > 0"), (["lap", "--mesh-size", "-1"], "mesh")],
+    [
+        (["lap", "missing.xlsx"], "missing.xlsx"),
+        (["lap", "--set", "mas=3"], "valid names"),
+        (["lap", "--set", "mass=-3"], "mass must be > 0"),
+        (["lap", "--mesh-size", "-1"], "mesh"),
+    ],
 )
 def test_errors_are_one_line(argv, message, capsys):
     assert main(argv) == 2

@@ -25,7 +25,9 @@ def test_fsae_reference_through_readers(shared):
     result = jaxlap.simulate(car, track)
     assert result.lap_time == pytest.approx(101.81260171980115, abs=5e-5)
     assert sum(result.sector_times) == pytest.approx(result.lap_time, rel=1e-12)
-    ref = json.loads((shared / "reference/openlap/FSAE_Car__2019_Endurance/summary.json").read_text())["results"]
+    ref = json.loads((shared / "reference/openlap/FSAE_Car__2019_Endurance/summary.json").read_text())[
+        "results"
+    ]
     assert result.kpis["speed_min_mps"] == pytest.approx(ref["v_min_mps"], rel=1e-5)
     assert result.kpis["speed_max_mps"] == pytest.approx(ref["v_max_mps"], rel=1e-5)
     assert result.kpis["lat_acc_max_mps2"] == pytest.approx(ref["lat_acc_max_mps2"], rel=1e-4)
@@ -34,16 +36,24 @@ def test_fsae_reference_through_readers(shared):
 
 
 @pytest.mark.parametrize(
-    "name", ["Spa-Francorchamps.xlsx", "Autodromo Nazionale Monza.xlsx", "Donington Park.xlsx",
-             "Indianapolis Motor Speedway.xlsx", "FSAE Skidpad.xlsx", "Paul Ricard Data.csv", "Portaria Data.csv"]
+    "name",
+    [
+        "Spa-Francorchamps.xlsx",
+        "Autodromo Nazionale Monza.xlsx",
+        "Donington Park.xlsx",
+        "Indianapolis Motor Speedway.xlsx",
+        "FSAE Skidpad.xlsx",
+        "Paul Ricard Data.csv",
+        "Portaria Data.csv",
+    ],
 )
 def test_every_shared_track_is_sensible(shared, name):
     """Finite positive speed everywhere (the standing start of an open track aside), below top speed."""
     car = jaxlap.load_vehicle(shared / OPENLAP / "Formula 1.xlsx")
-    for mode in (["speed & latacc", "speed & yaw"] if name.endswith(".csv") else ["speed & latacc"]):
+    for mode in ["speed & latacc", "speed & yaw"] if name.endswith(".csv") else ["speed & latacc"]:
         track = jaxlap.load_track(shared / OPENLAP / name, mesh_size=1.0, log_mode=mode)
         result = jaxlap.simulate(car, track)
-        v = result.channels["speed"][0 if track.closed else 1:]
+        v = result.channels["speed"][0 if track.closed else 1 :]
         assert np.all(np.isfinite(v)) and np.all(v > 0)
         assert v.max() <= result.kpis["vehicle_top_speed_mps"] + 1e-9
         assert 0 < result.lap_time < track.length / 10
@@ -121,7 +131,7 @@ def test_exports(example, tmp_path):
     assert "speed [m/s]" in header and "distance [m]" in header
     assert len(paths[1].read_text().splitlines()) == track.n_points + 1
     lines = paths[2].read_text().splitlines()
-    rows = lines[lines.index(next(l for l in lines if l.startswith("time,"))) + 2:]
+    rows = lines[lines.index(next(line for line in lines if line.startswith("time,"))) + 2 :]
     assert len(rows) == pytest.approx(result.lap_time * 50, abs=2)
 
 

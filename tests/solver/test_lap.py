@@ -2,7 +2,6 @@
 
 import dataclasses
 import json
-import math
 
 import equinox as eqx
 import jax
@@ -54,16 +53,28 @@ def test_reference_speed_trace(case):
 def test_reference_channels(case):
     """Post-processed channels match OpenLAP. At the few points where both passes tie (to float32 round-off)
     OpenLAP and jaxlap may take throttle/brake/acceleration from different passes, so those channels are
-    compared on 97 % of points; forces and steering everywhere (to 0.1 %, the size of the largest single-point speed difference)."""
+    compared on 97 % of points; forces and steering everywhere (to 0.1 %, the size of the largest single-point
+    speed difference)."""
     _, _, folder, sol = case
     ref = read_csv(folder / "speed_trace.csv")
     ch = {k: np.asarray(v) for k, v in sol.channels.items()}
-    for name, col, rtol in [("aero_drag_force", "Fx_aero_N", 1e-3), ("aero_lift_force", "Fz_aero_N", 1e-3),
-                            ("weight_normal_force", "Fz_mass_N", 1e-9), ("steering_angle", "steering_deg", 1e-3),
-                            ("body_slip_angle", "beta_deg", 1e-3), ("yaw_rate", "yaw_rate_radps", 1e-3),
-                            ("engine_speed", "engine_speed_rpm", 1e-3)]:
-        np.testing.assert_allclose(ch[name], ref[col], rtol=rtol, atol=rtol * np.abs(ref[col]).max(), err_msg=name)
-    for name, col in [("throttle", "throttle"), ("long_acc", "long_acc_mps2"), ("brake_pressure", "brake_pres_Pa")]:
+    for name, col, rtol in [
+        ("aero_drag_force", "Fx_aero_N", 1e-3),
+        ("aero_lift_force", "Fz_aero_N", 1e-3),
+        ("weight_normal_force", "Fz_mass_N", 1e-9),
+        ("steering_angle", "steering_deg", 1e-3),
+        ("body_slip_angle", "beta_deg", 1e-3),
+        ("yaw_rate", "yaw_rate_radps", 1e-3),
+        ("engine_speed", "engine_speed_rpm", 1e-3),
+    ]:
+        np.testing.assert_allclose(
+            ch[name], ref[col], rtol=rtol, atol=rtol * np.abs(ref[col]).max(), err_msg=name
+        )
+    for name, col in [
+        ("throttle", "throttle"),
+        ("long_acc", "long_acc_mps2"),
+        ("brake_pressure", "brake_pres_Pa"),
+    ]:
         scale = max(1.0, np.abs(ref[col]).max())
         agree = np.abs(ch[name] - ref[col]) <= 1e-3 * scale
         assert agree.mean() > 0.97, name
@@ -84,8 +95,14 @@ def test_scan_equals_numpy_loop(case):
     apex = _strict_minima(sol.channels["speed_envelope"])
     for closed in (True, False):
         t = dataclasses.replace(track, closed=closed)
-        ref_v, ref_t = numpy_lap(vehicle, t, np.asarray(sol.channels["speed_envelope"]), np.asarray(table.speed),
-                                 np.asarray(table.force), np.asarray(apex))
+        ref_v, ref_t = numpy_lap(
+            vehicle,
+            t,
+            np.asarray(sol.channels["speed_envelope"]),
+            np.asarray(table.speed),
+            np.asarray(table.force),
+            np.asarray(apex),
+        )
         got = solver.solve_lap(vehicle, t)
         np.testing.assert_allclose(got.channels["speed"], ref_v, rtol=1e-11, atol=1e-11)
         assert float(got.lap_time) == pytest.approx(ref_t, rel=1e-12)
@@ -94,7 +111,9 @@ def test_scan_equals_numpy_loop(case):
 def test_mirrored_track_same_lap_time(case):
     vehicle, track, _, sol = case
     mirrored = eqx.tree_at(lambda t: t.curvature, track, -track.curvature)
-    assert float(solver.solve_lap(vehicle, mirrored).lap_time) == pytest.approx(float(sol.lap_time), rel=1e-12)
+    assert float(solver.solve_lap(vehicle, mirrored).lap_time) == pytest.approx(
+        float(sol.lap_time), rel=1e-12
+    )
 
 
 def test_vmap_equals_loop_and_no_retrace(shared):
@@ -113,6 +132,8 @@ def test_vmap_equals_loop_and_no_retrace(shared):
     longer = eqx.tree_at(lambda t: t.dx, track, track.dx * 1.01)
     lap_time(eqx.tree_at(lambda v: v.mass, vehicle, masses[0]), longer)
     assert len(traces) == 1
-    batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(masses)
+    batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(
+        masses
+    )
     np.testing.assert_allclose(batched, looped, rtol=1e-12)
     assert looped[0] < looped[1] < looped[2]
