@@ -1,7 +1,8 @@
 """Run-time validity checks on the solver's inputs (inside jit, via `equinox.error_if`)."""
 
+import dataclasses
+
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 
 from ._track import Track
@@ -29,26 +30,23 @@ VEHICLE_RULES = (
 )
 
 
+def _violations(vehicle: Vehicle):
+    """(violated, message) for every check: each numeric field finite, then each range rule."""
+    for field in dataclasses.fields(vehicle):
+        if not field.metadata.get("static", False):
+            value = jnp.asarray(getattr(vehicle, field.name))
+            yield ~jnp.all(jnp.isfinite(value)), f"Vehicle.{field.name} must be finite (got NaN/inf)"
+    for name, rule, message in VEHICLE_RULES:
+        yield ~jnp.all(rule(jnp.asarray(getattr(vehicle, name)))), f"Vehicle.{message}"
+
+
 def vehicle_valid(vehicle: Vehicle) -> jnp.ndarray:
     """True when every leaf is finite and in its physical range (a boolean scalar, vmap-able)."""
-    finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(x)) for x in jax.tree.leaves(vehicle)]))
-    rules = [jnp.all(rule(jnp.asarray(getattr(vehicle, name)))) for name, rule, _ in VEHICLE_RULES]
-    return finite & jnp.all(jnp.stack(rules))
+    return ~jnp.any(jnp.stack([violated for violated, _ in _violations(vehicle)]))
 
 
 def check_inputs(vehicle: Vehicle, track: Track) -> Vehicle:
     """Raise an `EquinoxRuntimeError` naming the first invalid input (works inside `eqx.filter_jit`)."""
-    for name in vehicle.__dataclass_fields__:
-        value = getattr(vehicle, name)
-        if isinstance(value, (jax.Array, float, int)) or hasattr(value, "shape"):
-            vehicle = eqx.error_if(
-                vehicle,
-                ~jnp.all(jnp.isfinite(jnp.asarray(value))),
-                f"Vehicle.{name} must be finite (got NaN/inf)",
-            )
-    for name, rule, message in VEHICLE_RULES:
-        vehicle = eqx.error_if(
-            vehicle, ~jnp.all(rule(jnp.asarray(getattr(vehicle, name)))), f"Vehicle.{message}"
-        )
-    vehicle = eqx.error_if(vehicle, ~jnp.all(track.dx > 0), "Track.dx must be > 0 m at every point")
-    return vehicle
+    for violated, message in list(_violations(vehicle)):
+        vehicle = eqx.error_if(vehicle, violated, message)
+    return eqx.error_if(vehicle, ~jnp.all(track.dx > 0), "Track.dx must be > 0 m at every point")

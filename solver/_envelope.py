@@ -89,24 +89,25 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
         ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, factors), braking_limit(f, loads, m))
         return ay_max * safe_sqrt(1 - safe_div(ax_drag, ax_tyre) ** 2), ay_max, ax_drag, loads
 
-    def short_of_grip(v):
-        ay = available_ay(v)[0]
+    def short_of_grip(v, ay):
         return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - BALANCE_TOLERANCE)
 
     def cond(state):
-        i, v = state
-        return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short_of_grip(v))
+        i, _, _, short = state
+        return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
 
     def body(state):
-        i, v = state
+        i, v, ay, short = state
+        v = jnp.where(short, safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP, v)
         ay = available_ay(v)[0]
-        v_new = safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
-        return i + 1, jnp.where(short_of_grip(v), v_new, v)
+        return i + 1, v, ay, short_of_grip(v, ay)
 
     v0 = _steady_corner_speed(vehicle, track, top_speed)
-    _, v_loop = jax.lax.while_loop(cond, body, (0, jax.lax.stop_gradient(v0)))
+    v_start = jax.lax.stop_gradient(v0)
+    ay_start = available_ay(v_start)[0]
+    _, v_loop, _, short = jax.lax.while_loop(cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start)))
     v_loop = jax.lax.stop_gradient(v_loop)
-    adjusted = v_loop < jax.lax.stop_gradient(v0)
+    adjusted = v_loop < v_start
 
     # Implicit derivative of the drag-compensated speed: balance(v, theta) = ay_available - ay_needed = 0.
     def balance(v):
@@ -127,4 +128,4 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
     uphill_or_flat = ax_drag <= 0
     throttle = jnp.where(corner, jnp.where(uphill_or_flat, throttle, 0.0), 1.0)
     brake = jnp.where(corner & ~uphill_or_flat, brake * brake_pressure_per_force(vehicle), 0.0)
-    return Envelope(v, throttle, brake, ~short_of_grip(v))
+    return Envelope(v, throttle, brake, ~short)

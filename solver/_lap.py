@@ -97,9 +97,14 @@ def _strict_minima(v, rtol: float = 1e-12):
     return falls_in & rises & (idx > 0) & (idx < n - 1)
 
 
-def _pass_inputs(track: Track, v_max, apex, order, nxt, dx_index):
+def _pass_inputs(track: Track, v_max, apex, order, nxt):
+    """Scan inputs of a pass visiting the points in `order`, whose next points are `nxt`.
+
+    The segment length is that of the point the step starts from, in both directions (OpenLAP's backward pass
+    also uses dx(j) to step from j to j-1).
+    """
     return PointInputs(
-        dx=track.dx[dx_index],
+        dx=track.dx[order],
         curvature=track.curvature[order],
         grade=track.inclination[order],
         bank=track.banking[order],
@@ -139,54 +144,43 @@ def solve_lap(
     idx = jnp.arange(n)
 
     if track.closed:
-        start = jnp.argmin(v_max)
-        fwd_order = (start + idx) % n
-        bwd_order = (start - idx) % n
-        fwd = run_pass(
-            vehicle,
-            table,
-            top_speed,
-            _pass_inputs(track, v_max, apex, fwd_order, (fwd_order + 1) % n, fwd_order),
-            v_max[start],
-            1,
-            flat_apex,
-        )
-        bwd = run_pass(
-            vehicle,
-            table,
-            top_speed,
-            _pass_inputs(track, v_max, apex, bwd_order, (bwd_order - 1) % n, bwd_order),
-            v_max[start],
-            -1,
-            flat_apex,
-        )
-        fwd_pos = (idx - start) % n
-        bwd_pos = (start - idx) % n
+        # Both passes start at the slowest envelope point, whose speed is the envelope speed; indices wrap.
+        fwd_start = bwd_start = jnp.argmin(v_max)
+        v_fwd_start = v_max[fwd_start]
+
+        def neighbour(i):
+            return i % n
     else:
-        fwd_order = idx
-        bwd_order = n - 1 - idx
-        fwd = run_pass(
-            vehicle,
-            table,
-            top_speed,
-            _pass_inputs(track, v_max, apex, fwd_order, jnp.minimum(idx + 1, n - 1), fwd_order),
-            jnp.zeros((), v_max.dtype),
-            1,
-            flat_apex,
-        )
-        bwd = run_pass(
-            vehicle,
-            table,
-            top_speed,
-            _pass_inputs(track, v_max, apex, bwd_order, jnp.maximum(bwd_order - 1, 0), bwd_order),
-            v_max[n - 1],
-            -1,
-            flat_apex,
-        )
-        fwd_pos = idx
-        bwd_pos = n - 1 - idx
-    fwd = jax.tree.map(lambda a: a[fwd_pos], fwd)
-    bwd = jax.tree.map(lambda a: a[bwd_pos], bwd)
+        # Standing start at the first point; the braking pass starts from the envelope at the last point.
+        fwd_start, bwd_start = 0, n - 1
+        v_fwd_start = jnp.zeros((), v_max.dtype)
+
+        def neighbour(i):
+            return jnp.clip(i, 0, n - 1)
+
+    fwd_order = (fwd_start + idx) % n
+    bwd_order = (bwd_start - idx) % n
+    fwd = run_pass(
+        vehicle,
+        table,
+        top_speed,
+        _pass_inputs(track, v_max, apex, fwd_order, neighbour(fwd_order + 1)),
+        v_fwd_start,
+        1,
+        flat_apex,
+    )
+    bwd = run_pass(
+        vehicle,
+        table,
+        top_speed,
+        _pass_inputs(track, v_max, apex, bwd_order, neighbour(bwd_order - 1)),
+        v_max[bwd_start],
+        -1,
+        flat_apex,
+    )
+    # Back from pass order to mesh order.
+    fwd = jax.tree.map(lambda a: a[(idx - fwd_start) % n], fwd)
+    bwd = jax.tree.map(lambda a: a[(bwd_start - idx) % n], bwd)
     from_forward, sol = combine_passes(fwd, bwd)
     v = sol.speed
 
@@ -197,9 +191,7 @@ def solve_lap(
     brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
-    ok = (
-        valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1 :] > 0)
-    )
+    ok = valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1 :] > 0)
     v_safe = jnp.where(v > 0, v, 1.0)
     seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
     if not track.closed:

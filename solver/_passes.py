@@ -41,14 +41,13 @@ class PointInputs(NamedTuple):
 
 class StepOutput(NamedTuple):
     """What a pass records at each point: speed (m/s), longitudinal and lateral acceleration (m/s^2), throttle
-    (0..1), brake pressure (Pa) and whether the step would have overshot the envelope (clamped)."""
+    (0..1) and brake pressure (Pa)."""
 
     speed: jnp.ndarray
     ax: jnp.ndarray
     ay: jnp.ndarray
     throttle: jnp.ndarray
     brake: jnp.ndarray
-    clamped: jnp.ndarray
 
 
 def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, mode: int):
@@ -72,9 +71,7 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     ax_traction = traction_limit(f, loads, m, factors) * ellipse
     ax_power = engine_force(vehicle, table, v) / m
     demand = jnp.minimum(ax_traction, ax_needed)
-    throttle = jnp.where(
-        ax_power > 0, jnp.clip(safe_div(demand, ax_power), 0.0, 1.0), jnp.where(demand > 0, 1.0, 0.0)
-    )
+    throttle = jnp.where(ax_power > 0, jnp.clip(safe_div(demand, ax_power), 0.0, 1.0), jnp.where(demand > 0, 1.0, 0.0))
     ax_throttle = throttle * ax_power
     # Brake branch: brake only as much as needed.
     ax_brake = jnp.maximum(braking_limit(f, loads, m) * ellipse, ax_needed)
@@ -88,9 +85,7 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     return v_next, ax, ay, throttle, brake
 
 
-def run_pass(
-    vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex
-):
+def run_pass(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex):
     """Scan one pass over `inputs` (in pass order) from speed `v_start` at the first point.
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a
@@ -100,11 +95,10 @@ def run_pass(
 
     def body(v, p: PointInputs):
         v_next, ax, ay, throttle, brake = step(vehicle, table, top_speed, p, v, mode)
-        clamped = v_next > p.v_max_next
         v_next = jnp.minimum(v_next, p.v_max_next)
         if flat_apex:
             v_next = jnp.where(p.apex, jnp.minimum(v_next, p.v_max), v_next)
-        return v_next, StepOutput(v, ax, ay, throttle, brake, clamped)
+        return v_next, StepOutput(v, ax, ay, throttle, brake)
 
     _, out = jax.lax.scan(body, v_start, inputs)
     return out
