@@ -1,4 +1,4 @@
-"""Build solver inputs straight from the OpenLAP reference files (no workbook readers involved)."""
+"""Solver test inputs: vehicles and meshes from the OpenLAP reference files, and a small test car."""
 
 import csv
 import json
@@ -92,3 +92,54 @@ def track_from_reference(shared: Path, case: str) -> solver.Track:
         sector=jnp.asarray(m["sector"].astype(int)),
         closed=True,
     )
+
+
+def simple_vehicle(gear_ratios=(3.0, 2.0, 1.5), torque=(100.0, 120.0, 110.0, 80.0), **overrides):
+    """A car with round numbers: overall ratio 8 x gear ratio, driveline efficiency 0.9 * 0.95 * 0.8."""
+    fields = dict(
+        mass=300.0,
+        front_mass_fraction=0.45,
+        wheelbase=1.6,
+        steering_rack_ratio=5.0,
+        cl=-1.0,
+        cd=-0.8,
+        cl_scale=1.0,
+        cd_scale=1.0,
+        front_aero_fraction=0.5,
+        frontal_area=1.0,
+        air_density=1.2,
+        brake_disc_diameter=0.22,
+        brake_pad_height=0.04,
+        brake_pad_mu=0.45,
+        brake_pistons=2.0,
+        brake_piston_diameter=0.03,
+        master_cylinder_diameter=0.02,
+        pedal_ratio=4.0,
+        grip_factor=1.0,
+        tyre_radius=0.25,
+        rolling_resistance=-0.01,
+        mu_x=1.5,
+        mu_x_load_rating=80.0,
+        mu_x_sensitivity=1e-4,
+        mu_y=1.5,
+        mu_y_load_rating=80.0,
+        mu_y_sensitivity=1e-4,
+        front_cornering_stiffness=4e4,
+        rear_cornering_stiffness=4e4,
+        power_factor=1.0,
+        thermal_efficiency=0.3,
+        fuel_lhv=4.4e7,
+        shift_time=0.05,
+        primary_efficiency=0.9,
+        final_efficiency=0.95,
+        gearbox_efficiency=0.8,
+        primary_drive=2.0,
+        final_drive=4.0,
+        gear_ratios=jnp.asarray(gear_ratios),
+        engine_speed=jnp.asarray([100.0, 400.0, 800.0, 1200.0]),
+        engine_torque=jnp.asarray(torque),
+        drive="RWD",
+        speed_grid_points=300,
+    )
+    fields.update(overrides)
+    return solver.Vehicle(**fields)

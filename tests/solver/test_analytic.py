@@ -12,45 +12,28 @@ import pytest
 
 import solver
 
+from . import reference
+
 G = 9.81
 
 
 def simple_vehicle(**changes) -> solver.Vehicle:
-    """A small FSAE-like car with a flat torque curve and one gear (numbers chosen for the tests)."""
+    """A small FSAE-like car with a flat 60 N*m torque curve and one gear, no load sensitivity (numbers chosen
+    for the analytic cases), built from the shared test car."""
     values = dict(
-        mass=300.0,
         front_mass_fraction=0.47,
         wheelbase=1.55,
-        steering_rack_ratio=5.0,
         cl=-3.0,
         cd=-1.2,
-        cl_scale=1.0,
-        cd_scale=1.0,
         front_aero_fraction=0.45,
         frontal_area=1.1,
-        air_density=1.2,
-        brake_disc_diameter=0.22,
         brake_pad_height=0.03,
-        brake_pad_mu=0.45,
-        brake_pistons=2.0,
-        brake_piston_diameter=0.03,
         master_cylinder_diameter=0.016,
-        pedal_ratio=4.0,
-        grip_factor=1.0,
         tyre_radius=0.23,
-        rolling_resistance=-0.01,
-        mu_x=1.5,
-        mu_x_load_rating=80.0,
         mu_x_sensitivity=0.0,
         mu_y=1.6,
-        mu_y_load_rating=80.0,
         mu_y_sensitivity=0.0,
-        front_cornering_stiffness=40000.0,
         rear_cornering_stiffness=45000.0,
-        power_factor=1.0,
-        thermal_efficiency=0.3,
-        fuel_lhv=4.4e7,
-        shift_time=0.05,
         primary_efficiency=1.0,
         final_efficiency=1.0,
         gearbox_efficiency=1.0,
@@ -59,11 +42,10 @@ def simple_vehicle(**changes) -> solver.Vehicle:
         gear_ratios=jnp.array([2.0]),
         engine_speed=jnp.linspace(100.0, 1400.0, 14),
         engine_torque=jnp.full((14,), 60.0),
-        drive="RWD",
         speed_grid_points=400,
     )
     values.update(changes)
-    return solver.Vehicle(**values)
+    return reference.simple_vehicle(**values)
 
 
 def uniform_track(curvature, n=400, dx=0.5, closed=True, grade=0.0) -> solver.Track:
@@ -142,9 +124,7 @@ def test_cannot_move_is_flagged_not_crashed():
 def test_invalid_inputs_flagged_or_raised():
     track = uniform_track(0.05, n=100)
     for bad in (dict(mass=-1.0), dict(mass=float("nan")), dict(gear_ratios=jnp.array([-1.0]))):
-        vehicle = eqx.tree_at(
-            lambda v: getattr(v, list(bad)[0]), simple_vehicle(), jnp.asarray(list(bad.values())[0])
-        )
+        vehicle = eqx.tree_at(lambda v: getattr(v, list(bad)[0]), simple_vehicle(), jnp.asarray(list(bad.values())[0]))
         assert not bool(solver.solve_lap(vehicle, track).ok)
         with pytest.raises(Exception, match=list(bad)[0]):
             eqx.filter_jit(lambda v, t: solver.solve_lap(v, t, throw=True).lap_time)(vehicle, track)
@@ -167,9 +147,7 @@ def test_float32_lap_time_close_to_float64():
         print(sol.lap_time.dtype, float(sol.lap_time))
         """
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout.split()
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out[0] == "float32"
     track = uniform_track(jnp.sin(jnp.arange(600) / 20.0) / 12.0, n=600)
     reference = float(solver.solve_lap(simple_vehicle(), track).lap_time)

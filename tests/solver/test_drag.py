@@ -15,8 +15,7 @@ from solver._drag import (
     straight_line,
     upshift_speeds,
 )
-from tests.solver.reference import vehicle_from_reference
-from tests.solver.test_powertrain import simple_vehicle
+from tests.solver.reference import simple_vehicle, vehicle_from_reference
 
 G = 9.81
 
@@ -109,9 +108,7 @@ def _numpy_drag(veh, dt, n_steps):
             gear, shift_left = target, round(float(veh.shift_time) / dt)
         omega = v / radius * g_ratio[gear - 1]
         torque = np.interp(omega, omega_curve, torque_curve, left=0.0, right=0.0)
-        power = (
-            0.0 if shift_left > 0 else float(veh.power_factor) * torque * g_ratio[gear - 1] * eff / radius / m
-        )
+        power = 0.0 if shift_left > 0 else float(veh.power_factor) * torque * g_ratio[gear - 1] * eff / radius / m
         wz, down = m * G, cl * v**2
         wd = (fd * wz - fa * down) / wheels
         traction = (mux + dmx * (nx - wd)) * wd * wheels / m

@@ -6,8 +6,7 @@ import pytest
 
 import solver
 from solver._ggv import ggv, ggv_speeds
-from tests.solver.reference import CASES, case_dir, read_csv, vehicle_from_reference
-from tests.solver.test_powertrain import simple_vehicle
+from tests.solver.reference import CASES, case_dir, read_csv, simple_vehicle, vehicle_from_reference
 
 # Columns at ay = +-ay_max, where the ellipse factor sqrt(1 - (ay / ay_max)^2) is the square root of a
 # round-off: an error of 1e-16 in the ratio becomes ~1.5e-8 in the factor, ~1e-6 m/s^2 in ax.

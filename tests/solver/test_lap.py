@@ -67,9 +67,7 @@ def test_reference_channels(case):
         ("yaw_rate", "yaw_rate_radps", 1e-3),
         ("engine_speed", "engine_speed_rpm", 1e-3),
     ]:
-        np.testing.assert_allclose(
-            ch[name], ref[col], rtol=rtol, atol=rtol * np.abs(ref[col]).max(), err_msg=name
-        )
+        np.testing.assert_allclose(ch[name], ref[col], rtol=rtol, atol=rtol * np.abs(ref[col]).max(), err_msg=name)
     for name, col in [
         ("throttle", "throttle"),
         ("long_acc", "long_acc_mps2"),
@@ -111,9 +109,7 @@ def test_scan_equals_numpy_loop(case):
 def test_mirrored_track_same_lap_time(case):
     vehicle, track, _, sol = case
     mirrored = eqx.tree_at(lambda t: t.curvature, track, -track.curvature)
-    assert float(solver.solve_lap(vehicle, mirrored).lap_time) == pytest.approx(
-        float(sol.lap_time), rel=1e-12
-    )
+    assert float(solver.solve_lap(vehicle, mirrored).lap_time) == pytest.approx(float(sol.lap_time), rel=1e-12)
 
 
 def test_vmap_equals_loop_and_no_retrace(shared):
@@ -132,8 +128,6 @@ def test_vmap_equals_loop_and_no_retrace(shared):
     longer = eqx.tree_at(lambda t: t.dx, track, track.dx * 1.01)
     lap_time(eqx.tree_at(lambda v: v.mass, vehicle, masses[0]), longer)
     assert len(traces) == 1
-    batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(
-        masses
-    )
+    batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(masses)
     np.testing.assert_allclose(batched, looped, rtol=1e-12)
     assert looped[0] < looped[1] < looped[2]

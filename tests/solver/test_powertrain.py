@@ -7,60 +7,9 @@ import numpy as np
 import pytest
 
 import solver
-from tests.solver.reference import CASES, case_dir, read_csv, vehicle_from_reference
+from tests.solver.reference import CASES, case_dir, read_csv, simple_vehicle, vehicle_from_reference
 
 RPM = 2 * math.pi / 60  # rad/s per rpm
-
-
-def simple_vehicle(gear_ratios=(3.0, 2.0, 1.5), torque=(100.0, 120.0, 110.0, 80.0), **overrides):
-    """A car with round numbers: overall ratio 8 x gear ratio, driveline efficiency 0.9 * 0.95 * 0.8."""
-    fields = dict(
-        mass=300.0,
-        front_mass_fraction=0.45,
-        wheelbase=1.6,
-        steering_rack_ratio=5.0,
-        cl=-1.0,
-        cd=-0.8,
-        cl_scale=1.0,
-        cd_scale=1.0,
-        front_aero_fraction=0.5,
-        frontal_area=1.0,
-        air_density=1.2,
-        brake_disc_diameter=0.22,
-        brake_pad_height=0.04,
-        brake_pad_mu=0.45,
-        brake_pistons=2.0,
-        brake_piston_diameter=0.03,
-        master_cylinder_diameter=0.02,
-        pedal_ratio=4.0,
-        grip_factor=1.0,
-        tyre_radius=0.25,
-        rolling_resistance=-0.01,
-        mu_x=1.5,
-        mu_x_load_rating=80.0,
-        mu_x_sensitivity=1e-4,
-        mu_y=1.5,
-        mu_y_load_rating=80.0,
-        mu_y_sensitivity=1e-4,
-        front_cornering_stiffness=4e4,
-        rear_cornering_stiffness=4e4,
-        power_factor=1.0,
-        thermal_efficiency=0.3,
-        fuel_lhv=4.4e7,
-        shift_time=0.05,
-        primary_efficiency=0.9,
-        final_efficiency=0.95,
-        gearbox_efficiency=0.8,
-        primary_drive=2.0,
-        final_drive=4.0,
-        gear_ratios=jnp.asarray(gear_ratios),
-        engine_speed=jnp.asarray([100.0, 400.0, 800.0, 1200.0]),
-        engine_torque=jnp.asarray(torque),
-        drive="RWD",
-        speed_grid_points=300,
-    )
-    fields.update(overrides)
-    return solver.Vehicle(**fields)
 
 
 def test_gear_curve_force_is_torque_times_ratio_and_efficiency_over_radius():
@@ -99,17 +48,13 @@ def test_table_force_is_the_max_over_gears_with_zero_outside_each_range():
 def test_first_gear_wins_ties():
     table = solver.tractive_table(simple_vehicle(gear_ratios=(2.0, 2.0)))
     np.testing.assert_array_equal(np.asarray(table.gear), 1)
-    force, gear = solver.best_gear(
-        solver.gear_curves(simple_vehicle(gear_ratios=(2.0, 2.0))), jnp.asarray([5.0])
-    )
+    force, gear = solver.best_gear(solver.gear_curves(simple_vehicle(gear_ratios=(2.0, 2.0))), jnp.asarray([5.0]))
     assert int(gear[0]) == 1 and float(force[0]) > 0
 
 
 def test_rev_limited_top_speed_is_max_engine_speed_in_top_gear():
     veh = simple_vehicle()
-    assert float(solver.rev_limited_top_speed(veh)) == pytest.approx(
-        1200.0 / (2.0 * 1.5 * 4.0) * 0.25, rel=1e-12
-    )
+    assert float(solver.rev_limited_top_speed(veh)) == pytest.approx(1200.0 / (2.0 * 1.5 * 4.0) * 0.25, rel=1e-12)
     table = solver.tractive_table(veh)
     assert float(table.speed[-1]) == pytest.approx(float(solver.rev_limited_top_speed(veh)), rel=1e-12)
 
@@ -126,9 +71,7 @@ def test_tractive_force_matches_openvehicle(shared, case):
     omega, torque, _ = solver.engine_state(veh, table)
     np.testing.assert_allclose(np.asarray(omega) / RPM, ref["engine_speed_rpm"], rtol=1e-8, atol=1e-4)
     np.testing.assert_allclose(np.asarray(torque), ref["engine_torque_Nm"], rtol=1e-8)
-    assert float(solver.rev_limited_top_speed(veh)) == pytest.approx(
-        float(np.max(ref["vehicle_speed_mps"])), rel=1e-9
-    )
+    assert float(solver.rev_limited_top_speed(veh)) == pytest.approx(float(np.max(ref["vehicle_speed_mps"])), rel=1e-9)
 
 
 def test_shift_points_are_sensible(shared):
