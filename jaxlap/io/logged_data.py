@@ -133,18 +133,14 @@ def read_logged_data(
         (7, "direction", "Direction"),
         (8, "mirror", "Mirror"),
     ):
-        fields[field] = check_choice(
-            header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})"
-        )
+        fields[field] = check_choice(header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})")
     info = TrackInfo(**fields, source=str(path), mode="logged data")
     try:
         frequency = float(header(9))
     except ValueError:
         frequency = math.nan
     if not (math.isfinite(frequency) and frequency > 0):
-        raise ValueError(
-            f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}"
-        )
+        raise ValueError(f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}")
 
     units = lines[11] + [""] * N_COLUMNS
     factors = []
@@ -181,13 +177,9 @@ def read_logged_data(
     bad_grip = np.flatnonzero(data[:, 6] <= 0)
     bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
     if bad_grip.size:
-        raise ValueError(
-            f"{path}, line {line_numbers[bad_grip[0]]}, column 7 (grip factor): expected a value > 0"
-        )
+        raise ValueError(f"{path}, line {line_numbers[bad_grip[0]]}, column 7 (grip factor): expected a value > 0")
     if bad_sector.size:
-        raise ValueError(
-            f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer"
-        )
+        raise ValueError(f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer")
 
     _, first = np.unique(data[:, 0], return_index=True)
     data = data[first]

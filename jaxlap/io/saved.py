@@ -97,8 +97,7 @@ def save(obj: Car | Track | TrackInfo, path) -> Path:
     description = {"format": FORMAT, "version": VERSION, "root": _describe(obj, "", arrays)}
     if path.suffix.lower() == ".json":
         description["arrays"] = {
-            key: {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.tolist()}
-            for key, a in arrays.items()
+            key: {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.tolist()} for key, a in arrays.items()
         }
         path.write_text(json.dumps(description, indent=1))
         return path
@@ -137,7 +136,6 @@ def load(path) -> Car | Track | TrackInfo:
         raise ValueError(f"{path}: not a jaxlap saved file (format {description.get('format')!r})")
     if description.get("version", 0) > VERSION:
         raise ValueError(
-            f"{path}: format version {description['version']} is newer than this jaxlap "
-            f"(reads up to {VERSION})"
+            f"{path}: format version {description['version']} is newer than this jaxlap (reads up to {VERSION})"
         )
     return _build(description["root"], "", arrays)

@@ -203,9 +203,7 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
         else:
             value = _float(getattr(vehicle, field)) * factor
         info.append([category or None, description, value, unit, help_text])
-    ratios = (
-        [None] * _BLANK_GEARS if vehicle is None else [_float(r) for r in np.asarray(vehicle.gear_ratios)]
-    )
+    ratios = [None] * _BLANK_GEARS if vehicle is None else [_float(r) for r in np.asarray(vehicle.gear_ratios)]
     for gear, ratio in enumerate(ratios, start=1):
         help_text = "Gearbox ratio; add rows for more gears, leave empty for fewer." if gear == 1 else None
         info.append([None, f"{_ordinal(gear)} Gear Ratio", ratio, "-", help_text])

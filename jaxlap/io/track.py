@@ -122,9 +122,7 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
 
     sectors = shape.sectors[shape.sectors[:, 0] < length]
     if sectors.shape[0] == 0:
-        raise ValueError(
-            f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m"
-        )
+        raise ValueError(f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m")
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
     bank_x, bank = within(shape.banking)
     return _Coarse(

@@ -16,6 +16,7 @@ import numpy as np
 import openpyxl
 
 from .._track import TrackInfo
+from ._cells import finite_number
 
 SEGMENT_TYPES = {"straight": 0, "left": 1, "right": -1}
 INFO_FIELDS = ("name", "country", "city", "type", "config", "direction", "mirror")
@@ -57,19 +58,6 @@ def check_choice(value, choices: tuple[str, ...], where: str) -> str:
     raise ValueError(f"{where}: got {value!r}, expected one of {', '.join(map(repr, choices))}")
 
 
-def _number(value, where: str) -> float:
-    """Convert a cell to float, or raise a ValueError naming `where`."""
-    if isinstance(value, bool):
-        value = None
-    try:
-        result = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected a number, got {value!r}") from None
-    if not math.isfinite(result):
-        raise ValueError(f"{where}: expected a finite number, got {value!r}")
-    return result
-
-
 def _data_rows(sheet, width: int, where: str):
     """Yield (spreadsheet row number, cells) for the rows below the header that are not entirely empty.
 
@@ -82,9 +70,7 @@ def _data_rows(sheet, width: int, where: str):
         if all(empty):
             continue
         if any(empty):
-            warnings.warn(
-                f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3
-            )
+            warnings.warn(f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3)
             continue
         yield row_number, cells
 
@@ -107,12 +93,12 @@ def _read_points(sheet, where: str, label: str) -> np.ndarray:
     points = []
     for row_number, (a, b) in _data_rows(sheet, 2, where):
         cell = f"{where}, row {row_number}"
-        value = _number(b, f"{cell}, column B ({label})")
+        value = finite_number(b, f"{cell}, column B ({label})")
         if label == "Grip Factor [-]" and value <= 0:
             raise ValueError(f"{cell}, column B ({label}): expected a grip factor > 0, got {value}")
         if label == "Sector" and (value < 1 or value != round(value)):
             raise ValueError(f"{cell}, column B ({label}): expected a positive integer, got {value}")
-        points.append((_number(a, f"{cell}, column A (point [m])"), value))
+        points.append((finite_number(a, f"{cell}, column A (point [m])"), value))
         if len(points) > 1 and points[-1][0] <= points[-2][0]:
             raise ValueError(
                 f"{cell}: point {points[-1][0]} m must be greater than the previous point {points[-2][0]} m"
@@ -125,8 +111,8 @@ def _read_shape(sheet, where: str):
     for row_number, (kind, length, radius) in _data_rows(sheet, 3, where):
         cell = f"{where}, row {row_number}"
         seg = check_choice(kind, ("Straight", "Left", "Right"), f"{cell}, column A (segment Type)").lower()
-        length = _number(length, f"{cell}, column B (Section Length [m])")
-        radius = _number(radius, f"{cell}, column C (Corner Radius [m])")
+        length = finite_number(length, f"{cell}, column B (Section Length [m])")
+        radius = finite_number(radius, f"{cell}, column C (Corner Radius [m])")
         if length <= 0:
             raise ValueError(f"{cell}, column B (Section Length [m]): expected a length > 0 m, got {length}")
         if seg == "straight":
@@ -139,16 +125,13 @@ def _read_shape(sheet, where: str):
             radius = math.inf
         elif radius <= 0:
             raise ValueError(
-                f"{cell}, column C (Corner Radius [m]): "
-                f"a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
+                f"{cell}, column C (Corner Radius [m]): a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
             )
         types.append(SEGMENT_TYPES[seg])
         lengths.append(length)
         radii.append(radius)
     if not types:
-        raise ValueError(
-            f"{where}: empty Shape sheet; expected at least one segment row (Type, Length, Radius)"
-        )
+        raise ValueError(f"{where}: empty Shape sheet; expected at least one segment row (Type, Length, Radius)")
     return np.asarray(types, dtype=np.int64), np.asarray(lengths), np.asarray(radii)
 
 

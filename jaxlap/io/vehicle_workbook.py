@@ -18,6 +18,7 @@ import openpyxl
 
 import solver
 from jaxlap._car import Car
+from jaxlap.io._cells import finite_number
 
 #: Speed step of OpenLAP's tractive-force grid, m/s (0.5 km/h).
 SPEED_GRID_STEP = 0.5 / 3.6
@@ -125,22 +126,16 @@ PARAMS: tuple[Param, ...] = (
         "positive",
         900.0 * 180 / math.pi,
     ),
-    Param(
-        "rear_cornering_stiffness", "Rear Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi
-    ),
+    Param("rear_cornering_stiffness", "Rear Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi),
     Param("power_factor", "Power Factor Multiplier", "-", "positive", 1.0),
     Param("thermal_efficiency", "Thermal Efficiency", "-", "efficiency", 0.3),
     Param("fuel_lhv", "Fuel Lower Heating Value", "energy", "positive", 4.72e7, aliases=("Fuel LHV",)),
     Param("shift_time", "Gear Shift Time", "time", default=0.01, aliases=("Shift Time",)),
     Param("primary_efficiency", "Primary Gear Efficiency", "-", "efficiency"),
-    Param(
-        "final_efficiency", "Final Gear Efficiency", "-", "efficiency", aliases=("Final Drive Efficiency",)
-    ),
+    Param("final_efficiency", "Final Gear Efficiency", "-", "efficiency", aliases=("Final Drive Efficiency",)),
     Param("gearbox_efficiency", "Gearbox Efficiency", "-", "efficiency"),
     Param("primary_drive", "Primary Gear Reduction", "-", "positive", aliases=("Primary Reduction",)),
-    Param(
-        "final_drive", "Final Gear Reduction", "-", "positive", aliases=("Final Drive Ratio", "Final Drive")
-    ),
+    Param("final_drive", "Final Gear Reduction", "-", "positive", aliases=("Final Drive Ratio", "Final Drive")),
 )
 
 _CHECKS = {
@@ -165,19 +160,6 @@ def _unit_key(unit) -> str:
 
 
 _LOOKUP = {_key(name): p for p in PARAMS for name in (p.description, p.field, *p.aliases)}
-
-
-def _number(value, where: str, expected: str) -> float:
-    """A workbook cell as a finite float, or a ValueError saying where and what was expected."""
-    if isinstance(value, bool):
-        raise ValueError(f"{where}: expected {expected}, got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected {expected}, got {value!r}") from None
-    if not math.isfinite(number):
-        raise ValueError(f"{where}: expected {expected}, got {value!r}")
-    return number
 
 
 def _empty(value) -> bool:
@@ -212,7 +194,7 @@ def _read_info(sheet, path: Path):
         if key in _TEXT_ROWS:
             text[_TEXT_ROWS[key]] = (str(value).strip(), row_number)
         elif gear := _GEAR.match(key):
-            ratio = _number(value, f"{where} (gear ratio)", "a gear ratio > 0")
+            ratio = finite_number(value, f"{where} (gear ratio)", "a gear ratio > 0")
             if ratio <= 0:
                 raise ValueError(f"{where} (gear ratio): expected a gear ratio > 0, got {value!r}")
             gears.append((int(gear.group(1) or gear.group(3)), ratio, row_number))
@@ -225,7 +207,7 @@ def _read_info(sheet, path: Path):
                     f"{where} ({param.field}): unit {unit!r} not understood, expected one of {list(units)}"
                 )
             check, expected = _CHECKS[param.check]
-            number = _number(value, f"{where} ({param.field})", f"{expected} in {unit_key}")
+            number = finite_number(value, f"{where} ({param.field})", f"{expected} in {unit_key}")
             si = number * units[unit_key]
             if not check(si):
                 raise ValueError(f"{where} ({param.field}): expected {expected}, got {value!r} {unit_key}")
@@ -277,8 +259,8 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
         if _empty(row[0]) and _empty(row[1]):
             continue
         where = f"{path}: sheet 'Torque Curve', row {row_number}"
-        speed = _number(row[0], f"{where}, engine speed", f"an engine speed in {speed_unit}")
-        torque = _number(row[1], f"{where}, torque", "a torque >= 0 in N*m")
+        speed = finite_number(row[0], f"{where}, engine speed", f"an engine speed in {speed_unit}")
+        torque = finite_number(row[1], f"{where}, torque", "a torque >= 0 in N*m")
         if torque < 0:
             raise ValueError(f"{where}, torque: expected a torque >= 0 in N*m, got {row[1]!r}")
         if speeds and speed * speed_factors[speed_unit] <= speeds[-1]:
@@ -290,8 +272,7 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
         torques.append(torque)
     if len(speeds) < 2:
         raise ValueError(
-            f"{path}: sheet 'Torque Curve': expected at least 2 points (engine speed, torque), "
-            f"got {len(speeds)}"
+            f"{path}: sheet 'Torque Curve': expected at least 2 points (engine speed, torque), got {len(speeds)}"
         )
     return np.asarray(speeds), np.asarray(torques)
 
@@ -316,9 +297,7 @@ def speed_grid_points(
       floor((v_max - v_min) / (0.5 km/h)), with v_min and v_max the lowest and highest vehicle speed over all
       gears and torque-curve points.
     """
-    speed = (
-        np.outer(1.0 / (primary_drive * np.asarray(gear_ratios) * final_drive), engine_speed) * tyre_radius
-    )
+    speed = np.outer(1.0 / (primary_drive * np.asarray(gear_ratios) * final_drive), engine_speed) * tyre_radius
     return math.floor((speed.max() - speed.min()) / SPEED_GRID_STEP)
 
 
@@ -360,8 +339,7 @@ def load_vehicle(path) -> Car:
                 values[param.field] = param.default
         if "drive" not in text:
             raise ValueError(
-                f"{path}: sheet 'Info': missing required parameter 'Drive Type' (drive), "
-                "expected 'RWD', 'FWD' or 'AWD'"
+                f"{path}: sheet 'Info': missing required parameter 'Drive Type' (drive), expected 'RWD', 'FWD' or 'AWD'"
             )
         drive, row_number = text["drive"]
         if drive.upper() not in ("RWD", "FWD", "AWD"):
