@@ -11,11 +11,11 @@ from ._car import Car
 from ._result import LapResult, from_solution
 from ._track import Track
 
-SAVED_SUFFIXES = (".npz",)
+SAVED_SUFFIXES = (".npz", ".json")
 
 
 def _load_saved(path: Path, cls):
-    """A saved object of class `cls` from a .npz file, or a ValueError saying what the file holds instead."""
+    """A saved object of class `cls` from a .npz/.json file, or a ValueError saying what the file holds instead."""
     from .io.saved import load
 
     obj = load(path)
@@ -25,7 +25,7 @@ def _load_saved(path: Path, cls):
 
 
 def load_vehicle(path) -> Car:
-    """Read a car from an OpenLAP vehicle workbook (.xlsx) or a saved car (.npz).
+    """Read a car from an OpenLAP vehicle workbook (.xlsx) or a saved car (.npz or .json).
 
     Raises:
       ValueError: naming the file, sheet, row and parameter of any bad input.
@@ -38,10 +38,8 @@ def load_vehicle(path) -> Car:
     return read_workbook(path)
 
 
-def load_track(
-    path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1
-) -> Track:
-    """Read and mesh a track: OpenTRACK shape-data workbook (.xlsx), logged-data CSV (.csv) or saved (.npz).
+def load_track(path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1) -> Track:
+    """Read and mesh a track: OpenTRACK shape-data workbook (.xlsx), logged-data CSV (.csv) or saved (.npz/.json).
 
     Args:
       path: The file.

@@ -71,6 +71,4 @@ def with_params(car: Car, **changes) -> Car:
                 f"engine_speed and engine_torque must have the same length, got {jnp.shape(speed)} and "
                 f"{jnp.shape(torque)}"
             )
-    return eqx.tree_at(
-        lambda c: [getattr(c.vehicle, name) for name in names], car, values, is_leaf=lambda x: x is None
-    )
+    return eqx.tree_at(lambda c: [getattr(c.vehicle, name) for name in names], car, values, is_leaf=lambda x: x is None)

@@ -84,7 +84,9 @@ class LapResult:
         for n in names:
             y = np.asarray(self.channels[n], dtype=float)
             if n == "gear":
-                data.append(y[np.clip(np.searchsorted(t, samples), 0, len(t) - 1)])
+                right = np.clip(np.searchsorted(t, samples), 1, len(t) - 1)
+                nearest = np.where(samples - t[right - 1] <= t[right] - samples, right - 1, right)
+                data.append(y[nearest])
             else:
                 data.append(np.interp(samples, t, y))
         with open(path, "w", newline="") as fh:

@@ -80,8 +80,7 @@ def format_track_report(report: dict) -> str:
         f"  Geometric apexes:  {len(report['apex_distances_m'])}" + (f" at {apexes} m" if apexes else ""),
         f"  Elevation:         {report['elevation_min_m']:.1f} to {report['elevation_max_m']:.1f} m "
         f"(range {report['elevation_range_m']:.1f} m)",
-        f"  Max |curvature|:   {report['max_abs_curvature_1pm']:.4g} 1/m "
-        f"(min radius {report['min_radius_m']:.4g} m)",
+        f"  Max |curvature|:   {report['max_abs_curvature_1pm']:.4g} 1/m (min radius {report['min_radius_m']:.4g} m)",
         "  Sectors:",
     ]
     lines += [

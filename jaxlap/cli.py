@@ -7,9 +7,7 @@ from pathlib import Path
 
 from . import examples
 
-EPILOG = (
-    "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
-)
+EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
 
 
 def _enable_x64() -> None:
@@ -29,20 +27,16 @@ def _parse_set(items: list[str]) -> dict:
             values = [float(x) for x in text.split(",")]
         except ValueError:
             raise ValueError(f"--set {name}: {text!r} is not a number (or comma-separated numbers)") from None
-        changes[name.strip()] = values[0] if len(values) == 1 and "," not in text else values
+        changes[name.strip()] = values[0] if len(values) == 1 else values
     return changes
 
 
 def _load_car(args):
-    import jax.numpy as jnp
-
     from ._api import load_vehicle
     from ._params import with_params
 
     car = load_vehicle(args.vehicle)
-    changes = _parse_set(getattr(args, "set", None) or [])
-    changes = {k: jnp.asarray(v) if isinstance(v, list) else v for k, v in changes.items()}
-    return with_params(car, **changes)
+    return with_params(car, **_parse_set(getattr(args, "set", None) or []))
 
 
 def _load_track(args):
@@ -177,7 +171,7 @@ def _add_vehicle(p, with_set=True):
         "vehicle",
         nargs="?",
         default=str(examples.vehicle),
-        help="OpenLAP vehicle workbook (.xlsx) or saved car (.npz); default: the bundled FSAE car",
+        help="OpenLAP vehicle workbook (.xlsx) or saved car (.npz/.json); default: the bundled FSAE car",
     )
     if with_set:
         p.add_argument(
@@ -211,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         "track",
         nargs="?",
         default=str(examples.track),
-        help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz)",
+        help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz/.json)",
     )
     _add_track_options(p)
     p.add_argument("--out", help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here")
@@ -229,9 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_vehicle)
 
     p = sub.add_parser("track", help="print the meshed track and plot its map, curvature and elevation")
-    p.add_argument(
-        "track", nargs="?", default=str(examples.track), help="track file (default: bundled track)"
-    )
+    p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
     _add_track_options(p)
     p.add_argument("--out", help="write PNG plots here")
     p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")

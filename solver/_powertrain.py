@@ -8,6 +8,7 @@ one place, `best_gear`.
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 from ._numerics import interp_zero_outside
@@ -65,9 +66,7 @@ def rev_limited_top_speed(vehicle: Vehicle) -> Float[Array, ""]:
     return jnp.max(gear_curves(vehicle).speed)
 
 
-def best_gear(
-    curves: GearCurves, speed: Float[Array, "..."]
-) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
+def best_gear(curves: GearCurves, speed: Float[Array, "..."]) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
     """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
 
     Returns the force (N) and the 1-based gear (the lowest gear wins a tie).
@@ -128,8 +127,6 @@ def shift_points(vehicle: Vehicle, table: TractiveTable):
 
     Returns a list of dicts, one per gear change: from/to gear, speed (m/s) and engine speed before/after (rad/s).
     """
-    import numpy as np
-
     gear = np.asarray(table.gear)
     speed = np.asarray(table.speed)
     ratio = np.asarray(overall_ratios(vehicle))

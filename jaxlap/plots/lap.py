@@ -16,9 +16,7 @@ def plot_speed_trace(result, path) -> Path:
     """Speed and cornering envelope vs distance, with throttle/brake and gear below."""
     ch = result.channels
     d = ch["distance"]
-    fig, axes = plt.subplots(
-        3, 1, figsize=A4_LANDSCAPE, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]}
-    )
+    fig, axes = plt.subplots(3, 1, figsize=A4_LANDSCAPE, sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]})
     ax = axes[0]
     ax.plot(
         d,

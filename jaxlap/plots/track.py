@@ -27,9 +27,7 @@ def _sector_starts(track: Track) -> list[tuple[float, int]]:
 def _mark_sectors(ax, track: Track) -> None:
     for k, (start, number) in enumerate(_sector_starts(track)):
         if k:
-            ax.axvline(
-                start, color="0.4", linestyle="--", linewidth=0.8, label="sector boundary" if k == 1 else None
-            )
+            ax.axvline(start, color="0.4", linestyle="--", linewidth=0.8, label="sector boundary" if k == 1 else None)
         ax.annotate(
             f"S{number}",
             (start, 1.0),
@@ -79,9 +77,7 @@ def _map(track: Track, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _profile(
-    track: Track, path: pathlib.Path, values: np.ndarray, ylabel: str, title: str, label: str
-) -> None:
+def _profile(track: Track, path: pathlib.Path, values: np.ndarray, ylabel: str, title: str, label: str) -> None:
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     ax.plot(np.asarray(track.distance), values, linewidth=1.0, label=label)
     _mark_sectors(ax, track)
@@ -109,8 +105,6 @@ def plot_track(track: Track, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / name for name in ("track_map.png", "track_curvature.png", "track_elevation.png")]
     _map(track, paths[0])
-    _profile(
-        track, paths[1], np.asarray(track.curvature), "Curvature [1/m] (left > 0)", "curvature", "curvature"
-    )
+    _profile(track, paths[1], np.asarray(track.curvature), "Curvature [1/m] (left > 0)", "curvature", "curvature")
     _profile(track, paths[2], np.asarray(track.elevation), "Elevation [m]", "elevation", "elevation")
     return paths

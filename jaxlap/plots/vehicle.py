@@ -34,15 +34,11 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):
         ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
-    ax.plot(
-        speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope"
-    )
+    ax.plot(speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope")
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
     ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
-    ax.axvline(
-        v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h"
-    )
+    ax.axvline(v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h")
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("force [N]")
     ax.set_title(f"{car.name}: tractive force (flat road)")

@@ -25,9 +25,7 @@ def test_fsae_reference_through_readers(shared):
     result = jaxlap.simulate(car, track)
     assert result.lap_time == pytest.approx(101.81260171980115, abs=5e-5)
     assert sum(result.sector_times) == pytest.approx(result.lap_time, rel=1e-12)
-    ref = json.loads((shared / "reference/openlap/FSAE_Car__2019_Endurance/summary.json").read_text())[
-        "results"
-    ]
+    ref = json.loads((shared / "reference/openlap/FSAE_Car__2019_Endurance/summary.json").read_text())["results"]
     assert result.kpis["speed_min_mps"] == pytest.approx(ref["v_min_mps"], rel=1e-5)
     assert result.kpis["speed_max_mps"] == pytest.approx(ref["v_max_mps"], rel=1e-5)
     assert result.kpis["lat_acc_max_mps2"] == pytest.approx(ref["lat_acc_max_mps2"], rel=1e-4)
@@ -151,3 +149,13 @@ def test_backward_direction_lap(example, tmp_path):
     assert np.all(result.channels["speed"] > 0)
     forward = jaxlap.simulate(car, track).lap_time
     assert result.lap_time == pytest.approx(forward, rel=0.05) and result.lap_time != forward
+
+
+def test_saved_json_loads_through_the_readers(example, tmp_path):
+    car, track = example
+    for obj, loader in ((car, jaxlap.load_vehicle), (track, jaxlap.load_track)):
+        path = jaxlap.save(obj, tmp_path / f"{type(obj).__name__}.json")
+        reloaded = loader(path)
+        assert all(np.array_equal(a, b) for a, b in zip(jax.tree.leaves(obj), jax.tree.leaves(reloaded)))
+    with pytest.raises(ValueError, match="not a saved Car"):
+        jaxlap.load_vehicle(tmp_path / "Track.json")
