@@ -63,9 +63,7 @@ def main():
     results["numpy_loop_ms"] = best_of(lambda: numpy_lap(*args_np), 5) * 1e3
 
     masses = {b: jnp.linspace(230.0, 270.0, b) for b in (1, 64, 1024)}
-    batched = jax.jit(
-        jax.vmap(lambda m: solver.solve_lap(jaxlap.with_params(car, mass=m).vehicle, mesh).lap_time)
-    )
+    batched = jax.jit(jax.vmap(lambda m: solver.solve_lap(jaxlap.with_params(car, mass=m).vehicle, mesh).lap_time))
     for b, m in masses.items():
         batched(m).block_until_ready()
         results[f"vmap_{b}_laps_per_s"] = b / best_of(lambda: batched(m), 5 if b < 1024 else 3)
@@ -74,9 +72,7 @@ def main():
     jax.block_until_ready(grad(car))
     results["grad_all_params_ms"] = best_of(lambda: grad(car), 10) * 1e3
     names = ("cl", "mass", "final_drive")
-    fwd = jax.jit(
-        jax.jacfwd(lambda x: jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(names, x))), track))
-    )
+    fwd = jax.jit(jax.jacfwd(lambda x: jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(names, x))), track)))
     x0 = jnp.array([float(jaxlap.params(car)[n]) for n in names])
     fwd(x0).block_until_ready()
     results["jacfwd_3_params_ms"] = best_of(lambda: fwd(x0), 10) * 1e3

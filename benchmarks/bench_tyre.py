@@ -32,12 +32,7 @@ def numpy_fx_fy(p, fz, kappa, alpha, gamma, pressure):
     lmux, lmuy = p["LMUX"], p["LMUY"]
     # pure longitudinal
     cx = p["PCX1"] * p["LCX"]
-    mux = (
-        (p["PDX1"] + p["PDX2"] * dfz)
-        * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2)
-        * (1 - p["PDX3"] * gamma**2)
-        * lmux
-    )
+    mux = (p["PDX1"] + p["PDX2"] * dfz) * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2) * (1 - p["PDX3"] * gamma**2) * lmux
     dx = mux * fz
     kxk = (
         fz
@@ -53,12 +48,7 @@ def numpy_fx_fy(p, fz, kappa, alpha, gamma, pressure):
     den = cx * dx
     fx0 = dx * np.sin(curve(kxk / (den + eps * sgn(den)), cx, ex, kx)) + svx
     # pure lateral
-    muy = (
-        (p["PDY1"] + p["PDY2"] * dfz)
-        * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2)
-        * (1 - p["PDY3"] * gamma**2)
-        * lmuy
-    )
+    muy = (p["PDY1"] + p["PDY2"] * dfz) * (1 + p["PPY3"] * dpi + p["PPY4"] * dpi**2) * (1 - p["PDY3"] * gamma**2) * lmuy
     dy = muy * fz
     cy = p["PCY1"] * p["LCY"]
     kya = (
@@ -66,9 +56,7 @@ def numpy_fx_fy(p, fz, kappa, alpha, gamma, pressure):
         * fz0
         * (1 + p["PPY1"] * dpi)
         * (1 - p["PKY3"] * np.abs(gamma))
-        * np.sin(
-            p["PKY4"] * np.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma**2) * (1 + p["PPY2"] * dpi)))
-        )
+        * np.sin(p["PKY4"] * np.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma**2) * (1 + p["PPY2"] * dpi))))
         * p["LKY"]
     )
     svyg = fz * (p["PVY3"] + p["PVY4"] * dfz) * gamma * p["LKYC"] * lmuy
@@ -86,9 +74,7 @@ def numpy_fx_fy(p, fz, kappa, alpha, gamma, pressure):
     # combined
     bxa = (p["RBX1"] + p["RBX3"] * gamma**2) * cos_atan(p["RBX2"] * kappa) * p["LXAL"]
     exa = p["REX1"] + p["REX2"] * dfz
-    gxa = np.cos(curve(bxa, p["RCX1"], exa, alpha + p["RHX1"])) / np.cos(
-        curve(bxa, p["RCX1"], exa, p["RHX1"])
-    )
+    gxa = np.cos(curve(bxa, p["RCX1"], exa, alpha + p["RHX1"])) / np.cos(curve(bxa, p["RCX1"], exa, p["RHX1"]))
     byk = (p["RBY1"] + p["RBY4"] * gamma**2) * cos_atan(p["RBY2"] * (alpha - p["RBY3"])) * p["LYKA"]
     eyk = p["REY1"] + p["REY2"] * dfz
     shyk = p["RHY1"] + p["RHY2"] * dfz
@@ -110,8 +96,7 @@ def best_of(fn, repeat):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     default_tir = (
-        pathlib.Path(__file__).resolve().parents[2] / "shared/data/tyres/mfeval_samples/"
-        "MagicFormula61_Parameters.tir"
+        pathlib.Path(__file__).resolve().parents[2] / "shared/data/tyres/mfeval_samples/MagicFormula61_Parameters.tir"
     )
     parser.add_argument("--tir", default=str(default_tir))
     parser.add_argument("--out", default="bench_tyre.json")
@@ -145,7 +130,7 @@ def main():
         return tyre.forces(m, fz, kappa, alpha, gamma, pressure)
 
     rows = []
-    for label, fn in (("jax jit Fx, Fy", fx_fy), ("jax jit all outputs (incl. Mz)", full)):
+    for label, fn in (("jax jit Fx, Fy", fx_fy), ("jax jit all outputs (incl. Mz, Mx, My, Re)", full)):
         t0 = time.perf_counter()
         compiled = jax.jit(fn).lower(model, *jargs).compile()
         compile_s = time.perf_counter() - t0
@@ -172,9 +157,7 @@ def main():
     )
     print(f"{'method':34s} {'compile [s]':>12s} {'run [ms]':>10s} {'ns/point':>10s}")
     for r in rows:
-        print(
-            f"{r['method']:34s} {r['compile_s']:12.3f} {1e3 * r['run_s']:10.2f} {1e9 * r['run_s'] / n:10.1f}"
-        )
+        print(f"{r['method']:34s} {r['compile_s']:12.3f} {1e3 * r['run_s']:10.2f} {1e9 * r['run_s'] / n:10.1f}")
     result = {
         "benchmark": "tyre.forces 400x41x41",
         "points": n,

@@ -238,7 +238,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tyre", help="tyre tools")
     tyre_sub = p.add_subparsers(dest="tyre_command", required=True)
     q = tyre_sub.add_parser("plot", help="plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse")
-    q.add_argument("file", help=".tir file")
+    q.add_argument("file", nargs="?", default=str(examples.tyre), help=".tir file (default: bundled FSAE tyre)")
     q.add_argument("--out", default=".", help="output folder (default: current folder)")
     q.set_defaults(func=cmd_tyre)
     return parser

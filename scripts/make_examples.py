@@ -94,14 +94,10 @@ def fsae_car() -> Car:
         drive="RWD",
         speed_grid_points=speed_grid_points(engine_speed, np.array(GEARS), PRIMARY, FINAL, TYRE_RADIUS),
     )
-    return Car(
-        vehicle=vehicle, name="jaxlap FSAE example", type="Open Wheel", source="scripts/make_examples.py"
-    )
+    return Car(vehicle=vehicle, name="jaxlap FSAE example", type="Open Wheel", source="scripts/make_examples.py")
 
 
-def corner(
-    direction: str, radius: float, angle_deg: float, piece: float = 1.0
-) -> list[tuple[str, float, float]]:
+def corner(direction: str, radius: float, angle_deg: float, piece: float = 1.0) -> list[tuple[str, float, float]]:
     """A constant-radius corner as a short entry piece, a long middle piece and a short exit piece.
 
     OpenLAP puts one curvature point at the centre of each piece and interpolates between them, so the
@@ -195,10 +191,7 @@ ADJUSTABLE = (16, 31)
 def autocross_rows() -> list[tuple[str, float, float]]:
     """Shape rows of the closed autocross lap."""
     turned = sum(
-        math.radians(a) * (1 if d == "Left" else -1)
-        for kind, *rest in AUTOCROSS
-        if kind == "C"
-        for d, _, a in [rest]
+        math.radians(a) * (1 if d == "Left" else -1) for kind, *rest in AUTOCROSS if kind == "C" for d, _, a in [rest]
     )
     assert abs(turned - 2 * math.pi) < 1e-9, f"autocross turns {math.degrees(turned)} deg, not 360"
     layout = close_layout(AUTOCROSS, ADJUSTABLE)

@@ -53,8 +53,7 @@ class CoefficientGrid(eqx.Module):
                 raise ValueError(f"unknown grid quantity {key!r}; expected {LATERAL + LONGITUDINAL}")
             if jnp.shape(value) != shape:
                 raise ValueError(
-                    f"grid quantity {key!r} has shape {jnp.shape(value)}, expected {shape} "
-                    "(gamma, fz, pressure)"
+                    f"grid quantity {key!r} has shape {jnp.shape(value)}, expected {shape} (gamma, fz, pressure)"
                 )
 
     @property
@@ -115,9 +114,7 @@ def _hermite_weights(nodes: Array, q: Array) -> Array:
     )
 
 
-def interpolate(
-    grid: CoefficientGrid, gamma: ArrayLike, fz: ArrayLike, pressure: ArrayLike
-) -> dict[str, Array]:
+def interpolate(grid: CoefficientGrid, gamma: ArrayLike, fz: ArrayLike, pressure: ArrayLike) -> dict[str, Array]:
     """Grid quantities at broadcast conditions (γ in rad, Fz in N, p in Pa), C¹ and differentiable."""
     gamma, fz, pressure = jnp.broadcast_arrays(jnp.asarray(gamma), jnp.asarray(fz), jnp.asarray(pressure))
     wg = _hermite_weights(grid.gamma, gamma)
@@ -236,9 +233,7 @@ def grid_from_model(
     return CoefficientGrid(gamma=gamma, fz=fz, pressure=pressure, values=values)
 
 
-def grid_from_table(
-    gamma: ArrayLike, fz: ArrayLike, pressure: ArrayLike, **columns: ArrayLike
-) -> CoefficientGrid:
+def grid_from_table(gamma: ArrayLike, fz: ArrayLike, pressure: ArrayLike, **columns: ArrayLike) -> CoefficientGrid:
     """Assemble a grid from a flat table of per-condition fits (one row per (γ, Fz, p) bin, any order).
 
     Args:

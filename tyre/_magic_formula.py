@@ -31,20 +31,24 @@ def _block(section: str, names: str, default: float = 0.0, versions: tuple[int, 
 
 COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
     **_block("MODEL", "LONGVL", 16.7),
+    **_block("MODEL", "VXLOW", 1.0),
     **_block("DIMENSION", "UNLOADED_RADIUS", 0.3),
     **_block("VERTICAL", "FNOMIN", 4000.0),
+    **_block("VERTICAL", "VERTICAL_STIFFNESS BREFF DREFF FREFF"),
+    **_block("VERTICAL", "Q_RE0", 1.0, _V61),
+    **_block("VERTICAL", "Q_V1 PFZ1", 0.0, _V61),
+    **_block("VERTICAL_FORCE_RANGE", "FZMIN"),
     **_block("OPERATING_CONDITIONS", "NOMPRES INFLPRES", 0.0, _V61),
     **_block(
         "SCALING_COEFFICIENTS",
-        "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA LVYKA LS",
+        "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA LVYKA LS LMX LVMX LMY",
         1.0,
     ),
     **_block("SCALING_COEFFICIENTS", "LKYC LKZC", 1.0, _V61),
     **_block("SCALING_COEFFICIENTS", "LGAX LGAY LGAZ", 1.0, _V52),
     **_block(
         "LONGITUDINAL_COEFFICIENTS",
-        "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 "
-        "PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1",
+        "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1",
     ),
     **_block("LONGITUDINAL_COEFFICIENTS", "PPX1 PPX2 PPX3 PPX4 RBX3", 0.0, _V61),
     **_block(
@@ -61,6 +65,12 @@ COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
         "QDZ9 QEZ1 QEZ2 QEZ3 QEZ4 QEZ5 QHZ1 QHZ2 QHZ3 QHZ4 SSZ1 SSZ2 SSZ3 SSZ4",
     ),
     **_block("ALIGNING_COEFFICIENTS", "QDZ10 QDZ11 PPZ1 PPZ2", 0.0, _V61),
+    **_block("OVERTURNING_COEFFICIENTS", "QSX1 QSX2 QSX3"),
+    **_block(
+        "OVERTURNING_COEFFICIENTS", "QSX4 QSX5 QSX6 QSX7 QSX8 QSX9 QSX10 QSX11 QSX12 QSX13 QSX14 PPMX1", 0.0, _V61
+    ),
+    **_block("ROLLING_COEFFICIENTS", "QSY1 QSY2 QSY3 QSY4"),
+    **_block("ROLLING_COEFFICIENTS", "QSY5 QSY6 QSY7 QSY8", 0.0, _V61),
 }
 
 # Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
@@ -109,6 +119,8 @@ class Forces(eqx.Module):
       fx: Longitudinal force, combined slip, N.
       fy: Lateral force, combined slip, N.
       mz: Aligning moment, combined slip, N·m.
+      mx: Overturning moment, N·m.
+      my: Rolling-resistance moment, N·m (negative when rolling forward).
       fx0: Pure-slip longitudinal force, N.
       fy0: Pure-slip lateral force, N.
       mux: Longitudinal friction coefficient μx (4.E13).
@@ -118,11 +130,14 @@ class Forces(eqx.Module):
       kyg: Camber stiffness Kyγ0 (4.E30), N/rad.
       trail: Pneumatic trail t (4.E73), m.
       mzr: Residual aligning torque Mzr (4.E75), N·m.
+      re: Effective rolling radius, m.
     """
 
     fx: Array
     fy: Array
     mz: Array
+    mx: Array
+    my: Array
     fx0: Array
     fy0: Array
     mux: Array
@@ -132,6 +147,7 @@ class Forces(eqx.Module):
     kyg: Array
     trail: Array
     mzr: Array
+    re: Array
 
 
 def _shape_curve(b, c, e, x):
@@ -170,9 +186,7 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
         * fz0
         * (1 + p["PPY1"] * dpi)
         * (1 - p["PKY3"] * jnp.abs(gamma_s))
-        * jnp.sin(
-            pky4 * jnp.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma_s**2) * (1 + p["PPY2"] * dpi)))
-        )
+        * jnp.sin(pky4 * jnp.arctan((fz / fz0) / ((p["PKY2"] + p["PKY5"] * gamma_s**2) * (1 + p["PPY2"] * dpi))))
         * p["LKY"]
     )  # 4.E25
     svyg = fz * (p["PVY3"] + p["PVY4"] * dfz) * gamma_s * p["LKYC"] * lmuy_p  # 4.E28
@@ -181,9 +195,7 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
         shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + p["PHY3"] * gamma_s * p["LKYC"]
     else:
         kyg0 = fz * (p["PKY6"] + p["PKY7"] * dfz) * (1 + p["PPY5"] * dpi) * p["LKYC"]  # 4.E30
-        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(
-            kyg0 * gamma_s - svyg, kya, _EPS
-        )  # 4.E27
+        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(kyg0 * gamma_s - svyg, kya, _EPS)  # 4.E27
     svy = fz * (p["PVY1"] + p["PVY2"] * dfz) * p["LVY"] * lmuy_p + svyg  # 4.E29
     alpha_y = alpha_s + shy  # 4.E20
     sign_a = sgn(alpha_y) if ey_sign == "alpha_y" else sgn(alpha_s)
@@ -215,10 +227,7 @@ def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
         gamma = gamma * p["LGAX"]
     cx = p["PCX1"] * p["LCX"]  # 4.E11
     mux = (
-        (p["PDX1"] + p["PDX2"] * dfz)
-        * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2)
-        * (1 - p["PDX3"] * gamma**2)
-        * lmux_s
+        (p["PDX1"] + p["PDX2"] * dfz) * (1 + p["PPX3"] * dpi + p["PPX4"] * dpi**2) * (1 - p["PDX3"] * gamma**2) * lmux_s
     )  # 4.E13
     dx = mux * fz  # 4.E12
     kxk = (
@@ -259,9 +268,7 @@ def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lm
     lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign)
     if version == 52:
         gamma_s = gamma_s * p["LGAY"]
-    byk = (
-        (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]
-    )  # 4.E62
+    byk = (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]  # 4.E62
     eyk = p["REY1"] + p["REY2"] * dfz  # 4.E64
     shyk = p["RHY1"] + p["RHY2"] * dfz  # 4.E65
     gyk = _g_weight(byk, p["RCY1"], eyk, kappa + shyk, shyk)  # 4.E59-61
@@ -272,6 +279,89 @@ def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lm
     lat["gyk"] = gyk
     lat["fy"] = gyk * lat["fy0"] + svyk  # 4.E58
     return lat
+
+
+def _low_load_factor(p, fz, power):
+    """(Fz/FZMIN)^power below FZMIN, else 1: the low-load fade of Mx and My in TNO's solver (MFeval)."""
+    fzmin = p["FZMIN"]
+    below = fz < fzmin
+    ratio = fz / jnp.where(below, fzmin, 1.0)
+    return jnp.where(below, ratio**power, 1.0)
+
+
+def overturning_moment(p, fz, gamma, dpi, fy):
+    """Overturning moment Mx, N·m (TNO equation manual form of 4.E69, with QSX12–QSX14 as MFeval)."""
+    fz = fz * _low_load_factor(p, fz, 2)
+    fz0, r0 = p["FNOMIN"], p["UNLOADED_RADIUS"]
+    q = {i: p[f"QSX{i}"] for i in range(1, 15)}
+    per_load = (
+        q[1] * p["LVMX"]
+        - q[2] * gamma * (1 + p["PPMX1"] * dpi)
+        + q[3] * fy / fz0
+        + q[4]
+        * jnp.cos(q[5] * jnp.arctan((q[6] * fz / fz0) ** 2))
+        * jnp.sin(q[7] * gamma + q[8] * jnp.arctan(q[9] * fy / fz0))
+        + q[10] * jnp.arctan(q[11] * fz / fz0) * gamma
+    )
+    return r0 * p["LMX"] * (fz * per_load + fy * (q[13] + q[14] * jnp.abs(gamma)) - fz * q[12] * gamma * jnp.abs(gamma))
+
+
+def rolling_moment(p, fz, kappa, gamma, pressure, vx, fx, version):
+    """Rolling-resistance moment My, N·m (Besselink et al. 2010, A48; MF 5.2: QSY1–QSY4 only).
+
+    Negative for forward rolling (ISO-W), zero at Vx = 0; near a locked wheel (κ ≈ −1) it fades and then changes
+    sign as in TNO's solver (MFeval).
+    """
+    fz = fz * _low_load_factor(p, fz, 1)
+    fz0, r0, v0 = p["FNOMIN"], p["UNLOADED_RADIUS"], p["LONGVL"]
+    q = {i: p[f"QSY{i}"] for i in range(1, 9)}
+    speed = vx / v0
+    base = q[1] + q[2] * fx / fz0 + q[3] * jnp.abs(speed) + q[4] * speed**4
+    if version == 52:
+        my = -r0 * fz * p["LMY"] * base
+    else:
+        load = fz / fz0
+        load_power = jnp.where(load > 0, jnp.where(load > 0, load, 1.0) ** q[7], 0.0)
+        my = (
+            -r0
+            * fz0
+            * p["LMY"]
+            * (base + (q[5] + q[6] * load) * gamma**2)
+            * load_power
+            * (pressure / p["NOMPRES"]) ** q[8]
+        )
+    my = my * sgn(vx)
+    # Low-speed fade between a locked wheel and κ = VXLOW/|Vx| − 1, sign change below it.
+    vxlow = p["VXLOW"]
+    high = vxlow / jnp.maximum(jnp.abs(vx), _EPS) - 1
+    low = -1 - vxlow - high
+    fade = jnp.sin((jnp.pi / 2) * (kappa + 1) / (high + 1))
+    my = jnp.where((kappa >= low) & (kappa <= high), my * fade, my)
+    my = jnp.where(kappa < low, -my, my)
+    return jnp.where(vx == 0, 0.0, my)
+
+
+def effective_radius(p, fz, kappa, vx, dpi, version, iterations: int = 8):
+    """Effective rolling radius Re, m (Besselink et al. 2010, eqs. 1, 5, 7), with ω = (1 + κ)·Vx/Re solved
+    by fixed-point iteration (it contracts by about 2·Q_V1·(ω·R0/V0)², so 8 steps reach float64 precision).
+
+    A file without VERTICAL_STIFFNESS (defaulted to 0 with a warning) gives Re = the free radius; a Q_RE0 ≤ 0
+    (no radius model; `model_from_tir` warns) is evaluated as Q_RE0 = 1.
+    """
+    r0, fz0, v0 = p["UNLOADED_RADIUS"], p["FNOMIN"], p["LONGVL"]
+    cz = p["VERTICAL_STIFFNESS"] * (1 + p["PFZ1"] * (0.0 if version == 52 else dpi))
+    load = fz / fz0
+    compliance = jnp.where(cz > 0, fz0 / jnp.where(cz > 0, cz, 1.0), 0.0)
+    deflection = compliance * (p["DREFF"] * jnp.arctan(p["BREFF"] * load) + p["FREFF"] * load)
+    q_re0 = jnp.where(p["Q_RE0"] > 0, p["Q_RE0"], 1.0)
+
+    def step(_, re):
+        omega = (1 + kappa) * vx / jnp.where(re > 0, re, r0)
+        return r0 * (q_re0 + p["Q_V1"] * (omega * r0 / v0) ** 2) - deflection
+
+    shape = jnp.broadcast_shapes(jnp.shape(deflection), jnp.shape(kappa), jnp.shape(vx))
+    standing = jnp.broadcast_to(r0 * q_re0 - deflection, shape)  # Re at ω = 0, the first guess
+    return jax.lax.fori_loop(0, iterations, step, standing)
 
 
 def evaluate(
@@ -304,9 +394,7 @@ def evaluate(
 
     lmux_s, lmuy_s = p["LMUX"], p["LMUY"]
     lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s))
-    lat = _lateral_combined(
-        p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign
-    )
+    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign)
 
     # Combined longitudinal force (4.E50-57).
     gamma_xa = gamma_s * p["LGAX"] if version == 52 else gamma_s
@@ -316,11 +404,12 @@ def evaluate(
     fx = gxa * lon["fx0"]  # 4.E50
 
     # Aligning moment (4.E31-49, 4.E71-78).
-    gamma_z = gamma_s * p["LGAZ"] if version == 52 else gamma_s
+    # MFeval (after Besselink et al. 2010, A56/A58/A60) uses γ, not γ*, in Bt, Dt and s; γ* elsewhere.
+    lgaz = p["LGAZ"] if version == 52 else 1.0
+    gamma_z = gamma_s * lgaz
+    gamma_zr = gamma * lgaz
     r0 = p["UNLOADED_RADIUS"]
-    cos_alpha_p = vx / (
-        jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2) + _EPS
-    )  # 4.E6/6a: Vcx/Vc', Vcy = tan(α)·|Vcx|
+    cos_alpha_p = vx / (jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2) + _EPS)  # 4.E6/6a: Vcx/Vc', Vcy = tan(α)·|Vcx|
     kya_p = lat["kya"] + _EPS * sgn(lat["kya"])  # 4.E39
     shf = lat["shy"] + lat["svy"] / kya_p  # 4.E38
     alpha_r = alpha_s + shf  # 4.E37
@@ -328,13 +417,13 @@ def evaluate(
     alpha_t = alpha_s + sht  # 4.E34
     bt = (
         (p["QBZ1"] + p["QBZ2"] * dfz + p["QBZ3"] * dfz**2)
-        * (1 + p["QBZ4"] * gamma_z + p["QBZ5"] * jnp.abs(gamma_z))
+        * (1 + p["QBZ4"] * gamma_zr + p["QBZ5"] * jnp.abs(gamma_zr))
         * p["LKY"]
         / lmuy_s
     )  # (A58)
     ct = p["QCZ1"]  # 4.E41
     dt0 = fz * (r0 / fz0) * (p["QDZ1"] + p["QDZ2"] * dfz) * (1 - p["PPZ1"] * dpi) * p["LTR"] * sgn_vx  # 4.E42
-    dt = dt0 * (1 + p["QDZ3"] * gamma_z + p["QDZ4"] * gamma_z**2)  # (A60)
+    dt = dt0 * (1 + p["QDZ3"] * gamma_zr + p["QDZ4"] * gamma_zr**2)  # (A60)
     et = (p["QEZ1"] + p["QEZ2"] * dfz + p["QEZ3"] * dfz**2) * (
         1 + (p["QEZ4"] + p["QEZ5"] * gamma_z) * (2 / math.pi) * jnp.arctan(bt * ct * alpha_t)
     )  # 4.E44
@@ -358,7 +447,8 @@ def evaluate(
     slip_ratio = lon["kxk"] / kya_p * kappa
     alpha_t_eq = signed_combined_slip(alpha_t, slip_ratio)  # 4.E77
     alpha_r_eq = signed_combined_slip(alpha_r, slip_ratio)  # 4.E78
-    trail = dt * jnp.cos(_shape_curve(bt, ct, et, alpha_t_eq)) * cos_alpha_p  # 4.E73
+    # 4.E73, times LFZO as in TNO's solver (MFeval).
+    trail = dt * jnp.cos(_shape_curve(bt, ct, et, alpha_t_eq)) * cos_alpha_p * p["LFZO"]
     mzr = dr * jnp.cos(jnp.arctan(br * alpha_r_eq))  # 4.E75 (Cr = 1)
     if version == 52:
         fy_prime = lat["gyk"] * lat["fy0"]  # 4.E74 (MF 5.2: at the actual γ)
@@ -368,8 +458,8 @@ def evaluate(
         )
         fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
     s = (
-        r0 * (p["SSZ1"] + p["SSZ2"] * (lat["fy"] / fz0) + (p["SSZ3"] + p["SSZ4"] * dfz) * gamma_z) * p["LS"]
-    )  # 4.E76
+        r0 * (p["SSZ1"] + p["SSZ2"] * (lat["fy"] / p["FNOMIN"]) + (p["SSZ3"] + p["SSZ4"] * dfz) * gamma_zr) * p["LS"]
+    )  # (A56): Fz0 unscaled and γ, where 4.E76 has Fz0' and γ*
     mz = -trail * fy_prime + mzr + s * fx  # 4.E71/72
 
     out = Forces(
@@ -385,6 +475,9 @@ def evaluate(
         kyg=lat["kyg0"],
         trail=trail,
         mzr=mzr,
+        mx=overturning_moment(p, fz, gamma, dpi, lat["fy"]),
+        my=rolling_moment(p, fz, kappa, gamma, pressure, vx, fx, version),
+        re=effective_radius(p, fz, kappa, vx, dpi, version),
     )
     shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, kappa, alpha, gamma, pressure, vx)))
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
@@ -414,11 +507,7 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
             fittyp = 6
         elif not isinstance(written, int) or written not in _FITTYP_VERSION:
             line = _line_of(tir, "FITTYP")
-            hint = (
-                " (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)"
-                if written == 5
-                else ""
-            )
+            hint = " (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)" if written == 5 else ""
             raise ValueError(
                 f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
                 "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)"
@@ -450,8 +539,12 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         params.update(_MF52_FIXED)
     if missing:
         shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
+        warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
+    if version == 61 and params["Q_RE0"] <= 0:
         warnings.warn(
-            f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3
+            f"{where}: [VERTICAL] key Q_RE0 = {params['Q_RE0']:g} is not a free-radius ratio (expected about 1); "
+            "the effective rolling radius Re is evaluated with Q_RE0 = 1",
+            stacklevel=3,
         )
     if version == 61 and params["NOMPRES"] <= 0:
         raise ValueError(
@@ -508,9 +601,7 @@ def tir_text(model: MagicFormula) -> str:
         for key, _ in sec.entries:
             if sec.name == "MODEL" and key == "FITTYP":
                 values[(sec.name, key)] = model.fittyp
-            elif (
-                key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS)
-            ):
+            elif key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS):
                 values[(sec.name, key)] = float(model.params[key])
                 present.add(key)
     extra: dict[str, dict[str, float]] = {}
@@ -562,7 +653,7 @@ def forces(
     a_mu: float = 1.0,
     ey_sign: str = "alpha_y",
 ) -> Forces:
-    """Steady-state combined-slip forces and aligning moment of a Magic Formula tyre.
+    """Steady-state combined-slip forces and moments of a Magic Formula tyre.
 
     Main arguments (arrays broadcast against each other; ISO-W axes, SI units):
       model: The tyre (`load_tir`).
@@ -580,7 +671,8 @@ def forces(
       ey_sign: ``"alpha_y"`` for sgn(αy) in Ey (book, MFeval) or ``"alpha"`` for sgn(α*) (teasit).
 
     Returns:
-      A `Forces` with ``fx, fy, mz, mux, muy`` and the diagnostics ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
+      A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
+      ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
     if ey_sign not in ("alpha_y", "alpha"):
         raise ValueError(f"ey_sign must be 'alpha_y' or 'alpha', got {ey_sign!r}")
@@ -603,7 +695,9 @@ def forces(
         ey_sign=ey_sign,
     )
     if model.mirrored:
-        out = eqx.tree_at(lambda f: (f.fy, f.fy0, f.mz, f.mzr), out, (-out.fy, -out.fy0, -out.mz, -out.mzr))
+        out = eqx.tree_at(
+            lambda f: (f.fy, f.fy0, f.mz, f.mzr, f.mx), out, (-out.fy, -out.fy0, -out.mz, -out.mzr, -out.mx)
+        )
     return out
 
 

@@ -41,6 +41,4 @@ def signed_combined_slip(alpha: ArrayLike, b: ArrayLike) -> Array:
     alpha = jnp.asarray(alpha)
     b = jnp.asarray(b)
     zero = b == 0
-    return jnp.where(
-        zero, alpha, sign0(alpha) * jnp.arctan(safe_hypot(jnp.tan(alpha), jnp.where(zero, 1.0, b)))
-    )
+    return jnp.where(zero, alpha, sign0(alpha) * jnp.arctan(safe_hypot(jnp.tan(alpha), jnp.where(zero, 1.0, b))))

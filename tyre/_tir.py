@@ -239,8 +239,7 @@ def parse_tir(text: str, path: str | None = None) -> TirFile:
                 table.append(tuple(float(tok) for tok in line.split("$", 1)[0].split()))
             except ValueError:
                 raise ValueError(
-                    f"{where}, section [{name}]: cannot read {line!r} (expected KEY = value "
-                    "or a row of numbers)"
+                    f"{where}, section [{name}]: cannot read {line!r} (expected KEY = value or a row of numbers)"
                 ) from None
     close()
     return TirFile(tuple(sections), path)

@@ -59,7 +59,6 @@ def test_errors_are_one_line(argv, message, capsys):
     assert err.startswith("jaxlap: error:") and message in err and "Traceback" not in err
 
 
-def test_tyre_plot(shared, tmp_path, capsys):
-    tir = shared / "data/tyres/mfeval_samples/FSAE_Defaults.tir"
-    assert main(["tyre", "plot", str(tir), "--out", str(tmp_path)]) == 0
+def test_tyre_plot_of_the_bundled_tyre(tmp_path, capsys):
+    assert main(["tyre", "plot", "--out", str(tmp_path)]) == 0
     assert len(list(tmp_path.glob("*.png"))) == 4

@@ -42,8 +42,7 @@ def test_example_track_shape():
     radii = [radius for kind, _, radius in rows if kind != "Straight"]
     assert 4.5 <= min(radii) <= 6
     turn = sum(
-        {"Left": 1, "Right": -1}.get(kind, 0) * length / radius if radius else 0
-        for kind, length, radius in rows
+        {"Left": 1, "Right": -1}.get(kind, 0) * length / radius if radius else 0 for kind, length, radius in rows
     )
     assert turn == pytest.approx(2 * math.pi)
     # every corner is entry (1 m) + middle + exit (1 m) at one radius

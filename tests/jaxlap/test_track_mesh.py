@@ -86,9 +86,7 @@ def test_circle(tmp_path):
     np.testing.assert_allclose(np.asarray(track.curvature), 1 / radius, rtol=1e-12)
     x, y = np.asarray(track.x), np.asarray(track.y)
     np.testing.assert_allclose([x[-1], y[-1]], [x[0], y[0]], atol=1e-9)
-    np.testing.assert_allclose(
-        np.hypot(x, y - radius), radius, rtol=1e-2
-    )  # heading east at the start, centre (0, R)
+    np.testing.assert_allclose(np.hypot(x, y - radius), radius, rtol=1e-2)  # heading east at the start, centre (0, R)
     report = track_report(track)
     assert report["n_corners"] == 1 and report["min_radius_m"] == pytest.approx(radius)
 
@@ -128,16 +126,12 @@ def test_backward_reverses(tmp_path, config):
     f, b = fwd.mesh, bwd.mesh
     np.testing.assert_array_equal(np.asarray(b.distance), np.asarray(f.distance))
     np.testing.assert_array_equal(np.asarray(b.curvature), -np.asarray(f.curvature)[::-1])
-    np.testing.assert_array_equal(
-        np.asarray(b.grip), np.asarray(f.grip)[::-1]
-    )  # OpenLAP leaves grip unflipped
+    np.testing.assert_array_equal(np.asarray(b.grip), np.asarray(f.grip)[::-1])  # OpenLAP leaves grip unflipped
     np.testing.assert_array_equal(np.asarray(b.sector), np.asarray(f.sector)[::-1])
     np.testing.assert_allclose(np.asarray(b.elevation), np.asarray(f.elevation)[::-1], atol=1e-12)
     np.testing.assert_allclose(np.asarray(b.banking), -np.asarray(f.banking)[::-1], atol=1e-12)
     # Driving the other way the climbs become descents; segment j backward is segment n - 2 - j forward.
-    np.testing.assert_allclose(
-        np.asarray(b.inclination)[5:-5], -np.asarray(f.inclination)[::-1][6:-4], atol=1e-12
-    )
+    np.testing.assert_allclose(np.asarray(b.inclination)[5:-5], -np.asarray(f.inclination)[::-1][6:-4], atol=1e-12)
     n = fwd.n_points
     np.testing.assert_array_equal(np.sort(n - 1 - np.asarray(bwd.apex)), np.asarray(fwd.apex))
 

@@ -112,9 +112,7 @@ def test_workbook_contents(tmp_path):
 
 
 def test_workbook_empty_point_sheets_default(tmp_path):
-    path = write_workbook(
-        tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=(), banking=(), grip=(), sectors=()
-    )
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=(), banking=(), grip=(), sectors=())
     track = load_track(path, mesh_size=1.0)
     assert np.all(np.asarray(track.elevation) == 0) and np.all(np.asarray(track.mesh.grip) == 1)
     assert track.n_sectors == 1

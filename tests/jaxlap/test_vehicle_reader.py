@@ -206,9 +206,7 @@ def test_torque_curve_units(tmp_path):
     vehicle = load_vehicle(write(tmp_path / "car.xlsx", torque=torque, torque_header=header)).vehicle
     np.testing.assert_allclose(vehicle.engine_speed, [100.0, 1000.0])
     with pytest.raises(ValueError, match=r"row 1: engine speed unit 'rps'"):
-        load_vehicle(
-            write(tmp_path / "bad.xlsx", torque=torque, torque_header=("Speed [rps]", "Torque [Nm]"))
-        )
+        load_vehicle(write(tmp_path / "bad.xlsx", torque=torque, torque_header=("Speed [rps]", "Torque [Nm]")))
 
 
 # summary.json key -> (Vehicle field, factor from the summary's unit to SI)

@@ -33,9 +33,7 @@ def test_report_fields(car, report):
     assert report["drag_limited_top_speed_mps"] <= report["rev_limited_top_speed_mps"] + 1e-6
     assert 0 < report["time_0_100_kph_s"] < report["time_75m_s"] < 10
     assert report["braking_distance_m"] > 0
-    assert report["peak_power_W"] >= max(
-        float(t * w) for t, w in zip(veh.engine_torque, veh.engine_speed)
-    ) * (1 - 1e-6)
+    assert report["peak_power_W"] >= max(float(t * w) for t, w in zip(veh.engine_torque, veh.engine_speed)) * (1 - 1e-6)
     assert report["peak_torque_Nm"] == pytest.approx(float(max(veh.engine_torque)))
 
 

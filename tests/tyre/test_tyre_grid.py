@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import tyre
+from jaxlap import examples
 
 GAMMA = np.deg2rad([-4.0, 0.0, 2.0, 5.0])
 FZ = np.array([2000.0, 4000.0, 6752.0, 10000.0])
@@ -13,8 +14,8 @@ P = np.array([2.0e5, 2.6e5, 3.5e5])
 
 
 @pytest.fixture(scope="module")
-def mf61(shared):
-    return tyre.load_tir(shared / "data/tyres/mfeval_samples/MagicFormula61_Parameters.tir")
+def mf61():
+    return tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
 
 
 @pytest.fixture(scope="module")
@@ -55,9 +56,7 @@ def test_grid_is_c1_and_differentiable(grid):
         np.testing.assert_allclose(dfy(node - 1e-7), dfy(node + 1e-7), rtol=1e-5)
     x = 5000.0
     np.testing.assert_allclose(dfy(x), (fy(x + 1e-3) - fy(x - 1e-3)) / 2e-3, rtol=1e-6)
-    grads = jax.grad(lambda g, p: tyre.grid_forces(g, 3000.0, 0.0, 0.0, 0.0, p).fy0, argnums=(0, 1))(
-        grid, 2.6e5
-    )
+    grads = jax.grad(lambda g, p: tyre.grid_forces(g, 3000.0, 0.0, 0.0, 0.0, p).fy0, argnums=(0, 1))(grid, 2.6e5)
     assert all(np.isfinite(np.asarray(leaf)).all() for leaf in jax.tree.leaves(grads))
     # clamped outside the axes: constant values, zero slope
     assert float(jax.grad(lambda f: tyre.grid_forces(grid, f, 0.0, 0.0, 0.0, 2.6e5).muy)(20000.0)) == 0.0
@@ -76,9 +75,7 @@ def test_save_load_round_trip(grid, tmp_path, suffix):
 
 
 def test_grid_from_table_of_fits(grid):
-    g, f, p = np.meshgrid(
-        np.asarray(grid.gamma), np.asarray(grid.fz), np.asarray(grid.pressure), indexing="ij"
-    )
+    g, f, p = np.meshgrid(np.asarray(grid.gamma), np.asarray(grid.fz), np.asarray(grid.pressure), indexing="ij")
     order = np.random.default_rng(0).permutation(g.size)
     cols = {k: np.asarray(v).ravel()[order] for k, v in grid.values.items() if k in tyre._grid.LATERAL}
     table = tyre.grid_from_table(g.ravel()[order], f.ravel()[order], p.ravel()[order], **cols)
@@ -87,9 +84,7 @@ def test_grid_from_table_of_fits(grid):
     assert out.fx0 is None
     np.testing.assert_allclose(out.fy0, tyre.grid_forces(grid, 4000.0, 0.0, 0.1, 0.0, 2.6e5).fy0, rtol=1e-14)
     with pytest.raises(ValueError, match="complete"):
-        tyre.grid_from_table(
-            g.ravel()[1:], f.ravel()[1:], p.ravel()[1:], **{k: v[1:] for k, v in cols.items()}
-        )
+        tyre.grid_from_table(g.ravel()[1:], f.ravel()[1:], p.ravel()[1:], **{k: v[1:] for k, v in cols.items()})
     with pytest.raises(ValueError, match="lateral"):
         tyre.CoefficientGrid(gamma=grid.gamma, fz=grid.fz, pressure=grid.pressure, values={})
 
@@ -98,9 +93,7 @@ def test_grip_scaling_on_grid_matches_scaled_model(mf61, grid):
     scaled = tyre.scale_grip(grid, 0.75)
     from_model = tyre.grid_from_model(tyre.scale_grip(mf61, 0.75), GAMMA, FZ, P)
     for key in grid.values.keys() - {"shy"}:  # SHy holds SVyγ/Kyα, which the grid cannot separate
-        np.testing.assert_allclose(
-            scaled.values[key], from_model.values[key], rtol=1e-12, atol=1e-12, err_msg=key
-        )
+        np.testing.assert_allclose(scaled.values[key], from_model.values[key], rtol=1e-12, atol=1e-12, err_msg=key)
     a, b = (
         tyre.grid_forces(grid, 3000.0, 0.0, 0.0, 0.0, 2.6e5),
         tyre.grid_forces(scaled, 3000.0, 0.0, 0.0, 0.0, 2.6e5),
@@ -125,6 +118,4 @@ def test_single_pressure_node_and_vmap(mf61):
     grid = tyre.grid_from_model(mf61, GAMMA, FZ)
     assert grid.pressure.shape == (1,)
     fy = jax.vmap(lambda a: tyre.grid_forces(grid, 4000.0, 0.0, a, 0.0, 1e5).fy0)(jnp.linspace(-0.1, 0.1, 5))
-    np.testing.assert_allclose(
-        fy, tyre.forces(mf61, 4000.0, 0.0, jnp.linspace(-0.1, 0.1, 5), 0.0).fy0, rtol=1e-12
-    )
+    np.testing.assert_allclose(fy, tyre.forces(mf61, 4000.0, 0.0, jnp.linspace(-0.1, 0.1, 5), 0.0).fy0, rtol=1e-12)

@@ -10,27 +10,28 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import tyre
+from jaxlap import examples
 
 
 @pytest.fixture(scope="module")
-def mf61(shared):
-    return tyre.load_tir(shared / "data/tyres/mfeval_samples/MagicFormula61_Parameters.tir")
+def mf61():
+    return tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
 
 
 @pytest.fixture(scope="module")
-def fsae(shared):
-    return tyre.load_tir(shared / "data/tyres/mfeval_samples/FSAE_Defaults.tir")
+def fsae():
+    return tyre.load_tir(examples.tyres / "FSAE_Defaults.tir")
 
 
 @pytest.fixture(scope="module")
-def mf52(shared):
-    return tyre.load_tir(shared / "data/tyres/mfeval_samples/MagicFormula52_Parameters.tir")
+def mf52():
+    return tyre.load_tir(examples.tyres / "MagicFormula52_Parameters.tir")
 
 
 def _outputs(model, x):
     fz, kappa, alpha, gamma, p = x
     out = tyre.forces(model, fz, kappa, alpha, gamma, p)
-    return jnp.stack([out.fx, out.fy, out.mz, out.mux, out.muy])
+    return jnp.stack([out.fx, out.fy, out.mz, out.mx, out.my, out.re, out.mux, out.muy])
 
 
 @pytest.mark.parametrize("name", ["mf61", "mf52"])
@@ -239,7 +240,8 @@ def test_mirror(mf61):
     a, b = tyre.forces(mf61, *args), tyre.forces(mirrored, args[0], args[1], -args[2], -args[3])
     np.testing.assert_allclose(b.fy, -a.fy, rtol=1e-14)
     np.testing.assert_allclose(b.mz, -a.mz, rtol=1e-14)
-    np.testing.assert_allclose(b.fx, a.fx, rtol=1e-14)
+    np.testing.assert_allclose(b.mx, -a.mx, rtol=1e-14)
+    np.testing.assert_allclose([b.fx, b.my, b.re], [a.fx, a.my, a.re], rtol=1e-14)
     assert tyre.mirror(mirrored) == mf61
     ch = tyre.mirror_channels(alpha=0.1, gamma=0.02, fy=100.0, mz=3.0, fx=5.0)
     assert [float(ch[k]) for k in ("alpha", "gamma", "fy", "mz", "fx")] == [-0.1, -0.02, -100.0, -3.0, 5.0]
@@ -251,9 +253,7 @@ def test_pressure_default_and_mf52_ignores_pressure(mf61, mf52):
         tyre.forces(mf61, 4000.0, 0.0, 0.1, 0.0, mf61["INFLPRES"]).fy,
         rtol=1e-15,
     )
-    assert float(tyre.forces(mf61, 4000.0, 0.0, 0.1, 0.0, 2e5).fy) != float(
-        tyre.forces(mf61, 4000.0, 0.0, 0.1, 0.0).fy
-    )
+    assert float(tyre.forces(mf61, 4000.0, 0.0, 0.1, 0.0, 2e5).fy) != float(tyre.forces(mf61, 4000.0, 0.0, 0.1, 0.0).fy)
     np.testing.assert_allclose(
         tyre.forces(mf52, 4000.0, 0.0, 0.1, 0.0, 1e5).fy,
         tyre.forces(mf52, 4000.0, 0.0, 0.1, 0.0, 3e5).fy,
@@ -261,10 +261,10 @@ def test_pressure_default_and_mf52_ignores_pressure(mf61, mf52):
     )
 
 
-def test_float32_inputs_stay_finite(shared):
+def test_float32_inputs_stay_finite():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        model = tyre.load_tir(shared / "data/tyres/mfeval_samples/FSAE_Defaults.tir")
+        model = tyre.load_tir(examples.tyres / "FSAE_Defaults.tir")
     model32 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), model)
     out = tyre.forces(model32, jnp.float32(800.0), jnp.float32(0.0), jnp.float32(0.05), jnp.float32(0.0))
     assert out.fy.dtype == jnp.float32

@@ -1,14 +1,15 @@
-"""Magic Formula outputs against the MFeval 4.3.1 reference CSV (every set and use mode)."""
+"""Magic Formula outputs against the MFeval 4.3.1 reference CSV: every set, use mode and output column."""
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import tyre
+from jaxlap import examples
 
-# CSV column -> Forces attribute. Mx_Nm, My_Nm and Re_m are not implemented (overturning and rolling moments,
-# effective radius), so those columns are not compared.
+# CSV column -> Forces attribute: every output column of the CSV.
 COLUMNS = {
     "Fx_N": "fx",
     "Fy_N": "fy",
@@ -19,29 +20,38 @@ COLUMNS = {
     "Mzr_Nm": "mzr",
     "Kya_N_per_rad": "kya",
     "Kxk_N": "kxk",
+    "Mx_Nm": "mx",
+    "My_Nm": "my",
+    "Re_m": "re",
 }
 GROUPS = [("mf61_sample", "211"), ("mf61_sample", "221"), ("mf52_sample", "211")]
+SUBSET = Path(__file__).parent / "data/mf_reference_subset.csv"  # every 16th row, bundled (BSD-3-Clause)
 
 
-@pytest.fixture(scope="module")
-def reference(shared):
-    with open(shared / "data/tyres/reference/mf_reference.csv", newline="") as fh:
+def _read(path):
+    with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
     out = {}
     for key in GROUPS:
         sel = [r for r in rows if (r["set"], r["use_mode"]) == key]
         cols = {
-            k: np.array([float(r[k]) for r in sel])
-            for k in sel[0]
-            if k not in ("set", "tir_file", "use_mode", "sweep")
+            k: np.array([float(r[k]) for r in sel]) for k in sel[0] if k not in ("set", "tir_file", "use_mode", "sweep")
         }
         out[key] = (sel[0]["tir_file"], cols)
     return out
 
 
-def _evaluate(shared, reference, key):
+@pytest.fixture(scope="module", params=["bundled subset", "shared full"])
+def reference(request):
+    """The reference values: the bundled subset always, the full shared CSV where ../shared is present."""
+    if request.param == "bundled subset":
+        return _read(SUBSET)
+    return _read(request.getfixturevalue("shared") / "data/tyres/reference/mf_reference.csv")
+
+
+def _evaluate(reference, key):
     tir_file, cols = reference[key]
-    model = tyre.load_tir(shared / "data/tyres/mfeval_samples" / tir_file)
+    model = tyre.load_tir(examples.tyres / tir_file)
     pressure = np.where(cols["P_Pa"] == 0, float(model["INFLPRES"]), cols["P_Pa"])  # 0 = "not given"
     out = tyre.forces(
         model,
@@ -56,44 +66,37 @@ def _evaluate(shared, reference, key):
     return cols, out
 
 
-def _check(got, ref, name, mask=None):
+def _check(got, ref, name, atol=1e-6):
     got, ref = np.asarray(got), np.asarray(ref)
-    if mask is not None:
-        got, ref = got[mask], ref[mask]
     err = np.abs(got - ref)
-    tol = 1e-6 + 1e-9 * np.abs(ref)
-    assert (err <= tol).all(), (
-        f"{name}: {int((err > tol).sum())} of {err.size} rows off, max error {err.max():.3g}"
-    )
+    tol = atol + 1e-9 * np.abs(ref)
+    assert (err <= tol).all(), f"{name}: {int((err > tol).sum())} of {err.size} rows off, max error {err.max():.3g}"
 
 
 @pytest.mark.parametrize("key", GROUPS, ids=lambda k: f"{k[0]}-{k[1]}")
-def test_forces_and_diagnostics(shared, reference, key):
-    cols, out = _evaluate(shared, reference, key)
+def test_forces_and_diagnostics(reference, key):
+    cols, out = _evaluate(reference, key)
     for column in ("Fx_N", "Fy_N", "mux", "muy", "Kya_N_per_rad", "Kxk_N"):
         _check(getattr(out, COLUMNS[column]), cols[column], f"{key} {column}")
 
 
 @pytest.mark.parametrize("key", GROUPS, ids=lambda k: f"{k[0]}-{k[1]}")
-def test_aligning_moment(shared, reference, key):
-    cols, out = _evaluate(shared, reference, key)
-    # Known deviation: with alpha-star (mode 221) and γ ≠ 0 the pneumatic trail differs from MFeval (see
-    # below).
-    mask = (cols["gamma_rad"] == 0) if key[1] == "221" else None
+def test_aligning_moment(reference, key):
+    cols, out = _evaluate(reference, key)
     for column in ("Mz_Nm", "t_m", "Mzr_Nm"):
-        _check(getattr(out, COLUMNS[column]), cols[column], f"{key} {column}", mask)
+        _check(getattr(out, COLUMNS[column]), cols[column], f"{key} {column}")
 
 
-def test_alpha_star_camber_trail_deviation_is_small(shared, reference):
-    """Mode 221, γ ≠ 0: trail within 1e-5 m and Mz within 0.1 N·m of MFeval (unresolved deviation)."""
-    cols, out = _evaluate(shared, reference, ("mf61_sample", "221"))
-    assert np.abs(np.asarray(out.trail) - cols["t_m"]).max() < 1e-5
-    assert np.abs(np.asarray(out.mz) - cols["Mz_Nm"]).max() < 0.1
-    _check(out.mzr, cols["Mzr_Nm"], "Mzr")
+@pytest.mark.parametrize("key", GROUPS, ids=lambda k: f"{k[0]}-{k[1]}")
+def test_overturning_rolling_moments_and_effective_radius(reference, key):
+    cols, out = _evaluate(reference, key)
+    _check(out.mx, cols["Mx_Nm"], f"{key} Mx_Nm")
+    _check(out.my, cols["My_Nm"], f"{key} My_Nm")
+    _check(out.re, cols["Re_m"], f"{key} Re_m", atol=1e-12)  # metres: relative only
 
 
-def test_sanity_row(shared):
-    model = tyre.load_tir(shared / "data/tyres/mfeval_samples/MagicFormula61_Parameters.tir")
+def test_sanity_row():
+    model = tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
     out = tyre.forces(model, 4000.0, 0.0, np.deg2rad(5.0), 0.0, 260e3)
     np.testing.assert_allclose(out.fy, -4068.532004, atol=1e-6)
     np.testing.assert_allclose(out.mz, 20.913287, atol=1e-6)

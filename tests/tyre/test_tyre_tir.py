@@ -55,9 +55,14 @@ def test_missing_coefficients_warn_by_name(shared):
     with pytest.warns(UserWarning, match=r"defaulted: .*RBX1=0"):
         model = tyre.load_tir(shared / "data/tyres/chrono/Sedan_Pac02Tire.tir")
     assert float(model["RBX1"]) == 0.0
-    with pytest.warns(UserWarning, match="INFLPRES=97000"):  # blank value in obfuscated.tir
+    with pytest.warns(UserWarning) as record:  # blank values and Q_RE0 = 0 in obfuscated.tir
         model = tyre.load_tir(shared / "data/tyres/gpl-3.0_teasit/obfuscated.tir")
+    messages = [str(w.message) for w in record]
+    assert any("INFLPRES=97000" in m and "VERTICAL_STIFFNESS=0" in m for m in messages)
+    assert any("Q_RE0 = 0 is not a free-radius ratio" in m for m in messages)
     assert float(model["INFLPRES"]) == float(model["NOMPRES"]) == 97000.0
+    out = tyre.forces(model, 2750.0, 0.0, 0.0, 0.0)
+    assert float(out.re) == float(model["UNLOADED_RADIUS"])  # no stiffness, no radius model: the free radius
 
 
 @pytest.mark.parametrize("rel", LOADABLE)
@@ -136,3 +141,11 @@ def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
         warnings.simplefilter("ignore")
         with pytest.raises(ValueError, match=match):
             tyre.load_tir(path)
+
+
+def test_bundled_tyres_are_unchanged_copies(shared):
+    from jaxlap import examples
+
+    for path in sorted(examples.tyres.glob("*")):
+        if path.suffix in (".tir", ".txt"):
+            assert path.read_bytes() == (shared / "data/tyres/mfeval_samples" / path.name).read_bytes(), path.name
