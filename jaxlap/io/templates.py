@@ -17,143 +17,15 @@ from openpyxl.styles import Font
 
 from jaxlap._car import Car
 from jaxlap._track import TrackInfo
+from jaxlap.io.vehicle_workbook import PARAMS
 
-# (category, description, field, unit, factor from SI to the sheet unit, help). Fields "name", "type" and
-# "drive" are text rows; the numeric ones are scaled by the factor.
-_VEHICLE_ROWS = (
-    ("General", "Name", "name", "-", None, "Car name, used in reports."),
-    ("", "Type", "type", "-", None, "Car class, e.g. Open Wheel."),
-    ("Inertia", "Total Mass", "mass", "kg", 1.0, "Car with driver and fluids."),
-    (
-        "",
-        "Front Mass Distribution",
-        "front_mass_fraction",
-        "%",
-        100.0,
-        "Share of the static weight on the front axle.",
-    ),
-    ("Dimensions", "Wheelbase", "wheelbase", "mm", 1e3, "Front to rear axle distance."),
-    (
-        "Steering",
-        "Steering Rack Ratio",
-        "steering_rack_ratio",
-        "-",
-        1.0,
-        "Steering-wheel angle per road-wheel angle.",
-    ),
-    ("Aerodynamics", "Lift Coefficient CL", "cl", "-", 1.0, "Negative means downforce."),
-    ("", "Drag Coefficient CD", "cd", "-", 1.0, "Negative (drag opposes motion)."),
-    ("", "CL Scale Multiplier", "cl_scale", "-", 1.0, "Scales CL; 1 leaves it unchanged."),
-    ("", "CD Scale Multiplier", "cd_scale", "-", 1.0, "Scales CD; 1 leaves it unchanged."),
-    (
-        "",
-        "Front Aero Distribution",
-        "front_aero_fraction",
-        "%",
-        100.0,
-        "Share of the downforce on the front axle.",
-    ),
-    ("", "Frontal Area", "frontal_area", "m2", 1.0, "Reference area of CL and CD."),
-    ("", "Air Density", "air_density", "kg/m3", 1.0, "About 1.225 at sea level and 15 degC."),
-    (
-        "Brakes",
-        "Disc Outer Diameter",
-        "brake_disc_diameter",
-        "mm",
-        1e3,
-        "Same on every corner; reports only.",
-    ),
-    ("", "Pad Height", "brake_pad_height", "mm", 1e3, "Radial pad height; reports only."),
-    ("", "Pad Friction Coefficient", "brake_pad_mu", "-", 1.0, "Pad on disc, typically 0.4-0.5."),
-    ("", "Caliper Number of Pistons", "brake_pistons", "-", 1.0, "Pistons per calliper."),
-    ("", "Caliper Piston Diameter", "brake_piston_diameter", "mm", 1e3, "Same for every piston."),
-    ("", "Master Cylinder Piston Diameter", "master_cylinder_diameter", "mm", 1e3, "Same front and rear."),
-    ("", "Pedal Ratio", "pedal_ratio", "-", 1.0, "Foot lever arm over master-cylinder lever arm."),
-    (
-        "Tyres",
-        "Grip Factor Multiplier",
-        "grip_factor",
-        "-",
-        1.0,
-        "Scales friction coefficients and sensitivities.",
-    ),
-    ("", "Tyre Radius", "tyre_radius", "mm", 1e3, "Loaded rolling radius, all four tyres."),
-    ("", "Rolling Resistance", "rolling_resistance", "-", 1.0, "Negative; about -0.01 for racing slicks."),
-    (
-        "",
-        "Longitudinal Friction Coefficient",
-        "mu_x",
-        "-",
-        1.0,
-        "Peak braking/traction mu at the rated load.",
-    ),
-    (
-        "",
-        "Longitudinal Friction Load Rating",
-        "mu_x_load_rating",
-        "kg",
-        1.0,
-        "Load per tyre where mu_x holds.",
-    ),
-    (
-        "",
-        "Longitudinal Friction Sensitivity",
-        "mu_x_sensitivity",
-        "1/N",
-        1.0,
-        "Drop of mu per N above the rated load; positive.",
-    ),
-    ("", "Lateral Friction Coefficient", "mu_y", "-", 1.0, "Peak cornering mu at the rated load."),
-    ("", "Lateral Friction Load Rating", "mu_y_load_rating", "kg", 1.0, "Load per tyre where mu_y holds."),
-    (
-        "",
-        "Lateral Friction Sensitivity",
-        "mu_y_sensitivity",
-        "1/N",
-        1.0,
-        "Drop of mu per N above the rated load; positive.",
-    ),
-    (
-        "",
-        "Front Cornering Stiffness",
-        "front_cornering_stiffness",
-        "N/deg",
-        math.pi / 180,
-        "Per tyre; steering reports only.",
-    ),
-    (
-        "",
-        "Rear Cornering Stiffness",
-        "rear_cornering_stiffness",
-        "N/deg",
-        math.pi / 180,
-        "Per tyre; steering reports only.",
-    ),
-    (
-        "Engine",
-        "Power Factor Multiplier",
-        "power_factor",
-        "-",
-        1.0,
-        "Scales engine force; 1 leaves it unchanged.",
-    ),
-    (
-        "",
-        "Thermal Efficiency",
-        "thermal_efficiency",
-        "-",
-        1.0,
-        "Fuel energy to work, 0..1; fuel reports only.",
-    ),
-    ("", "Fuel Lower Heating Value", "fuel_lhv", "J/kg", 1.0, "About 4.4e7 for petrol; fuel reports only."),
-    ("Transmission", "Drive Type", "drive", "-", None, "RWD, FWD or AWD."),
-    ("", "Gear Shift Time", "shift_time", "s", 1.0, "Straight-line test only; the lap shifts instantly."),
-    ("", "Primary Gear Efficiency", "primary_efficiency", "-", 1.0, "0..1; about 0.98 for spur gears."),
-    ("", "Final Gear Efficiency", "final_efficiency", "-", 1.0, "0..1; about 0.95 for a chain."),
-    ("", "Gearbox Efficiency", "gearbox_efficiency", "-", 1.0, "0..1; about 0.97."),
-    ("", "Primary Gear Reduction", "primary_drive", "-", 1.0, "Crankshaft to gearbox input shaft."),
-    ("", "Final Gear Reduction", "final_drive", "-", 1.0, "Gearbox output to wheels."),
-)
+# The text rows of the Info sheet (the numeric ones, with units and help, are `vehicle_workbook.PARAMS`):
+# field -> (category, description, help). "drive" goes before the gear shift time, as in OpenLAP.
+_TEXT_ROWS = {
+    "name": ("General", "Name", "Car name, used in reports."),
+    "type": ("", "Type", "Car class, e.g. Open Wheel."),
+    "drive": ("Transmission", "Drive Type", "RWD, FWD or AWD."),
+}
 _BLANK_ONES = ("cl_scale", "cd_scale", "grip_factor", "power_factor")
 _BLANK_GEARS = 10
 _HEADER_FONT = Font(bold=True)
@@ -193,16 +65,18 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
     info.title = "Info"
     _header(info, ("Category", "Description", "Value", "Unit", "Comment"), (14, 34, 14, 8, 60))
     vehicle = None if car is None else car.vehicle
-    for category, description, field, unit, factor, help_text in _VEHICLE_ROWS:
+    for field in ("name", "type"):
+        category, description, help_text = _TEXT_ROWS[field]
+        info.append([category or None, description, None if car is None else getattr(car, field), "-", help_text])
+    for param in PARAMS:
+        if param.field == "shift_time":
+            category, description, help_text = _TEXT_ROWS["drive"]
+            info.append([category, description, None if vehicle is None else vehicle.drive, "-", help_text])
         if vehicle is None:
-            value = 1 if field in _BLANK_ONES else None
-        elif field in ("name", "type"):
-            value = getattr(car, field)
-        elif field == "drive":
-            value = vehicle.drive
+            value = 1 if param.field in _BLANK_ONES else None
         else:
-            value = _float(getattr(vehicle, field)) * factor
-        info.append([category or None, description, value, unit, help_text])
+            value = _float(getattr(vehicle, param.field)) * param.sheet_factor
+        info.append([param.category or None, param.description, value, param.unit, param.help])
     ratios = [None] * _BLANK_GEARS if vehicle is None else [_float(r) for r in np.asarray(vehicle.gear_ratios)]
     for gear, ratio in enumerate(ratios, start=1):
         help_text = "Gearbox ratio; add rows for more gears, leave empty for fewer." if gear == 1 else None

@@ -50,6 +50,9 @@ class Param:
       check: Allowed range: "positive" (> 0), "fraction" (0..1), "efficiency" (0 < x <= 1) or "" (any).
       default: SI value used when the row is absent; None = required.
       aliases: Other accepted descriptions.
+      unit: Unit written in new workbooks (one of the kind's units, as displayed).
+      help: One-line help written in the Comment column of new workbooks.
+      category: Category column of new workbooks (on the first row of each group).
     """
 
     field: str
@@ -58,6 +61,14 @@ class Param:
     check: str = ""
     default: float | None = None
     aliases: tuple[str, ...] = ()
+    unit: str = "-"
+    help: str = ""
+    category: str = ""
+
+    @property
+    def sheet_factor(self) -> float:
+        """Factor from the SI value to the value in `unit`."""
+        return 1.0 / _UNITS[self.kind][_unit_key(self.unit)]
 
 
 #: The numeric ``Info`` rows, in OpenLAP order. Rows with a default are optional because they do not change
@@ -65,26 +76,97 @@ class Param:
 #: (post-processing), shift time (straight-line test only), and the scale multipliers (a missing multiplier
 #: means no scaling).
 PARAMS: tuple[Param, ...] = (
-    Param("mass", "Total Mass", "mass", "positive", aliases=("Mass", "Vehicle Mass")),
+    Param(
+        "mass",
+        "Total Mass",
+        "mass",
+        "positive",
+        aliases=("Mass", "Vehicle Mass"),
+        unit="kg",
+        help="Car with driver and fluids.",
+        category="Inertia",
+    ),
     Param(
         "front_mass_fraction",
         "Front Mass Distribution",
         "percent",
         "fraction",
         aliases=("Front Weight Distribution", "Weight Distribution Front"),
+        unit="%",
+        help="Share of the static weight on the front axle.",
     ),
-    Param("wheelbase", "Wheelbase", "length", "positive"),
-    Param("steering_rack_ratio", "Steering Rack Ratio", "-", "positive", aliases=("Steering Ratio",)),
-    Param("cl", "Lift Coefficient CL", "-", aliases=("Lift Coefficient", "CL")),
-    Param("cd", "Drag Coefficient CD", "-", aliases=("Drag Coefficient", "CD")),
-    Param("cl_scale", "CL Scale Multiplier", "-", default=1.0),
-    Param("cd_scale", "CD Scale Multiplier", "-", default=1.0),
-    Param("front_aero_fraction", "Front Aero Distribution", "percent", "fraction"),
-    Param("frontal_area", "Frontal Area", "area", "positive"),
-    Param("air_density", "Air Density", "density", "positive"),
-    Param("brake_disc_diameter", "Disc Outer Diameter", "length", "positive", 0.25),
-    Param("brake_pad_height", "Pad Height", "length", "positive", 0.04),
-    Param("brake_pad_mu", "Pad Friction Coefficient", "-", "positive", 0.45),
+    Param(
+        "wheelbase",
+        "Wheelbase",
+        "length",
+        "positive",
+        unit="mm",
+        help="Front to rear axle distance.",
+        category="Dimensions",
+    ),
+    Param(
+        "steering_rack_ratio",
+        "Steering Rack Ratio",
+        "-",
+        "positive",
+        aliases=("Steering Ratio",),
+        unit="-",
+        help="Steering-wheel angle per road-wheel angle.",
+        category="Steering",
+    ),
+    Param(
+        "cl",
+        "Lift Coefficient CL",
+        "-",
+        aliases=("Lift Coefficient", "CL"),
+        unit="-",
+        help="Negative means downforce.",
+        category="Aerodynamics",
+    ),
+    Param(
+        "cd",
+        "Drag Coefficient CD",
+        "-",
+        aliases=("Drag Coefficient", "CD"),
+        unit="-",
+        help="Negative (drag opposes motion).",
+    ),
+    Param("cl_scale", "CL Scale Multiplier", "-", default=1.0, unit="-", help="Scales CL; 1 leaves it unchanged."),
+    Param("cd_scale", "CD Scale Multiplier", "-", default=1.0, unit="-", help="Scales CD; 1 leaves it unchanged."),
+    Param(
+        "front_aero_fraction",
+        "Front Aero Distribution",
+        "percent",
+        "fraction",
+        unit="%",
+        help="Share of the downforce on the front axle.",
+    ),
+    Param("frontal_area", "Frontal Area", "area", "positive", unit="m2", help="Reference area of CL and CD."),
+    Param(
+        "air_density", "Air Density", "density", "positive", unit="kg/m3", help="About 1.225 at sea level and 15 degC."
+    ),
+    Param(
+        "brake_disc_diameter",
+        "Disc Outer Diameter",
+        "length",
+        "positive",
+        0.25,
+        unit="mm",
+        help="Same on every corner; reports only.",
+        category="Brakes",
+    ),
+    Param(
+        "brake_pad_height", "Pad Height", "length", "positive", 0.04, unit="mm", help="Radial pad height; reports only."
+    ),
+    Param(
+        "brake_pad_mu",
+        "Pad Friction Coefficient",
+        "-",
+        "positive",
+        0.45,
+        unit="-",
+        help="Pad on disc, typically 0.4-0.5.",
+    ),
     Param(
         "brake_pistons",
         "Caliper Number of Pistons",
@@ -92,6 +174,8 @@ PARAMS: tuple[Param, ...] = (
         "positive",
         6.0,
         aliases=("Calliper Number of Pistons",),
+        unit="-",
+        help="Pistons per calliper.",
     ),
     Param(
         "brake_piston_diameter",
@@ -100,6 +184,8 @@ PARAMS: tuple[Param, ...] = (
         "positive",
         0.04,
         aliases=("Calliper Piston Diameter",),
+        unit="mm",
+        help="Same for every piston.",
     ),
     Param(
         "master_cylinder_diameter",
@@ -108,34 +194,178 @@ PARAMS: tuple[Param, ...] = (
         "positive",
         0.025,
         aliases=("Master Cylinder Diameter",),
+        unit="mm",
+        help="Same front and rear.",
     ),
-    Param("pedal_ratio", "Pedal Ratio", "-", "positive", 4.0),
-    Param("grip_factor", "Grip Factor Multiplier", "-", "positive", 1.0),
-    Param("tyre_radius", "Tyre Radius", "length", "positive", aliases=("Tire Radius", "Wheel Radius")),
-    Param("rolling_resistance", "Rolling Resistance", "-", aliases=("Rolling Resistance Coefficient",)),
-    Param("mu_x", "Longitudinal Friction Coefficient", "-", "positive"),
-    Param("mu_x_load_rating", "Longitudinal Friction Load Rating", "mass", "positive"),
-    Param("mu_x_sensitivity", "Longitudinal Friction Sensitivity", "1/N"),
-    Param("mu_y", "Lateral Friction Coefficient", "-", "positive"),
-    Param("mu_y_load_rating", "Lateral Friction Load Rating", "mass", "positive"),
-    Param("mu_y_sensitivity", "Lateral Friction Sensitivity", "1/N"),
+    Param(
+        "pedal_ratio",
+        "Pedal Ratio",
+        "-",
+        "positive",
+        4.0,
+        unit="-",
+        help="Foot lever arm over master-cylinder lever arm.",
+    ),
+    Param(
+        "grip_factor",
+        "Grip Factor Multiplier",
+        "-",
+        "positive",
+        1.0,
+        unit="-",
+        help="Scales friction coefficients and sensitivities.",
+        category="Tyres",
+    ),
+    Param(
+        "tyre_radius",
+        "Tyre Radius",
+        "length",
+        "positive",
+        aliases=("Tire Radius", "Wheel Radius"),
+        unit="mm",
+        help="Loaded rolling radius, all four tyres.",
+    ),
+    Param(
+        "rolling_resistance",
+        "Rolling Resistance",
+        "-",
+        aliases=("Rolling Resistance Coefficient",),
+        unit="-",
+        help="Negative; about -0.01 for racing slicks.",
+    ),
+    Param(
+        "mu_x",
+        "Longitudinal Friction Coefficient",
+        "-",
+        "positive",
+        unit="-",
+        help="Peak braking/traction mu at the rated load.",
+    ),
+    Param(
+        "mu_x_load_rating",
+        "Longitudinal Friction Load Rating",
+        "mass",
+        "positive",
+        unit="kg",
+        help="Load per tyre where mu_x holds.",
+    ),
+    Param(
+        "mu_x_sensitivity",
+        "Longitudinal Friction Sensitivity",
+        "1/N",
+        unit="1/N",
+        help="Drop of mu per N above the rated load; positive.",
+    ),
+    Param(
+        "mu_y", "Lateral Friction Coefficient", "-", "positive", unit="-", help="Peak cornering mu at the rated load."
+    ),
+    Param(
+        "mu_y_load_rating",
+        "Lateral Friction Load Rating",
+        "mass",
+        "positive",
+        unit="kg",
+        help="Load per tyre where mu_y holds.",
+    ),
+    Param(
+        "mu_y_sensitivity",
+        "Lateral Friction Sensitivity",
+        "1/N",
+        unit="1/N",
+        help="Drop of mu per N above the rated load; positive.",
+    ),
     Param(
         "front_cornering_stiffness",
         "Front Cornering Stiffness",
         "stiffness",
         "positive",
         900.0 * 180 / math.pi,
+        unit="N/deg",
+        help="Per tyre; steering reports only.",
     ),
-    Param("rear_cornering_stiffness", "Rear Cornering Stiffness", "stiffness", "positive", 900.0 * 180 / math.pi),
-    Param("power_factor", "Power Factor Multiplier", "-", "positive", 1.0),
-    Param("thermal_efficiency", "Thermal Efficiency", "-", "efficiency", 0.3),
-    Param("fuel_lhv", "Fuel Lower Heating Value", "energy", "positive", 4.72e7, aliases=("Fuel LHV",)),
-    Param("shift_time", "Gear Shift Time", "time", default=0.01, aliases=("Shift Time",)),
-    Param("primary_efficiency", "Primary Gear Efficiency", "-", "efficiency"),
-    Param("final_efficiency", "Final Gear Efficiency", "-", "efficiency", aliases=("Final Drive Efficiency",)),
-    Param("gearbox_efficiency", "Gearbox Efficiency", "-", "efficiency"),
-    Param("primary_drive", "Primary Gear Reduction", "-", "positive", aliases=("Primary Reduction",)),
-    Param("final_drive", "Final Gear Reduction", "-", "positive", aliases=("Final Drive Ratio", "Final Drive")),
+    Param(
+        "rear_cornering_stiffness",
+        "Rear Cornering Stiffness",
+        "stiffness",
+        "positive",
+        900.0 * 180 / math.pi,
+        unit="N/deg",
+        help="Per tyre; steering reports only.",
+    ),
+    Param(
+        "power_factor",
+        "Power Factor Multiplier",
+        "-",
+        "positive",
+        1.0,
+        unit="-",
+        help="Scales engine force; 1 leaves it unchanged.",
+        category="Engine",
+    ),
+    Param(
+        "thermal_efficiency",
+        "Thermal Efficiency",
+        "-",
+        "efficiency",
+        0.3,
+        unit="-",
+        help="Fuel energy to work, 0..1; fuel reports only.",
+    ),
+    Param(
+        "fuel_lhv",
+        "Fuel Lower Heating Value",
+        "energy",
+        "positive",
+        4.72e7,
+        aliases=("Fuel LHV",),
+        unit="J/kg",
+        help="About 4.4e7 for petrol; fuel reports only.",
+    ),
+    Param(
+        "shift_time",
+        "Gear Shift Time",
+        "time",
+        default=0.01,
+        aliases=("Shift Time",),
+        unit="s",
+        help="Straight-line test only; the lap shifts instantly.",
+    ),
+    Param(
+        "primary_efficiency",
+        "Primary Gear Efficiency",
+        "-",
+        "efficiency",
+        unit="-",
+        help="0..1; about 0.98 for spur gears.",
+    ),
+    Param(
+        "final_efficiency",
+        "Final Gear Efficiency",
+        "-",
+        "efficiency",
+        aliases=("Final Drive Efficiency",),
+        unit="-",
+        help="0..1; about 0.95 for a chain.",
+    ),
+    Param("gearbox_efficiency", "Gearbox Efficiency", "-", "efficiency", unit="-", help="0..1; about 0.97."),
+    Param(
+        "primary_drive",
+        "Primary Gear Reduction",
+        "-",
+        "positive",
+        aliases=("Primary Reduction",),
+        unit="-",
+        help="Crankshaft to gearbox input shaft.",
+    ),
+    Param(
+        "final_drive",
+        "Final Gear Reduction",
+        "-",
+        "positive",
+        aliases=("Final Drive Ratio", "Final Drive"),
+        unit="-",
+        help="Gearbox output to wheels.",
+    ),
 )
 
 _CHECKS = {

@@ -121,3 +121,11 @@ def test_filled_track_workbook(tmp_path):
     assert loaded.info.name == "Test" and not loaded.closed
     assert float(loaded.length) == pytest.approx(81.4)
     assert loaded.n_sectors == 2
+
+
+def test_every_info_row_has_a_readable_unit_and_help():
+    from jaxlap.io.vehicle_workbook import PARAMS
+
+    for param in PARAMS:
+        assert param.help, param.field
+        assert param.sheet_factor > 0, param.field  # the written unit is one the reader converts
