@@ -21,6 +21,7 @@ from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference tracks need at most 12
+DRAG_COMPENSATION_REPLAY = 8  # steps replayed with gradients; the reference tracks need at most 7
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
 
 
@@ -69,8 +70,10 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
 
     Where drag takes part of the tyres' grip (friction ellipse), OpenLAP lowers the speed step by step to
     sqrt((ay_available - g sin(bank)) / r) - 1 mm/s until the remaining lateral grip suffices. The loop runs as
-    a `lax.while_loop` (no gradient); its result is then given the implicit-function derivative of the
-    balance ay_available(v) = ay_needed(v), so gradients flow without differentiating through the loop.
+    a `lax.while_loop` (no gradient) that counts each point's steps; each point's last
+    `DRAG_COMPENSATION_REPLAY` steps are then replayed in a fixed-length loop that carries gradients, so
+    `jax.grad` gives the derivative of the computed speed itself (what finite differences see). A point that
+    took more steps starts its replay from the implicit derivative of the grip balance, a close approximation.
     """
     r = track.curvature
     bank = track.banking
@@ -92,31 +95,53 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
     def short_of_grip(v, ay):
         return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - BALANCE_TOLERANCE)
 
+    def lowered(v, ay):
+        """One OpenLAP drag-compensation step: the speed the available grip holds, less 1 mm/s."""
+        return safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
+
     def cond(state):
-        i, _, _, short = state
+        i, _, _, short, _ = state
         return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
 
     def body(state):
-        i, v, ay, short = state
-        v = jnp.where(short, safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP, v)
+        i, v, ay, short, count = state
+        v = jnp.where(short, lowered(v, ay), v)
         ay = available_ay(v)[0]
-        return i + 1, v, ay, short_of_grip(v, ay)
+        return i + 1, v, ay, short_of_grip(v, ay), count + short
 
     v0 = _steady_corner_speed(vehicle, track, top_speed)
     v_start = jax.lax.stop_gradient(v0)
     ay_start = available_ay(v_start)[0]
-    _, v_loop, _, short = jax.lax.while_loop(cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start)))
-    v_loop = jax.lax.stop_gradient(v_loop)
-    adjusted = v_loop < v_start
+    count = jnp.zeros(v_start.shape, jnp.int32)
+    _, _, _, short, count = jax.lax.while_loop(
+        cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start), count)
+    )
 
-    # Implicit derivative of the drag-compensated speed: balance(v, theta) = ay_available - ay_needed = 0.
+    # Replay each point's last DRAG_COMPENSATION_REPLAY steps with gradients, so that the derivative is that of
+    # the loop itself. Points that took more steps are first advanced (without gradient) to where their replay
+    # starts, and that speed is given the implicit derivative of the grip balance, which the iterates approach.
+    count = jax.lax.stop_gradient(count)
+    skip = jnp.maximum(count - DRAG_COMPENSATION_REPLAY, 0)
+
+    def advance(state):
+        i, v = state
+        return i + 1, jnp.where(i < skip, lowered(v, available_ay(v)[0]), v)
+
+    _, v_skipped = jax.lax.while_loop(lambda st: jnp.any(st[0] < skip), advance, (0, v_start))
+    v_skipped = jax.lax.stop_gradient(v_skipped)
+
     def balance(v):
         return available_ay(v)[0] - (v**2 * r + g_sin_bank)
 
-    value, slope = jax.jvp(balance, (v_loop,), (jnp.ones_like(v_loop),))
+    value, slope = jax.jvp(balance, (v_skipped,), (jnp.ones_like(v_skipped),))
     slope = jax.lax.stop_gradient(jnp.where(slope != 0, slope, 1.0))
-    v_implicit = v_loop - (value - jax.lax.stop_gradient(value)) / slope
-    v = jnp.where(adjusted, v_implicit, v0)
+    v_first = jnp.where(skip > 0, v_skipped - (value - jax.lax.stop_gradient(value)) / slope, v0)
+    first_step = DRAG_COMPENSATION_REPLAY - jnp.minimum(count, DRAG_COMPENSATION_REPLAY)
+
+    def replay(j, v):
+        return jnp.where(j >= first_step, lowered(v, available_ay(v)[0]), v)
+
+    v = jax.lax.fori_loop(0, DRAG_COMPENSATION_REPLAY, replay, v_first)
 
     ay, ay_max, ax_drag, loads = available_ay(v)
     ay_needed = v**2 * r + g_sin_bank

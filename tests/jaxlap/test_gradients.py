@@ -1,0 +1,60 @@
+"""`jax.grad` of the lap time equals central finite differences for every number of the car."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxlap
+import solver
+import solver._envelope as solver_envelope
+from jaxlap import examples
+
+
+@pytest.fixture(scope="module")
+def setup():
+    car = jaxlap.load_vehicle(examples.vehicle)
+    track = jaxlap.load_track(examples.track)
+    lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track))
+    params = {k: jnp.asarray(v, jnp.float64) for k, v in jaxlap.params(car).items()}
+    return lap, params, jax.grad(lap)(params)
+
+
+@pytest.mark.parametrize("name", jaxlap.PARAMETER_NAMES)
+def test_gradient_matches_central_differences(setup, name):
+    lap, params, grad = setup
+    x = params[name]
+    got = np.asarray(grad[name]).reshape(-1)
+    lap_time = float(lap(params))
+    for i in range(x.size):
+        h = 1e-6 * max(abs(float(x.reshape(-1)[i])), 1e-3)  # small: the tractive table is piecewise linear
+        e = jnp.zeros(x.size).at[i].set(h).reshape(x.shape)
+        fd = float(lap({**params, name: x + e}) - lap({**params, name: x - e})) / (2 * h)
+        noise = 1e-13 * lap_time / h  # round-off of the two lap times, s per unit of the parameter
+        assert got[i] == pytest.approx(fd, rel=1e-5, abs=noise), f"d(lap time)/d {name}[{i}]"
+
+
+REPLAY = solver_envelope.DRAG_COMPENSATION_REPLAY
+
+
+@pytest.mark.parametrize("replay", [REPLAY, 1])
+def test_envelope_derivative_through_drag_compensation(replay, monkeypatch):
+    """Corners where drag takes grip (OpenLAP's drag-compensation loop) get the loop's own derivative; with a
+    replay shorter than the loop (1 step, where the example needs up to 5) the derivative is approximate."""
+    monkeypatch.setattr(solver_envelope, "DRAG_COMPENSATION_REPLAY", replay)
+    car = jaxlap.load_vehicle(examples.vehicle)
+    mesh = jaxlap.load_track(examples.track).mesh
+
+    def speeds(cl):
+        vehicle = jaxlap.with_params(car, cl=cl).vehicle
+        table = solver.tractive_table(vehicle)
+        return solver.cornering_envelope(vehicle, mesh, table, solver.rev_limited_top_speed(vehicle)).speed
+
+    cl = float(jaxlap.params(car)["cl"])
+    tangent = np.asarray(jax.jvp(speeds, (cl,), (1.0,))[1])
+    h = 1e-6
+    fd = np.asarray(speeds(cl + h) - speeds(cl - h)) / (2 * h)
+    corner = np.asarray(mesh.curvature) != 0
+    assert corner.sum() > 100
+    exact = replay == REPLAY
+    np.testing.assert_allclose(tangent[corner], fd[corner], rtol=1e-6 if exact else 3e-3, atol=1e-8)
