@@ -20,8 +20,8 @@ from ._track import Track
 from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
-DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference tracks need at most 12
-DRAG_COMPENSATION_REPLAY = 8  # steps replayed with gradients; the reference tracks need at most 7
+DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference cars and tracks need at most 11
+DRAG_COMPENSATION_REPLAY = 12  # steps replayed with gradients (exact derivative up to this many)
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
 
 
