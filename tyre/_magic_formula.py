@@ -16,12 +16,13 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from ._numerics import cos_atan, guarded_div, sgn, sign0, signed_combined_slip
+from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
 from ._tir import TirFile, format_tir, read_tir, si_factor
 
 _EPS = 1e-6  # εx = εy = εK = εv (MFeval)
 
-# Coefficients read by the equations: name -> (section, default, versions that use it).
+# Coefficients read by the equations: name -> (section, default, versions whose files should have it; a missing
+# one is defaulted with a warning for those versions and silently for the others).
 _BOTH, _V61, _V52 = (52, 61), (61,), (52,)
 
 
@@ -46,6 +47,7 @@ COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
     ),
     **_block("SCALING_COEFFICIENTS", "LKYC LKZC", 1.0, _V61),
     **_block("SCALING_COEFFICIENTS", "LGAX LGAY LGAZ", 1.0, _V52),
+    **_block("SCALING_COEFFICIENTS", "LMUV", 0.0, ()),  # optional: 0 (no speed decay) is the standard value
     **_block(
         "LONGITUDINAL_COEFFICIENTS",
         "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1",
@@ -388,11 +390,13 @@ def evaluate(
     alpha_s = tan_alpha * sgn_vx if alpha_star else alpha  # 4.E3
     gamma_s = jnp.sin(gamma) if gamma_star else gamma  # 4.E4
 
-    # 4.E7/4.E8 without speed decay (λμV = 0): λμ* = λμ, λμ' = Aμ·λμ*/(1 + (Aμ − 1)·λμ*).
+    # 4.E7: friction decaying with the slip speed Vs (LMUV; 0 in MFeval and most files), 4.E8: λμ'.
     def prime(lam):
         return a_mu * lam / (1 + (a_mu - 1) * lam)
 
-    lmux_s, lmuy_s = p["LMUX"], p["LMUY"]
+    slip_speed = safe_hypot(kappa * vx, tan_alpha * vx)  # |Vs|, 4.E5 and Vsy = tan(α)·|Vcx|
+    decay = 1 + p["LMUV"] * slip_speed / p["LONGVL"]
+    lmux_s, lmuy_s = p["LMUX"] / decay, p["LMUY"] / decay
     lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s))
     lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign)
 

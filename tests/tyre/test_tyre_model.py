@@ -269,3 +269,16 @@ def test_float32_inputs_stay_finite():
     out = tyre.forces(model32, jnp.float32(800.0), jnp.float32(0.0), jnp.float32(0.05), jnp.float32(0.0))
     assert out.fy.dtype == jnp.float32
     np.testing.assert_allclose(out.fy, tyre.forces(model, 800.0, 0.0, 0.05, 0.0).fy, rtol=1e-5)
+
+
+def test_speed_decay_of_friction(mf61):
+    """LMUV (4.E7): μ falls with the slip speed; 0 (the file's value) changes nothing; gradients stay finite."""
+    base = tyre.forces(mf61, 4000.0, 0.1, 0.1, 0.0)
+    decaying = tyre.replace(mf61, LMUV=0.5)
+    np.testing.assert_array_equal(tyre.forces(tyre.replace(mf61, LMUV=0.0), 4000.0, 0.1, 0.1, 0.0).fy, base.fy)
+    slow, fast = (tyre.forces(decaying, 4000.0, 0.1, 0.1, 0.0, vx=v) for v in (1.0, 30.0))
+    assert float(fast.muy) < float(slow.muy) < float(base.muy)
+    vs = np.hypot(0.1 * 30.0, np.tan(0.1) * 30.0)
+    np.testing.assert_allclose(fast.muy, base.muy / (1 + 0.5 * vs / float(mf61["LONGVL"])), rtol=1e-12)
+    grad = jax.grad(lambda k: tyre.forces(decaying, 4000.0, k, 0.0, 0.0).fx)(0.0)
+    assert np.isfinite(float(grad))
