@@ -266,9 +266,13 @@ def test_float32_inputs_stay_finite():
         warnings.simplefilter("ignore")
         model = tyre.load_tir(examples.tyres / "FSAE_Defaults.tir")
     model32 = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), model)
-    out = tyre.forces(model32, jnp.float32(800.0), jnp.float32(0.0), jnp.float32(0.05), jnp.float32(0.0))
-    assert out.fy.dtype == jnp.float32
-    np.testing.assert_allclose(out.fy, tyre.forces(model, 800.0, 0.0, 0.05, 0.0).fy, rtol=1e-5)
+    args = (800.0, 0.05, 0.05, -0.02)
+    out = tyre.forces(model32, *(jnp.float32(a) for a in args))
+    ref = tyre.forces(model, *args)
+    for name in ("fx", "fy", "mz", "mx", "my", "re"):
+        got = getattr(out, name)
+        assert got.dtype == jnp.float32, name
+        np.testing.assert_allclose(got, getattr(ref, name), rtol=1e-5, atol=1e-5, err_msg=name)
 
 
 def test_speed_decay_of_friction(mf61):
