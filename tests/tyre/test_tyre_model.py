@@ -286,3 +286,13 @@ def test_speed_decay_of_friction(mf61):
     np.testing.assert_allclose(fast.muy, base.muy / (1 + 0.5 * vs / float(mf61["LONGVL"])), rtol=1e-12)
     grad = jax.grad(lambda k: tyre.forces(decaying, 4000.0, k, 0.0, 0.0).fx)(0.0)
     assert np.isfinite(float(grad))
+
+
+def test_moments_fade_below_fzmin(mf52):
+    """Below FZMIN (100 N in the MF 5.2 sample) Mx and My fade continuously to zero at zero load."""
+    fzmin = float(mf52["FZMIN"])
+    at = tyre.forces(mf52, fzmin, 0.0, 0.05, 0.03)
+    just_below = tyre.forces(mf52, fzmin * (1 - 1e-9), 0.0, 0.05, 0.03)
+    np.testing.assert_allclose([just_below.mx, just_below.my], [at.mx, at.my], rtol=1e-6)
+    zero = tyre.forces(mf52, 0.0, 0.0, 0.05, 0.03)
+    assert float(zero.mx) == 0.0 and float(zero.my) == 0.0
