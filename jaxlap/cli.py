@@ -158,9 +158,11 @@ def cmd_tyre(args) -> int:
     _enable_x64()
     import tyre
 
+    from ._tyre_report import format_tyre_report, tyre_report
     from .plots.tyre import plot_tyre
 
     model = tyre.load_tir(args.file)
+    print(format_tyre_report(tyre_report(model)))
     for path in plot_tyre(model, args.out):
         print(f"wrote {path}")
     return 0
@@ -237,7 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tyre", help="tyre tools")
     tyre_sub = p.add_subparsers(dest="tyre_command", required=True)
-    q = tyre_sub.add_parser("plot", help="plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse")
+    q = tyre_sub.add_parser(
+        "plot", help="summarise and plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse"
+    )
     q.add_argument("file", nargs="?", default=str(examples.tyre), help=".tir file (default: bundled FSAE tyre)")
     q.add_argument("--out", default=".", help="output folder (default: current folder)")
     q.set_defaults(func=cmd_tyre)

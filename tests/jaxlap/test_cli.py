@@ -62,3 +62,4 @@ def test_errors_are_one_line(argv, message, capsys):
 def test_tyre_plot_of_the_bundled_tyre(tmp_path, capsys):
     assert main(["tyre", "plot", "--out", str(tmp_path)]) == 0
     assert len(list(tmp_path.glob("*.png"))) == 4
+    assert "Tyre: FSAE_Defaults.tir" in capsys.readouterr().out

@@ -1,0 +1,85 @@
+"""A summary of a Magic Formula tyre for design reports: peaks, stiffnesses and radii at several loads."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+import tyre
+
+LOAD_FRACTIONS = (0.5, 1.0, 1.5)  # of FNOMIN
+_ALPHA = np.deg2rad(np.linspace(-30.0, 30.0, 1201))  # rad, pure-lateral sweep for the peak
+_KAPPA = np.linspace(-1.0, 1.0, 2001)  # pure-longitudinal sweep for the peak (locked wheel to 100 % spin)
+
+
+def tyre_report(model: tyre.MagicFormula) -> dict:
+    """Summarise a tyre at γ = 0, its INFLPRES and LONGVL (ISO-W signs; peaks as magnitudes).
+
+    Returns:
+      A dict with name, version (52 or 61), fnomin_N, unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
+      one dict per load (0.5, 1 and 1.5 x FNOMIN) with fz_N, peak_fy_N, peak_fy_alpha_deg (slip angle of the
+      peak, degrees), peak_fx_N (traction), peak_fx_kappa, peak_fy_at_sweep_end / peak_fx_at_sweep_end (True
+      where the force still rises at ±30° or κ = 1), muy, mux (4.E23/4.E13), cornering_stiffness_N_per_rad
+      (|Kyα|), kxk_N, effective_radius_m and rolling_moment_Nm (My at zero slip).
+    """
+    fnomin = float(model["FNOMIN"])
+    loads = []
+    for fraction in LOAD_FRACTIONS:
+        fz = fraction * fnomin
+        lateral = tyre.forces(model, fz, 0.0, jnp.asarray(_ALPHA), 0.0)
+        longitudinal = tyre.forces(model, fz, jnp.asarray(_KAPPA), 0.0, 0.0)
+        free = tyre.forces(model, fz, 0.0, 0.0, 0.0)
+        fy = np.abs(np.asarray(lateral.fy))
+        fx = np.asarray(longitudinal.fx)
+        i, k = int(np.argmax(fy)), int(np.argmax(fx))
+        loads.append(
+            {
+                "fz_N": fz,
+                "peak_fy_N": float(fy[i]),
+                "peak_fy_alpha_deg": math.degrees(float(_ALPHA[i])),
+                "peak_fx_N": float(fx[k]),
+                "peak_fx_kappa": float(_KAPPA[k]),
+                "peak_fy_at_sweep_end": i in (0, len(_ALPHA) - 1),
+                "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
+                "muy": float(free.muy),
+                "mux": float(free.mux),
+                "cornering_stiffness_N_per_rad": abs(float(free.kya)),
+                "kxk_N": float(free.kxk),
+                "effective_radius_m": float(free.re),
+                "rolling_moment_Nm": float(free.my),
+            }
+        )
+    return {
+        "name": model.name,
+        "version": model.version,
+        "fnomin_N": fnomin,
+        "unloaded_radius_m": float(model["UNLOADED_RADIUS"]),
+        "pressure_Pa": float(model["INFLPRES"]) if model.version == 61 else None,
+        "speed_mps": float(model["LONGVL"]),
+        "loads": loads,
+    }
+
+
+def format_tyre_report(report: dict) -> str:
+    """The report of `tyre_report` as readable text, with units on every figure."""
+    r = report
+    pressure = "-" if r["pressure_Pa"] is None else f"{r['pressure_Pa'] / 1e3:.1f} kPa"
+    lines = [
+        f"Tyre: {r['name']} (Magic Formula {r['version'] / 10:.1f})",
+        f"  {'nominal load':<24}{r['fnomin_N']:.0f} N",
+        f"  {'unloaded radius':<24}{r['unloaded_radius_m'] * 1e3:.1f} mm",
+        f"  {'evaluated at':<24}gamma 0, pressure {pressure}, {r['speed_mps']:.1f} m/s",
+        f"  {'Fz [N]':>8}{'peak Fy [N]':>13}{'at [deg]':>10}{'muy':>7}{'Ca [N/deg]':>13}"
+        f"{'peak Fx [N]':>13}{'at kappa':>10}{'mux':>7}{'Re [mm]':>9}",
+    ]
+    for row in r["loads"]:
+        fy_end = "+" if row["peak_fy_at_sweep_end"] else " "
+        fx_end = "+" if row["peak_fx_at_sweep_end"] else " "
+        lines.append(
+            f"  {row['fz_N']:8.0f}{row['peak_fy_N']:12.0f}{fy_end}{row['peak_fy_alpha_deg']:10.1f}{row['muy']:7.3f}"
+            f"{row['cornering_stiffness_N_per_rad'] * math.pi / 180:13.0f}{row['peak_fx_N']:12.0f}{fx_end}"
+            f"{row['peak_fx_kappa']:10.3f}{row['mux']:7.3f}{row['effective_radius_m'] * 1e3:9.1f}"
+        )
+    if any(row["peak_fy_at_sweep_end"] or row["peak_fx_at_sweep_end"] for row in r["loads"]):
+        lines.append("  +: still rising at the end of the sweep (slip angle 30 deg, slip ratio 1)")
+    return "\n".join(lines)

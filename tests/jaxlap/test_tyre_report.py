@@ -1,0 +1,37 @@
+"""The tyre summary printed by `jaxlap tyre plot`."""
+
+import numpy as np
+import pytest
+
+import tyre
+from jaxlap import examples
+from jaxlap._tyre_report import format_tyre_report, tyre_report
+
+
+@pytest.fixture(scope="module")
+def model():
+    return tyre.load_tir(examples.tyre)
+
+
+def test_report_figures(model):
+    report = tyre_report(model)
+    assert report["version"] == 61 and report["fnomin_N"] == 1000.0
+    for row in report["loads"]:
+        fz = row["fz_N"]
+        # FSAE_Defaults has no vertical shift at zero camber, so the peak lateral force is mu_y * Fz.
+        assert row["peak_fy_N"] == pytest.approx(row["muy"] * fz, rel=1e-4)
+        out = tyre.forces(model, fz, 0.0, 0.0, 0.0)
+        assert row["cornering_stiffness_N_per_rad"] == pytest.approx(abs(float(out.kya)))
+        assert 0 < row["effective_radius_m"] < report["unloaded_radius_m"]
+        assert row["rolling_moment_Nm"] < 0  # resists forward rolling (ISO-W)
+    muy = [row["muy"] for row in report["loads"]]
+    assert muy == sorted(muy, reverse=True)  # load sensitivity
+
+
+def test_format_has_units_and_flags_rising_peaks(model):
+    report = tyre_report(model)
+    text = format_tyre_report(report)
+    assert "Tyre: FSAE_Defaults.tir (Magic Formula 6.1)" in text and "[N/deg]" in text and "kPa" in text
+    rising = {**report, "loads": [{**report["loads"][0], "peak_fx_at_sweep_end": True}]}
+    assert "still rising" in format_tyre_report(rising)
+    assert np.isfinite([v for row in report["loads"] for v in row.values()]).all()
