@@ -170,7 +170,7 @@ def _common(p, fz, gamma, pressure, version):
     return fz0, dfz, dpi
 
 
-def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign):
+def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps=_EPS):
     """Pure lateral slip quantities (4.E19–4.E30). Returns a dict of intermediates, ``fy0`` among them."""
     if version == 52:
         gamma_s = gamma_s * p["LGAY"]
@@ -197,7 +197,7 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
         shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + p["PHY3"] * gamma_s * p["LKYC"]
     else:
         kyg0 = fz * (p["PKY6"] + p["PKY7"] * dfz) * (1 + p["PPY5"] * dpi) * p["LKYC"]  # 4.E30
-        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(kyg0 * gamma_s - svyg, kya, _EPS)  # 4.E27
+        shy = (p["PHY1"] + p["PHY2"] * dfz) * p["LHY"] + guarded_div(kyg0 * gamma_s - svyg, kya, eps)  # 4.E27
     svy = fz * (p["PVY1"] + p["PVY2"] * dfz) * p["LVY"] * lmuy_p + svyg  # 4.E29
     alpha_y = alpha_s + shy  # 4.E20
     sign_a = sgn(alpha_y) if ey_sign == "alpha_y" else sgn(alpha_s)
@@ -205,7 +205,7 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
     ey_pos = ey_base * (1 + p["PEY5"] * gamma_s**2 - (p["PEY3"] + p["PEY4"] * gamma_s))
     ey_neg = ey_base * (1 + p["PEY5"] * gamma_s**2 + (p["PEY3"] + p["PEY4"] * gamma_s))
     ey = jnp.where(sign_a > 0, ey_pos, ey_neg)  # 4.E24
-    by = guarded_div(kya, cy * dy, _EPS)  # 4.E26
+    by = guarded_div(kya, cy * dy, eps)  # 4.E26
     fy0 = dy * jnp.sin(_shape_curve(by, cy, ey, alpha_y)) + svy  # 4.E19
     return dict(
         fy0=fy0,
@@ -223,7 +223,7 @@ def pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p
     )
 
 
-def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
+def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p, eps=_EPS):
     """Pure longitudinal slip quantities (4.E9–4.E18). Returns a dict of intermediates, ``fx0`` among them."""
     if version == 52:
         gamma = gamma * p["LGAX"]
@@ -244,7 +244,7 @@ def pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, lmux_p):
     kappa_x = kappa + shx  # 4.E10
     ex_base = (p["PEX1"] + p["PEX2"] * dfz + p["PEX3"] * dfz**2) * p["LEX"]
     ex = ex_base * (1 - p["PEX4"] * sign0(kappa_x))  # 4.E14
-    bx = guarded_div(kxk, cx * dx, _EPS)  # 4.E16
+    bx = guarded_div(kxk, cx * dx, eps)  # 4.E16
     fx0 = dx * jnp.sin(_shape_curve(bx, cx, ex, kappa_x)) + svx  # 4.E9
     return dict(
         fx0=fx0,
@@ -266,8 +266,8 @@ def _g_weight(b, c, e, x, shift):
     return jnp.cos(_shape_curve(b, c, e, x)) / jnp.cos(_shape_curve(b, c, e, shift))
 
 
-def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign):
-    lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign)
+def _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps):
+    lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps)
     if version == 52:
         gamma_s = gamma_s * p["LGAY"]
     byk = (p["RBY1"] + p["RBY4"] * gamma_s**2) * cos_atan(p["RBY2"] * (alpha_s - p["RBY3"])) * p["LYKA"]  # 4.E62
@@ -379,6 +379,7 @@ def evaluate(
     gamma_star: bool,
     a_mu: float,
     ey_sign: str,
+    eps: float = _EPS,
 ) -> Forces:
     """The Magic Formula at broadcast inputs (ISO-W, SI); see `tyre.forces` for the arguments."""
     p = model.params
@@ -397,8 +398,8 @@ def evaluate(
     slip_speed = safe_hypot(kappa * vx, tan_alpha * vx)  # |Vs|, 4.E5 and Vsy = tan(α)·|Vcx|
     decay = 1 + p["LMUV"] * slip_speed / p["LONGVL"]
     lmux_s, lmuy_s = p["LMUX"] / decay, p["LMUY"] / decay
-    lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s))
-    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign)
+    lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s), eps)
+    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign, eps)
 
     # Combined longitudinal force (4.E50-57).
     gamma_xa = gamma_s * p["LGAX"] if version == 52 else gamma_s
@@ -413,8 +414,8 @@ def evaluate(
     gamma_z = gamma_s * lgaz
     gamma_zr = gamma * lgaz
     r0 = p["UNLOADED_RADIUS"]
-    cos_alpha_p = vx / (jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2) + _EPS)  # 4.E6/6a: Vcx/Vc', Vcy = tan(α)·|Vcx|
-    kya_p = lat["kya"] + _EPS * sgn(lat["kya"])  # 4.E39
+    cos_alpha_p = vx / (jnp.abs(vx) * jnp.sqrt(1 + tan_alpha**2) + eps)  # 4.E6/6a: Vcx/Vc', Vcy = tan(α)·|Vcx|
+    kya_p = lat["kya"] + eps * sgn(lat["kya"])  # 4.E39
     shf = lat["shy"] + lat["svy"] / kya_p  # 4.E38
     alpha_r = alpha_s + shf  # 4.E37
     sht = p["QHZ1"] + p["QHZ2"] * dfz + (p["QHZ3"] + p["QHZ4"] * dfz) * gamma_z  # 4.E35
@@ -458,7 +459,7 @@ def evaluate(
         fy_prime = lat["gyk"] * lat["fy0"]  # 4.E74 (MF 5.2: at the actual γ)
     else:
         lat0 = pure_lateral(
-            p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign
+            p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign, eps
         )
         fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
     s = (
@@ -656,6 +657,7 @@ def forces(
     gamma_star: bool | None = None,
     a_mu: float = 1.0,
     ey_sign: str = "alpha_y",
+    eps: float = _EPS,
 ) -> Forces:
     """Steady-state combined-slip forces and moments of a Magic Formula tyre.
 
@@ -673,6 +675,8 @@ def forces(
       gamma_star: Use γ* = sin(γ) (4.E4) instead of γ* = γ; None ties it to ``alpha_star`` as MFeval does.
       a_mu: Aμ of 4.E8 (1 as in MFeval/MF-Tyre; the book suggests 10); only matters when LMUX/LMUY ≠ 1.
       ey_sign: ``"alpha_y"`` for sgn(αy) in Ey (book, MFeval) or ``"alpha"`` for sgn(α*) (teasit).
+      eps: The ε of the guarded divisions and of Vc' (4.E6a, 4.E16, 4.E26, 4.E27, 4.E39): 1e-6 as in MFeval's
+        code (its documentation says 1e-4).
 
     Returns:
       A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
@@ -697,6 +701,7 @@ def forces(
         gamma_star=gamma_star,
         a_mu=a_mu,
         ey_sign=ey_sign,
+        eps=eps,
     )
     if model.mirrored:
         out = eqx.tree_at(

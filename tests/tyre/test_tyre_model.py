@@ -296,3 +296,11 @@ def test_moments_fade_below_fzmin(mf52):
     np.testing.assert_allclose([just_below.mx, just_below.my], [at.mx, at.my], rtol=1e-6)
     zero = tyre.forces(mf52, 0.0, 0.0, 0.05, 0.03)
     assert float(zero.mx) == 0.0 and float(zero.my) == 0.0
+
+
+def test_epsilon_is_an_option(mf61):
+    """ε only matters near zero denominators: 1e-4 (MFeval's documentation) moves Fy at 4 kN by far under 1 N."""
+    a = tyre.forces(mf61, 4000.0, 0.02, 0.05, 0.01)
+    b = tyre.forces(mf61, 4000.0, 0.02, 0.05, 0.01, eps=1e-4)
+    assert float(a.fy) != float(b.fy)
+    np.testing.assert_allclose(b.fy, a.fy, atol=1e-2)
