@@ -16,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._magic_formula import MagicFormula, _common, pure_lateral, pure_longitudinal, replace
+from ._magic_formula import MagicFormula, _common, mu_prime, pure_lateral, pure_longitudinal, replace
 from ._numerics import guarded_div, sgn
 
 LATERAL = ("muy", "kya", "cy", "ey_pos", "ey_neg", "shy", "svy")
@@ -203,7 +203,7 @@ def grid_from_model(
     g, f, pr = jnp.meshgrid(gamma, fz, pressure, indexing="ij")
     sign = -1.0 if model.mirrored else 1.0
     g = sign * g
-    fz0, dfz, dpi = _common(p, f, g, pr, model.version)
+    fz0, dfz, dpi = _common(p, f, pr, model.version)
     gs = jnp.sin(g) if gamma_star else g
     lmux, lmuy = p["LMUX"], p["LMUY"]
     lat = pure_lateral(
@@ -216,12 +216,10 @@ def grid_from_model(
         fz0,
         model.version,
         lmuy,
-        a_mu * lmuy / (1 + (a_mu - 1) * lmuy),
+        mu_prime(lmuy, a_mu),
         "alpha_y",
     )
-    lon = pure_longitudinal(
-        p, f, jnp.zeros_like(f), g, dfz, dpi, model.version, lmux, a_mu * lmux / (1 + (a_mu - 1) * lmux)
-    )
+    lon = pure_longitudinal(p, f, jnp.zeros_like(f), g, dfz, dpi, model.version, lmux, mu_prime(lmux, a_mu))
     values = {k: jnp.broadcast_to(lat[k], f.shape) for k in LATERAL} | {
         k: jnp.broadcast_to(lon[k], f.shape) for k in LONGITUDINAL
     }

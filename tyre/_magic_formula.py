@@ -158,7 +158,12 @@ def _shape_curve(b, c, e, x):
     return c * jnp.arctan(bx - e * (bx - jnp.arctan(bx)))
 
 
-def _common(p, fz, gamma, pressure, version):
+def mu_prime(lam, a_mu):
+    """λμ' = Aμ·λμ*/(1 + (Aμ − 1)·λμ*) (4.E8), the friction scaling of the vertical shifts."""
+    return a_mu * lam / (1 + (a_mu - 1) * lam)
+
+
+def _common(p, fz, pressure, version):
     """Nominal load, dfz, dpi (4.E1, 4.E2)."""
     fz0 = p["FNOMIN"] * p["LFZO"]
     dfz = (fz - fz0) / fz0
@@ -343,7 +348,7 @@ def rolling_moment(p, fz, kappa, gamma, pressure, vx, fx, version):
     return jnp.where(vx == 0, 0.0, my)
 
 
-def effective_radius(p, fz, kappa, vx, dpi, version, iterations: int = 8):
+def effective_radius(p, fz, kappa, vx, dpi, iterations: int = 8):
     """Effective rolling radius Re, m (Besselink et al. 2010, eqs. 1, 5, 7), with ω = (1 + κ)·Vx/Re solved
     by fixed-point iteration (it contracts by about 2·Q_V1·(ω·R0/V0)², so 8 steps reach float64 precision).
 
@@ -351,7 +356,7 @@ def effective_radius(p, fz, kappa, vx, dpi, version, iterations: int = 8):
     (no radius model; `model_from_tir` warns) is evaluated as Q_RE0 = 1.
     """
     r0, fz0, v0 = p["UNLOADED_RADIUS"], p["FNOMIN"], p["LONGVL"]
-    cz = p["VERTICAL_STIFFNESS"] * (1 + p["PFZ1"] * (0.0 if version == 52 else dpi))
+    cz = p["VERTICAL_STIFFNESS"] * (1 + p["PFZ1"] * dpi)  # dpi = 0 in MF 5.2
     load = fz / fz0
     compliance = jnp.where(cz > 0, fz0 / jnp.where(cz > 0, cz, 1.0), 0.0)
     deflection = compliance * (p["DREFF"] * jnp.arctan(p["BREFF"] * load) + p["FREFF"] * load)
@@ -385,21 +390,19 @@ def evaluate(
     p = model.params
     version = model.version
     fz = jnp.maximum(fz, 0.0)
-    fz0, dfz, dpi = _common(p, fz, gamma, pressure, version)
+    fz0, dfz, dpi = _common(p, fz, pressure, version)
     sgn_vx = sgn(vx)
     tan_alpha = jnp.tan(alpha)
     alpha_s = tan_alpha * sgn_vx if alpha_star else alpha  # 4.E3
     gamma_s = jnp.sin(gamma) if gamma_star else gamma  # 4.E4
 
-    # 4.E7: friction decaying with the slip speed Vs (LMUV; 0 in MFeval and most files), 4.E8: λμ'.
-    def prime(lam):
-        return a_mu * lam / (1 + (a_mu - 1) * lam)
-
+    # 4.E7: friction decaying with the slip speed Vs (LMUV; 0 in MFeval and most files).
     slip_speed = safe_hypot(kappa * vx, tan_alpha * vx)  # |Vs|, 4.E5 and Vsy = tan(α)·|Vcx|
     decay = 1 + p["LMUV"] * slip_speed / p["LONGVL"]
     lmux_s, lmuy_s = p["LMUX"] / decay, p["LMUY"] / decay
-    lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, prime(lmux_s), eps)
-    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign, eps)
+    lmuy_p = mu_prime(lmuy_s, a_mu)
+    lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, mu_prime(lmux_s, a_mu), eps)
+    lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps)
 
     # Combined longitudinal force (4.E50-57).
     gamma_xa = gamma_s * p["LGAX"] if version == 52 else gamma_s
@@ -459,7 +462,7 @@ def evaluate(
         fy_prime = lat["gyk"] * lat["fy0"]  # 4.E74 (MF 5.2: at the actual γ)
     else:
         lat0 = pure_lateral(
-            p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, prime(lmuy_s), ey_sign, eps
+            p, fz, alpha_s, jnp.zeros_like(gamma_s), dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps
         )
         fy_prime = lat["gyk"] * lat0["fy0"]  # 4.E74: Gyκ·Fy0 with Fy0 at γ = 0 (MFeval)
     s = (
@@ -482,7 +485,7 @@ def evaluate(
         mzr=mzr,
         mx=overturning_moment(p, fz, gamma, dpi, lat["fy"]),
         my=rolling_moment(p, fz, kappa, gamma, pressure, vx, fx, version),
-        re=effective_radius(p, fz, kappa, vx, dpi, version),
+        re=effective_radius(p, fz, kappa, vx, dpi),
     )
     shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, kappa, alpha, gamma, pressure, vx)))
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
