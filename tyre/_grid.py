@@ -16,8 +16,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._magic_formula import MagicFormula, _common, mu_prime, pure_lateral, pure_longitudinal, replace
-from ._numerics import guarded_div, sgn
+from ._equations import common, mu_prime, pure_lateral, pure_longitudinal, sine_curve, stiffness_factor
+from ._magic_formula import MagicFormula, replace
+from ._numerics import sgn
 
 LATERAL = ("muy", "kya", "cy", "ey_pos", "ey_neg", "shy", "svy")
 LONGITUDINAL = ("mux", "kxk", "cx", "ex_pos", "ex_neg", "shx", "svx")
@@ -123,11 +124,6 @@ def interpolate(grid: CoefficientGrid, gamma: ArrayLike, fz: ArrayLike, pressure
     return {k: jnp.einsum("...a,...b,...c,abc->...", wg, wf, wp, v) for k, v in grid.values.items()}
 
 
-def _mf_curve(d, b, c, e, x):
-    bx = b * x
-    return d * jnp.sin(c * jnp.arctan(bx - e * (bx - jnp.arctan(bx))))
-
-
 def grid_forces(
     grid: CoefficientGrid,
     fz: ArrayLike,
@@ -151,7 +147,7 @@ def grid_forces(
     dy = v["muy"] * fz
     alpha_y = alpha + v["shy"]
     ey = jnp.where(sgn(alpha_y) > 0, v["ey_pos"], v["ey_neg"])
-    fy0 = _mf_curve(dy, guarded_div(v["kya"], v["cy"] * dy, 1e-6), v["cy"], ey, alpha_y) + v["svy"]
+    fy0 = sine_curve(dy, stiffness_factor(v["kya"], v["cy"], dy), v["cy"], ey, alpha_y) + v["svy"]
     shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, kappa, alpha, gamma, pressure)))
     fx0 = mux = kxk = None
     if grid.has_longitudinal:
@@ -159,7 +155,7 @@ def grid_forces(
         kappa_x = kappa + v["shx"]
         ex = jnp.where(kappa_x > 0, v["ex_pos"], v["ex_neg"])  # at κx = 0 E has no effect
         fx0 = jnp.broadcast_to(
-            _mf_curve(dx, guarded_div(v["kxk"], v["cx"] * dx, 1e-6), v["cx"], ex, kappa_x) + v["svx"], shape
+            sine_curve(dx, stiffness_factor(v["kxk"], v["cx"], dx), v["cx"], ex, kappa_x) + v["svx"], shape
         )
         mux, kxk = jnp.broadcast_to(v["mux"], shape), jnp.broadcast_to(v["kxk"], shape)
     return GridForces(
@@ -203,7 +199,7 @@ def grid_from_model(
     g, f, pr = jnp.meshgrid(gamma, fz, pressure, indexing="ij")
     sign = -1.0 if model.mirrored else 1.0
     g = sign * g
-    fz0, dfz, dpi = _common(p, f, pr, model.version)
+    fz0, dfz, dpi = common(p, f, pr, model.version)
     gs = jnp.sin(g) if gamma_star else g
     lmux, lmuy = p["LMUX"], p["LMUY"]
     lat = pure_lateral(

@@ -1,0 +1,76 @@
+"""The Magic Formula coefficient table: every coefficient the equations read, its .tir section and default, and
+the core coefficients that a file must give.
+
+A coefficient gets a default only where the default switches its effect off (MFeval's reader defaults): the
+scaling factors are 1, the load, camber, pressure and speed dependencies, the shifts, the curvature factors E, the
+combined-slip weights (0 = no interaction), the moment coefficients (0 = no moment) and VERTICAL_STIFFNESS (0 = a
+rigid tyre) are 0, Q_RE0 is 1, PKY4 is 2 (the MF 5.2 form of Kyα), LONGVL 16.7 m/s, VXLOW 1 m/s, INFLPRES = NOMPRES.
+`REQUIRED` lists the coefficients without which the model is meaningless: a missing one is an error.
+"""
+
+from __future__ import annotations
+
+# Magic Formula version of the equations by FITTYP (6, 21: MF 5.2 / PAC2002; 61, 62: MF 6.1 / 6.2).
+FITTYP_VERSION = {6: 52, 21: 52, 61: 61, 62: 61}
+_BOTH, _V61, _V52 = (52, 61), (61,), (52,)
+
+
+def _block(section: str, names: str, default: float = 0.0, versions: tuple[int, ...] = _BOTH):
+    return {n: (section, default, versions) for n in names.split()}
+
+
+# name -> (section, default, versions whose files should have it: a missing one is defaulted with a warning for
+# those versions and silently for the others).
+COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
+    **_block("MODEL", "LONGVL", 16.7),
+    **_block("MODEL", "VXLOW", 1.0),
+    **_block("DIMENSION", "UNLOADED_RADIUS", 0.3),
+    **_block("VERTICAL", "FNOMIN", 4000.0),
+    **_block("VERTICAL", "VERTICAL_STIFFNESS BREFF DREFF FREFF"),
+    **_block("VERTICAL", "Q_RE0", 1.0, _V61),
+    **_block("VERTICAL", "Q_V1 PFZ1", 0.0, _V61),
+    **_block("VERTICAL_FORCE_RANGE", "FZMIN"),
+    **_block("OPERATING_CONDITIONS", "NOMPRES INFLPRES", 0.0, _V61),
+    **_block(
+        "SCALING_COEFFICIENTS",
+        "LFZO LCX LMUX LEX LKX LHX LVX LCY LMUY LEY LKY LHY LVY LTR LRES LXAL LYKA LVYKA LS LMX LVMX LMY",
+        1.0,
+    ),
+    **_block("SCALING_COEFFICIENTS", "LKYC LKZC", 1.0, _V61),
+    **_block("SCALING_COEFFICIENTS", "LGAX LGAY LGAZ", 1.0, _V52),
+    **_block("SCALING_COEFFICIENTS", "LMUV", 0.0, ()),  # optional: 0 (no speed decay) is the standard value
+    **_block(
+        "LONGITUDINAL_COEFFICIENTS",
+        "PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 PVX2 RBX1 RBX2 RCX1 REX1 REX2 RHX1",
+    ),
+    **_block("LONGITUDINAL_COEFFICIENTS", "PPX1 PPX2 PPX3 PPX4 RBX3", 0.0, _V61),
+    **_block(
+        "LATERAL_COEFFICIENTS",
+        "PCY1 PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PKY1 PKY2 PKY3 PHY1 PHY2 PVY1 PVY2 "
+        "PVY3 PVY4 RBY1 RBY2 RBY3 RCY1 REY1 REY2 RHY1 RHY2 RVY1 RVY2 RVY3 RVY4 RVY5 RVY6",
+    ),
+    **_block("LATERAL_COEFFICIENTS", "PEY5 PKY5 PKY6 PKY7 PPY1 PPY2 PPY3 PPY4 PPY5 RBY4", 0.0, _V61),
+    **_block("LATERAL_COEFFICIENTS", "PKY4", 2.0, _V61),
+    **_block("LATERAL_COEFFICIENTS", "PHY3", 0.0, _V52),
+    **_block(
+        "ALIGNING_COEFFICIENTS",
+        "QBZ1 QBZ2 QBZ3 QBZ4 QBZ5 QBZ9 QBZ10 QCZ1 QDZ1 QDZ2 QDZ3 QDZ4 QDZ6 QDZ7 QDZ8 "
+        "QDZ9 QEZ1 QEZ2 QEZ3 QEZ4 QEZ5 QHZ1 QHZ2 QHZ3 QHZ4 SSZ1 SSZ2 SSZ3 SSZ4",
+    ),
+    **_block("ALIGNING_COEFFICIENTS", "QDZ10 QDZ11 PPZ1 PPZ2", 0.0, _V61),
+    **_block("OVERTURNING_COEFFICIENTS", "QSX1 QSX2 QSX3"),
+    **_block(
+        "OVERTURNING_COEFFICIENTS", "QSX4 QSX5 QSX6 QSX7 QSX8 QSX9 QSX10 QSX11 QSX12 QSX13 QSX14 PPMX1", 0.0, _V61
+    ),
+    **_block("ROLLING_COEFFICIENTS", "QSY1 QSY2 QSY3 QSY4"),
+    **_block("ROLLING_COEFFICIENTS", "QSY5 QSY6 QSY7 QSY8", 0.0, _V61),
+}
+
+# The core coefficients by version, with the reason a default would be wrong: the nominal load and the free radius
+# set the scale of every force and moment; with PCX1/PCY1, PDX1/PDY1 or PKX1/PKY1 at 0 the pure-slip force vanishes
+# (C, μ or K = 0); PKY2 = 0 divides by zero in Kyα (4.E25); NOMPRES = 0 divides by zero in dpi (4.E2b).
+_CORE = ("FNOMIN", "UNLOADED_RADIUS", "PCX1", "PDX1", "PKX1", "PCY1", "PDY1", "PKY1", "PKY2")
+REQUIRED: dict[int, tuple[str, ...]] = {52: _CORE, 61: _CORE + ("NOMPRES",)}
+
+# Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
+MF52_FIXED = {"PKY4": 2.0}

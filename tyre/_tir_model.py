@@ -1,0 +1,173 @@
+""".tir file <-> `MagicFormula` conversion: the coefficients in SI units, the defaults, the required core, and
+the file text of a model.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import warnings
+
+import jax.numpy as jnp
+
+from ._coefficients import COEFFICIENTS, FITTYP_VERSION, MF52_FIXED
+from ._magic_formula import MagicFormula
+from ._tir import TirFile, format_tir, read_tir, si_factor
+
+_SKIP_SECTIONS = ("MDI_HEADER", "UNITS")
+_MODEL_NUMBERS = ("LONGVL", "VXLOW", "ROAD_INCREMENT")
+
+
+def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None = None) -> MagicFormula:
+    """Build a `MagicFormula` from a parsed file; values converted to SI.
+
+    Args:
+      tir: Parsed .tir file.
+      fittyp: Force the equations' FITTYP (e.g. 6 to evaluate a FITTYP 5 MF-Tyre 5.0 file as MF 5.2).
+      name: Label of the model (default: the file name).
+
+    Raises:
+      ValueError: for an unsupported or missing FITTYP, or unknown units; the message names the file and key.
+    """
+    where = tir.path or "<string>"
+    if fittyp is None:
+        written = tir.get("FITTYP", "MODEL")
+        if written is None:
+            fmt = str(tir.get("PROPERTY_FILE_FORMAT", "MODEL", "")).upper()
+            if fmt not in ("PAC2002", "MF_05"):
+                raise ValueError(
+                    f"{where}: [MODEL] has no FITTYP and PROPERTY_FILE_FORMAT = {fmt!r} does not "
+                    "identify the Magic Formula version (expected FITTYP 6, 21, 61 or 62)"
+                )
+            fittyp = 6
+        elif not isinstance(written, int) or written not in FITTYP_VERSION:
+            line = _line_of(tir, "FITTYP")
+            hint = " (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)" if written == 5 else ""
+            raise ValueError(
+                f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
+                "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)"
+            )
+        else:
+            fittyp = written
+    if fittyp not in FITTYP_VERSION:
+        raise ValueError(f"fittyp={fittyp} is not supported; supported: 6, 21, 61, 62")
+    version = FITTYP_VERSION[fittyp]
+    factors = tir.unit_factors()
+    params: dict[str, float] = {}
+    for sec in tir.sections:
+        if sec.name in _SKIP_SECTIONS:
+            continue
+        for key, value in sec.entries:
+            if sec.name == "MODEL" and key not in _MODEL_NUMBERS:
+                continue
+            if isinstance(value, (int, float)) and key not in params:
+                params[key] = float(value) * si_factor(key, factors)
+    missing = []
+    for key, (_, default, versions) in COEFFICIENTS.items():
+        if key not in params:
+            if version in versions:
+                missing.append(key)
+            params[key] = default
+    if version == 61 and "INFLPRES" in missing and "NOMPRES" not in missing:
+        params["INFLPRES"] = params["NOMPRES"]
+    if version == 52:
+        params.update(MF52_FIXED)
+    if missing:
+        shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
+        warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
+    if version == 61 and params["Q_RE0"] <= 0:
+        warnings.warn(
+            f"{where}: [VERTICAL] key Q_RE0 = {params['Q_RE0']:g} is not a free-radius ratio (expected about 1); "
+            "the effective rolling radius Re is evaluated with Q_RE0 = 1",
+            stacklevel=3,
+        )
+    if version == 61 and params["NOMPRES"] <= 0:
+        raise ValueError(
+            f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
+        )
+    if params["FNOMIN"] <= 0:
+        raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
+    arrays = {k: jnp.asarray(v) for k, v in params.items()}
+    side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
+    label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
+    return MagicFormula(params=arrays, fittyp=fittyp, tyreside=side, name=label, source=tir)
+
+
+def _line_of(tir: TirFile, key: str) -> str:
+    if tir.path is None:
+        return ""
+    try:
+        lines = pathlib.Path(tir.path).read_text(encoding="utf-8", errors="replace").splitlines()
+    except OSError:
+        return ""
+    for i, line in enumerate(lines, start=1):
+        if line.strip().upper().startswith(key) and "=" in line:
+            return f", line {i}"
+    return ""
+
+
+def load_tir(path: str | pathlib.Path, *, fittyp: int | None = None) -> MagicFormula:
+    """Read a .tir file into a `MagicFormula` (evaluated exactly as written: no grip factor, no mirroring).
+
+    Args:
+      path: The .tir file.
+      fittyp: Override the file's FITTYP (e.g. 6 for an MF-Tyre 5.0 FITTYP 5 file).
+
+    Returns:
+      The model; missing coefficients take MFeval's defaults (0, scaling factors 1, PKY4 = 2) with a warning
+      naming them.
+
+    Raises:
+      ValueError: for a malformed file or an unsupported FITTYP, naming the file, line and key.
+    """
+    return model_from_tir(read_tir(path), fittyp=fittyp)
+
+
+def tir_text(model: MagicFormula) -> str:
+    """.tir file text of a model, SI units, coefficient values exactly as in ``model.params``."""
+    source = model.source
+    if source is None:
+        source = TirFile(sections=(), path=None)
+    values: dict[tuple[str, str], float] = {}
+    present = set()
+    for sec in source.sections:
+        if sec.name in _SKIP_SECTIONS:
+            continue
+        for key, _ in sec.entries:
+            if sec.name == "MODEL" and key == "FITTYP":
+                values[(sec.name, key)] = model.fittyp
+            elif key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS):
+                values[(sec.name, key)] = float(model.params[key])
+                present.add(key)
+    extra: dict[str, dict[str, float]] = {}
+    if source.get("FITTYP", "MODEL") is None:
+        extra.setdefault("MODEL", {})["FITTYP"] = model.fittyp
+    if model.source is None or source.get("TYRESIDE", "MODEL") is None:
+        extra.setdefault("MODEL", {})["TYRESIDE"] = model.tyreside
+    for key, value in model.params.items():
+        if key not in present:
+            section = COEFFICIENTS.get(key, ("EXTRA_COEFFICIENTS",))[0]
+            extra.setdefault(section, {})[key] = float(value)
+    if model.source is None:
+        extra = {
+            "MDI_HEADER": {"FILE_TYPE": "tir", "FILE_VERSION": 3.0, "FILE_FORMAT": "ASCII"},
+            "UNITS": {
+                "LENGTH": "meter",
+                "FORCE": "newton",
+                "ANGLE": "radians",
+                "MASS": "kg",
+                "TIME": "second",
+            },
+            **extra,
+        }
+    return format_tir(source, values, extra)
+
+
+def save_tir(model: MagicFormula, path: str | pathlib.Path) -> pathlib.Path:
+    """Write a model as a .tir file (SI units); reading it back gives identical coefficient values.
+
+    Returns:
+      The path written.
+    """
+    path = pathlib.Path(path)
+    path.write_text(tir_text(model), encoding="utf-8")
+    return path
