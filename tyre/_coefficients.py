@@ -12,6 +12,7 @@ from __future__ import annotations
 
 # Magic Formula version of the equations by FITTYP (6, 21: MF 5.2 / PAC2002; 61, 62: MF 6.1 / 6.2).
 FITTYP_VERSION = {6: 52, 21: 52, 61: 61, 62: 61}
+FITTYP_LABEL = {6: "5.2", 21: "5.2", 61: "6.1", 62: "6.2"}  # the version a file declares
 _BOTH, _V61, _V52 = (52, 61), (61,), (52,)
 
 
@@ -20,12 +21,12 @@ def _block(section: str, names: str, default: float = 0.0, versions: tuple[int, 
 
 
 # name -> (section, default, versions whose files should have it: a missing one is defaulted with a warning for
-# those versions and silently for the others).
+# those versions and silently for the others; the `REQUIRED` ones are never defaulted).
 COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
     **_block("MODEL", "LONGVL", 16.7),
     **_block("MODEL", "VXLOW", 1.0),
-    **_block("DIMENSION", "UNLOADED_RADIUS", 0.3),
-    **_block("VERTICAL", "FNOMIN", 4000.0),
+    **_block("DIMENSION", "UNLOADED_RADIUS"),  # required
+    **_block("VERTICAL", "FNOMIN"),  # required
     **_block("VERTICAL", "VERTICAL_STIFFNESS BREFF DREFF FREFF"),
     **_block("VERTICAL", "Q_RE0", 1.0, _V61),
     **_block("VERTICAL", "Q_V1 PFZ1", 0.0, _V61),

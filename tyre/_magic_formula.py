@@ -9,7 +9,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import FITTYP_VERSION
+from ._coefficients import FITTYP_LABEL, FITTYP_VERSION
 from ._tir import TirFile
 
 
@@ -41,7 +41,7 @@ class MagicFormula(eqx.Module):
     @property
     def version_label(self) -> str:
         """The Magic Formula version the file declares: '5.2', '6.1' or '6.2'."""
-        return "6.2" if self.fittyp == 62 else f"{self.version / 10:.1f}"
+        return FITTYP_LABEL[self.fittyp]
 
     def __getitem__(self, key: str):
         """Coefficient by its .tir name (case-insensitive)."""

@@ -190,9 +190,12 @@ def _parse_value(text: str, where: str) -> TirValue:
     except ValueError:
         pass
     try:
-        return float(text.replace("D", "E").replace("d", "e"))
+        number = float(text.replace("D", "E").replace("d", "e"))
     except ValueError:
         raise ValueError(f"{where}: value {text!r} is neither a number nor a quoted string") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{where}: value {text!r} is not a finite number")
+    return number
 
 
 def parse_tir(text: str, path: str | None = None) -> TirFile:
@@ -249,10 +252,13 @@ def read_tir(path: str | pathlib.Path) -> TirFile:
     """Read a .tir file (no unit conversion; see `TirFile.unit_factors`).
 
     Raises:
-      ValueError: naming the file, line number and key for a malformed line.
+      ValueError: naming the file, line number and key for a malformed line, or the file for binary data.
     """
     path = pathlib.Path(path)
-    return parse_tir(path.read_text(encoding="utf-8", errors="replace"), str(path))
+    data = path.read_bytes()
+    if b"\0" in data:
+        raise ValueError(f"{path}: not a readable .tir file (binary data, expected text)")
+    return parse_tir(data.decode("utf-8", errors="replace"), str(path))
 
 
 def si_factor(key: str, factors: dict[str, float]) -> float:

@@ -9,7 +9,7 @@ import warnings
 
 import jax.numpy as jnp
 
-from ._coefficients import COEFFICIENTS, FITTYP_VERSION, MF52_FIXED
+from ._coefficients import COEFFICIENTS, FITTYP_LABEL, FITTYP_VERSION, MF52_FIXED, REQUIRED
 from ._magic_formula import MagicFormula
 from ._tir import TirFile, format_tir, read_tir, si_factor
 
@@ -61,13 +61,21 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
                 continue
             if isinstance(value, (int, float)) and key not in params:
                 params[key] = float(value) * si_factor(key, factors)
+    absent = [key for key in REQUIRED[version] if key not in params]
+    if absent:
+        shown = ", ".join(f"[{COEFFICIENTS[k][0]}] {k}" for k in absent)
+        raise ValueError(
+            f"{where}: missing, blank or non-numeric core coefficient(s) {shown}; the Magic Formula "
+            f"{FITTYP_LABEL[fittyp]} is meaningless without them (defaults exist only for coefficients whose "
+            "default switches an effect off)"
+        )
     missing = []
     for key, (_, default, versions) in COEFFICIENTS.items():
         if key not in params:
             if version in versions:
                 missing.append(key)
             params[key] = default
-    if version == 61 and "INFLPRES" in missing and "NOMPRES" not in missing:
+    if version == 61 and "INFLPRES" in missing:
         params["INFLPRES"] = params["NOMPRES"]
     if version == 52:
         params.update(MF52_FIXED)
@@ -86,6 +94,8 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         )
     if params["FNOMIN"] <= 0:
         raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
+    if params["UNLOADED_RADIUS"] <= 0:
+        raise ValueError(f"{where}: [DIMENSION] key UNLOADED_RADIUS must be > 0 m (got {params['UNLOADED_RADIUS']})")
     arrays = {k: jnp.asarray(v) for k, v in params.items()}
     side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
     label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
@@ -113,11 +123,12 @@ def load_tir(path: str | pathlib.Path, *, fittyp: int | None = None) -> MagicFor
       fittyp: Override the file's FITTYP (e.g. 6 for an MF-Tyre 5.0 FITTYP 5 file).
 
     Returns:
-      The model; missing coefficients take MFeval's defaults (0, scaling factors 1, PKY4 = 2) with a warning
-      naming them.
+      The model; a missing coefficient whose default switches its effect off (see `tyre._coefficients`) takes
+      that default, with a warning naming it.
 
     Raises:
-      ValueError: for a malformed file or an unsupported FITTYP, naming the file, line and key.
+      ValueError: for a malformed or binary file, an unsupported FITTYP or a missing core coefficient
+        (`tyre.REQUIRED`), naming the file, line and key.
     """
     return model_from_tir(read_tir(path), fittyp=fittyp)
 

@@ -97,6 +97,15 @@ NOMPRES = 0.0002
 INFLPRES =
 [VERTICAL]
 FNOMIN = 4.0
+[LONGITUDINAL_COEFFICIENTS]
+PCX1 = 1.6
+PDX1 = 1.4
+PKX1 = 30
+[LATERAL_COEFFICIENTS]
+PCY1 = 1.4
+PDY1 = 1.3
+PKY1 = -20
+PKY2 = 1.5
 [INCLINATION_ANGLE_RANGE]
 CAMMAX = 10
 [SHAPE]
@@ -137,6 +146,83 @@ def test_units_crlf_and_tables(tmp_path):
 def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
     path = tmp_path / "bad.tir"
     path.write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(ValueError, match=match):
+            tyre.load_tir(path)
+
+
+CORE = dict(
+    FNOMIN=("VERTICAL", 1100.0),
+    UNLOADED_RADIUS=("DIMENSION", 0.2),
+    NOMPRES=("OPERATING_CONDITIONS", 83e3),
+    PCX1=("LONGITUDINAL_COEFFICIENTS", 1.6),
+    PDX1=("LONGITUDINAL_COEFFICIENTS", 1.4),
+    PKX1=("LONGITUDINAL_COEFFICIENTS", 30.0),
+    PCY1=("LATERAL_COEFFICIENTS", 1.4),
+    PDY1=("LATERAL_COEFFICIENTS", 1.3),
+    PKY1=("LATERAL_COEFFICIENTS", -20.0),
+    PKY2=("LATERAL_COEFFICIENTS", 1.5),
+)
+
+
+def _core_file(fittyp=61, drop=(), blank=()):
+    """A minimal .tir with the core coefficients, some dropped or written blank."""
+    sections: dict[str, list[str]] = {"MODEL": [f"FITTYP = {fittyp}"]}
+    for key, (section, value) in CORE.items():
+        if key not in drop:
+            sections.setdefault(section, []).append(f"{key} = " + ("" if key in blank else repr(value)))
+    return "".join(f"[{name}]\n" + "".join(line + "\n" for line in lines) for name, lines in sections.items())
+
+
+def test_core_file_loads_with_neutral_defaults(tmp_path):
+    path = tmp_path / "core.tir"
+    path.write_text(_core_file())
+    with pytest.warns(UserWarning, match=r"defaulted: .*LMUY=1.*RBX1=0"):
+        model = tyre.load_tir(path)
+    assert float(model["INFLPRES"]) == 83e3 and float(model["PKY4"]) == 2.0 and float(model["Q_RE0"]) == 1.0
+    out = tyre.forces(model, 1100.0, 0.0, 0.05, 0.0)
+    assert float(out.fy) < -100.0 and float(out.muy) == pytest.approx(1.3)
+    assert set(tyre.REQUIRED[61]) == set(CORE) and set(tyre.REQUIRED[52]) == set(CORE) - {"NOMPRES"}
+
+
+@pytest.mark.parametrize("key", ["PDY1", "FNOMIN", "UNLOADED_RADIUS", "PKY1", "PKY2", "PCX1", "NOMPRES"])
+@pytest.mark.parametrize("how", ["drop", "blank"])
+def test_missing_core_coefficient_is_an_error(tmp_path, key, how):
+    path = tmp_path / "core.tir"
+    path.write_text(_core_file(**{how: (key,)}))
+    section = CORE[key][0]
+    with pytest.raises(
+        ValueError, match=rf"core\.tir: missing, blank or non-numeric core coefficient\(s\) \[{section}\] {key};"
+    ):
+        tyre.load_tir(path)
+
+
+def test_mf52_needs_no_pressure_and_a_string_is_not_a_coefficient(tmp_path):
+    path = tmp_path / "core.tir"
+    path.write_text(_core_file(fittyp=6, drop=("NOMPRES",)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert tyre.load_tir(path).version_label == "5.2"
+    path.write_text(_core_file().replace("PDY1 = 1.3", "PDY1 = 'high'"))
+    with pytest.raises(ValueError, match=r"\[LATERAL_COEFFICIENTS\] PDY1"):
+        tyre.load_tir(path)
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        (b"PK\x03\x04\x00\x00binary\x00zip", r"garbage\.tir: not a readable \.tir file \(binary data"),
+        (_core_file().replace("PDY1 = 1.3", "PDY1 = nan").encode(), r"garbage\.tir, line \d+, key PDY1.*not a finite"),
+        (
+            _core_file().replace("UNLOADED_RADIUS = 0.2", "UNLOADED_RADIUS = -0.2").encode(),
+            "UNLOADED_RADIUS must be > 0",
+        ),
+    ],
+)
+def test_binary_and_non_finite_files_name_the_file(tmp_path, content, match):
+    path = tmp_path / "garbage.tir"
+    path.write_bytes(content)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(ValueError, match=match):
