@@ -16,7 +16,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
     """Summarise a tyre at γ = 0, its INFLPRES and LONGVL (ISO-W signs; peaks as magnitudes).
 
     Returns:
-      A dict with name, version (52 or 61), fnomin_N, unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
+      A dict with name, version (52 or 61: the equations), version_label ('5.2', '6.1' or '6.2': what the file
+      declares), fnomin_N, unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
       one dict per load (0.5, 1 and 1.5 x FNOMIN) with fz_N, peak_fy_N, peak_fy_alpha_deg (slip angle of the
       peak, degrees), peak_fx_N (traction), peak_fx_kappa, peak_fy_at_sweep_end / peak_fx_at_sweep_end (True
       where the force still rises at ±30° or κ = 1), muy, mux (4.E23/4.E13), cornering_stiffness_N_per_rad
@@ -52,6 +53,7 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
     return {
         "name": model.name,
         "version": model.version,
+        "version_label": model.version_label,
         "fnomin_N": fnomin,
         "unloaded_radius_m": float(model["UNLOADED_RADIUS"]),
         "pressure_Pa": float(model["INFLPRES"]) if model.version == 61 else None,
@@ -65,7 +67,7 @@ def format_tyre_report(report: dict) -> str:
     r = report
     pressure = "-" if r["pressure_Pa"] is None else f"{r['pressure_Pa'] / 1e3:.1f} kPa"
     lines = [
-        f"Tyre: {r['name']} (Magic Formula {r['version'] / 10:.1f})",
+        f"Tyre: {r['name']} (Magic Formula {r['version_label']})",
         f"  {'nominal load':<24}{r['fnomin_N']:.0f} N",
         f"  {'unloaded radius':<24}{r['unloaded_radius_m'] * 1e3:.1f} mm",
         f"  {'evaluated at':<24}gamma 0, pressure {pressure}, {r['speed_mps']:.1f} m/s",

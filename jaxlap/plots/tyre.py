@@ -30,7 +30,7 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    title = model.name or "tyre"
+    title = f"{model.name or 'tyre'} (MF {model.version_label})"
     loads = _loads(model)
     alpha = np.deg2rad(np.linspace(-15.0, 15.0, 301))
     kappa = np.linspace(-0.3, 0.3, 301)

@@ -35,3 +35,8 @@ def test_format_has_units_and_flags_rising_peaks(model):
     rising = {**report, "loads": [{**report["loads"][0], "peak_fx_at_sweep_end": True}]}
     assert "still rising" in format_tyre_report(rising)
     assert np.isfinite([v for row in report["loads"] for v in row.values()]).all()
+
+
+def test_mf62_is_labelled_62(model):
+    mf62 = type(model)(params=model.params, fittyp=62, name="x.tir")
+    assert "(Magic Formula 6.2)" in format_tyre_report(tyre_report(mf62))
