@@ -1,6 +1,31 @@
-"""Workbook cell parsing shared by the vehicle and track readers."""
+"""Workbook opening and cell parsing shared by the vehicle and track readers."""
 
 import math
+from pathlib import Path
+
+import openpyxl
+
+
+def open_workbook(path: str | Path) -> openpyxl.Workbook:
+    """Open an .xlsx workbook with its cell values (cached formula results), fully parsed.
+
+    The whole file is parsed here, so a truncated, corrupt or renamed (non-zip) file fails now with one message
+    rather than later in a sheet.
+
+    Raises:
+      ValueError: The file is not a readable .xlsx workbook; the message names the file and the cause.
+      OSError: The file does not exist or cannot be opened.
+    """
+    path = Path(path)
+    try:
+        return openpyxl.load_workbook(path, data_only=True)
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except Exception as err:  # openpyxl, zipfile, zlib and XML errors: every way a file can be corrupt
+        cause = (str(err).strip().splitlines() or [""])[0]
+        raise ValueError(
+            f"{path}: not a readable .xlsx workbook ({type(err).__name__}{': ' + cause if cause else ''})"
+        ) from None
 
 
 def finite_number(value, where: str, expected: str = "a number") -> float:

@@ -8,16 +8,24 @@ acceleration, elevation, banking, grip factor, sector. CRLF and LF line endings 
 
 import csv
 import dataclasses
+import io
 import math
 from pathlib import Path
 
 import numpy as np
 
+from solver._numerics import G
+
 from .._track import TrackInfo
+from ._cells import finite_number
 from .track_workbook import INFO_CHOICES, check_choice
 
-G = 9.81  # m/s^2, OpenLAP's constant
-LOG_MODES = ("speed & yaw", "speed & latacc")
+# Curvature source by accepted spelling: "latacc" (a_y / v^2, the default) or "yaw" (yaw rate / v), and OpenLAP's.
+LOG_MODES = {"latacc": "latacc", "yaw": "yaw", "speed & latacc": "latacc", "speed & yaw": "yaw"}
+# A distance step is implausible when it exceeds JUMP_FACTOR times what the faster of its two samples covers in
+# one sample period, plus JUMP_SLACK for the rounding of logged distances (the shared logs stay below 3x + 1 m).
+JUMP_FACTOR = 3.0
+JUMP_SLACK = 10.0  # m
 _LENGTH = {"m": 1.0, "km": 1000.0, "miles": 1609.344, "ft": 0.3048}
 # (channel, factor to SI per accepted unit) for the first six data columns.
 UNITS = (
@@ -28,7 +36,8 @@ UNITS = (
     ("elevation", _LENGTH),
     ("banking", {"deg": math.pi / 180, "rad": 1.0}),
 )
-N_COLUMNS = 8
+CHANNELS = tuple(channel for channel, _ in UNITS) + ("grip factor", "sector")  # the data columns in order
+N_COLUMNS = len(CHANNELS)
 FIRST_DATA_LINE = 14
 
 
@@ -85,24 +94,65 @@ def moving_average(y: np.ndarray, span: int) -> np.ndarray:
     return out
 
 
+def log_mode_name(log_mode: str | None) -> str:
+    """The canonical curvature source, "latacc" or "yaw", of any accepted spelling (None: the default)."""
+    if log_mode is None:
+        return "latacc"
+    name = LOG_MODES.get(str(log_mode).strip().lower())
+    if name is None:
+        raise ValueError(f"log_mode must be one of {', '.join(map(repr, LOG_MODES))}, got {log_mode!r}")
+    return name
+
+
 def _read_lines(path: Path) -> list[list[str]]:
-    with open(path, newline="", encoding="utf-8-sig") as handle:
-        return list(csv.reader(handle))
+    """The CSV's fields per line; UTF-8 (with or without BOM) or, failing that, Latin-1 text."""
+    data = path.read_bytes()
+    if b"\0" in data:
+        raise ValueError(f"{path}: not a readable .csv text file (binary data)")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        return list(reader)
+    except csv.Error as err:
+        raise ValueError(f"{path}, line {reader.line_num}: not a readable CSV line ({err})") from None
+
+
+def _check_distance(path: Path, distance: np.ndarray, speed: np.ndarray, frequency: float, lines: list[int]):
+    """Raise at the first logged distance that decreases or jumps implausibly far (see JUMP_FACTOR)."""
+    step = np.diff(distance)
+    reach = JUMP_FACTOR * np.maximum(speed[1:], speed[:-1]) / frequency + JUMP_SLACK
+    bad = np.flatnonzero((step < 0) | (step > reach))
+    if bad.size:
+        i = int(bad[0])
+        where = f"{path}, line {lines[i + 1]}, column 1 (distance)"
+        if step[i] < 0:
+            raise ValueError(
+                f"{where}: {distance[i + 1]:g} m is less than {distance[i]:g} m on line {lines[i]}; "
+                "the logged distance must not decrease"
+            )
+        raise ValueError(
+            f"{where}: the distance jumps from {distance[i]:g} m to {distance[i + 1]:g} m in one sample, "
+            f"where the logged speed covers at most {reach[i] - JUMP_SLACK:.3g} m (a typo?)"
+        )
 
 
 def read_logged_data(
-    path: str | Path, log_mode: str = "speed & latacc", filter_dt: float = 0.1, curvature_gain: float = 1.0
+    path: str | Path, log_mode: str | None = None, filter_dt: float = 0.1, curvature_gain: float = 1.0
 ) -> LoggedTrack:
     """Read an OpenTRACK logged-data CSV and pre-process it as OpenLAP does (`openlap.md` §c, §f).
 
-    Steps: convert to SI; keep the first sample of each distinct distance (sorted); smooth speed, yaw
-    velocity, lateral acceleration, elevation and banking with a moving average of span round(frequency *
-    filter_dt); shift the distance to start at 0; curvature = gain * yaw / v ("speed & yaw") or gain * a_y /
-    v^2 ("speed & latacc"); smooth the curvature again with the same span; negate it when Mirror is On.
+    Steps: convert to SI; check that the distance never decreases nor jumps further than the logged speed
+    allows (see JUMP_FACTOR); keep the first sample of each distinct distance; smooth speed, yaw velocity,
+    lateral acceleration, elevation and banking with a moving average of span round(frequency * filter_dt);
+    shift the distance to start at 0; curvature = gain * yaw / v ("yaw") or gain * a_y / v^2 ("latacc"); smooth
+    the curvature again with the same span; negate it when Mirror is On.
 
     Args:
       path: The CSV file.
-      log_mode: "speed & latacc" (OpenLAP's default) or "speed & yaw".
+      log_mode: "latacc" (the default, also None) or "yaw"; OpenLAP's "speed & latacc" and "speed & yaw" too.
       filter_dt: Length of the moving-average window, s (> 0).
       curvature_gain: OpenLAP's lambda, the factor on the logged curvature, -.
 
@@ -110,15 +160,15 @@ def read_logged_data(
       The coarse channels (`LoggedTrack`).
 
     Raises:
-      ValueError: An unknown log mode, a header value other than Closed/Open, Forward/Backward, On/Off, a
-        non-positive export frequency, an unknown unit, a data line with fewer than 8 columns or a non-numeric
-        value, no data, or zero speed where the curvature is needed. The message names the file and line.
+      ValueError: A binary file, an unknown log mode, a header value other than Closed/Open, Forward/Backward,
+        On/Off, a non-positive export frequency, an unknown unit, a data line with fewer than 8 columns or a
+        non-numeric or non-finite value, a decreasing or jumping distance, no data or a single distance, or zero
+        speed where the curvature is needed. The message names the file and line.
     """
     path = Path(path)
-    if log_mode not in LOG_MODES:
-        raise ValueError(f"log_mode must be one of {LOG_MODES}, got {log_mode!r}")
-    if not filter_dt > 0:
-        raise ValueError(f"filter_dt must be > 0 s, got {filter_dt}")
+    log_mode = log_mode_name(log_mode)
+    if not (math.isfinite(filter_dt) and filter_dt > 0):
+        raise ValueError(f"filter_dt must be a finite time > 0 s, got {filter_dt}")
     lines = _read_lines(path)
     if len(lines) < FIRST_DATA_LINE - 1:
         raise ValueError(f"{path}: expected a 13-line header, the file has {len(lines)} lines")
@@ -160,19 +210,16 @@ def read_logged_data(
             continue
         if len(fields_) < N_COLUMNS:
             raise ValueError(f"{path}, line {line}: expected {N_COLUMNS} columns, found {len(fields_)}")
-        try:
-            rows.append([float(f) for f in fields_[:N_COLUMNS]])
-            line_numbers.append(line)
-        except ValueError:
-            bad = next(c for c, f in enumerate(fields_[:N_COLUMNS], 1) if not _is_float(f))
-            raise ValueError(
-                f"{path}, line {line}, column {bad}: expected a number, got {fields_[bad - 1]!r}"
-            ) from None
+        rows.append(
+            [
+                finite_number(text, f"{path}, line {line}, column {column} ({channel})")
+                for column, (channel, text) in enumerate(zip(CHANNELS, fields_), start=1)
+            ]
+        )
+        line_numbers.append(line)
     if not rows:
         raise ValueError(f"{path}: no data lines (data starts at line {FIRST_DATA_LINE})")
     data = np.asarray(rows, dtype=np.float64)
-    if not np.all(np.isfinite(data)):
-        raise ValueError(f"{path}: data contains non-finite values")
     data[:, :6] *= np.asarray(factors)
     bad_grip = np.flatnonzero(data[:, 6] <= 0)
     bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
@@ -181,15 +228,21 @@ def read_logged_data(
     if bad_sector.size:
         raise ValueError(f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer")
 
+    _check_distance(path, data[:, 0], data[:, 1], frequency, line_numbers)
     _, first = np.unique(data[:, 0], return_index=True)
-    data = data[first]
+    data, kept_lines = data[first], np.asarray(line_numbers)[first]
+    if data.shape[0] < 2:
+        raise ValueError(f"{path}: the logged distance covers 0 m; expected at least two distinct distances")
     span = int(math.floor(frequency * filter_dt + 0.5))
     x = data[:, 0] - data[0, 0]
     speed, yaw, latacc, elevation, banking = (moving_average(data[:, c], span) for c in range(1, 6))
     if np.any(speed == 0):
-        where = x[np.flatnonzero(speed == 0)[0]]
-        raise ValueError(f"{path}: speed is 0 at distance {where} m, so the curvature is undefined")
-    raw = yaw / speed if log_mode == "speed & yaw" else latacc / speed**2
+        i = np.flatnonzero(speed == 0)[0]
+        raise ValueError(
+            f"{path}, line {kept_lines[i]}, column 2 (speed): the smoothed speed is 0 at distance {x[i]:g} m, so the "
+            "curvature is undefined"
+        )
+    raw = yaw / speed if log_mode == "yaw" else latacc / speed**2
     curvature = moving_average(curvature_gain * raw, span)
     if info.mirror == "On":
         curvature = -curvature
@@ -203,11 +256,3 @@ def read_logged_data(
         sector=data[:, 7],
         frequency=frequency,
     )
-
-
-def _is_float(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True

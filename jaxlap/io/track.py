@@ -198,7 +198,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     if not np.isfinite(mesh_size) or mesh_size <= 0:
         raise ValueError(f"mesh_size must be a finite length > 0 m, got {mesh_size}")
     if mesh_size > length:
-        raise ValueError(f"mesh_size {mesh_size} m is larger than the track length {length} m")
+        raise ValueError(f"{coarse.info.source}: mesh_size {mesh_size} m is larger than the track length {length} m")
     closed = coarse.info.config == "Closed"
     x = mesh_points(length, mesh_size)
     dx = np.diff(x)
@@ -236,9 +236,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     )
 
 
-def load_track(
-    path: str | Path, mesh_size: float = 0.5, log_mode: str = "speed & latacc", filter_dt: float = 0.1
-) -> Track:
+def load_track(path: str | Path, mesh_size: float = 0.5, log_mode: str | None = None, filter_dt: float = 0.1) -> Track:
     """Load and mesh an OpenTRACK track file.
 
     The suffix picks the format: `.xlsx` is a shape-data workbook, `.csv` a logged-data file. Both are meshed
@@ -259,20 +257,25 @@ def load_track(
     Args:
       path: A `.xlsx` shape-data workbook or a `.csv` logged-data file.
       mesh_size: Mesh spacing, m (> 0 and at most the track length; OpenLAP's default is 1 m).
-      log_mode: Curvature source for logged data: "speed & latacc" (a_y / v^2) or "speed & yaw" (yaw rate /
-        v).
+      log_mode: Curvature source for logged data: "latacc" (a_y / v^2, the default) or "yaw" (yaw rate / v);
+        OpenLAP's "speed & latacc" and "speed & yaw" work too. None means not given; any other value is an error
+        for a shape-data workbook.
       filter_dt: Moving-average window for logged data, s.
 
     Returns:
       The meshed `jaxlap.Track`.
 
     Raises:
-      ValueError: An unsupported suffix, an invalid mesh_size, or any reader error (the message names the
-        file, sheet or line, row and parameter).
+      ValueError: An unsupported suffix, an invalid mesh_size, a log_mode for a workbook, or any reader error
+        (the message names the file, sheet or line, row and parameter).
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".xlsx":
+        if log_mode is not None:
+            raise ValueError(
+                f"{path}: log_mode {log_mode!r} applies to logged-data .csv tracks only, not to a shape-data workbook"
+            )
         coarse = _coarse_from_shape(read_track_workbook(path))
     elif suffix == ".csv":
         log = read_logged_data(path, log_mode=log_mode, filter_dt=filter_dt)

@@ -4,7 +4,8 @@ Sectors).
 The layout is OpenLAP's (`openlap.md` §A2): Info holds seven values in column B by position, Shape holds one
 segment per row (Type, Section Length [m], Corner Radius [m]) under a header row, and the four point sheets
 hold (position [m], value) pairs under a header row. Rows whose cells are all empty are ignored, as OpenLAP
-does.
+does; a Shape row with a blank cell is an error (OpenLAP drops it, silently shortening the track) and a point
+row with a blank cell is dropped with a warning.
 """
 
 import dataclasses
@@ -13,10 +14,9 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-import openpyxl
 
 from .._track import TrackInfo
-from ._cells import finite_number
+from ._cells import finite_number, open_workbook
 
 SEGMENT_TYPES = {"straight": 0, "left": 1, "right": -1}
 INFO_FIELDS = ("name", "country", "city", "type", "config", "direction", "mirror")
@@ -58,19 +58,23 @@ def check_choice(value, choices: tuple[str, ...], where: str) -> str:
     raise ValueError(f"{where}: got {value!r}, expected one of {', '.join(map(repr, choices))}")
 
 
-def _data_rows(sheet, width: int, where: str):
+def _data_rows(sheet, columns: tuple[str, ...], where: str, blank_is_error: bool):
     """Yield (spreadsheet row number, cells) for the rows below the header that are not entirely empty.
 
-    A row with some but not all of its `width` cells empty is skipped with a warning (OpenLAP omits it
-    silently).
+    A row with some but not all of its cells empty (`columns` names them) is an error if `blank_is_error`, and
+    otherwise skipped with a warning; OpenLAP omits it silently.
     """
+    width = len(columns)
     for row_number, row in enumerate(sheet.iter_rows(min_row=2, max_col=width, values_only=True), start=2):
         cells = tuple(row) + (None,) * (width - len(row))
         empty = [c is None or (isinstance(c, str) and not c.strip()) for c in cells]
         if all(empty):
             continue
         if any(empty):
-            warnings.warn(f"{where}, row {row_number}: incomplete row {cells!r} ignored", UserWarning, stacklevel=3)
+            blank = ", ".join(f"column {'ABC'[i]} ({name})" for i, name in enumerate(columns) if empty[i])
+            if blank_is_error:
+                raise ValueError(f"{where}, row {row_number}: blank {blank}; fill it in or delete the row")
+            warnings.warn(f"{where}, row {row_number}: blank {blank}; row ignored", UserWarning, stacklevel=3)
             continue
         yield row_number, cells
 
@@ -91,7 +95,7 @@ def _read_info(sheet, where: str, path: Path) -> TrackInfo:
 
 def _read_points(sheet, where: str, label: str) -> np.ndarray:
     points = []
-    for row_number, (a, b) in _data_rows(sheet, 2, where):
+    for row_number, (a, b) in _data_rows(sheet, ("point [m]", label), where, blank_is_error=False):
         cell = f"{where}, row {row_number}"
         value = finite_number(b, f"{cell}, column B ({label})")
         if label == "Grip Factor [-]" and value <= 0:
@@ -108,7 +112,8 @@ def _read_points(sheet, where: str, label: str) -> np.ndarray:
 
 def _read_shape(sheet, where: str):
     types, lengths, radii = [], [], []
-    for row_number, (kind, length, radius) in _data_rows(sheet, 3, where):
+    columns = ("segment Type", "Section Length [m]", "Corner Radius [m]")
+    for row_number, (kind, length, radius) in _data_rows(sheet, columns, where, blank_is_error=True):
         cell = f"{where}, row {row_number}"
         seg = check_choice(kind, ("Straight", "Left", "Right"), f"{cell}, column A (segment Type)").lower()
         length = finite_number(length, f"{cell}, column B (Section Length [m])")
@@ -148,13 +153,14 @@ def read_track_workbook(path: str | Path) -> ShapeData:
       The workbook contents (`ShapeData`), banking still in degrees.
 
     Raises:
-      ValueError: A missing sheet, an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown
+      ValueError: A file that is not a readable .xlsx workbook, a missing sheet, a Shape row with a blank cell,
+        an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown
         segment type, a section length <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell,
         point positions that do not increase, a grip factor <= 0 or a sector that is not a positive integer.
         The message names the file, sheet, row and parameter.
     """
     path = Path(path)
-    workbook = openpyxl.load_workbook(path, read_only=True, data_only=True)
+    workbook = open_workbook(path)
     try:
         sheets = {}
         for name in ("Info", "Shape", "Elevation", "Banking", "Grip Factors", "Sectors"):

@@ -48,7 +48,7 @@ def test_fsae_reference_through_readers(shared):
 def test_every_shared_track_is_sensible(shared, name):
     """Finite positive speed everywhere (the standing start of an open track aside), below top speed."""
     car = jaxlap.load_vehicle(shared / OPENLAP / "Formula 1.xlsx")
-    for mode in ["speed & latacc", "speed & yaw"] if name.endswith(".csv") else ["speed & latacc"]:
+    for mode in ["speed & latacc", "speed & yaw"] if name.endswith(".csv") else [None]:
         track = jaxlap.load_track(shared / OPENLAP / name, mesh_size=1.0, log_mode=mode)
         result = jaxlap.simulate(car, track)
         v = result.channels["speed"][0 if track.closed else 1 :]

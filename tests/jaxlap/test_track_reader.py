@@ -167,6 +167,71 @@ def test_workbook_errors(tmp_path, kwargs, match):
     assert str(path) in str(info.value)
 
 
+@pytest.mark.parametrize(
+    "row, column",
+    [
+        (("Straight", None, 0), r"column B \(Section Length \[m\]\)"),
+        (("Left", 30, None), r"column C \(Corner Radius \[m\]\)"),
+        (("Straight", 30, "  "), r"column C \(Corner Radius \[m\]\)"),
+        ((None, 30, 20), r"column A \(segment Type\)"),
+    ],
+)
+def test_blank_shape_cell_is_an_error(tmp_path, row, column):
+    """OpenLAP drops such a row, which silently shortens the track (30 m of the endurance track)."""
+    path = write_workbook(tmp_path / "blank.xlsx", [("Straight", 100, 0), row, ("Right", 20, 15)])
+    with pytest.raises(ValueError, match=rf"blank\.xlsx, sheet Shape, row 3: blank {column}; fill it in or delete"):
+        load_track(path)
+
+
+def test_blank_point_cell_warns_and_is_dropped(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=((0, 0), (50, None), (100, 0)))
+    with pytest.warns(UserWarning, match=r"sheet Elevation, row 3: blank column B \(Elevation \[m\]\); row ignored"):
+        data = read_track_workbook(path)
+    np.testing.assert_array_equal(data.elevation, [[0, 0], [100, 0]])
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        b"",
+        b"Type,Section Length,Corner Radius\nStraight,100,0\n",  # a CSV renamed .xlsx
+        b"\xd0\xcf\x11\xe0\xa1\xb1\x1a\xe1" + bytes(600),  # an old binary .xls renamed .xlsx
+        "truncated",
+        "corrupt sheet",
+    ],
+)
+def test_unreadable_workbook_is_one_line_error(tmp_path, content):
+    good = write_workbook(tmp_path / "good.xlsx", [("Straight", 100, 0)]).read_bytes()
+    if content == "truncated":
+        content = good[: len(good) // 2]
+    elif content == "corrupt sheet":
+        content = _rezip(good, lambda name, data: data[: len(data) // 2] if name.endswith("sheet2.xml") else data)
+    path = tmp_path / "bad.xlsx"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=r"^\S*bad\.xlsx: not a readable \.xlsx workbook \(\w+") as info:
+        load_track(path)
+    assert "\n" not in str(info.value)
+
+
+def _rezip(data: bytes, edit) -> bytes:
+    """The zip archive `data` with each member's bytes passed through edit(name, bytes)."""
+    import io
+    import zipfile
+
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(data)) as src, zipfile.ZipFile(out, "w") as dst:
+        for name in src.namelist():
+            dst.writestr(name, edit(name, src.read(name)))
+    return out.getvalue()
+
+
+def test_log_mode_is_an_error_for_a_workbook(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)])
+    with pytest.raises(ValueError, match=r"t\.xlsx: log_mode 'yaw' applies to logged-data \.csv tracks only"):
+        load_track(path, log_mode="yaw")
+    assert load_track(path, log_mode=None).n_points == 201
+
+
 def test_straight_with_radius_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)])
     with pytest.warns(UserWarning, match=r"sheet Shape, row 3: Straight with Corner Radius 200.0 m"):
@@ -205,6 +270,15 @@ def test_logged_circle(tmp_path, newline, log_mode):
     np.testing.assert_allclose(np.asarray(track.curvature), 1 / 50.0, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(track.mesh.inclination), math.atan(0.01), rtol=1e-9)
     assert track.n_sectors == 2
+
+
+def test_log_mode_spellings(tmp_path):
+    path = write_log(tmp_path / "log.csv", circle_log())
+    for short, openlap in (("latacc", "speed & latacc"), ("yaw", "speed & yaw"), ("YAW", "speed & yaw")):
+        np.testing.assert_array_equal(
+            read_logged_data(path, log_mode=short).curvature, read_logged_data(path, log_mode=openlap).curvature
+        )
+    np.testing.assert_array_equal(read_logged_data(path).curvature, read_logged_data(path, "latacc").curvature)
 
 
 def test_logged_units_and_mirror(tmp_path):
@@ -262,13 +336,61 @@ def test_logged_data_errors(tmp_path):
     with pytest.raises(ValueError, match=r"short.csv, line 24: expected 8 columns, found 4"):
         load_track(short)
     text = write_log(tmp_path / "text.csv", rows[:3] + [[3, "fast", 1, 0.1, 0, 0, 1, 1]])
-    with pytest.raises(ValueError, match=r"text.csv, line 17, column 2: expected a number, got 'fast'"):
+    with pytest.raises(ValueError, match=r"text.csv, line 17, column 2 \(speed\): expected a number, got 'fast'"):
         load_track(text)
     empty = write_log(tmp_path / "empty.csv", [])
     with pytest.raises(ValueError, match=r"no data lines"):
         load_track(empty)
     with pytest.raises(ValueError, match=r"log_mode must be one of"):
         load_track(write_log(tmp_path / "ok.csv", rows), log_mode="speed only")
+
+
+@pytest.mark.parametrize(
+    "row, column, value, match",
+    [
+        (50, 0, 99999, r"line 64, column 1 \(distance\): the distance jumps from 48 m to 99999 m in one sample"),
+        (200, 0, 99999, r"line 214, column 1 \(distance\): the distance jumps from 198 m to 99999 m"),
+        (80, 0, 20, r"line 94, column 1 \(distance\): 20 m is less than 78 m on line 93; .* must not decrease"),
+        (30, 4, "nan", r"line 44, column 5 \(elevation\): expected a number, got 'nan'"),
+        (7, 1, "inf", r"line 21, column 2 \(speed\): expected a number, got 'inf'"),
+    ],
+)
+def test_logged_distance_and_value_errors_name_the_line(tmp_path, row, column, value, match):
+    """The issue's typo (one sample at 99,999 m) gave a 2,468.7 s lap; NaN gave no line number."""
+    rows = circle_log()  # line 14 + i holds row i, at distance i - 1 from row 6 on (rows 4, 5: 4 m)
+    rows[row][column] = value
+    path = write_log(tmp_path / "log.csv", rows)
+    with pytest.raises(ValueError, match=match) as info:
+        load_track(path)
+    assert str(path) in str(info.value)
+
+
+def test_single_distance_log_names_the_file(tmp_path):
+    path = write_log(tmp_path / "log.csv", circle_log()[:1])
+    with pytest.raises(ValueError, match=r"log\.csv: the logged distance covers 0 m"):
+        load_track(path)
+
+
+def test_logged_shared_distance_steps_are_plausible(tmp_path):
+    """Duplicate distances are dropped (as OpenLAP does); a step of 3 x speed / frequency + 10 m is still plausible."""
+    rows = circle_log()  # 20 m/s at 10 Hz: 2 m per sample, steps of 1 m
+    rows = rows[:100] + [[r[0] + 15] + r[1:] for r in rows[100:]]  # one 16 m step = 3 * 2 m + 10 m
+    assert read_logged_data(write_log(tmp_path / "log.csv", rows)).distance[-1] == 214.0
+
+
+@pytest.mark.parametrize(
+    "content, match",
+    [
+        (b"", r"empty\.csv: expected a 13-line header, the file has 0 lines"),
+        (b"PK\x03\x04\x00\x14\x00\x06\x00binary", r"empty\.csv: not a readable \.csv text file \(binary data\)"),
+        (bytes(range(128, 256)) * 20, r"empty\.csv: expected a 13-line header"),
+    ],
+)
+def test_empty_and_binary_csv_name_the_file(tmp_path, content, match):
+    path = tmp_path / "empty.csv"
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=match):
+        load_track(path)
 
 
 # ---- shared OpenLAP files ----------------------------------------------------------------------------------
