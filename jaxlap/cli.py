@@ -3,9 +3,10 @@
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
-from . import examples
+from . import __version__, examples
 
 EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
 
@@ -45,11 +46,12 @@ def _load_track(args):
     return load_track(args.track, mesh_size=args.mesh_size, log_mode=args.log_mode, filter_dt=args.filter_dt)
 
 
-def _format_lap(result) -> str:
+def _format_lap(result, mesh_size: float) -> str:
     k = result.kpis
     lines = [
         f"{result.car} @ {result.track}",
         f"  lap time            {result.lap_time:10.3f} s",
+        f"  mesh size           {mesh_size:10.3g} m   (OpenLAP used 1 m: --mesh-size 1 to compare)",
         "  sector   time [s]   OpenLAP-style [s]",
     ]
     for i, (t, t_ol) in enumerate(zip(result.sector_times, result.sector_times_openlap), 1):
@@ -81,7 +83,7 @@ def cmd_lap(args) -> int:
         if args.out:
             _write_lap(result, car, track, args.out)
         return 0
-    print(_format_lap(result))
+    print(_format_lap(result, float(track.mesh_size)))
     if args.out:
         for path in _write_lap(result, car, track, args.out):
             print(f"  wrote {path}")
@@ -161,7 +163,7 @@ def cmd_tyre(args) -> int:
     from ._tyre_report import format_tyre_report, tyre_report
     from .plots.tyre import plot_tyre
 
-    model = tyre.load_tir(args.file)
+    model = tyre.load_tir(args.file, fittyp=args.fittyp)
     print(format_tyre_report(tyre_report(model)))
     for path in plot_tyre(model, args.out):
         print(f"wrote {path}")
@@ -185,23 +187,49 @@ def _add_vehicle(p, with_set=True):
 
 
 def _add_track_options(p):
-    p.add_argument("--mesh-size", type=float, default=0.5, help="mesh spacing in m (default 0.5)")
+    p.add_argument("--mesh-size", type=float, default=0.5, help="mesh spacing in m (default 0.5; OpenLAP used 1)")
     p.add_argument(
         "--log-mode",
-        default="speed & latacc",
-        choices=["speed & latacc", "speed & yaw"],
-        help="curvature source for logged-data CSV tracks",
+        help="curvature source of a logged-data CSV track: latacc (a_y / v^2, the default) or yaw (yaw rate / v); "
+        "OpenLAP's 'speed & latacc' and 'speed & yaw' work too; an error for a workbook track",
     )
-    p.add_argument("--filter-dt", type=float, default=0.1, help="moving-average window for logged data, s")
+    p.add_argument(
+        "--filter-dt", type=float, default=0.1, help="moving-average window of a logged-data CSV track, s (default 0.1)"
+    )
+
+
+def _doc(description: str, *example_lines: str) -> dict:
+    """add_parser keywords: what a command does, and examples below its options."""
+    return dict(
+        description=description,
+        epilog="examples:\n" + "\n".join(f"  {line}" for line in example_lines),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """warnings.showwarning for the CLI: one 'jaxlap: warning:' line, no source location."""
+    print(f"jaxlap: warning: {' '.join(str(message).split())}", file=sys.stderr)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="jaxlap", description="Differentiable lap time simulation (OpenLAP model).", epilog=EPILOG
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("lap", help="simulate a lap (default: the bundled FSAE car on the bundled track)")
+    p = sub.add_parser(
+        "lap",
+        help="simulate a lap (default: the bundled FSAE car on the bundled track)",
+        **_doc(
+            "Simulate a lap of a car on a track (OpenLAP's point-mass model); print the lap and sector times and\n"
+            "the speed, acceleration and energy figures, and optionally write the channels and plots.",
+            "jaxlap lap",
+            "jaxlap lap car.xlsx track.xlsx --mesh-size 1 --out results",
+            "jaxlap lap car.xlsx log.csv --log-mode yaw --set mass=270 --set final_drive=3.9 --json",
+        ),
+    )
     _add_vehicle(p)
     p.add_argument(
         "track",
@@ -214,49 +242,106 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
     p.set_defaults(func=cmd_lap)
 
-    p = sub.add_parser("drag", help="straight-line test: 0-100 km/h, 75 m acceleration, top speed")
+    p = sub.add_parser(
+        "drag",
+        help="straight-line test: 0-100 km/h, 75 m acceleration, top speed",
+        **_doc(
+            "Straight-line test of a car (OpenDRAG model): 0-100 km/h, 75 m from rest, top speeds, braking.",
+            "jaxlap drag",
+            "jaxlap drag car.xlsx --set mass=250",
+        ),
+    )
     _add_vehicle(p)
     p.set_defaults(func=cmd_drag)
 
-    p = sub.add_parser("vehicle", help="print the built car and plot its powertrain and GGV envelope")
+    p = sub.add_parser(
+        "vehicle",
+        help="print the built car and plot its powertrain and GGV envelope",
+        **_doc(
+            "Build a car from a vehicle workbook (or a saved car); print its parameters and performance figures,\n"
+            "plot its powertrain and GGV envelope, and optionally save it.",
+            "jaxlap vehicle car.xlsx",
+            "jaxlap vehicle car.xlsx --out plots --save car.npz",
+        ),
+    )
     _add_vehicle(p)
     p.add_argument("--out", help="write PNG plots here")
     p.add_argument("--save", help="save the built car (.npz) for reuse without the workbook")
     p.set_defaults(func=cmd_vehicle)
 
-    p = sub.add_parser("track", help="print the meshed track and plot its map, curvature and elevation")
+    p = sub.add_parser(
+        "track",
+        help="print the meshed track and plot its map, curvature and elevation",
+        **_doc(
+            "Mesh a track (OpenTRACK shape-data workbook or logged-data CSV) as OpenLAP does; print its summary,\n"
+            "plot its map, curvature and elevation, and optionally save the mesh.",
+            "jaxlap track track.xlsx --mesh-size 1 --out plots",
+            "jaxlap track log.csv --log-mode yaw --filter-dt 0.2 --save track.npz",
+        ),
+    )
     p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
     _add_track_options(p)
     p.add_argument("--out", help="write PNG plots here")
     p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")
     p.set_defaults(func=cmd_track)
 
-    p = sub.add_parser("new", help="write a blank OpenLAP-layout workbook to start from")
-    p.add_argument("kind", choices=["vehicle", "track"])
-    p.add_argument("path")
+    p = sub.add_parser(
+        "new",
+        help="write a blank OpenLAP-layout workbook to start from",
+        **_doc(
+            "Write a blank workbook in OpenLAP's layout to fill in: a vehicle (OpenVEHICLE) or a track\n"
+            "(OpenTRACK shape data), with every row, unit and the allowed range of each value.",
+            "jaxlap new vehicle my_car.xlsx",
+            "jaxlap new track my_track.xlsx --force",
+        ),
+    )
+    p.add_argument("kind", choices=["vehicle", "track"], help="which workbook")
+    p.add_argument("path", help="the .xlsx file to write")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=cmd_new)
 
-    p = sub.add_parser("tyre", help="tyre tools")
+    p = sub.add_parser(
+        "tyre",
+        help="tyre tools",
+        **_doc("Tyre tools for Magic Formula tyres (.tir files).", "jaxlap tyre plot my_tyre.tir --out plots"),
+    )
     tyre_sub = p.add_subparsers(dest="tyre_command", required=True)
     q = tyre_sub.add_parser(
-        "plot", help="summarise and plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse"
+        "plot",
+        help="summarise and plot a .tir tyre: Fy(alpha), Fx(kappa), mu(Fz), friction ellipse",
+        **_doc(
+            "Print a summary of a .tir tyre (peak forces, mu, cornering stiffness, effective radius at three loads)\n"
+            "and plot Fy(alpha), Fx(kappa), mu(Fz) and the friction ellipse.",
+            "jaxlap tyre plot",
+            "jaxlap tyre plot my_tyre.tir --out plots",
+            "jaxlap tyre plot mf50_tyre.tir --fittyp 6",
+        ),
     )
     q.add_argument("file", nargs="?", default=str(examples.tyre), help=".tir file (default: bundled FSAE tyre)")
     q.add_argument("--out", default=".", help="output folder (default: current folder)")
+    q.add_argument(
+        "--fittyp",
+        type=int,
+        help="evaluate with this FITTYP instead of the file's (6 or 21: MF 5.2, 61, 62: MF 6.1/6.2), e.g. 6 for "
+        "an MF-Tyre 5.0 (FITTYP 5) file",
+    )
     q.set_defaults(func=cmd_tyre)
     return parser
 
 
 def main(argv=None) -> int:
-    """Entry point of the `jaxlap` console script; errors print one line and exit with status 2."""
+    """Entry point of the `jaxlap` console script; errors print one line and exit with status 2, warnings print
+    one 'jaxlap: warning:' line each."""
     args = build_parser().parse_args(argv)
+    previous, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         return args.func(args)
     except (ValueError, OSError, KeyError) as err:
         message = err.args[0] if isinstance(err, KeyError) and err.args else err
         print(f"jaxlap: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        warnings.showwarning = previous
 
 
 if __name__ == "__main__":

@@ -41,7 +41,11 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
             fittyp = 6
         elif not isinstance(written, int) or written not in FITTYP_VERSION:
             line = _line_of(tir, "FITTYP")
-            hint = " (MF-Tyre 5.0; pass fittyp=6 to evaluate it with the MF 5.2 equations)" if written == 5 else ""
+            hint = (
+                " (MF-Tyre 5.0; pass fittyp=6, on the command line --fittyp 6, to evaluate it as MF 5.2)"
+                if written == 5
+                else ""
+            )
             raise ValueError(
                 f"{where}{line}: [MODEL] key FITTYP = {written!r} is not supported{hint}; "
                 "supported: 6, 21 (MF 5.2), 61, 62 (MF 6.1/6.2)"

@@ -17,6 +17,7 @@ def test_lap_with_set_and_out(tmp_path, capsys):
     assert main(["lap", "--set", "mass=320", "--set", "cl=-2.5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "lap time" in out and "sector" in out
+    assert "mesh size                  0.5 m   (OpenLAP used 1 m" in out
     for name in (
         "summary.json",
         "channels.csv",
@@ -63,3 +64,68 @@ def test_tyre_plot_of_the_bundled_tyre(tmp_path, capsys):
     assert main(["tyre", "plot", "--out", str(tmp_path)]) == 0
     assert len(list(tmp_path.glob("*.png"))) == 4
     assert "Tyre: FSAE_Defaults.tir" in capsys.readouterr().out
+
+
+def test_version_and_every_command_help_has_a_description_and_examples(capsys):
+    import jaxlap
+
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0 and capsys.readouterr().out.strip() == f"jaxlap {jaxlap.__version__}"
+    for command in (["lap"], ["drag"], ["vehicle"], ["track"], ["new"], ["tyre"], ["tyre", "plot"]):
+        with pytest.raises(SystemExit):
+            main([*command, "-h"])
+        text = capsys.readouterr().out
+        usage, description = text.split("\n\n")[:2]
+        assert usage.startswith("usage: jaxlap " + " ".join(command)) and len(description) > 30, command
+        assert "\nexamples:\n  jaxlap " + command[0] in text, command
+    with pytest.raises(SystemExit):
+        main(["track", "-h"])
+    assert "(default 0.1)" in capsys.readouterr().out  # --filter-dt
+
+
+def test_warnings_print_one_jaxlap_line(tmp_path, capsys):
+    from tests.jaxlap.test_track_reader import write_workbook
+
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)])
+    assert main(["track", str(path)]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"jaxlap: warning: {path}, sheet Shape, row 3: Straight with Corner Radius 200.0 m (expected 0); "
+        "treated as a straight"
+    ]
+
+
+def test_log_mode_spellings_and_workbook_error(tmp_path, capsys):
+    from tests.jaxlap.test_track_reader import circle_log, write_log
+
+    log = write_log(tmp_path / "log.csv", circle_log())
+    assert main(["track", str(log), "--log-mode", "yaw"]) == 0
+    yaw = capsys.readouterr().out
+    assert main(["track", str(log), "--log-mode", "speed & yaw"]) == 0
+    assert capsys.readouterr().out == yaw
+    assert main(["track", "--log-mode", "yaw"]) == 2
+    assert "log_mode 'yaw' applies to logged-data .csv tracks only" in capsys.readouterr().err
+    assert main(["track", str(log), "--log-mode", "sideways"]) == 2
+    assert "log_mode must be one of 'latacc', 'yaw'" in capsys.readouterr().err
+
+
+def test_tyre_plot_passes_fittyp(tmp_path, capsys):
+    from tests.tyre.test_tyre_tir import _core_file
+
+    path = tmp_path / "mf50.tir"
+    path.write_text(_core_file(fittyp=5))
+    assert main(["tyre", "plot", str(path)]) == 2
+    assert "--fittyp 6" in capsys.readouterr().err
+    assert main(["tyre", "plot", str(path), "--fittyp", "7"]) == 2  # passed through: 7 is refused by load_tir
+    assert "fittyp=7 is not supported" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("suffix", ["xlsx", "csv", "tir"])
+def test_unreadable_files_are_one_line_errors(tmp_path, capsys, suffix):
+    path = tmp_path / f"broken.{suffix}"
+    path.write_bytes(b"PK\x03\x04\x00\x00\x08\x00truncated")
+    argv = {"xlsx": ["lap", str(path)], "csv": ["track", str(path)], "tir": ["tyre", "plot", str(path)]}[suffix]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"jaxlap: error: {path}: not a readable .{suffix}") and "\n" not in err
