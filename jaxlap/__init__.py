@@ -21,8 +21,11 @@ from ._api import lap_time as lap_time
 from ._api import load_track as load_track
 from ._api import load_vehicle as load_vehicle
 from ._api import simulate as simulate
+from ._api import solve as solve
 from ._car import Car as Car
-from ._params import PARAMETER_NAMES as PARAMETER_NAMES
+from ._parameters import PARAMETER_NAMES as PARAMETER_NAMES
+from ._parameters import Parameter as Parameter
+from ._params import parameter_info as parameter_info
 from ._params import params as params
 from ._params import with_params as with_params
 from ._result import LapResult as LapResult

@@ -1,4 +1,8 @@
-"""Canonical parameter names: read and change a car's numbers by name (SI units, OpenLAP signs)."""
+"""Read and change a car's numbers by canonical name, with the parameter table's range checks.
+
+Names are those of `jaxlap._parameters.PARAMETERS` (`mass`, `cl`, `gear_ratios`, ...) plus Magic Formula
+coefficients of the tyre models: `tyre_front.LMUY`, `tyre_rear.PKY1`, and `tyre.LMUY` for both axles at once.
+"""
 
 import dataclasses
 
@@ -7,68 +11,150 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import solver
+import tyre
 
 from ._car import Car
+from ._parameters import ANY, PARAMETER_NAMES, TABLE, VECTOR_PARAMETERS, Parameter
 
-PARAMETER_NAMES: tuple[str, ...] = tuple(
-    f.name for f in dataclasses.fields(solver.Vehicle) if not f.metadata.get("static", False)
-)
-VECTOR_PARAMETERS = ("gear_ratios", "engine_speed", "engine_torque")
-_RULES = {name: (rule, message) for name, rule, message in solver.VEHICLE_RULES}
+AXLES = ("tyre_front", "tyre_rear")
+BOTH_AXLES = "tyre"
+
+
+def _split_tyre_name(name: str) -> tuple[tuple[str, ...], str] | None:
+    """('tyre_front',), 'LMUY' for 'tyre_front.LMUY'; both axles for 'tyre.LMUY'; None for other names."""
+    prefix, dot, key = name.partition(".")
+    if not dot or prefix not in (*AXLES, BOTH_AXLES):
+        return None
+    return (AXLES if prefix == BOTH_AXLES else (prefix,)), key.upper()
+
+
+def _tyre_values(model) -> dict:
+    """The differentiable coefficients of a tyre model: .tir values of a `MagicFormula`, columns of a grid."""
+    return model.params if isinstance(model, tyre.MagicFormula) else model.values
+
+
+def parameter_info(name: str) -> Parameter:
+    """The table entry of a canonical parameter (unit, range, help, category, typical step, effect).
+
+    Tyre coefficients (`tyre_front.LMUY`, `tyre.PKY1`) get an entry of their own: SI units as in the `.tir`
+    file after its [UNITS] conversion, any finite value, a typical step of 1 % (absolute 0.01 for a
+    coefficient of 0).
+
+    Raises:
+      ValueError: an unknown name (the message lists the valid ones).
+    """
+    if name in TABLE:
+        return TABLE[name]
+    split = _split_tyre_name(name)
+    if split is None:
+        raise ValueError(
+            f"unknown parameter {name!r}; valid names are: {', '.join(PARAMETER_NAMES)}, and tyre coefficients "
+            "as tyre_front.NAME, tyre_rear.NAME or tyre.NAME (both axles)"
+        )
+    axles, key = split
+    return Parameter(
+        name=name,
+        unit="SI",
+        range=ANY,
+        help=f"Magic Formula coefficient {key} of the {' and '.join(a.removeprefix('tyre_') for a in axles)} tyre",
+        category="Tyre model",
+        typical_step=0.01,
+        effect="tyre model",
+    )
 
 
 def params(car: Car) -> dict:
-    """Every canonical parameter of `car` and its current value (SI units; vectors as arrays)."""
-    return {name: getattr(car.vehicle, name) for name in PARAMETER_NAMES}
+    """Every canonical parameter of `car` and its value (SI units; vectors as arrays), then the coefficients of
+    its tyre models as `tyre_front.NAME` and `tyre_rear.NAME`."""
+    values = {name: getattr(car, name) for name in PARAMETER_NAMES}
+    for axle in AXLES:
+        model = getattr(car, axle)
+        if model is not None:
+            values |= {f"{axle}.{key}": value for key, value in _tyre_values(model).items()}
+    return values
+
+
+def range_message(name: str, value) -> str:
+    """The one message for an out-of-range value, used by the reader, `with_params`, `--set` and `simulate`."""
+    shown = np.asarray(value, dtype=float).tolist()
+    return f"parameter {name!r} must be {parameter_info(name).expected()}, got {shown!r}"
+
+
+def as_leaf(value) -> jnp.ndarray:
+    """A parameter value as a car leaf: a float array of the default float type, never weakly typed (so a value
+    set by name compiles like the value read from a workbook)."""
+    return jnp.asarray(np.asarray(value, dtype=float))
 
 
 def _check_value(name: str, value):
     """Shape and (for concrete values) range checks of one parameter; returns the value as an array."""
-    arr = jnp.asarray(value)
-    if name in VECTOR_PARAMETERS:
-        if arr.ndim != 1 or arr.shape[0] < 1:
-            raise ValueError(f"parameter {name!r} must be a non-empty 1-D vector, got shape {arr.shape}")
-    elif arr.ndim != 0 and not isinstance(value, jax.core.Tracer):
-        raise ValueError(f"parameter {name!r} must be a scalar, got shape {arr.shape}")
+    info = parameter_info(name)
     if isinstance(value, jax.core.Tracer):
-        return arr
-    concrete = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(concrete)):
-        raise ValueError(f"parameter {name!r} must be finite, got {value!r}")
-    if name in _RULES:
-        rule, message = _RULES[name]
-        if not bool(np.all(rule(concrete))):
-            raise ValueError(f"{message}, got {name}={value!r}")
-    if name == "engine_speed" and np.any(np.diff(concrete) <= 0):
-        raise ValueError("parameter 'engine_speed' must be strictly increasing (rad/s)")
-    return arr
+        return value
+    arr = np.asarray(value, dtype=float)
+    if name in VECTOR_PARAMETERS:
+        arr = np.atleast_1d(arr)  # a scalar is a one-element vector (a one-gear car)
+        if arr.ndim != 1 or arr.shape[0] < 1:
+            raise ValueError(f"parameter {name!r} must be a number or a non-empty 1-D vector, got shape {arr.shape}")
+    elif arr.ndim != 0:
+        raise ValueError(f"parameter {name!r} must be a scalar, got shape {arr.shape}")
+    if not np.all(info.range.contains(arr)):
+        raise ValueError(range_message(name, value))
+    if name == "engine_speed" and np.any(np.diff(arr) <= 0):
+        raise ValueError(f"parameter 'engine_speed' must be strictly increasing (rad/s), got {value!r}")
+    return as_leaf(arr)
+
+
+def _replace_tyre(car: Car, axle: str, key: str, value) -> Car:
+    model = getattr(car, axle)
+    if model is None:
+        raise ValueError(f"parameter '{axle}.{key}': this car has no tyre models (plain OpenLAP car)")
+    values = _tyre_values(model)
+    if key not in values:
+        raise ValueError(f"parameter '{axle}.{key}': the {axle} model has no coefficient {key!r}")
+    field = "params" if isinstance(model, tyre.MagicFormula) else "values"
+    model = dataclasses.replace(model, **{field: {**values, key: value}})
+    return dataclasses.replace(car, **{axle: model})
 
 
 def with_params(car: Car, **changes) -> Car:
     """A copy of `car` with parameters changed by canonical name (SI units, OpenLAP sign conventions).
 
     Works eagerly (values are range-checked, errors are `ValueError`) and inside `jit`/`vmap`/`grad` (traced
-    values are not range-checked here; the solver flags or raises on them).
+    values are checked by the compiled lap, which returns `LapStatus.parameter_out_of_range`).
 
-    Example: `with_params(car, mass=260.0, cl=-3.2, final_drive=3.1)`.
+    Example: `with_params(car, mass=260.0, cl=-3.2, final_drive=3.1)`;
+    `with_params(car, **{"tyre.LMUY": 0.9})` for a tyre coefficient of both axles.
 
     Raises:
       ValueError: unknown name (the message lists the valid ones), wrong shape, or an out-of-range value.
     """
-    unknown = sorted(set(changes) - set(PARAMETER_NAMES))
-    if unknown:
-        raise ValueError(f"unknown parameter(s) {unknown}; valid names are: {', '.join(PARAMETER_NAMES)}")
-    if not changes:
-        return car
-    names = list(changes)
-    values = [_check_value(name, changes[name]) for name in names]
-    if "engine_speed" in changes or "engine_torque" in changes:
-        speed = changes.get("engine_speed", car.vehicle.engine_speed)
-        torque = changes.get("engine_torque", car.vehicle.engine_torque)
+    plain = {}
+    for name, value in changes.items():
+        value = _check_value(name, value)
+        split = _split_tyre_name(name)
+        if split is None:
+            plain[name] = value
+            continue
+        for axle in split[0]:
+            car = _replace_tyre(car, axle, split[1], value)
+    if plain:
+        speed = plain.get("engine_speed", car.engine_speed)
+        torque = plain.get("engine_torque", car.engine_torque)
         if jnp.shape(speed) != jnp.shape(torque):
             raise ValueError(
                 f"engine_speed and engine_torque must have the same length, got {jnp.shape(speed)} and "
                 f"{jnp.shape(torque)}"
             )
-    return eqx.tree_at(lambda c: [getattr(c.vehicle, name) for name in names], car, values, is_leaf=lambda x: x is None)
+        names = list(plain)
+        car = eqx.tree_at(lambda c: [getattr(c, n) for n in names], car, [plain[n] for n in names])
+    return car
+
+
+def parameter_violation(car: Car) -> jnp.ndarray:
+    """Index into `PARAMETER_NAMES` of the first parameter outside its range, or -1 (traceable; vmap-able)."""
+    bad = [~jnp.all(TABLE[n].range.contains(jnp.asarray(getattr(car, n)), jnp)) for n in PARAMETER_NAMES]
+    speed_index = PARAMETER_NAMES.index("engine_speed")
+    bad[speed_index] = bad[speed_index] | jnp.any(jnp.diff(car.engine_speed) <= 0)
+    bad = jnp.stack(bad)
+    return jnp.where(jnp.any(bad), jnp.argmax(bad), -1)

@@ -28,6 +28,7 @@ class LapResult:
       car: Car name.
       track: Track name.
       settings: Inputs' names and solver settings.
+      warnings: Warnings raised while solving, one line each.
     """
 
     lap_time: float
@@ -39,6 +40,7 @@ class LapResult:
     car: str
     track: str
     settings: dict
+    warnings: tuple[str, ...] = ()
 
     def summary(self) -> dict:
         """The JSON-ready summary: lap time, sectors, KPIs, inputs and settings."""
@@ -50,6 +52,7 @@ class LapResult:
             "sector_times_openlap_s": [float(t) for t in self.sector_times_openlap],
             "kpis": self.kpis,
             "settings": self.settings,
+            "warnings": list(self.warnings),
         }
 
     def write(self, out_dir) -> list[Path]:

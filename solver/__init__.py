@@ -4,9 +4,8 @@ The solver knows nothing about files: it takes a `Vehicle` and a `Track` (both P
 computes the cornering envelope, the forward/backward speed passes and the lap result.
 """
 
-from ._checks import VEHICLE_RULES as VEHICLE_RULES
-from ._checks import check_inputs as check_inputs
-from ._checks import vehicle_valid as vehicle_valid
+from ._checks import LapStatus as LapStatus
+from ._checks import inputs_valid as inputs_valid
 from ._drag import DragResult as DragResult
 from ._drag import drag_limited_top_speed as drag_limited_top_speed
 from ._drag import straight_line as straight_line
@@ -29,4 +28,5 @@ from ._powertrain import shift_points as shift_points
 from ._powertrain import tractive_table as tractive_table
 from ._track import Track as Track
 from ._vehicle import DriveType as DriveType
+from ._vehicle import VEHICLE_NUMBERS as VEHICLE_NUMBERS
 from ._vehicle import Vehicle as Vehicle

@@ -1,5 +1,6 @@
 """The point-mass vehicle: every physical number of an OpenLAP car, in SI units."""
 
+import dataclasses
 from typing import Literal
 
 import equinox as eqx
@@ -115,3 +116,9 @@ class Vehicle(eqx.Module):
     def n_gears(self) -> int:
         """Number of gearbox ratios."""
         return self.gear_ratios.shape[0]
+
+
+#: The numeric fields of `Vehicle`, in order.
+VEHICLE_NUMBERS: tuple[str, ...] = tuple(
+    f.name for f in dataclasses.fields(Vehicle) if not f.metadata.get("static", False)
+)

@@ -19,8 +19,12 @@ def shared_dir() -> Path | None:
 
 @pytest.fixture(scope="session")
 def shared() -> Path:
-    """Path of the shared reference folder; skips the test when it is absent."""
+    """Path of the shared reference folder; skips the test when it is absent, and fails it in CI (`CI=true`),
+    where the OpenLAP and MFeval comparisons are the proof of correctness and must run."""
     path = shared_dir()
     if path is None:
-        pytest.skip("shared reference data not found (set JAXLAP_SHARED or place it at ../shared)")
+        message = "shared reference data not found (set JAXLAP_SHARED or place it at ../shared)"
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"CI=true: {message}")
+        pytest.skip(message)
     return path

@@ -1,7 +1,7 @@
 """Save built cars and tracks and load them back without their workbooks (like OpenLAP's .mat files).
 
-Supported objects: `jaxlap.Car`, `jaxlap.Track`, `jaxlap.TrackInfo` (and the `solver.Vehicle` and
-`solver.Track` inside them).
+Supported objects: `jaxlap.Car` (with its tyre models: `tyre.MagicFormula`, `tyre.CoefficientGrid`),
+`jaxlap.Track`, `jaxlap.TrackInfo` (and the `solver.Track` inside it).
 
 Format, version 1. Every array leaf is stored under its dotted field path from the saved object
 (``vehicle.mass``, ``mesh.curvature``, ``x``), with its dtype and shape. A JSON description, stored as entry
@@ -11,7 +11,12 @@ Format, version 1. Every array leaf is stored under its dotted field path from t
      "root": {"class": "jaxlap.Car",                # class of this module
               "static": {"name": "...", ...},       # static fields (str, int, bool, nested lists for tuples)
               "arrays": ["..."],                    # array fields of this module (their entries: path + name)
-              "children": {"vehicle": {...}}}}      # nested modules, the same structure
+              "dicts": {"params": ["FNOMIN", ...]}, # dict-of-array fields (entries: path + name + "." + key)
+              "children": {"mesh": {...}}}}         # nested modules (None for an absent one), same structure
+
+Version 2 (this one) has the flat car of the parameter table and its tyre models; a Magic Formula model is
+stored without its parsed .tir text (`source`), so writing it back gives a generic .tir header. Version 1 files
+(cars before the parameter table) are refused with a message saying to save the car again.
 
 Two containers are written, chosen by the file suffix:
 
@@ -33,33 +38,42 @@ import jax.numpy as jnp
 import numpy as np
 
 import solver
+import tyre
 from jaxlap._car import Car
 from jaxlap._track import Track, TrackInfo
 
 FORMAT = "jaxlap.saved"
-VERSION = 1
+VERSION = 2
 _DESCRIPTION = "__jaxlap__"
 _CLASSES: dict[str, type[eqx.Module]] = {
     "jaxlap.Car": Car,
     "jaxlap.Track": Track,
     "jaxlap.TrackInfo": TrackInfo,
-    "solver.Vehicle": solver.Vehicle,
     "solver.Track": solver.Track,
+    "tyre.MagicFormula": tyre.MagicFormula,
+    "tyre.CoefficientGrid": tyre.CoefficientGrid,
 }
 _NAMES = {cls: name for name, cls in _CLASSES.items()}
+_NOT_SAVED = {"tyre.MagicFormula": ("source",)}
 
 
 def _describe(module: eqx.Module, prefix: str, arrays: dict[str, np.ndarray]) -> dict:
     """The JSON node of `module`; its arrays are added to `arrays` under their dotted paths."""
     if type(module) not in _NAMES:
         raise TypeError(f"cannot save a {type(module).__name__}; supported: {', '.join(_CLASSES)}")
-    node = {"class": _NAMES[type(module)], "static": {}, "arrays": [], "children": {}}
+    name = _NAMES[type(module)]
+    node = {"class": name, "static": {}, "arrays": [], "dicts": {}, "children": {}}
     for field in dataclasses.fields(module):
         value = getattr(module, field.name)
+        if field.name in _NOT_SAVED.get(name, ()):
+            continue
         if field.metadata.get("static", False):
             node["static"][field.name] = value
-        elif isinstance(value, eqx.Module):
-            node["children"][field.name] = _describe(value, f"{prefix}{field.name}.", arrays)
+        elif value is None or isinstance(value, eqx.Module):
+            node["children"][field.name] = None if value is None else _describe(value, f"{prefix}{field.name}.", arrays)
+        elif isinstance(value, dict):
+            node["dicts"][field.name] = list(value)
+            arrays |= {f"{prefix}{field.name}.{key}": np.asarray(v) for key, v in value.items()}
         else:
             node["arrays"].append(field.name)
             arrays[prefix + field.name] = np.asarray(value)
@@ -75,9 +89,16 @@ def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module
     """Rebuild the module described by `node`."""
     if node["class"] not in _CLASSES:
         raise ValueError(f"unknown class {node['class']!r} in saved file")
-    kwargs = {name: _tuples(value) for name, value in node["static"].items()}
-    kwargs |= {name: jnp.asarray(arrays[prefix + name]) for name in node["arrays"]}
-    kwargs |= {name: _build(child, f"{prefix}{name}.", arrays) for name, child in node["children"].items()}
+    kwargs = {name: jnp.asarray(arrays[prefix + name]) for name in node["arrays"]}
+    kwargs |= {name: _tuples(value) for name, value in node["static"].items()}
+    kwargs |= {
+        name: {key: jnp.asarray(arrays[f"{prefix}{name}.{key}"]) for key in keys}
+        for name, keys in node.get("dicts", {}).items()
+    }
+    kwargs |= {
+        name: None if child is None else _build(child, f"{prefix}{name}.", arrays)
+        for name, child in node["children"].items()
+    }
     return _CLASSES[node["class"]](**kwargs)
 
 
@@ -134,6 +155,11 @@ def load(path) -> Car | Track | TrackInfo:
             arrays = {key: archive[key] for key in archive.files if key != _DESCRIPTION}
     if description.get("format") != FORMAT:
         raise ValueError(f"{path}: not a jaxlap saved file (format {description.get('format')!r})")
+    if description.get("version", 0) < VERSION:
+        raise ValueError(
+            f"{path}: format version {description.get('version')} is from an older jaxlap; load the car or track "
+            "from its workbook and save it again"
+        )
     if description.get("version", 0) > VERSION:
         raise ValueError(
             f"{path}: format version {description['version']} is newer than this jaxlap (reads up to {VERSION})"

@@ -15,16 +15,21 @@ import openpyxl
 from openpyxl.comments import Comment
 from openpyxl.styles import Font
 
+import tyre
 from jaxlap._car import Car
+from jaxlap._parameters import PARAMETERS
 from jaxlap._track import TrackInfo
-from jaxlap.io.vehicle_workbook import PARAMS
 
-# The text rows of the Info sheet (the numeric ones, with units and help, are `vehicle_workbook.PARAMS`):
-# field -> (category, description, help). "drive" goes before the gear shift time, as in OpenLAP.
+# The text rows of the Info sheet (the numeric ones, with units and help, come from the parameter table):
+# field -> (category, description, help). "drive" goes before the gear shift time, as in OpenLAP; the tyre
+# files after the four-wheel numbers.
 _TEXT_ROWS = {
     "name": ("General", "Name", "Car name, used in reports."),
     "type": ("", "Type", "Car class, e.g. Open Wheel."),
     "drive": ("Transmission", "Drive Type", "RWD, FWD or AWD."),
+    "tyre_front": ("Tyre Model", "Front Tyre File", "Magic Formula .tir (or grid .npz) relative to this file."),
+    "tyre_rear": ("", "Rear Tyre File", "Empty for both: the lap uses the friction rows above."),
+    "grip_scaling": ("", "Tyre Grip Scaling", "How Tyre Grip Factor scales the tyre data: friction or force."),
 }
 _BLANK_ONES = ("cl_scale", "cd_scale", "grip_factor", "power_factor")
 _BLANK_GEARS = 10
@@ -47,6 +52,35 @@ def _header(sheet, titles: Iterable[str], widths: Iterable[float]) -> None:
         sheet.column_dimensions[cell.column_letter].width = width
 
 
+def _tyre_files(car: Car | None, path: Path) -> dict:
+    """Write the car's tyre models beside the workbook; the Info rows' values (file names), blank without."""
+    if car is None or not car.has_tyre_models:
+        return {"tyre_front": None, "tyre_rear": None, "grip_scaling": None if car is None else car.grip_scaling}
+    names = {}
+    for axle in ("tyre_front", "tyre_rear"):
+        model = getattr(car, axle)
+        if isinstance(model, tyre.MagicFormula):
+            names[axle] = tyre.save_tir(model, path.with_name(f"{path.stem}_{axle}.tir")).name
+        else:
+            names[axle] = tyre.save_grid(model, path.with_name(f"{path.stem}_{axle}.npz")).name
+    return names | {"grip_scaling": car.grip_scaling}
+
+
+def _append_params(info, params, car: Car | None, text: dict) -> None:
+    """Numeric rows in sheet units (blank for a template), the category on the first row of each group."""
+    category = None
+    for param in params:
+        if param.name == "shift_time":
+            info.append([*_TEXT_ROWS["drive"][:2], text["drive"], "-", _TEXT_ROWS["drive"][2]])
+        if car is None:
+            value = 1 if param.name in _BLANK_ONES else None
+        else:
+            value = _float(getattr(car, param.name)) * param.sheet_factor
+        shown = param.category if param.category != category else None
+        category = param.category
+        info.append([shown, param.row, value, param.sheet_unit, param.help])
+
+
 def write_vehicle_workbook(path, car: Car | None = None) -> Path:
     """Write a vehicle workbook in the OpenLAP layout (sheets ``Info`` and ``Torque Curve``).
 
@@ -54,7 +88,10 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
       path: The .xlsx file to write (overwritten).
       car: The car to write; None writes a blank template (multipliers 1, ten empty gear rows, empty torque
         curve). Values are written in the sheet units (mm, %, N/deg, rpm); unknown rows of `car.extra_rows`
-        follow the gear ratios.
+        follow. The four-wheel rows (chassis, tyre pressure and camber, tyre files) follow the gear ratios, and
+        only for a template or a car with tyre models, so a plain car's workbook stays readable by OpenLAP (which
+        takes the Info rows by position and every row after the first gear as a gear). Tyre models are written
+        beside the workbook as ``<stem>_tyre_front.tir`` and ``<stem>_tyre_rear.tir`` (``.npz`` for grids).
 
     Returns:
       The path written.
@@ -64,31 +101,30 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
     info = workbook.active
     info.title = "Info"
     _header(info, ("Category", "Description", "Value", "Unit", "Comment"), (14, 34, 14, 8, 60))
-    vehicle = None if car is None else car.vehicle
+    text = {"name": None, "type": None, "drive": None} if car is None else {f: getattr(car, f) for f in _TEXT_ROWS}
+    text |= _tyre_files(car, path)
     for field in ("name", "type"):
         category, description, help_text = _TEXT_ROWS[field]
-        info.append([category or None, description, None if car is None else getattr(car, field), "-", help_text])
-    for param in PARAMS:
-        if param.field == "shift_time":
-            category, description, help_text = _TEXT_ROWS["drive"]
-            info.append([category, description, None if vehicle is None else vehicle.drive, "-", help_text])
-        if vehicle is None:
-            value = 1 if param.field in _BLANK_ONES else None
-        else:
-            value = _float(getattr(vehicle, param.field)) * param.sheet_factor
-        info.append([param.category or None, param.description, value, param.unit, param.help])
-    ratios = [None] * _BLANK_GEARS if vehicle is None else [_float(r) for r in np.asarray(vehicle.gear_ratios)]
+        info.append([category or None, description, text[field], "-", help_text])
+    openlap_rows = [p for p in PARAMETERS if p.row and p.effect != "tyre model"]
+    _append_params(info, openlap_rows, car, text)
+    ratios = [None] * _BLANK_GEARS if car is None else [_float(r) for r in np.asarray(car.gear_ratios)]
     for gear, ratio in enumerate(ratios, start=1):
         help_text = "Gearbox ratio; add rows for more gears, leave empty for fewer." if gear == 1 else None
         info.append([None, f"{_ordinal(gear)} Gear Ratio", ratio, "-", help_text])
+    if car is None or car.has_tyre_models:
+        _append_params(info, [p for p in PARAMETERS if p.effect == "tyre model"], car, text)
+        for field in ("tyre_front", "tyre_rear", "grip_scaling"):
+            row_category, description, help_text = _TEXT_ROWS[field]
+            info.append([row_category or None, description, text[field], "-", help_text])
     for description, value, unit in () if car is None else car.extra_rows:
-        info.append(["Other", description, value, unit, "Not used by jaxlap's point-mass model."])
+        info.append(["Other", description, value, unit, "Not used by jaxlap."])
 
     curve = workbook.create_sheet("Torque Curve")
     _header(curve, ("Engine Speed [rpm]", "Torque [Nm]"), (20, 14))
-    if vehicle is not None:
-        rpm = np.asarray(vehicle.engine_speed, dtype=float) * 60 / (2 * math.pi)
-        for speed, torque in zip(rpm, np.asarray(vehicle.engine_torque, dtype=float), strict=True):
+    if car is not None:
+        rpm = np.asarray(car.engine_speed, dtype=float) * 60 / (2 * math.pi)
+        for speed, torque in zip(rpm, np.asarray(car.engine_torque, dtype=float), strict=True):
             curve.append([float(speed), float(torque)])
     curve["A1"].comment = Comment(
         "Full-load torque curve, one row per point, engine speed strictly increasing.", "jaxlap"

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 import solver
+import tyre
 from jaxlap import Car, Track, TrackInfo, examples
+from jaxlap._api import _numbers
 from jaxlap.io.saved import load, save
 from jaxlap.io.vehicle_workbook import load_vehicle
 
@@ -19,7 +21,7 @@ def statics(module):
     out = {}
     for field in dataclasses.fields(module):
         value = getattr(module, field.name)
-        if isinstance(value, (Car, Track, TrackInfo, solver.Vehicle, solver.Track)):
+        if isinstance(value, (Car, Track, TrackInfo, solver.Track, tyre.MagicFormula)):
             out |= {f"{field.name}.{k}": v for k, v in statics(value).items()}
         elif field.metadata.get("static", False):
             out[field.name] = value
@@ -94,11 +96,26 @@ def test_npz_layout(tmp_path):
     path = save(example_car(), tmp_path / "car")  # suffix added
     assert path.name == "car.npz"
     with np.load(path, allow_pickle=False) as archive:
-        assert "vehicle.mass" in archive.files and "vehicle.gear_ratios" in archive.files
+        assert "mass" in archive.files and "gear_ratios" in archive.files and "cg_height" in archive.files
         description = json.loads(str(archive["__jaxlap__"]))
-    assert description["format"] == "jaxlap.saved" and description["version"] == 1
+    assert description["format"] == "jaxlap.saved" and description["version"] == 2
     assert description["root"]["class"] == "jaxlap.Car"
-    assert description["root"]["children"]["vehicle"]["static"]["drive"] == "RWD"
+    assert description["root"]["static"]["drive"] == "RWD"
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_tyre_models_round_trip(tmp_path, suffix):
+    model = tyre.load_tir(examples.tyre)
+    car = dataclasses.replace(example_car(), tyre_front=model, tyre_rear=tyre.replace(model, LMUY=0.9))
+    loaded = load(save(car, tmp_path / f"car{suffix}"))
+    assert loaded.tyre_rear.name == model.name and loaded.tyre_rear.source is None  # the parsed text is not kept
+    assert_identical(_numbers(loaded), _numbers(car))
+
+
+def test_old_format_is_refused(tmp_path):
+    (tmp_path / "old.json").write_text(json.dumps({"format": "jaxlap.saved", "version": 1, "root": {}}))
+    with pytest.raises(ValueError, match="older jaxlap; load the car or track from its workbook and save it again"):
+        load(tmp_path / "old.json")
 
 
 def test_bad_files(tmp_path):

@@ -80,17 +80,17 @@ def test_skidpad_lap_matches_circle_speed(shared):
 def test_with_params_and_params(example):
     car, track = example
     p = jaxlap.params(car)
-    assert set(p) == set(jaxlap.PARAMETER_NAMES) and "final_drive" in p and "gear_ratios" in p
+    assert set(p) == set(jaxlap.PARAMETER_NAMES) and "final_drive" in p and "gear_ratios" in p  # no tyre models
     heavier = jaxlap.with_params(car, mass=float(p["mass"]) + 20, cl=float(p["cl"]) * 0.5)
     assert float(jaxlap.params(heavier)["mass"]) == float(p["mass"]) + 20
     assert jaxlap.simulate(heavier, track).lap_time > jaxlap.simulate(car, track).lap_time
     with pytest.raises(ValueError, match="valid names are"):
         jaxlap.with_params(car, masss=1.0)
-    with pytest.raises(ValueError, match="mass must be > 0"):
+    with pytest.raises(ValueError, match="'mass' must be > 0 kg, got -5.0"):
         jaxlap.with_params(car, mass=-5.0)
     with pytest.raises(ValueError, match="finite"):
         jaxlap.with_params(car, cl=float("nan"))
-    with pytest.raises(ValueError, match="gear_ratios must all be > 0"):
+    with pytest.raises(ValueError, match=r"'gear_ratios' must be > 0, got \[2.0, -1.0\]"):
         jaxlap.with_params(car, gear_ratios=[2.0, -1.0])
     with pytest.raises(ValueError, match="scalar"):
         jaxlap.with_params(car, mass=[1.0, 2.0])

@@ -7,7 +7,9 @@ import numpy as np
 import openpyxl
 import pytest
 
+import jaxlap
 from jaxlap import TrackInfo, examples
+from jaxlap._parameters import PARAMETERS
 from jaxlap.io.templates import write_track_workbook, write_vehicle_workbook
 from jaxlap.io.vehicle_workbook import load_vehicle
 
@@ -20,22 +22,29 @@ def cells(path, sheet, columns=None):
 
 
 def assert_same_car(a, b):
-    for field in dataclasses.fields(a.vehicle):
-        x, y = getattr(a.vehicle, field.name), getattr(b.vehicle, field.name)
-        if field.metadata.get("static", False):
-            assert x == y, field.name
-        else:
-            np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-12, atol=0, err_msg=field.name)
-    assert (a.name, a.type, a.extra_rows) == (b.name, b.type, b.extra_rows)
+    for name, value in jaxlap.params(a).items():
+        np.testing.assert_allclose(np.asarray(value), np.asarray(getattr(b, name)), rtol=1e-12, atol=0, err_msg=name)
+    assert (a.name, a.type, a.extra_rows, a.drive, a.grip_scaling) == (
+        b.name,
+        b.type,
+        b.extra_rows,
+        b.drive,
+        b.grip_scaling,
+    )
+    assert a.speed_grid_points == b.speed_grid_points
 
 
 def test_blank_vehicle_template(tmp_path):
     path = write_vehicle_workbook(tmp_path / "blank.xlsx")
     info = cells(path, "Info")
     assert info[0] == ("Category", "Description", "Value", "Unit", "Comment")
-    assert [row[1] for row in info[-10:]] == [
+    descriptions = [row[1] for row in info]
+    first_gear = descriptions.index("1st Gear Ratio")
+    assert descriptions[first_gear : first_gear + 10] == [
         f"{n}{s} Gear Ratio" for n, s in zip(range(1, 11), ["st", "nd", "rd"] + ["th"] * 7, strict=True)
     ]
+    four_wheel = [p.row for p in PARAMETERS if p.effect == "tyre model"]
+    assert descriptions[first_gear + 10 :] == four_wheel + ["Front Tyre File", "Rear Tyre File", "Tyre Grip Scaling"]
     assert all(row[4] for row in info[1:42]), "every parameter row has a help text"
     assert cells(path, "Torque Curve") == [("Engine Speed [rpm]", "Torque [Nm]")]
     with pytest.raises(ValueError, match="missing required parameter 'Total Mass'"):
@@ -46,7 +55,9 @@ def test_blank_vehicle_template_matches_openlap_layout(shared, tmp_path):
     path = write_vehicle_workbook(tmp_path / "blank.xlsx")
     theirs = shared / "data/openlap/OpenVEHICLE tmp.xlsx"
     assert openpyxl.load_workbook(path).sheetnames == openpyxl.load_workbook(theirs).sheetnames
-    assert [row[1::2] for row in cells(path, "Info", 4)] == [row[1::2] for row in cells(theirs, "Info", 4)]
+    ours, openlap = cells(path, "Info", 4), cells(theirs, "Info", 4)
+    # OpenLAP's rows first, in its order (it reads them by position); jaxlap's four-wheel rows follow the gears.
+    assert [row[1::2] for row in ours[: len(openlap)]] == [row[1::2] for row in openlap]
     assert cells(path, "Torque Curve")[0] == cells(theirs, "Torque Curve")[0]
 
 
@@ -124,8 +135,7 @@ def test_filled_track_workbook(tmp_path):
 
 
 def test_every_info_row_has_a_readable_unit_and_help():
-    from jaxlap.io.vehicle_workbook import PARAMS
-
-    for param in PARAMS:
-        assert param.help, param.field
-        assert param.sheet_factor > 0, param.field  # the written unit is one the reader converts
+    for param in PARAMETERS:
+        assert param.help and param.unit and param.category and param.typical_step > 0, param.name
+        if param.row:
+            assert param.sheet_factor > 0, param.name  # the written unit is one the reader converts

@@ -113,21 +113,26 @@ def test_standing_start_follows_v2_equals_2as():
 
 
 def test_cannot_move_is_flagged_not_crashed():
-    """Zero power on an open track, or zero grip in a corner: ok = False and an infinite lap time."""
+    """Zero power on an open track, or zero grip in a corner: status cannot_complete and an infinite lap time."""
     open_track = uniform_track(0.0, n=100, closed=False)
     sol = solver.solve_lap(simple_vehicle(power_factor=0.0), open_track)
-    assert not bool(sol.ok) and math.isinf(float(sol.lap_time))
+    assert sol.status == solver.LapStatus.cannot_complete and math.isinf(float(sol.lap_time))
+    assert int(sol.failed_at) == 1  # the first point after the standing start
     sol = solver.solve_lap(simple_vehicle(mu_y=0.0), uniform_track(0.1, n=100))
-    assert not bool(sol.ok) and math.isinf(float(sol.lap_time))
+    assert sol.status == solver.LapStatus.cannot_complete and math.isinf(float(sol.lap_time))
+    assert not bool(sol.ok)
 
 
-def test_invalid_inputs_flagged_or_raised():
+def test_non_finite_inputs_flagged():
+    """The solver's own checks: every number finite, every mesh spacing > 0 (ranges are the car layer's)."""
     track = uniform_track(0.05, n=100)
-    for bad in (dict(mass=-1.0), dict(mass=float("nan")), dict(gear_ratios=jnp.array([-1.0]))):
+    for bad in (dict(mass=float("nan")), dict(gear_ratios=jnp.array([jnp.inf]))):
         vehicle = eqx.tree_at(lambda v: getattr(v, list(bad)[0]), simple_vehicle(), jnp.asarray(list(bad.values())[0]))
-        assert not bool(solver.solve_lap(vehicle, track).ok)
-        with pytest.raises(Exception, match=list(bad)[0]):
-            eqx.filter_jit(lambda v, t: solver.solve_lap(v, t, throw=True).lap_time)(vehicle, track)
+        sol = solver.solve_lap(vehicle, track)
+        assert sol.status == solver.LapStatus.invalid_input and math.isinf(float(sol.lap_time))
+    flat = eqx.tree_at(lambda t: t.dx, track, track.dx.at[3].set(0.0))
+    assert solver.solve_lap(simple_vehicle(), flat).status == solver.LapStatus.invalid_input
+    assert solver.solve_lap(simple_vehicle(), track).status == solver.LapStatus.ok
 
 
 def test_track_needs_points():

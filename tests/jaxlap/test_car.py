@@ -1,0 +1,208 @@
+"""The car and its parameter table: one range check everywhere, tyre coefficients by name, compiled API."""
+
+import argparse
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import openpyxl
+import pytest
+
+import jaxlap
+import solver
+import tyre
+from jaxlap import cli, examples
+from jaxlap._parameters import ANY, PARAMETERS
+from jaxlap.io.templates import write_vehicle_workbook
+
+
+@pytest.fixture(scope="module")
+def car():
+    return jaxlap.load_vehicle(examples.vehicle)
+
+
+@pytest.fixture(scope="module")
+def tyre_car(car):
+    model = tyre.load_tir(examples.tyre)
+    return dataclasses.replace(car, tyre_front=model, tyre_rear=model)
+
+
+@pytest.fixture(scope="module")
+def track():
+    return jaxlap.load_track(examples.track, mesh_size=2.0)
+
+
+def outside(param):
+    """A value just outside the parameter's range, or None for an unbounded one."""
+    r = param.range
+    if r.low is not None:
+        return r.low if r.open_low else r.low - 1.0
+    if r.high is not None:
+        return r.high if r.open_high else r.high + 1.0
+    return None
+
+
+BOUNDED = [p for p in PARAMETERS if p.range != ANY]
+
+
+def test_the_table_covers_the_car():
+    numbers = {f.name for f in dataclasses.fields(jaxlap.Car) if not f.metadata.get("static", False)}
+    assert set(jaxlap.PARAMETER_NAMES) == numbers - {"tyre_front", "tyre_rear"}
+    assert set(solver.VEHICLE_NUMBERS) <= set(jaxlap.PARAMETER_NAMES)
+
+
+@pytest.mark.parametrize("param", BOUNDED, ids=lambda p: p.name)
+def test_range_check_is_the_same_in_with_params_and_set(car, param):
+    good = np.asarray(getattr(car, param.name))
+    value = outside(param)
+    expected = f"parameter '{param.name}' must be {param.expected()}"
+    jaxlap.with_params(car, **{param.name: good})  # inside: accepted
+    bad = np.full(good.shape, value) if param.vector else value
+    with pytest.raises(ValueError) as from_api:
+        jaxlap.with_params(car, **{param.name: bad})
+    assert expected in str(from_api.value)
+    text = ",".join(str(x) for x in np.atleast_1d(bad))
+    args = argparse.Namespace(vehicle=str(examples.vehicle), set=[f"{param.name}={text}"])
+    with pytest.raises(ValueError) as from_cli:
+        cli._load_car(args)
+    assert str(from_cli.value) == str(from_api.value)
+
+
+@pytest.fixture(scope="module")
+def tyre_workbook(tyre_car, tmp_path_factory):
+    return write_vehicle_workbook(tmp_path_factory.mktemp("car") / "car.xlsx", tyre_car)
+
+
+def _edit_row(path, out, row_name, value):
+    workbook = openpyxl.load_workbook(path)
+    for row in workbook["Info"].iter_rows(min_row=2):
+        if row[1].value == row_name:
+            row[2].value = value
+    workbook.save(out)
+    return out
+
+
+@pytest.mark.parametrize("param", [p for p in BOUNDED if p.row], ids=lambda p: p.name)
+def test_range_check_is_the_same_in_the_reader(tyre_car, tyre_workbook, tmp_path, param):
+    good = jaxlap.load_vehicle(tyre_workbook)
+    np.testing.assert_allclose(getattr(good, param.name), getattr(tyre_car, param.name), rtol=1e-12)
+    bad = _edit_row(tyre_workbook, tyre_workbook.parent / f"bad_{param.name}.xlsx", param.row,
+                    outside(param) * param.sheet_factor)  # fmt: skip
+    with pytest.raises(ValueError) as info:
+        jaxlap.load_vehicle(bad)
+    message = str(info.value)
+    assert f"'{param.row}': parameter '{param.name}' must be {param.expected()}" in message
+    assert str(bad) in message and "sheet 'Info', row" in message
+
+
+def test_gear_ratio_rows_use_the_same_rule(tmp_path, tyre_workbook):
+    bad = _edit_row(tyre_workbook, tmp_path / "gear.xlsx", "2nd Gear Ratio", -2.0)
+    with pytest.raises(ValueError, match=r"'2nd Gear Ratio' \(gear ratio\): parameter 'gear_ratios' must be > 0"):
+        jaxlap.load_vehicle(bad)
+
+
+def test_old_openlap_workbook_gets_plain_car(car):
+    assert not car.has_tyre_models and car.tyre_front is None
+    assert float(car.cg_height) == jaxlap.parameter_info("cg_height").default
+
+
+def test_tyre_workbook_round_trip(tyre_car, tyre_workbook):
+    loaded = jaxlap.load_vehicle(tyre_workbook)
+    assert loaded.has_tyre_models and loaded.grip_scaling == tyre_car.grip_scaling
+    for key, value in tyre_car.tyre_front.params.items():
+        np.testing.assert_allclose(loaded.tyre_front[key], value, rtol=1e-12, err_msg=key)
+
+
+def test_centre_of_pressure_becomes_the_aero_balance(tyre_workbook):
+    workbook = openpyxl.load_workbook(tyre_workbook)
+    info = workbook["Info"]
+    for row in info.iter_rows(min_row=2):
+        if row[1].value == "Front Aero Distribution":
+            row[1].value, row[2].value, row[3].value = "Centre of Pressure", 930.0, "mm"
+    workbook.save(tyre_workbook.parent / "cp.xlsx")  # beside the tyre files
+    car = jaxlap.load_vehicle(tyre_workbook.parent / "cp.xlsx")
+    assert float(car.front_aero_fraction) == pytest.approx(1 - 0.93 / float(car.wheelbase), rel=1e-12)
+
+
+def test_single_gear_from_a_scalar(car):
+    one = jaxlap.with_params(car, gear_ratios=3.0)
+    assert one.gear_ratios.shape == (1,) and one.n_gears == 1
+    args = argparse.Namespace(vehicle=str(examples.vehicle), set=["gear_ratios=3"])
+    assert cli._load_car(args).gear_ratios.shape == (1,)
+
+
+def test_tyre_coefficients_by_name(tyre_car):
+    both = jaxlap.with_params(tyre_car, **{"tyre.LMUY": 0.8})
+    assert float(both.tyre_front["LMUY"]) == float(both.tyre_rear["LMUY"]) == 0.8
+    rear = jaxlap.with_params(tyre_car, **{"tyre_rear.PKY1": -40.0})
+    assert float(rear.tyre_rear["PKY1"]) == -40.0
+    assert float(rear.tyre_front["PKY1"]) == float(tyre_car.tyre_front["PKY1"])
+    listed = jaxlap.params(tyre_car)
+    assert "tyre_front.LMUY" in listed and "tyre_rear.PKY1" in listed
+    assert jaxlap.parameter_info("tyre.LMUY").effect == "tyre model"
+    with pytest.raises(ValueError, match="no tyre models"):
+        jaxlap.with_params(dataclasses.replace(tyre_car, tyre_front=None, tyre_rear=None), **{"tyre.LMUY": 1.0})
+    with pytest.raises(ValueError, match="no coefficient 'NOPE'"):
+        jaxlap.with_params(tyre_car, **{"tyre_front.NOPE": 1.0})
+
+
+def test_unknown_name_lists_the_valid_ones(car):
+    with pytest.raises(ValueError, match="unknown parameter 'weight'.*mass, front_mass_fraction"):
+        jaxlap.with_params(car, weight=300.0)
+    with pytest.raises(ValueError, match="unknown parameter"):
+        jaxlap.parameter_info("weight")
+
+
+def test_parameters_that_do_not_enter_the_lap(car, track):
+    """The table's "none" effect is true: those parameters have an exactly zero lap-time gradient."""
+    names = [p.name for p in PARAMETERS if p.effect == "none"]
+    assert {"brake_pad_mu", "steering_rack_ratio", "fuel_lhv", "shift_time"} <= set(names)
+    grads = jax.grad(lambda c: jaxlap.lap_time(c, track))(car)
+    for name in names:
+        assert float(getattr(grads, name)) == 0.0, name
+    assert float(grads.mass) > 0 and float(grads.cl) > 0  # and the others do
+
+
+def test_status_codes(car, track):
+    lap = jaxlap.solve(jaxlap.with_params(car, power_factor=1e-6), track)
+    assert lap.solution.status == solver.LapStatus.cannot_complete and int(lap.solution.failed_at) >= 0
+    bad = jax.jit(lambda w: jaxlap.solve(jaxlap.with_params(car, wheelbase=w), track))(-1.0)
+    assert bad.solution.status == solver.LapStatus.parameter_out_of_range
+    assert jaxlap.PARAMETER_NAMES[int(bad.bad_parameter)] == "wheelbase"
+    assert math.isinf(float(bad.solution.lap_time))
+    batch = jax.vmap(lambda m: jaxlap.lap_time(jaxlap.with_params(car, thermal_efficiency=m), track))
+    times = np.asarray(batch(jnp.asarray([0.3, 5.0])))
+    assert np.isfinite(times[0]) and np.isinf(times[1])
+
+
+def test_simulate_raises_from_the_status(car, track):
+    with pytest.raises(ValueError, match=r"cannot complete the lap, its speed drops to zero at .* m \(mesh point"):
+        jaxlap.simulate(jaxlap.with_params(car, power_factor=1e-6), track)
+    tampered = dataclasses.replace(car, wheelbase=jnp.asarray(-1.0))  # bypasses with_params' eager check
+    with pytest.raises(ValueError, match=r"parameter 'wheelbase' must be > 0 m, got -1.0"):
+        jaxlap.simulate(tampered, track)
+
+
+def test_renaming_does_not_recompile(car, track, monkeypatch):
+    traces = []
+    real = solver.solve_lap
+    monkeypatch.setattr(solver, "solve_lap", lambda *a, **k: traces.append(1) or real(*a, **k))
+    first = jaxlap.lap_time(car, track)
+    traces.clear()
+    renamed = dataclasses.replace(car, name="other", source="elsewhere.xlsx", extra_rows=(("x", "1", "-"),))
+    assert float(jaxlap.lap_time(renamed, track)) == float(first)
+    assert float(jaxlap.lap_time(jaxlap.with_params(renamed, mass=290.0), track)) < float(first)
+    assert traces == []
+    jaxlap.lap_time(jaxlap.with_params(car, gear_ratios=[2.7, 2.0, 1.6]), track)  # a new shape does trace
+    assert traces == [1]
+
+
+def test_saved_car_gives_identical_laps_and_gradients(car, track, tmp_path):
+    changed = jaxlap.with_params(car, cl=-3.5, final_drive=3.2)
+    loaded = jaxlap.load_vehicle(jaxlap.save(changed, tmp_path / "car.npz"))
+    assert float(jaxlap.lap_time(loaded, track)) == float(jaxlap.lap_time(changed, track))
+    grad = jax.grad(lambda c: jaxlap.lap_time(c, track))
+    for a, b in zip(jax.tree.leaves(grad(loaded)), jax.tree.leaves(grad(changed)), strict=True):
+        np.testing.assert_array_equal(a, b)
