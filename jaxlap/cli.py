@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import os
 import sys
 import warnings
 from pathlib import Path
@@ -11,10 +12,24 @@ from . import __version__, examples
 EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
 
 
+def cache_dir() -> Path | None:
+    """Folder of JAX's persistent compilation cache for the CLI: ``$JAXLAP_CACHE_DIR`` (empty: no cache), else
+    ``$XDG_CACHE_HOME/jaxlap``, else ``~/.cache/jaxlap``."""
+    if "JAXLAP_CACHE_DIR" in os.environ:
+        return Path(os.environ["JAXLAP_CACHE_DIR"]) if os.environ["JAXLAP_CACHE_DIR"] else None
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "jaxlap"
+
+
 def _enable_x64() -> None:
+    """float64 for every command, and the persistent compilation cache (a second run skips compiling)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    folder = cache_dir()
+    if folder is not None:
+        jax.config.update("jax_compilation_cache_dir", str(folder))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
 def _parse_set(items: list[str]) -> dict:
@@ -77,7 +92,7 @@ def cmd_lap(args) -> int:
 
     car = _load_car(args)
     track = _load_track(args)
-    result = simulate(car, track)
+    result = simulate(car, track, openlap_compat=args.openlap_compat)
     if args.json:
         print(json.dumps(result.summary(), indent=2))
         if args.out:
@@ -240,6 +255,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_track_options(p)
     p.add_argument("--out", help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here")
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
+    p.add_argument(
+        "--openlap-compat",
+        action="store_true",
+        help="reproduce OpenLAP exactly, including corner speeds that ignore engine power (its quirk 10)",
+    )
     p.set_defaults(func=cmd_lap)
 
     p = sub.add_parser(

@@ -5,7 +5,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._checks import check_inputs, vehicle_valid
+from ._checks import LapStatus, inputs_valid
 from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
 from ._numerics import G
@@ -29,15 +29,23 @@ class LapSolution(NamedTuple):
       sector_times: Time per sector, each boundary segment counted in the sector it starts in (they add up to
         the lap time), s, shape (n_sectors,).
       sector_times_openlap: OpenLAP's sector times (max - min of the cumulative time inside each sector), s.
-      ok: True when the car completes the track (finite, positive speed everywhere).
+      status: A `LapStatus`: ok, or why the lap failed.
+      failed_at: Mesh index where the speed first drops to zero or a drag-compensation loop did not
+        converge; -1 when there is none.
       channels: Per-point channels, name -> array (see `CHANNEL_UNITS`).
     """
 
     lap_time: jnp.ndarray
     sector_times: jnp.ndarray
     sector_times_openlap: jnp.ndarray
-    ok: jnp.ndarray
+    status: LapStatus
+    failed_at: jnp.ndarray
     channels: dict
+
+    @property
+    def ok(self) -> jnp.ndarray:
+        """True when the lap completed."""
+        return self.status == LapStatus.ok
 
 
 CHANNEL_UNITS = {
@@ -116,7 +124,7 @@ def _pass_inputs(track: Track, v_max, apex, order, nxt):
 
 
 def solve_lap(
-    vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True, throw: bool = False
+    vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True, openlap_compat: bool = False
 ) -> LapSolution:
     """Solve a quasi-steady-state point-mass lap (OpenLAP's model) with two `lax.scan` passes.
 
@@ -126,19 +134,18 @@ def solve_lap(
       n_sectors: Number of sectors (static; sector numbers are 1..n_sectors).
       flat_apex: Reproduce OpenLAP's flat three-point apex (the point after and before an envelope apex keeps the
         apex speed). Default True for compatibility.
-      throw: Raise (via `equinox.error_if`, so call it under `eqx.filter_jit`) when an input is out of range.
-        With False, a bad input only makes `ok` False, which is what batched sweeps want.
+      openlap_compat: Keep OpenLAP's corner speeds that ignore power (its quirk 10); False caps the cornering
+        envelope at the speed the car can sustain (static).
 
     Returns:
-      A `LapSolution`. A car that cannot complete the track gets `ok = False` and an infinite lap time.
+      A `LapSolution`. A lap that fails (see `LapStatus`) gets an infinite lap time; nothing raises, so a
+      batch of laps flags its failures instead of stopping.
     """
     n = track.n_points
-    valid = vehicle_valid(vehicle)
-    if throw:
-        vehicle = check_inputs(vehicle, track)
+    valid = inputs_valid(vehicle, track)
     table = tractive_table(vehicle)
     top_speed = rev_limited_top_speed(vehicle)
-    env = cornering_envelope(vehicle, track, table, top_speed)
+    env = cornering_envelope(vehicle, track, table, top_speed, openlap_compat=openlap_compat)
     v_max = env.speed
     apex = _strict_minima(v_max)
     idx = jnp.arange(n)
@@ -191,7 +198,22 @@ def solve_lap(
     brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
-    ok = valid & jnp.all(env.converged) & jnp.all(jnp.isfinite(v)) & jnp.all(v[0 if track.closed else 1 :] > 0)
+    moving = jnp.isfinite(v) & (v > 0)
+    if not track.closed:
+        moving = moving.at[0].set(True)  # the standing start
+    status = LapStatus.where(
+        ~valid,
+        LapStatus.invalid_input,
+        LapStatus.where(
+            ~jnp.all(env.converged),
+            LapStatus.drag_not_converged,
+            LapStatus.where(jnp.all(moving), LapStatus.ok, LapStatus.cannot_complete),
+        ),
+    )
+    failed_at = jnp.where(
+        ~jnp.all(env.converged), jnp.argmin(env.converged), jnp.where(jnp.all(moving), -1, jnp.argmin(moving))
+    )
+    ok = status == LapStatus.ok
     v_safe = jnp.where(v > 0, v, 1.0)
     seg = jnp.where(v > 0, track.dx / v_safe, jnp.inf)
     if not track.closed:
@@ -207,7 +229,7 @@ def solve_lap(
 
     channels = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
     channels["from_forward_pass"] = from_forward
-    return LapSolution(lap_time, sector_times, sector_times_openlap, ok, channels)
+    return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, channels)
 
 
 def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure, time):
