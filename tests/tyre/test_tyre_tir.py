@@ -131,27 +131,6 @@ def test_units_crlf_and_tables(tmp_path):
     assert shape.table == ((1.0, 0.0), (0.9, 1.0)) and shape.table_header == "{radial width}"
 
 
-@pytest.mark.parametrize(
-    ("text", "match"),
-    [
-        ("[MODEL]\nFITTYP = 61\n[VERTICAL]\nFNOMIN = 4x\n", r"bad\.tir, line 4, key FNOMIN"),
-        ("FNOMIN = 4\n", r"line 1.*before the first"),
-        ("[MODEL]\nFITTYP = 61\n[SHAPE]\n1.0 abc\n", r"line 4, section \[SHAPE\]"),
-        ("[MODEL]\nTYRESIDE = 'LEFT\n", r"line 2, key TYRESIDE.*unterminated"),
-        ("[MODEL]\nFITTYP = 7\n", r"line 2: \[MODEL\] key FITTYP = 7 is not supported"),
-        ("[MODEL]\nPROPERTY_FILE_FORMAT = 'USER'\n", "has no FITTYP"),
-        ("[UNITS]\nLENGTH = 'furlong'\n[MODEL]\nFITTYP = 61\n", "LENGTH = 'furlong'"),
-    ],
-)
-def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
-    path = tmp_path / "bad.tir"
-    path.write_text(text)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(ValueError, match=match):
-            tyre.load_tir(path)
-
-
 CORE = dict(
     FNOMIN=("VERTICAL", 1100.0),
     UNLOADED_RADIUS=("DIMENSION", 0.2),
@@ -173,6 +152,33 @@ def _core_file(fittyp=61, drop=(), blank=()):
         if key not in drop:
             sections.setdefault(section, []).append(f"{key} = " + ("" if key in blank else repr(value)))
     return "".join(f"[{name}]\n" + "".join(line + "\n" for line in lines) for name, lines in sections.items())
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("[MODEL]\nFITTYP = 61\n[VERTICAL]\nFNOMIN = 4x\n", r"bad\.tir, line 4, key FNOMIN"),
+        ("FNOMIN = 4\n", r"line 1.*before the first"),
+        ("[MODEL]\nFITTYP = 61\n[SHAPE]\n1.0 abc\n", r"line 4, section \[SHAPE\]"),
+        ("[MODEL]\nTYRESIDE = 'LEFT\n", r"line 2, key TYRESIDE.*unterminated"),
+        ("[MODEL]\nFITTYP = 7\n", r"line 2: \[MODEL\] key FITTYP = 7 is not supported"),
+        ("[MODEL]\nPROPERTY_FILE_FORMAT = 'USER'\n", "has no FITTYP"),
+        ("[UNITS]\nLENGTH = 'furlong'\n[MODEL]\nFITTYP = 61\n", "LENGTH = 'furlong'"),
+        (b"PK\x03\x04\x00\x00binary\x00zip", r"bad\.tir: not a readable \.tir file \(binary data"),
+        (_core_file().replace("PDY1 = 1.3", "PDY1 = nan").encode(), r"bad\.tir, line \d+, key PDY1.*not a finite"),
+        (
+            _core_file().replace("UNLOADED_RADIUS = 0.2", "UNLOADED_RADIUS = -0.2").encode(),
+            "UNLOADED_RADIUS must be > 0",
+        ),
+    ],
+)
+def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
+    path = tmp_path / "bad.tir"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(ValueError, match=match):
+            tyre.load_tir(path)
 
 
 def test_core_file_loads_with_neutral_defaults(tmp_path):
@@ -207,26 +213,6 @@ def test_mf52_needs_no_pressure_and_a_string_is_not_a_coefficient(tmp_path):
     path.write_text(_core_file().replace("PDY1 = 1.3", "PDY1 = 'high'"))
     with pytest.raises(ValueError, match=r"\[LATERAL_COEFFICIENTS\] PDY1"):
         tyre.load_tir(path)
-
-
-@pytest.mark.parametrize(
-    ("content", "match"),
-    [
-        (b"PK\x03\x04\x00\x00binary\x00zip", r"garbage\.tir: not a readable \.tir file \(binary data"),
-        (_core_file().replace("PDY1 = 1.3", "PDY1 = nan").encode(), r"garbage\.tir, line \d+, key PDY1.*not a finite"),
-        (
-            _core_file().replace("UNLOADED_RADIUS = 0.2", "UNLOADED_RADIUS = -0.2").encode(),
-            "UNLOADED_RADIUS must be > 0",
-        ),
-    ],
-)
-def test_binary_and_non_finite_files_name_the_file(tmp_path, content, match):
-    path = tmp_path / "garbage.tir"
-    path.write_bytes(content)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        with pytest.raises(ValueError, match=match):
-            tyre.load_tir(path)
 
 
 def test_bundled_tyres_are_unchanged_copies(shared):
