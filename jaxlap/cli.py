@@ -310,7 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a blank OpenLAP-layout workbook to start from",
         **_doc(
             "Write a blank workbook in OpenLAP's layout to fill in: a vehicle (OpenVEHICLE) or a track\n"
-            "(OpenTRACK shape data), with every row, unit and the allowed range of each value.",
+            "(OpenTRACK shape data), with the unit and a one-line help text of each row.",
             "jaxlap new vehicle my_car.xlsx",
             "jaxlap new track my_track.xlsx --force",
         ),
