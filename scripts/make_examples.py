@@ -8,11 +8,10 @@ import math
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
-import solver
-from jaxlap import Car, TrackInfo
+import tyre
+from jaxlap import Car, TrackInfo, examples
 from jaxlap.io.templates import write_track_workbook, write_vehicle_workbook
 from jaxlap.io.vehicle_workbook import speed_grid_points
 
@@ -44,57 +43,78 @@ PRIMARY, FINAL, TYRE_RADIUS = 2.11, 3.00, 0.228  # gear primary drive, 39/13 cha
 
 
 def fsae_car() -> Car:
-    """The example car, every number in SI."""
+    """The example car, every number in SI, with the bundled FSAE tyre on both axles."""
     engine_speed = np.array([rpm for rpm, _ in TORQUE_CURVE]) * RPM
-    vehicle = solver.Vehicle(
-        mass=jnp.asarray(300.0),  # 230 kg car + 70 kg driver
-        front_mass_fraction=jnp.asarray(0.47),  # slightly rear-biased, mid engine
-        wheelbase=jnp.asarray(1.55),
-        steering_rack_ratio=jnp.asarray(5.0),  # ~100 deg steering wheel for ~20 deg road wheel
-        cl=jnp.asarray(-3.2),  # front + rear wing and undertray
-        cd=jnp.asarray(-1.3),  # a winged FSAE car is draggy
-        cl_scale=jnp.asarray(1.0),
-        cd_scale=jnp.asarray(1.0),
-        front_aero_fraction=jnp.asarray(0.45),  # a little rear aero bias for high-speed stability
-        frontal_area=jnp.asarray(1.1),
-        air_density=jnp.asarray(1.225),
-        brake_disc_diameter=jnp.asarray(0.22),
-        brake_pad_height=jnp.asarray(0.03),
-        brake_pad_mu=jnp.asarray(0.45),
-        brake_pistons=jnp.asarray(2.0),  # twin-piston callipers
-        brake_piston_diameter=jnp.asarray(0.032),
-        master_cylinder_diameter=jnp.asarray(0.0159),  # 5/8 in
-        pedal_ratio=jnp.asarray(4.5),
-        grip_factor=jnp.asarray(1.0),
-        tyre_radius=jnp.asarray(TYRE_RADIUS),
-        rolling_resistance=jnp.asarray(-0.012),  # soft racing slicks
+    model = tyre.load_tir(examples.tyre)
+    return Car(
+        mass=300.0,  # 230 kg car + 70 kg driver
+        front_mass_fraction=0.47,  # slightly rear-biased, mid engine
+        wheelbase=1.55,
+        steering_rack_ratio=5.0,  # ~100 deg steering wheel for ~20 deg road wheel
+        cl=-3.2,  # front + rear wing and undertray
+        cd=-1.3,  # a winged FSAE car is draggy
+        cl_scale=1.0,
+        cd_scale=1.0,
+        front_aero_fraction=0.45,  # a little rear aero bias for high-speed stability
+        frontal_area=1.1,
+        air_density=1.225,
+        brake_disc_diameter=0.22,
+        brake_pad_height=0.03,
+        brake_pad_mu=0.45,
+        brake_pistons=2.0,  # twin-piston callipers
+        brake_piston_diameter=0.032,
+        master_cylinder_diameter=0.0159,  # 5/8 in
+        pedal_ratio=4.5,
+        grip_factor=1.0,
+        tyre_radius=TYRE_RADIUS,
+        rolling_resistance=-0.012,  # soft racing slicks
         # Racing slicks on a dry autocross surface: mu ~1.5 (braking/traction) and ~1.6 (cornering) at 80 kg
         # per tyre (about a quarter of the car plus some downforce), dropping by 0.03 per 100 N above that.
-        mu_x=jnp.asarray(1.5),
-        mu_x_load_rating=jnp.asarray(80.0),
-        mu_x_sensitivity=jnp.asarray(0.0003),
-        mu_y=jnp.asarray(1.6),
-        mu_y_load_rating=jnp.asarray(80.0),
-        mu_y_sensitivity=jnp.asarray(0.0003),
+        mu_x=1.5,
+        mu_x_load_rating=80.0,
+        mu_x_sensitivity=0.0003,
+        mu_y=1.6,
+        mu_y_load_rating=80.0,
+        mu_y_sensitivity=0.0003,
         # Linear slope of a small slick: peak force ~1300 N reached at ~4-5 deg slip.
-        front_cornering_stiffness=jnp.asarray(300.0 * N_PER_DEG),
-        rear_cornering_stiffness=jnp.asarray(330.0 * N_PER_DEG),
-        power_factor=jnp.asarray(1.0),
-        thermal_efficiency=jnp.asarray(0.30),
-        fuel_lhv=jnp.asarray(4.4e7),  # petrol
-        shift_time=jnp.asarray(0.05),  # pneumatic paddle shift
-        primary_efficiency=jnp.asarray(0.98),  # spur gears
-        final_efficiency=jnp.asarray(0.95),  # roller chain
-        gearbox_efficiency=jnp.asarray(0.97),
-        primary_drive=jnp.asarray(PRIMARY),
-        final_drive=jnp.asarray(FINAL),
-        gear_ratios=jnp.asarray(GEARS),
-        engine_speed=jnp.asarray(engine_speed),
-        engine_torque=jnp.asarray([torque for _, torque in TORQUE_CURVE]),
+        front_cornering_stiffness=300.0 * N_PER_DEG,
+        rear_cornering_stiffness=330.0 * N_PER_DEG,
+        power_factor=1.0,
+        thermal_efficiency=0.30,
+        fuel_lhv=4.4e7,  # petrol
+        shift_time=0.05,  # pneumatic paddle shift
+        primary_efficiency=0.98,  # spur gears
+        final_efficiency=0.95,  # roller chain
+        gearbox_efficiency=0.97,
+        primary_drive=PRIMARY,
+        final_drive=FINAL,
+        gear_ratios=GEARS,
+        engine_speed=engine_speed,
+        engine_torque=[torque for _, torque in TORQUE_CURVE],
+        # Four-wheel model (yaw-moment diagrams and the tyre-based lap).
+        cg_height=0.28,
+        track_front=1.22,
+        track_rear=1.18,
+        roll_stiffness_front=350.0 * N_PER_DEG,  # N*m/deg -> N*m/rad; a little more front roll stiffness
+        roll_stiffness_rear=300.0 * N_PER_DEG,
+        roll_centre_front=0.03,
+        roll_centre_rear=0.05,
+        tyre_pressure=83e3,  # 12 psi
+        camber_front=math.radians(-1.5),
+        camber_rear=math.radians(-1.0),
+        camber_gain_front=0.5,
+        camber_gain_rear=0.4,
+        # The generic MFeval FSAE tyre has rig-belt friction (PDY1 = 3); 0.55 brings it to about the road
+        # friction of the workbook rows above.
+        tyre_grip_factor=0.55,
+        tyre_front=model,
+        tyre_rear=model,
         drive="RWD",
         speed_grid_points=speed_grid_points(engine_speed, np.array(GEARS), PRIMARY, FINAL, TYRE_RADIUS),
+        name="jaxlap FSAE example",
+        type="Open Wheel",
+        source="scripts/make_examples.py",
     )
-    return Car(vehicle=vehicle, name="jaxlap FSAE example", type="Open Wheel", source="scripts/make_examples.py")
 
 
 def corner(direction: str, radius: float, angle_deg: float, piece: float = 1.0) -> list[tuple[str, float, float]]:
@@ -206,7 +226,8 @@ def skidpad_rows() -> list[tuple[str, float, float]]:
 
 def main() -> None:
     OUT.mkdir(exist_ok=True)
-    write_vehicle_workbook(OUT / "fsae_car.xlsx", fsae_car())
+    tyre_file = examples.tyre.relative_to(examples.vehicle.parent).as_posix()  # beside the bundled car
+    write_vehicle_workbook(OUT / "fsae_car.xlsx", fsae_car(), tyre_files=(tyre_file, tyre_file))
 
     rows = autocross_rows()
     length = sum(length for _, length, _ in rows)

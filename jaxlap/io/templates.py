@@ -52,10 +52,13 @@ def _header(sheet, titles: Iterable[str], widths: Iterable[float]) -> None:
         sheet.column_dimensions[cell.column_letter].width = width
 
 
-def _tyre_files(car: Car | None, path: Path) -> dict:
-    """Write the car's tyre models beside the workbook; the Info rows' values (file names), blank without."""
+def _tyre_files(car: Car | None, path: Path, given: tuple[str, str] | None) -> dict:
+    """The tyre rows' values: the `given` file names, or the car's models written beside the workbook (blank
+    for a car without tyre models)."""
     if car is None or not car.has_tyre_models:
         return {"tyre_front": None, "tyre_rear": None, "grip_scaling": None if car is None else car.grip_scaling}
+    if given is not None:
+        return {"tyre_front": given[0], "tyre_rear": given[1], "grip_scaling": car.grip_scaling}
     names = {}
     for axle in ("tyre_front", "tyre_rear"):
         model = getattr(car, axle)
@@ -81,7 +84,7 @@ def _append_params(info, params, car: Car | None, text: dict) -> None:
         info.append([shown, param.row, value, param.sheet_unit, param.help])
 
 
-def write_vehicle_workbook(path, car: Car | None = None) -> Path:
+def write_vehicle_workbook(path, car: Car | None = None, tyre_files: tuple[str, str] | None = None) -> Path:
     """Write a vehicle workbook in the OpenLAP layout (sheets ``Info`` and ``Torque Curve``).
 
     Args:
@@ -92,6 +95,8 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
         only for a template or a car with tyre models, so a plain car's workbook stays readable by OpenLAP (which
         takes the Info rows by position and every row after the first gear as a gear). Tyre models are written
         beside the workbook as ``<stem>_tyre_front.tir`` and ``<stem>_tyre_rear.tir`` (``.npz`` for grids).
+      tyre_files: (front, rear) tyre file names, relative to the workbook, to write in the tyre rows instead
+        of copies of the car's models (the files must hold those models).
 
     Returns:
       The path written.
@@ -102,7 +107,7 @@ def write_vehicle_workbook(path, car: Car | None = None) -> Path:
     info.title = "Info"
     _header(info, ("Category", "Description", "Value", "Unit", "Comment"), (14, 34, 14, 8, 60))
     text = {"name": None, "type": None, "drive": None} if car is None else {f: getattr(car, f) for f in _TEXT_ROWS}
-    text |= _tyre_files(car, path)
+    text |= _tyre_files(car, path, tyre_files)
     for field in ("name", "type"):
         category, description, help_text = _TEXT_ROWS[field]
         info.append([category or None, description, text[field], "-", help_text])

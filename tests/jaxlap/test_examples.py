@@ -31,6 +31,10 @@ def test_example_car():
     assert float(v.tyre_radius) == pytest.approx(0.228)
     top = float(v.engine_speed[-1] / (v.primary_drive * v.gear_ratios[-1] * v.final_drive) * v.tyre_radius)
     assert 35 < top < 45  # rev-limited top speed, m/s
+    # the four-wheel rows and the bundled tyre on both axles
+    assert car.has_tyre_models and car.tyre_front.name == car.tyre_rear.name == examples.tyre.name
+    assert 0.2 < float(car.cg_height) < 0.35 and 1.1 < float(car.track_front) < 1.3
+    assert float(car.tyre_pressure) == pytest.approx(83e3) and float(car.camber_front) < 0
 
 
 def test_example_track_shape():

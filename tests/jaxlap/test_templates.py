@@ -22,8 +22,10 @@ def cells(path, sheet, columns=None):
 
 
 def assert_same_car(a, b):
-    for name, value in jaxlap.params(a).items():
-        np.testing.assert_allclose(np.asarray(value), np.asarray(getattr(b, name)), rtol=1e-12, atol=0, err_msg=name)
+    pa, pb = jaxlap.params(a), jaxlap.params(b)
+    assert set(pa) == set(pb)
+    for name, value in pa.items():
+        np.testing.assert_allclose(np.asarray(value), np.asarray(pb[name]), rtol=1e-12, atol=0, err_msg=name)
     assert (a.name, a.type, a.extra_rows, a.drive, a.grip_scaling) == (
         b.name,
         b.type,
