@@ -50,7 +50,7 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
     [
         (["lap", "missing.xlsx"], "missing.xlsx"),
         (["lap", "--set", "mas=3"], "valid names"),
-        (["lap", "--set", "mass=-3"], "mass must be > 0"),
+        (["lap", "--set", "mass=-3"], "must be > 0"),
         (["lap", "--mesh-size", "-1"], "mesh"),
     ],
 )
