@@ -62,6 +62,8 @@ def _load_track(args):
 
 
 def _format_lap(result, mesh_size: float) -> str:
+    from solver import G
+
     k = result.kpis
     lines = [
         f"{result.car} @ {result.track}",
@@ -74,8 +76,8 @@ def _format_lap(result, mesh_size: float) -> str:
     lines += [
         f"  speed min/mean/max  {k['speed_min_mps'] * 3.6:6.1f} / {k['speed_mean_mps'] * 3.6:6.1f} / "
         f"{k['speed_max_mps'] * 3.6:6.1f} km/h",
-        f"  max lateral acc     {abs(k['lat_acc_max_mps2']) / 9.81:6.2f} g",
-        f"  max long. acc/dec   {k['long_acc_max_mps2'] / 9.81:6.2f} / {k['long_acc_min_mps2'] / 9.81:6.2f} g",
+        f"  max lateral acc     {abs(k['lat_acc_max_mps2']) / G:6.2f} g",
+        f"  max long. acc/dec   {k['long_acc_max_mps2'] / G:6.2f} / {k['long_acc_min_mps2'] / G:6.2f} g",
         f"  in corners          {k['percent_in_corners']:6.1f} %",
         f"  accelerating        {k['percent_in_accel']:6.1f} %   full throttle {k['percent_in_full_throttle']:6.1f} %",
         f"  braking             {k['percent_in_decel']:6.1f} %   coasting {k['percent_in_coast']:6.1f} %",

@@ -4,16 +4,17 @@ Run from the repository root: ``python scripts/make_examples.py``. The numbers a
 Formula Student combustion car and FSAE-style layouts; the comments below explain them.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
 import jax
 import numpy as np
 
+import solver
 import tyre
 from jaxlap import Car, TrackInfo, examples
 from jaxlap.io.templates import write_track_workbook, write_vehicle_workbook
-from jaxlap.io.vehicle_workbook import speed_grid_points
 
 jax.config.update("jax_enable_x64", True)  # write the numbers exactly as chosen, not rounded to float32
 
@@ -46,7 +47,7 @@ def fsae_car() -> Car:
     """The example car, every number in SI, with the bundled FSAE tyre on both axles."""
     engine_speed = np.array([rpm for rpm, _ in TORQUE_CURVE]) * RPM
     model = tyre.load_tir(examples.tyre)
-    return Car(
+    car = Car(
         mass=300.0,  # 230 kg car + 70 kg driver
         front_mass_fraction=0.47,  # slightly rear-biased, mid engine
         wheelbase=1.55,
@@ -88,9 +89,9 @@ def fsae_car() -> Car:
         gearbox_efficiency=0.97,
         primary_drive=PRIMARY,
         final_drive=FINAL,
-        gear_ratios=GEARS,
+        gear_ratios=np.array(GEARS),
         engine_speed=engine_speed,
-        engine_torque=[torque for _, torque in TORQUE_CURVE],
+        engine_torque=np.array([torque for _, torque in TORQUE_CURVE]),
         # Four-wheel model (yaw-moment diagrams and the tyre-based lap).
         cg_height=0.28,
         track_front=1.22,
@@ -110,11 +111,11 @@ def fsae_car() -> Car:
         tyre_front=model,
         tyre_rear=model,
         drive="RWD",
-        speed_grid_points=speed_grid_points(engine_speed, np.array(GEARS), PRIMARY, FINAL, TYRE_RADIUS),
         name="jaxlap FSAE example",
         type="Open Wheel",
         source="scripts/make_examples.py",
     )
+    return dataclasses.replace(car, speed_grid_points=solver.speed_grid_points(car.vehicle))
 
 
 def corner(direction: str, radius: float, angle_deg: float, piece: float = 1.0) -> list[tuple[str, float, float]]:

@@ -13,6 +13,7 @@ relative to the workbook) and ``Tyre Grip Scaling`` ("friction" or "force"), and
 the front axle) as an alternative to ``Front Aero Distribution``.
 """
 
+import dataclasses
 import math
 import re
 import warnings
@@ -20,14 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+import solver
 import tyre
 from jaxlap._car import Car
 from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, unit_key
 from jaxlap._params import as_leaf, range_message
 from jaxlap.io._cells import finite_number, open_workbook
-
-#: Speed step of OpenLAP's tractive-force grid, m/s (0.5 km/h).
-SPEED_GRID_STEP = 0.5 / 3.6
 
 _GEAR = re.compile(r"^(\d+)\s*(?:st|nd|rd|th)?\s+gear(?:\s+ratio)?$|^gear\s+(\d+)(?:\s+ratio)?$")
 _TEXT_ROWS = {
@@ -230,30 +229,6 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(speeds), np.asarray(torques)
 
 
-def speed_grid_points(
-    engine_speed: np.ndarray,
-    gear_ratios: np.ndarray,
-    primary_drive: float,
-    final_drive: float,
-    tyre_radius: float,
-) -> int:
-    """Length of OpenLAP's tractive-force speed grid (without the v = 0 point).
-
-    Args:
-      engine_speed: Torque-curve engine speeds, rad/s.
-      gear_ratios: Gearbox ratios, -.
-      primary_drive: Primary reduction, -.
-      final_drive: Final drive reduction, -.
-      tyre_radius: Tyre radius, m.
-
-    Returns:
-      floor((v_max - v_min) / (0.5 km/h)), with v_min and v_max the lowest and highest vehicle speed over all
-      gears and torque-curve points.
-    """
-    speed = np.outer(1.0 / (primary_drive * np.asarray(gear_ratios) * final_drive), engine_speed) * tyre_radius
-    return math.floor((speed.max() - speed.min()) / SPEED_GRID_STEP)
-
-
 def load_vehicle(path) -> Car:
     """Read a vehicle workbook.
 
@@ -311,24 +286,22 @@ def load_vehicle(path) -> Car:
             + ", ".join(f"{d!r}" for d, _, _ in extra),
             stacklevel=2,
         )
-    points = speed_grid_points(
-        engine_speed, np.asarray(ratios), values["primary_drive"], values["final_drive"], values["tyre_radius"]
-    )
-    if points < 2:
-        raise ValueError(
-            f"{path}: sheet 'Torque Curve': the engine speed range gives a vehicle speed range under "
-            f"{2 * SPEED_GRID_STEP:.3f} m/s; expected a wider torque curve"
-        )
-    return Car(
+    car = Car(
         **{name: as_leaf(value) for name, value in values.items()},
         gear_ratios=as_leaf(ratios),
         engine_speed=as_leaf(engine_speed),
         engine_torque=as_leaf(engine_torque),
         **tyres,
         drive=drive.upper(),
-        speed_grid_points=points,
         name=text.get("name", (path.stem,))[0],
         type=text.get("type", ("",))[0],
         extra_rows=tuple(extra),
         source=str(path),
     )
+    points = solver.speed_grid_points(car.vehicle)
+    if points < 2:
+        raise ValueError(
+            f"{path}: sheet 'Torque Curve': the engine speed range gives a vehicle speed range under "
+            f"{2 * solver.SPEED_STEP:.3f} m/s; expected a wider torque curve"
+        )
+    return dataclasses.replace(car, speed_grid_points=points)

@@ -77,7 +77,7 @@ def plot_gg(result, car, path) -> Path:
 
     ch = result.channels
     fig, ax = plt.subplots(figsize=(8.3, 8.3))
-    g = 9.81
+    g = solver.G
     vmax = float(ch["speed"].max())
     env = solver.ggv(car.vehicle, speeds=np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
     for i, v in enumerate(np.asarray(env.speed)):
