@@ -18,6 +18,7 @@ from ._lap import CHANNEL_UNITS as CHANNEL_UNITS
 from ._lap import LapSolution as LapSolution
 from ._lap import solve_lap as solve_lap
 from ._numerics import G as G
+from ._powertrain import SPEED_STEP as SPEED_STEP
 from ._powertrain import GearCurves as GearCurves
 from ._powertrain import TractiveTable as TractiveTable
 from ._powertrain import best_gear as best_gear
@@ -26,10 +27,9 @@ from ._powertrain import engine_state as engine_state
 from ._powertrain import gear_curves as gear_curves
 from ._powertrain import rev_limited_top_speed as rev_limited_top_speed
 from ._powertrain import shift_points as shift_points
-from ._powertrain import SPEED_STEP as SPEED_STEP
 from ._powertrain import speed_grid_points as speed_grid_points
 from ._powertrain import tractive_table as tractive_table
 from ._track import Track as Track
-from ._vehicle import DriveType as DriveType
 from ._vehicle import VEHICLE_NUMBERS as VEHICLE_NUMBERS
+from ._vehicle import DriveType as DriveType
 from ._vehicle import Vehicle as Vehicle
