@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from solver._numerics import G
+from solver import G
 
 from .._track import TrackInfo
 from ._cells import finite_number
