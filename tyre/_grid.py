@@ -279,22 +279,48 @@ def save_grid(grid: CoefficientGrid, path: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
-def load_grid(path: str | pathlib.Path) -> CoefficientGrid:
-    """Load a grid written by `save_grid`."""
-    path = pathlib.Path(path)
-    if path.suffix == ".npz":
-        with np.load(path) as npz:
-            data = {k: npz[k] for k in npz.files}
-    elif path.suffix == ".json":
-        data = {
-            k: np.asarray(v, dtype=float)
-            for k, v in json.loads(path.read_text(encoding="utf-8")).items()
-            if k in ("gamma", "fz", "pressure") + LATERAL + LONGITUDINAL
-        }
-    else:
+def _read_grid_arrays(path: pathlib.Path) -> dict[str, np.ndarray]:
+    """The named float arrays of a grid file, or a ValueError naming the file when it cannot be read."""
+    names = ("gamma", "fz", "pressure") + LATERAL + LONGITUDINAL
+    if path.suffix not in (".npz", ".json"):
         raise ValueError(f"{path}: grid files must end in .npz or .json")
+    try:
+        if path.suffix == ".npz":
+            with np.load(path, allow_pickle=False) as npz:
+                data = {k: np.asarray(npz[k], dtype=float) for k in npz.files}
+        else:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            data = {k: np.asarray(v, dtype=float) for k, v in doc.items() if k in names}
+    except (FileNotFoundError, IsADirectoryError, PermissionError):
+        raise
+    except Exception as err:  # zip, zlib, pickle-refusal, JSON and conversion errors: a corrupt file
+        raise ValueError(f"{path}: not a readable coefficient grid file ({type(err).__name__}: {err})") from None
+    missing = [k for k in ("gamma", "fz", "pressure") if k not in data]
+    if missing:
+        raise ValueError(f"{path}: not a coefficient grid file (no {', '.join(missing)} axis)")
+    for key, value in data.items():
+        if not np.isfinite(value).all():
+            raise ValueError(f"{path}: grid quantity {key!r} has non-finite values")
+    for key in ("gamma", "fz", "pressure"):
+        if data[key].ndim != 1 or np.any(np.diff(data[key]) <= 0):
+            raise ValueError(f"{path}: the {key} axis must be a strictly increasing 1-d array, got {data[key]}")
+    return data
+
+
+def load_grid(path: str | pathlib.Path) -> CoefficientGrid:
+    """Load a grid written by `save_grid`.
+
+    Raises:
+      ValueError: A file that is not a readable grid (corrupt, missing axes, non-finite values, axes that do not
+        increase, quantities of the wrong shape), naming the file.
+    """
+    path = pathlib.Path(path)
+    data = _read_grid_arrays(path)
     axes = {k: jnp.asarray(data.pop(k)) for k in ("gamma", "fz", "pressure")}
-    return CoefficientGrid(**axes, values={k: jnp.asarray(v) for k, v in data.items()})
+    try:
+        return CoefficientGrid(**axes, values={k: jnp.asarray(v) for k, v in data.items()})
+    except ValueError as err:
+        raise ValueError(f"{path}: {err}") from None
 
 
 def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):

@@ -74,6 +74,23 @@ def test_save_load_round_trip(grid, tmp_path, suffix):
         tyre.save_grid(grid, tmp_path / "grid.csv")
 
 
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("g.npz", b"PK\x03\x04truncated", r"g\.npz: not a readable coefficient grid file \(BadZipFile"),
+        ("g.json", b'{"gamma": [0.0', r"g\.json: not a readable coefficient grid file \(JSONDecodeError"),
+        ("g.json", b'{"fz": [1000.0]}', r"g\.json: not a coefficient grid file \(no gamma, pressure axis\)"),
+        ("g.json", b'{"gamma": [0], "fz": [2, 1], "pressure": [1]}', r"g\.json: the fz axis must be a strictly"),
+        ("g.json", b'{"gamma": [0], "fz": [1], "pressure": [1], "muy": [[[1]]]}', r"g\.json: CoefficientGrid needs"),
+    ],
+)
+def test_unreadable_grid_files_name_the_file(tmp_path, name, content, match):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(ValueError, match=match):
+        tyre.load_grid(path)
+
+
 def test_grid_from_table_of_fits(grid):
     g, f, p = np.meshgrid(np.asarray(grid.gamma), np.asarray(grid.fz), np.asarray(grid.pressure), indexing="ij")
     order = np.random.default_rng(0).permutation(g.size)
