@@ -1,6 +1,7 @@
 """Workbook opening and cell parsing shared by the vehicle and track readers."""
 
 import math
+import warnings
 from pathlib import Path
 
 import openpyxl
@@ -17,15 +18,16 @@ def open_workbook(path: str | Path) -> openpyxl.Workbook:
       OSError: The file does not exist or cannot be opened.
     """
     path = Path(path)
-    try:
-        return openpyxl.load_workbook(path, data_only=True)
-    except (FileNotFoundError, IsADirectoryError, PermissionError):
-        raise
-    except Exception as err:  # openpyxl, zipfile, zlib and XML errors: every way a file can be corrupt
-        cause = (str(err).strip().splitlines() or [""])[0]
-        raise ValueError(
-            f"{path}: not a readable .xlsx workbook ({type(err).__name__}{': ' + cause if cause else ''})"
-        ) from None
+    with open(path, "rb") as handle:  # ours, so that it is closed when openpyxl fails half-way
+        try:
+            with warnings.catch_warnings():  # openpyxl's notes on features it drops when saving: we only read
+                warnings.filterwarnings("ignore", category=UserWarning, module="openpyxl")
+                return openpyxl.load_workbook(handle, data_only=True)
+        except Exception as err:  # openpyxl, zipfile, zlib and XML errors: every way a file can be corrupt
+            cause = (str(err).strip().splitlines() or [""])[0]
+            raise ValueError(
+                f"{path}: not a readable .xlsx workbook ({type(err).__name__}{': ' + cause if cause else ''})"
+            ) from None
 
 
 def finite_number(value, where: str, expected: str = "a number") -> float:

@@ -2,6 +2,7 @@
 track."""
 
 import math
+import os
 
 import numpy as np
 import openpyxl
@@ -211,6 +212,8 @@ def test_unreadable_workbook_is_one_line_error(tmp_path, content):
     with pytest.raises(ValueError, match=r"^\S*bad\.xlsx: not a readable \.xlsx workbook \(\w+") as info:
         load_track(path)
     assert "\n" not in str(info.value)
+    if os.path.isdir("/proc/self/fd"):  # the file is closed, not left open by the failed parse
+        assert not [fd for fd in os.listdir("/proc/self/fd") if os.path.realpath(f"/proc/self/fd/{fd}") == str(path)]
 
 
 def _rezip(data: bytes, edit) -> bytes:
@@ -223,6 +226,18 @@ def _rezip(data: bytes, edit) -> bytes:
         for name in src.namelist():
             dst.writestr(name, edit(name, src.read(name)))
     return out.getvalue()
+
+
+def test_no_openpyxl_notes_about_saving(tmp_path, recwarn):
+    """Excel's data-validation extension makes openpyxl warn that saving would drop it; we only read values."""
+    ext = (
+        b'<extLst><ext uri="{CCE6A557-97BC-4b89-ADB6-D9C93CAAB3DF}" xmlns:x14="http://schemas.microsoft.com/office/'
+        b'spreadsheetml/2009/9/main"><x14:dataValidations count="0"/></ext></extLst></worksheet>'
+    )
+    good = write_workbook(tmp_path / "good.xlsx", [("Straight", 100, 0)]).read_bytes()
+    path = tmp_path / "excel.xlsx"
+    path.write_bytes(_rezip(good, lambda name, data: data.replace(b"</worksheet>", ext)))
+    assert load_track(path).n_points == 201 and not recwarn.list
 
 
 def test_log_mode_is_an_error_for_a_workbook(tmp_path):
