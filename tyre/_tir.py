@@ -198,6 +198,11 @@ def _parse_value(text: str, where: str) -> TirValue:
     return number
 
 
+def _excerpt(line: str, limit: int = 60) -> str:
+    """repr of a line for an error message, shortened to about `limit` characters."""
+    return repr(line if len(line) <= limit else line[:limit] + "...")
+
+
 def parse_tir(text: str, path: str | None = None) -> TirFile:
     """Parse the text of a .tir file.
 
@@ -231,7 +236,7 @@ def parse_tir(text: str, path: str | None = None) -> TirFile:
             name, entries, header, table = match.group(1).upper(), [], None, []
             continue
         if name is None:
-            raise ValueError(f"{where}: {line!r} appears before the first [SECTION] header")
+            raise ValueError(f"{where}: {_excerpt(line)} appears before the first [SECTION] header")
         if match := _ENTRY.match(line):
             key = match.group(1).upper()
             entries.append((key, _parse_value(match.group(2), f"{where}, key {key}")))
@@ -242,7 +247,8 @@ def parse_tir(text: str, path: str | None = None) -> TirFile:
                 table.append(tuple(float(tok) for tok in line.split("$", 1)[0].split()))
             except ValueError:
                 raise ValueError(
-                    f"{where}, section [{name}]: cannot read {line!r} (expected KEY = value or a row of numbers)"
+                    f"{where}, section [{name}]: cannot read {_excerpt(line)} "
+                    "(expected KEY = value or a row of numbers)"
                 ) from None
     close()
     return TirFile(tuple(sections), path)

@@ -296,6 +296,13 @@ def test_log_mode_spellings(tmp_path):
     np.testing.assert_array_equal(read_logged_data(path).curvature, read_logged_data(path, "latacc").curvature)
 
 
+def test_latin1_csv_reads(tmp_path):
+    """A CSV saved by Excel in a Windows code page (not UTF-8) still reads."""
+    path = write_log(tmp_path / "log.csv", circle_log())
+    path.write_bytes(path.read_bytes().replace(b"Log Test", "Autódromo".encode("latin-1")))
+    assert read_logged_data(path).info.name == "Autódromo"
+
+
 def test_logged_units_and_mirror(tmp_path):
     v = 20.0
     rows = [

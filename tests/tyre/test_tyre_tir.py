@@ -165,6 +165,7 @@ def _core_file(fittyp=61, drop=(), blank=()):
         ("[MODEL]\nPROPERTY_FILE_FORMAT = 'USER'\n", "has no FITTYP"),
         ("[UNITS]\nLENGTH = 'furlong'\n[MODEL]\nFITTYP = 61\n", "LENGTH = 'furlong'"),
         (b"PK\x03\x04\x00\x00binary\x00zip", r"bad\.tir: not a readable \.tir file \(binary data"),
+        (bytes(range(128, 256)) * 8, r"bad\.tir, line 1: '.{60}\.\.\.' appears before the first \[SECTION\]"),
         (_core_file().replace("PDY1 = 1.3", "PDY1 = nan").encode(), r"bad\.tir, line \d+, key PDY1.*not a finite"),
         (
             _core_file().replace("UNLOADED_RADIUS = 0.2", "UNLOADED_RADIUS = -0.2").encode(),
