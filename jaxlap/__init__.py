@@ -23,12 +23,18 @@ from ._api import load_vehicle as load_vehicle
 from ._api import simulate as simulate
 from ._api import solve as solve
 from ._car import Car as Car
+from ._optimise import Optimised as Optimised
+from ._optimise import optimise as optimise
 from ._parameters import PARAMETER_NAMES as PARAMETER_NAMES
 from ._parameters import Parameter as Parameter
 from ._params import parameter_info as parameter_info
 from ._params import params as params
 from ._params import with_params as with_params
 from ._result import LapResult as LapResult
+from ._sensitivity import Sensitivities as Sensitivities
+from ._sensitivity import sensitivities as sensitivities
+from ._sweep import SweepResult as SweepResult
+from ._sweep import sweep as sweep
 from ._track import Track as Track
 from ._track import TrackInfo as TrackInfo
 from .io.saved import load as load_saved  # noqa: F401  (public name: jaxlap.load_saved)

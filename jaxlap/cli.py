@@ -1,4 +1,4 @@
-"""The `jaxlap` command line: lap, drag, vehicle, track, new, tyre."""
+"""The `jaxlap` command line: lap, drag, vehicle, track, new, tyre, sensitivity, sweep, optimise."""
 
 import argparse
 import json
@@ -348,6 +348,10 @@ def build_parser() -> argparse.ArgumentParser:
         "an MF-Tyre 5.0 (FITTYP 5) file",
     )
     q.set_defaults(func=cmd_tyre)
+
+    from ._sensitivity_cli import add_commands
+
+    add_commands(sub)  # sensitivity, sweep, optimise
     return parser
 
 

@@ -1,5 +1,31 @@
-"""Gradients, batched sweeps, optax optimisation and sensitivity reports (planned).
+"""Gradients, batched sweeps and bounded optimisation of any function of named parameters.
 
-This package will work on any PyTree -> scalar function (it knows nothing about cars) and may import no other
-jaxlap package.
+The engine knows nothing about cars: every tool takes a pure JAX function `f(theta, context)` of `theta` (name ->
+array, SI units) and a `context` that is passed through unchanged (for jaxlap: the car and the track), and may
+import no other jaxlap package. `jaxlap.sensitivities`, `jaxlap.sweep` and `jaxlap.optimise` wire it to the car.
 """
+
+from ._gradients import FORWARD_INPUTS_PER_OUTPUT as FORWARD_INPUTS_PER_OUTPUT
+from ._gradients import Mode as Mode
+from ._gradients import central_differences as central_differences
+from ._gradients import choose_mode as choose_mode
+from ._gradients import elasticities as elasticities
+from ._gradients import fd_steps as fd_steps
+from ._gradients import input_size as input_size
+from ._gradients import typical_effects as typical_effects
+from ._gradients import value_and_jacobian as value_and_jacobian
+from ._optimise import INSET as INSET
+from ._optimise import BoundMode as BoundMode
+from ._optimise import History as History
+from ._optimise import Method as Method
+from ._optimise import Minimum as Minimum
+from ._optimise import Tie as Tie
+from ._optimise import apply_ties as apply_ties
+from ._optimise import check_box as check_box
+from ._optimise import minimise as minimise
+from ._optimise import screened_starts as screened_starts
+from ._optimise import tie as tie
+from ._sweep import DEFAULT_CHUNK as DEFAULT_CHUNK
+from ._sweep import SweepOutput as SweepOutput
+from ._sweep import cases as cases
+from ._sweep import map_batch as map_batch

@@ -1,0 +1,181 @@
+"""Setup optimisation: the lap time minimised over parameters of the car within bounds (optax Adam or L-BFGS)."""
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+import sensitivity
+
+from ._api import lap_time
+from ._car import Car
+from ._params import parameter_info, with_params
+from ._sensitivity import check_names, parameter_values
+from ._sweep import lap_context, lap_times
+from ._track import Track
+
+#: A parameter without explicit bounds may move this many typical steps either way (within its allowed range).
+DEFAULT_BOUND_STEPS = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Optimised:
+    """The result of `optimise`.
+
+    Attributes:
+      car: The optimised car.
+      params: Name -> optimised value (free and tied parameters), SI units.
+      lap_time: Lap time of `car` on the exact model, s.
+      start_lap_time: Lap time of the car before optimisation, s.
+      bounds: Name -> (low, high) used, SI units.
+      history: `sensitivity.History` (per step and start: lap time, parameters, projected gradient norm).
+      converged: Per start: met a convergence criterion before the step limit.
+      best_start: Index of the start that gave `car`.
+      steps: Steps taken.
+      method: "adam" or "lbfgs".
+    """
+
+    car: Car
+    params: dict
+    lap_time: float
+    start_lap_time: float
+    bounds: dict
+    history: sensitivity.History
+    converged: np.ndarray
+    best_start: int
+    steps: int
+    method: str
+
+
+def default_bounds(name: str, value) -> tuple[np.ndarray, np.ndarray]:
+    """Today's value +- `DEFAULT_BOUND_STEPS` typical steps, inside the parameter's allowed range, SI units."""
+    info = parameter_info(name)
+    reach = DEFAULT_BOUND_STEPS * info.typical_step
+    low, high = np.asarray(value, float) - reach, np.asarray(value, float) + reach
+    allowed = info.range
+    if allowed.low is not None:
+        # keep an open lower end (e.g. mass > 0) strictly inside
+        low = np.maximum(low, allowed.low + (1e-3 * info.typical_step if allowed.open_low else 0.0))
+    if allowed.high is not None:
+        high = np.minimum(high, allowed.high - (1e-3 * info.typical_step if allowed.open_high else 0.0))
+    return low, high
+
+
+def _ties(fixed_ratio: Mapping, fixed_sum: Mapping, names: tuple[str, ...], theta0: dict) -> tuple:
+    ties = []
+    for kind, pairs in (("ratio", fixed_ratio), ("sum", fixed_sum)):
+        for dependent, on in pairs.items():
+            check_names([dependent, on])
+            if on not in names:
+                raise ValueError(f"fixed {kind} {dependent}:{on}: {on!r} must be one of the optimised parameters")
+            if dependent in names:
+                raise ValueError(f"fixed {kind} {dependent}:{on}: {dependent!r} follows {on!r}, so it cannot be free")
+            ties.append(sensitivity.tie(dependent, on, kind, theta0))
+    return tuple(ties)
+
+
+def optimise(
+    car: Car,
+    track: Track,
+    wrt: Sequence[str],
+    *,
+    bounds: Mapping[str, tuple] | None = None,
+    method: sensitivity.Method = "adam",
+    steps: int = 200,
+    starts: int | Sequence[Mapping] = 1,
+    learning_rate: float = 0.05,
+    fixed_ratio: Mapping[str, str] | None = None,
+    fixed_sum: Mapping[str, str] | None = None,
+    bound_mode: sensitivity.BoundMode | None = None,
+    candidates: int | None = None,
+    seed: int = 0,
+    openlap_compat: bool = False,
+) -> Optimised:
+    """Minimise the lap time of `car` on `track` over the parameters `wrt`, within box bounds.
+
+    Args:
+      car: The starting car.
+      track: The meshed track.
+      wrt: Canonical names of the free parameters (vectors included).
+      bounds: Name -> (low, high) in SI units (scalars, or arrays for a vector); a parameter without bounds gets
+        `default_bounds` (today's value +- 10 typical steps, within its allowed range). No evaluated point is ever
+        outside the bounds.
+      method: "adam" (cosine-decayed learning rate, projected onto the box) or "lbfgs" (optax's L-BFGS with a zoom
+        line search, box by a sigmoid reparametrisation).
+      steps: Step limit per start.
+      starts: Number of starts (the car itself, then the best of `candidates` random points of the box, all run
+        at once), or a list of starting points (name -> value).
+      learning_rate: Adam's initial step, in box widths.
+      fixed_ratio: Dependent name -> free name whose ratio stays as in `car`, e.g. {"cd": "cl"} keeps |CL/CD|
+        (the aero efficiency) fixed.
+      fixed_sum: Dependent name -> free name whose sum stays as in `car`.
+      bound_mode: "project" or "reparametrise" (default: by method).
+      candidates: Random candidates screened for the starts (default 16 per start).
+      seed: Seed of the candidates.
+      openlap_compat: As in `jaxlap.lap_time`.
+
+    Returns:
+      An `Optimised`; its `lap_time` is that of the optimised car on the exact model.
+
+    Raises:
+      ValueError: unknown names, bad bounds or ties, or a starting point outside the bounds.
+    """
+    names = check_names(wrt)
+    theta0 = parameter_values(car, names)
+    given = dict(bounds or {})
+    unknown = sorted(set(given) - set(names))
+    if unknown:
+        raise ValueError(f"bounds given for {unknown}, which are not in wrt={list(names)}")
+    limits = {name: given.get(name) or default_bounds(name, theta0[name]) for name in names}
+    box = sensitivity.check_box(theta0, limits)
+    all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
+    ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
+    context = lap_context(car, track, sectors=False, openlap_compat=openlap_compat)
+    if isinstance(starts, int):
+        if starts < 1:
+            raise ValueError(f"starts must be >= 1, got {starts}")
+        first = {k: np.clip(v, *map(np.asarray, box[k])) for k, v in theta0.items()}
+        points = (
+            sensitivity.screened_starts(
+                lap_times,
+                first,
+                context,
+                box,
+                ties=ties,
+                n_starts=starts,
+                n_candidates=candidates or 16 * starts,
+                seed=seed,
+            )
+            if starts > 1
+            else {k: v[None] for k, v in first.items()}
+        )
+    else:
+        points = {k: np.stack([np.asarray(s[k], float) for s in starts]) for k in names}
+        for k, v in points.items():
+            low, high = map(np.asarray, box[k])
+            if np.any(v < low) or np.any(v > high):
+                raise ValueError(f"a start of {k!r} is outside its bounds [{low}, {high}]")
+    found = sensitivity.minimise(
+        lap_times,
+        points,
+        context,
+        box,
+        ties=ties,
+        method=method,
+        steps=steps,
+        learning_rate=learning_rate,
+        bound_mode=bound_mode,
+    )
+    best = with_params(car, **{k: np.asarray(v) for k, v in found.params.items()})
+    return Optimised(
+        car=best,
+        params={k: np.asarray(v) for k, v in found.params.items()},
+        lap_time=float(lap_time(best, track, openlap_compat=openlap_compat)),
+        start_lap_time=float(lap_time(car, track, openlap_compat=openlap_compat)),
+        bounds={k: tuple(np.asarray(b) for b in box[k]) for k in names},
+        history=found.history,
+        converged=found.converged,
+        best_start=found.start,
+        steps=found.steps,
+        method=method,
+    )

@@ -1,0 +1,141 @@
+"""Lap-time sensitivities: dT/dp of the lap and of every sector for any parameters, in one compiled call."""
+
+import dataclasses
+from collections.abc import Iterator, Mapping, Sequence
+
+import numpy as np
+
+import sensitivity
+
+from ._api import simulate
+from ._car import Car
+from ._parameters import PARAMETER_NAMES
+from ._params import parameter_info, params
+from ._sweep import lap_context, lap_times
+from ._track import Track
+
+
+def default_wrt(car: Car) -> tuple[str, ...]:
+    """Every parameter that can change this car's lap time (the four-wheel ones only for a car with tyre models)."""
+    effects = ("lap", "tyre model") if car.has_tyre_models else ("lap",)
+    return tuple(name for name in PARAMETER_NAMES if parameter_info(name).effect in effects)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensitivities(Mapping):
+    """Lap-time derivatives: a mapping name -> dT/dp (s per SI unit of p; an array for a vector parameter).
+
+    Attributes:
+      gradients: Name -> dT/dp, s per unit.
+      lap_time: Lap time, s.
+      sector_times: Sector times, s.
+      value: Name -> parameter value, SI units.
+      units: Name -> SI unit of the parameter.
+      elasticity: Name -> p/T dT/dp, - (per element for vectors).
+      typical_step: Name -> typical step of the parameter (the parameter table's), SI units.
+      typical_effect: Name -> lap-time change for a typical step, dT/dp x step, s (per element for vectors).
+      sectors: Name -> d(sector time)/dp, shape (n_sectors,) + the parameter's shape, s per unit.
+      mode: "forward" or "reverse" (how the derivatives were computed).
+    """
+
+    gradients: dict
+    lap_time: float
+    sector_times: np.ndarray
+    value: dict
+    units: dict
+    elasticity: dict
+    typical_step: dict
+    typical_effect: dict
+    sectors: dict
+    mode: str
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.gradients[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.gradients)
+
+    def __len__(self) -> int:
+        return len(self.gradients)
+
+    def total_effect(self, name: str) -> float:
+        """Lap-time change for a typical step of the parameter (every element of a vector at once), s."""
+        return float(np.sum(self.typical_effect[name]))
+
+    def ranked(self) -> list[str]:
+        """Parameter names, the largest |typical effect| first ("what is worth most lap time")."""
+        return sorted(self.gradients, key=lambda k: -abs(self.total_effect(k)))
+
+
+def check_names(names: Sequence[str]) -> tuple[str, ...]:
+    """The names as a tuple, or a ValueError for an unknown or repeated one."""
+    names = tuple(names)
+    if not names:
+        raise ValueError("give at least one parameter name")
+    for name in names:
+        parameter_info(name)  # a ValueError listing the valid names
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"parameter(s) {repeated} given more than once")
+    return names
+
+
+def parameter_values(car: Car, names: Sequence[str]) -> dict:
+    """Name -> the car's value as a float array."""
+    values = params(car)
+    return {name: np.asarray(values[name], float) for name in names}
+
+
+def sensitivities(
+    car: Car,
+    track: Track,
+    wrt: Sequence[str] | None = None,
+    *,
+    mode: sensitivity.Mode = "auto",
+    openlap_compat: bool = False,
+) -> Sensitivities:
+    """Derivatives of the lap and sector times of `car` on `track` with respect to parameters, in one compiled call.
+
+    Run in float64 (`jax.config.update("jax_enable_x64", True)`) for reports; the derivatives are exact (they
+    equal central differences of the same model).
+
+    Args:
+      car: The car.
+      track: The meshed track.
+      wrt: Canonical parameter names (vectors such as `gear_ratios` and `engine_torque` included; tyre
+        coefficients as `tyre_front.LMUY`); default `default_wrt(car)`.
+      mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (forward for few inputs per output).
+      openlap_compat: As in `jaxlap.lap_time`.
+
+    Raises:
+      ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).
+    """
+    names = check_names(default_wrt(car) if wrt is None else wrt)
+    theta = parameter_values(car, names)
+    context = lap_context(car, track, sectors=True, openlap_compat=openlap_compat)
+    y, jac, used = sensitivity.value_and_jacobian(lap_times, theta, context, mode=mode)
+    y = np.asarray(y)
+    if not np.isfinite(y[0]):
+        simulate(car, track, openlap_compat=openlap_compat)  # raises the diagnostic ValueError
+        raise ValueError(f"car {car.name!r} has no finite lap time on track {track.name!r}")
+    gradients = {k: np.asarray(v)[0] for k, v in jac.items()}
+    steps = {k: np.broadcast_to(parameter_info(k).typical_step, np.shape(v)).astype(float) for k, v in theta.items()}
+    return Sensitivities(
+        gradients=gradients,
+        lap_time=float(y[0]),
+        sector_times=y[1:],
+        value=theta,
+        units={k: parameter_info(k).unit for k in names},
+        elasticity=sensitivity.elasticities(y[0], theta, gradients),
+        typical_step=steps,
+        typical_effect=sensitivity.typical_effects(gradients, steps),
+        sectors={k: np.asarray(v)[1:] for k, v in jac.items()},
+        mode=used,
+    )
+
+
+def finite_difference_check(car: Car, track: Track, names: Sequence[str], *, openlap_compat: bool = False) -> dict:
+    """Central differences of the lap time (relative step 1e-6, float64), name -> dT/dp, for checking gradients."""
+    theta = parameter_values(car, check_names(names))
+    context = lap_context(car, track, sectors=False, openlap_compat=openlap_compat)
+    return sensitivity.central_differences(lap_times, theta, context)

@@ -1,0 +1,329 @@
+"""The `jaxlap sensitivity`, `jaxlap sweep` and `jaxlap optimise` commands (registered by `jaxlap.cli`)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import cli
+
+
+def _names(text: str | None) -> list[str] | None:
+    return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
+
+
+def _elements(name: str, value) -> list[tuple[str, tuple]]:
+    """(row label, index) per element: `name` for a scalar, `name[i]` for each element of a vector."""
+    if np.ndim(value) == 0:
+        return [(name, ())]
+    return [(f"{name}[{i}]", (i,)) for i in range(np.size(value))]
+
+
+def _jsonable(x):
+    x = np.asarray(x, float)
+    return float(x) if x.ndim == 0 else x.tolist()
+
+
+def _table(sens, fd=None) -> list[list[str]]:
+    """Rows of the sensitivity table, ranked by typical effect."""
+    rows = []
+    for name in sens.ranked():
+        for label, i in _elements(name, sens.value[name]):
+            g = float(sens[name][i])
+            row = [
+                label,
+                f"{float(sens.value[name][i]):.6g}",
+                sens.units[name],
+                f"{g:+.6e}",
+                f"{float(sens.elasticity[name][i]):+.4f}",
+                f"{float(sens.typical_step[name][i]):g}",
+                f"{float(sens.typical_effect[name][i]) * 1e3:+.3f}",
+            ]
+            if fd is not None:
+                d = float(fd[name][i])
+                rel = abs(g - d) / max(abs(d), 1e-300) if (g or d) else 0.0
+                row += [f"{d:+.6e}", f"{rel:.1e}"]
+            rows.append(row)
+    return rows
+
+
+_HEADER = ["parameter", "value", "unit", "dT/dp [s/unit]", "elasticity", "typical step", "effect [ms]"]
+_FD_HEADER = ["FD dT/dp", "rel. diff"]
+
+
+def _format(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths))]
+    lines += ["  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths))) for r in rows]
+    return "\n".join(lines)
+
+
+def _markdown(rows: list[list[str]], header: list[str]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows])
+
+
+def _write_report(sens, car, track, rows, header, out: Path) -> list[Path]:
+    from .plots.sensitivity import plot_ranked, plot_sectors
+
+    out.mkdir(parents=True, exist_ok=True)
+    ranked, sectors = (
+        plot_ranked(sens, out / "sensitivity_ranked.png"),
+        plot_sectors(sens, out / "sensitivity_sectors.png"),
+    )
+    per_sector = [
+        [name]
+        + [
+            f"{float(np.sum(sens.sectors[name][j] * sens.typical_step[name])) * 1e3:+.3f}"
+            for j in range(len(sens.sector_times))
+        ]
+        + [f"{sens.total_effect(name) * 1e3:+.3f}"]
+        for name in sens.ranked()
+    ]
+    sector_header = ["parameter"] + [f"sector {j + 1} [ms]" for j in range(len(sens.sector_times))] + ["lap [ms]"]
+    times = ", ".join(f"{t:.3f}" for t in sens.sector_times)
+    text = "\n\n".join(
+        [
+            f"# Lap-time sensitivities: {car.name} @ {track.name}",
+            f"Lap time {sens.lap_time:.3f} s (sectors {times} s); mesh {float(track.mesh_size):g} m; derivatives by "
+            f"{sens.mode}-mode automatic differentiation (float64). Effect = dT/dp x typical step; negative is faster.",
+            "## What is worth most lap time",
+            f"![ranked]({ranked.name})",
+            _markdown(rows, header),
+            "## Per-sector breakdown (typical step)",
+            f"![sectors]({sectors.name})",
+            _markdown(per_sector, sector_header),
+        ]
+    )
+    report = out / "sensitivity_report.md"
+    report.write_text(text + "\n")
+    return [report, ranked, sectors]
+
+
+def cmd_sensitivity(args) -> int:
+    cli._enable_x64()
+    from ._sensitivity import finite_difference_check, sensitivities
+
+    car, track = cli._load_car(args), cli._load_track(args)
+    sens = sensitivities(car, track, _names(args.wrt), openlap_compat=args.openlap_compat)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "lap_time_s": sens.lap_time,
+                    "gradients": {k: _jsonable(v) for k, v in sens.items()},
+                    "units": sens.units,
+                    "elasticities": {k: _jsonable(v) for k, v in sens.elasticity.items()},
+                },
+                indent=2,
+            )
+        )
+        return 0
+    fd = finite_difference_check(car, track, list(sens), openlap_compat=args.openlap_compat) if args.fd_check else None
+    header = _HEADER + (_FD_HEADER if fd is not None else [])
+    rows = _table(sens, fd)
+    print(f"{car.name} @ {track.name}: lap {sens.lap_time:.3f} s, derivatives by {sens.mode} mode")
+    print(_format(rows, header))
+    if args.out:
+        for path in _write_report(sens, car, track, rows, header, Path(args.out)):
+            print(f"  wrote {path}")
+    return 0
+
+
+def _parse_axis(text: str) -> tuple[str, np.ndarray]:
+    """NAME=START:STOP:N (N evenly spaced values, ends included) or NAME=V1,V2,..."""
+    name, sep, spec = text.partition("=")
+    if not sep or not name.strip():
+        raise ValueError(f"--param expects NAME=START:STOP:N or NAME=V1,V2,..., got {text!r}")
+    try:
+        if ":" in spec:
+            start, stop, n = spec.split(":")
+            if int(n) < 1:
+                raise ValueError
+            return name.strip(), np.linspace(float(start), float(stop), int(n))
+        return name.strip(), np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise ValueError(f"--param {name.strip()}: {spec!r} is not START:STOP:N or V1,V2,...") from None
+
+
+def cmd_sweep(args) -> int:
+    cli._enable_x64()
+    from ._sweep import sweep
+
+    axes = dict(_parse_axis(item) for item in args.param)
+    car, track = cli._load_car(args), cli._load_track(args)
+    result = sweep(car, track, axes, grid=not args.zip, sectors=args.sectors, openlap_compat=args.openlap_compat)
+    percent = np.where(result.ok, result.percent_of_baseline, np.inf)
+    best = np.unravel_index(np.argmin(percent), percent.shape)
+    at = ", ".join(
+        f"{k}={float(np.asarray(v)[best[0] if not result.grid else best[i]]):g}"
+        for i, (k, v) in enumerate(result.axes.items())
+    )
+    print(f"{car.name} @ {track.name}: {result.ok.size} cases, {int((~result.ok).sum())} failed")
+    print(f"  baseline lap  {result.baseline_lap_time:.3f} s")
+    print(f"  best lap      {float(result.lap_time[best]):.3f} s ({float(percent[best]):.3f} % of baseline) at {at}")
+    if args.out:
+        from .plots.sweep import plot_sweep
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for path in [
+            result.write_csv(out / "sweep.csv"),
+            result.write_npz(out / "sweep.npz"),
+            *plot_sweep(result, out),
+        ]:
+            print(f"  wrote {path}")
+    return 0
+
+
+def _parse_pairs(items: list[str] | None, option: str, sep: str) -> dict[str, str]:
+    pairs = {}
+    for item in items or []:
+        a, s, b = item.partition(sep)
+        if not s or not a.strip() or not b.strip():
+            raise ValueError(f"{option} expects A{sep}B, got {item!r}")
+        pairs[a.strip()] = b.strip()
+    return pairs
+
+
+def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
+    bounds = {}
+    for name, spec in _parse_pairs(items, "--bound", "=").items():
+        try:
+            low, high = (float(x) for x in spec.split(":"))
+        except ValueError:
+            raise ValueError(f"--bound {name}: {spec!r} is not LOW:HIGH") from None
+        bounds[name] = (low, high)
+    return bounds
+
+
+def _summary(result, car, track) -> dict:
+    return {
+        "vehicle": car.name,
+        "track": track.name,
+        "method": result.method,
+        "start_lap_time_s": result.start_lap_time,
+        "lap_time_s": result.lap_time,
+        "gain_s": result.start_lap_time - result.lap_time,
+        "params": {k: _jsonable(v) for k, v in result.params.items()},
+        "start_params": {k: _jsonable(np.asarray(getattr(car, k))) for k in result.params},
+        "bounds": {k: [_jsonable(b) for b in v] for k, v in result.bounds.items()},
+        "steps": result.steps,
+        "starts": int(result.converged.size),
+        "converged": [bool(c) for c in result.converged],
+        "best_start": result.best_start,
+    }
+
+
+def cmd_optimise(args) -> int:
+    cli._enable_x64()
+    from ._optimise import optimise
+
+    car, track = cli._load_car(args), cli._load_track(args)
+    result = optimise(
+        car,
+        track,
+        _names(args.wrt),
+        bounds=_parse_bounds(args.bound),
+        method=args.method,
+        steps=args.steps,
+        starts=args.starts,
+        learning_rate=args.learning_rate,
+        fixed_ratio=_parse_pairs(args.fixed_ratio, "--fixed-ratio", ":"),
+        openlap_compat=args.openlap_compat,
+    )
+    summary = _summary(result, car, track)
+    print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s)")
+    print(
+        f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s ({summary['gain_s'] * 1e3:+.1f} ms gain)"
+    )
+    for name, value in result.params.items():
+        print(f"  {name:24s} {np.asarray(getattr(car, name))} -> {np.round(np.asarray(value), 6)}")
+    if args.out:
+        from .io.templates import write_vehicle_workbook
+        from .plots.sensitivity import plot_convergence
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "optimise_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        paths = [
+            write_vehicle_workbook(out / "optimised_vehicle.xlsx", result.car),
+            plot_convergence(result, out / "optimise_convergence.png"),
+            out / "optimise_summary.json",
+        ]
+        for path in paths:
+            print(f"  wrote {path}")
+    return 0
+
+
+def _add_common(p) -> None:
+    cli._add_vehicle(p)
+    p.add_argument("track", nargs="?", default=str(cli.examples.track), help="track file (default: bundled track)")
+    cli._add_track_options(p)
+    p.add_argument("--openlap-compat", action="store_true", help="OpenLAP's exact model (see 'jaxlap lap -h')")
+
+
+def add_commands(sub) -> None:
+    """Register the three commands on the `jaxlap` sub-parser."""
+    p = sub.add_parser(
+        "sensitivity",
+        help="lap-time derivatives of parameters: what is worth most lap time",
+        **cli._doc(
+            "Derivatives of the lap and sector times with respect to car parameters (exact, by automatic\n"
+            "differentiation): dT/dp, elasticity p/T dT/dp and the effect of a typical step, ranked.",
+            "jaxlap sensitivity",
+            "jaxlap sensitivity car.xlsx track.xlsx --wrt mass,cl,cd,final_drive --fd-check --out report",
+            "jaxlap sensitivity --wrt mass,gear_ratios --json",
+        ),
+    )
+    _add_common(p)
+    p.add_argument("--wrt", help="comma-separated parameter names (default: every parameter that changes the lap)")
+    p.add_argument("--fd-check", action="store_true", help="add central finite differences to the table")
+    p.add_argument("--out", help="write sensitivity_report.md with a ranked bar chart and the per-sector breakdown")
+    p.add_argument("--json", action="store_true", help="print only lap_time_s, gradients, units and elasticities")
+    p.set_defaults(func=cmd_sensitivity)
+
+    p = sub.add_parser(
+        "sweep",
+        help="lap time over a grid of parameter values (vectorised, all cores)",
+        **cli._doc(
+            "Lap times over every combination of parameter values (or zipped lists), vectorised and sharded over\n"
+            "the devices. Axes: canonical parameters (SI units), aero_efficiency (|CL/CD|, changing CD) and\n"
+            "cl_area (|CL| x area, m^2). Multi-core CPU: XLA_FLAGS=--xla_force_host_platform_device_count=N.",
+            "jaxlap sweep --param final_drive=2.5:4.5:41 --out sweep",
+            "jaxlap sweep --param cl=-3.5:-1.5:41 --param aero_efficiency=2:4:41 --sectors --out sweep",
+        ),
+    )
+    _add_common(p)
+    p.add_argument(
+        "--param",
+        action="append",
+        required=True,
+        metavar="NAME=START:STOP:N",
+        help="an axis (repeatable), or NAME=V1,V2,...",
+    )
+    p.add_argument("--zip", action="store_true", help="zip the axes (equal lengths) instead of every combination")
+    p.add_argument("--sectors", action="store_true", help="also sweep the sector times")
+    p.add_argument("--out", help="write sweep.csv, sweep.npz and line / contour / surface plots here")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser(
+        "optimise",
+        help="minimise the lap time over parameters within bounds",
+        **cli._doc(
+            "Gradient-based setup optimisation (optax Adam or L-BFGS) within box bounds, from several starts.\n"
+            "A parameter without --bound may move 10 typical steps either way (within its allowed range).",
+            "jaxlap optimise --wrt final_drive --bound final_drive=2.5:4.5 --starts 4",
+            "jaxlap optimise --wrt final_drive,cl --bound final_drive=2.5:4.5 --fixed-ratio cd:cl --out opt",
+        ),
+    )
+    _add_common(p)
+    p.add_argument("--wrt", required=True, help="comma-separated parameter names to optimise")
+    p.add_argument("--bound", action="append", metavar="NAME=LOW:HIGH", help="bounds in SI units (repeatable)")
+    p.add_argument("--method", choices=["adam", "lbfgs"], default="adam", help="optimiser (default adam)")
+    p.add_argument("--steps", type=int, default=200, help="step limit per start (default 200)")
+    p.add_argument("--starts", type=int, default=4, help="number of starts (default 4)")
+    p.add_argument("--learning-rate", type=float, default=0.05, help="Adam's first step in box widths (default 0.05)")
+    p.add_argument("--fixed-ratio", action="append", metavar="DEP:FREE", help="keep DEP/FREE fixed, e.g. cd:cl")
+    p.add_argument("--out", help="write optimised_vehicle.xlsx, optimise_convergence.png and optimise_summary.json")
+    p.set_defaults(func=cmd_optimise)

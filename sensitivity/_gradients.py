@@ -1,0 +1,117 @@
+"""Derivatives of a function of named parameters: value and Jacobian in one compiled call, forward or reverse mode.
+
+The function is `f(theta, context) -> y`: `theta` maps names to arrays (scalars or vectors, SI units), `context`
+is anything else the function needs (a car, a track) and is not differentiated; `y` is an array (a scalar or a
+vector of outputs, e.g. a lap time followed by sector times).
+"""
+
+from collections.abc import Callable, Mapping
+from typing import Literal
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+Theta = Mapping[str, jax.Array]
+Mode = Literal["auto", "forward", "reverse"]
+
+#: Forward mode while the inputs are at most this many times the outputs. Forward mode costs one tangent per
+#: input, reverse mode one backward pass per output; a backward pass through the lap's scans measured 2-3x a
+#: forward tangent (jax-techniques.md), so forward mode stays cheaper up to several inputs per output.
+FORWARD_INPUTS_PER_OUTPUT = 8
+
+
+def input_size(theta: Theta) -> int:
+    """Number of scalar inputs in `theta` (a vector parameter counts each element)."""
+    return sum(int(np.size(v)) for v in theta.values())
+
+
+def choose_mode(n_inputs: int, n_outputs: int) -> Literal["forward", "reverse"]:
+    """Forward mode (jacfwd) for few inputs per output, reverse mode (jacrev) for many."""
+    return "forward" if n_inputs <= FORWARD_INPUTS_PER_OUTPUT * max(n_outputs, 1) else "reverse"
+
+
+def _value_and_jacobian(f: Callable, theta: Theta, context, mode: str):
+    def with_value(th):
+        y = f(th, context)
+        return y, y
+
+    jacobian = jax.jacfwd if mode == "forward" else jax.jacrev
+    jac, y = jacobian(with_value, has_aux=True)(dict(theta))
+    return y, jac
+
+
+_compiled_value_and_jacobian = eqx.filter_jit(_value_and_jacobian)
+
+
+def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = "auto"):
+    """The value of `f(theta, context)` and its Jacobian with respect to every entry of `theta`, in one compiled call.
+
+    Args:
+      f: A pure JAX function (compiled once per function, shapes and static parts of `context`).
+      theta: Name -> array (float64 recommended for reports).
+      context: Passed to `f` unchanged and not differentiated.
+      mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (`choose_mode` by input and output sizes).
+
+    Returns:
+      (y, jacobian, mode): `jacobian[name]` has shape `y.shape + theta[name].shape`.
+    """
+    if mode == "auto":
+        out = jax.eval_shape(lambda th: f(th, context), dict(theta))
+        mode = choose_mode(input_size(theta), int(np.prod(out.shape)))
+    if mode not in ("forward", "reverse"):
+        raise ValueError(f"mode must be 'auto', 'forward' or 'reverse', got {mode!r}")
+    y, jac = _compiled_value_and_jacobian(f, dict(theta), context, mode)
+    return y, jac, mode
+
+
+def _batched(f: Callable, thetas: Theta, context):
+    return jax.vmap(lambda th: f(th, context))(thetas)
+
+
+_compiled_batched = eqx.filter_jit(_batched)
+
+
+def fd_steps(theta: Theta, rel_step: float = 1e-6, floor: float = 1e-3) -> dict:
+    """Central-difference steps: `rel_step` times the magnitude of each element (at least `floor`), SI units."""
+    return {k: rel_step * np.maximum(np.abs(np.asarray(v, float)), floor) for k, v in theta.items()}
+
+
+def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mapping | None = None) -> dict:
+    """Central finite differences of `f` for every element of every entry of `theta`, in one `vmap`.
+
+    Only meaningful in float64 (float32 lap times carry too few digits for any step size).
+
+    Args:
+      steps: Name -> step per element (SI units); default `fd_steps(theta)`.
+
+    Returns:
+      Name -> derivative with shape `y.shape + theta[name].shape`, like `value_and_jacobian`.
+    """
+    steps = fd_steps(theta) if steps is None else steps
+    base = {k: jnp.asarray(v) for k, v in theta.items()}
+    cases, index = [], []
+    for name, value in base.items():
+        h = np.broadcast_to(np.asarray(steps[name], float), value.shape)
+        for i in np.ndindex(value.shape):
+            for sign in (1.0, -1.0):
+                cases.append({**base, name: value.at[i].add(sign * h[i])})
+            index.append((name, i, h[i]))
+    stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *cases)
+    y = np.asarray(_compiled_batched(f, stacked, context))
+    out = {name: np.zeros(y.shape[1:] + value.shape) for name, value in base.items()}
+    for k, (name, i, h) in enumerate(index):
+        out[name][(...,) + i] = (y[2 * k] - y[2 * k + 1]) / (2 * h)
+    return out
+
+
+def elasticities(value, theta: Theta, gradients: Theta) -> dict:
+    """Dimensionless sensitivities p / y * dy/dp per element (y a scalar, e.g. the lap time)."""
+    y = float(value)
+    return {k: np.asarray(theta[k], float) / y * np.asarray(g, float) for k, g in gradients.items()}
+
+
+def typical_effects(gradients: Theta, typical_steps: Mapping) -> dict:
+    """First-order change of y for a typical step of each parameter (per element): dy/dp * step."""
+    return {k: np.asarray(g, float) * np.asarray(typical_steps[k], float) for k, g in gradients.items()}

@@ -1,0 +1,141 @@
+"""`jaxlap.sweep`: equal to a Python loop of lap times, sharded equal to unsharded, across processes with
+`jax.distributed`, failures flagged; and the `jaxlap sweep` command."""
+
+import csv
+import json
+import os
+import socket
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import jaxlap
+from jaxlap import examples
+from jaxlap.cli import main
+
+MESH = 5.0  # m: a coarse mesh keeps the tests fast (the lap still has every corner)
+AXES = {"cl": [-3.5, -2.5, -1.5], "aero_efficiency": [2.0, 3.0]}
+SETUP = f"""
+import jax
+jax.config.update("jax_enable_x64", True)
+import json, numpy as np, jaxlap
+from jaxlap import examples
+car = jaxlap.load_vehicle(examples.vehicle)
+track = jaxlap.load_track(examples.track, mesh_size={MESH})
+def dump(r):
+    print("RESULT " + json.dumps({{"lap": r.lap_time.tolist(), "sectors": r.sector_times.tolist(),
+                                  "devices": jax.device_count(), "processes": jax.process_count()}}))
+"""
+
+
+@pytest.fixture(scope="module")
+def car_track():
+    return jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+
+
+@pytest.fixture(scope="module")
+def grid(car_track):
+    car, track = car_track
+    return jaxlap.sweep(car, track, AXES, sectors=True)
+
+
+def test_grid_equals_a_loop_of_lap_times(car_track, grid):
+    car, track = car_track
+    assert grid.lap_time.shape == (3, 2) and grid.sector_times.shape == (3, 2, 3) and grid.ok.all()
+    for i, cl in enumerate(AXES["cl"]):
+        for j, efficiency in enumerate(AXES["aero_efficiency"]):
+            c = jaxlap.with_params(car, cl=cl, cd=-abs(cl) / efficiency)  # CD < 0 in OpenLAP's convention
+            sol = jaxlap.solve(c, track).solution
+            assert grid.lap_time[i, j] == pytest.approx(float(sol.lap_time), rel=1e-13)
+            np.testing.assert_allclose(grid.sector_times[i, j], sol.sector_times, rtol=1e-13)
+    assert grid.baseline_lap_time == pytest.approx(float(jaxlap.lap_time(car, track)), rel=1e-14)
+    np.testing.assert_allclose(grid.percent_of_baseline, 100 * grid.lap_time / grid.baseline_lap_time)
+    assert grid.baseline == {"cl": pytest.approx(-3.2), "aero_efficiency": pytest.approx(3.2 / 1.3)}
+
+
+def test_zipped_custom_axis_and_failed_cases(car_track):
+    """A Python function of the car as an axis; a NaN value fails that case only."""
+    car, track = car_track
+
+    def ballast(c, kg):
+        return jaxlap.with_params(c, mass=c.mass + kg)
+
+    cl = [-3.0, np.nan, -2.0, -3.0, -2.5]
+    kg = [0.0, 10.0, 20.0, 30.0, 40.0]
+    r = jaxlap.sweep(car, track, {"cl": cl, "ballast": (kg, ballast)}, grid=False)
+    np.testing.assert_array_equal(r.ok, [True, False, True, True, True])
+    assert np.isinf(r.lap_time[1]) and r.baseline["ballast"] is None
+    for i in np.flatnonzero(r.ok):
+        expected = jaxlap.lap_time(jaxlap.with_params(car, cl=cl[i], mass=300.0 + kg[i]), track)
+        assert r.lap_time[i] == pytest.approx(float(expected), rel=1e-13)
+
+
+def test_unknown_axis_is_a_value_error(car_track):
+    with pytest.raises(ValueError, match="unknown parameter 'downforce'"):
+        jaxlap.sweep(*car_track, {"downforce": [1.0, 2.0]})
+
+
+def _run(code: str, env: dict) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-c", code],
+        env={**os.environ, **env},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def _result(proc: subprocess.Popen, timeout: float = 300) -> dict:
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, out[-3000:]
+    return json.loads(next(line for line in out.splitlines() if line.startswith("RESULT "))[7:])
+
+
+def test_two_processes_of_two_host_devices_equal_one_device(grid):
+    """`jax.distributed` with two processes on 127.0.0.1, each with two CPU host devices: the chunks (4 cases,
+    one per device) are sharded over all four devices and every process gathers the whole sweep, equal to the
+    one-device sweep of this process."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    init = (
+        "import os, jax\n"
+        f"jax.distributed.initialize('127.0.0.1:{port}', num_processes=2, process_id=int(os.environ['PID']))\n"
+    )
+    code = f"dump(jaxlap.sweep(car, track, {AXES!r}, sectors=True, chunk_size=4))"
+    env = {"XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
+    procs = [_run(init + SETUP + code, {**env, "PID": str(i)}) for i in range(2)]
+    try:
+        results = [_result(p) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    for got in results:
+        assert got["processes"] == 2 and got["devices"] == 4
+        np.testing.assert_allclose(got["lap"], grid.lap_time, rtol=1e-14)
+        np.testing.assert_allclose(got["sectors"], grid.sector_times, rtol=1e-14)
+
+
+def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
+    args = ["sweep", "--mesh-size", str(MESH), "--param", "cl=-3.5:-1.5:3", "--param", "aero_efficiency=2,3"]
+    assert main([*args, "--sectors", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "6 cases, 0 failed" in out and "best lap" in out
+    with open(tmp_path / "sweep.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 6 and float(rows[1]["aero_efficiency [-]"]) == 3.0
+    np.testing.assert_allclose([float(r["lap_time [s]"]) for r in rows], grid.lap_time.reshape(-1), rtol=1e-12)
+    saved = np.load(tmp_path / "sweep.npz")
+    np.testing.assert_allclose(saved["percent_of_baseline"], grid.percent_of_baseline, rtol=1e-12)
+    for name in ("sweep_contour.png", "sweep_surface.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    one = ["sweep", "--mesh-size", str(MESH), "--param", "cl=-3.5:-1.5:6", "--param", "aero_efficiency=2.5"]
+    assert main([*one, "--sectors", "--out", str(tmp_path)]) == 0  # a single-value axis: a line plot
+    assert (tmp_path / "sweep_line.png").stat().st_size > 0
+    assert main(["sweep", "--param", "cl=1:2"]) == 2
+    assert "START:STOP:N" in capsys.readouterr().err
