@@ -57,6 +57,8 @@ def load_track(path, mesh_size: float = 0.5, log_mode: str | None = None, filter
     """
     path = Path(path)
     if path.suffix.lower() in SAVED_SUFFIXES:
+        if log_mode is not None:
+            raise ValueError(f"{path}: log_mode applies to logged-data CSV tracks, not to a saved track")
         return _load_saved(path, Track)
     from .io.track import load_track as read_track
 
@@ -107,6 +109,12 @@ def _lap(car: Car, mesh: solver.Track, n_sectors: int, openlap_compat: bool) -> 
 
 
 _compiled_lap = eqx.filter_jit(_lap)
+
+
+@eqx.filter_jit
+def _compiled_lap_time(car: Car, mesh: solver.Track, openlap_compat: bool) -> jax.Array:
+    """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
+    return _lap(car, mesh, 1, openlap_compat).solution.lap_time
 
 
 def solve(car: Car, track: Track, *, openlap_compat: bool = False) -> Lap:
@@ -182,4 +190,4 @@ def lap_time(car: Car, track: Track, *, openlap_compat: bool = False):
     A car that cannot complete the lap, or has an out-of-range parameter, gets `inf` (so a batched sweep
     flags it instead of failing); `simulate` says why, `solve` gives the status code.
     """
-    return solve(car, track, openlap_compat=openlap_compat).solution.lap_time
+    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat)

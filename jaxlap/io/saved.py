@@ -31,6 +31,7 @@ arrays into leaves (under JAX's default 32-bit mode float64 arrays come back as 
 
 import dataclasses
 import json
+import zipfile
 from pathlib import Path
 
 import equinox as eqx
@@ -128,6 +129,22 @@ def save(obj: Car | Track | TrackInfo, path) -> Path:
     return path
 
 
+def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
+    """The JSON description and the arrays of a saved file (no checks of what they hold)."""
+    if path.suffix.lower() == ".json":
+        description = json.loads(path.read_text())
+        arrays = {
+            key: np.asarray(entry["data"], dtype=np.dtype(entry["dtype"])).reshape(entry["shape"])
+            for key, entry in description.get("arrays", {}).items()
+        }
+        return description, arrays
+    with np.load(path, allow_pickle=False) as archive:
+        if _DESCRIPTION not in archive.files:
+            raise ValueError(f"{path}: not a jaxlap saved file (no {_DESCRIPTION!r} entry)")
+        description = json.loads(str(archive[_DESCRIPTION]))
+        return description, {key: archive[key] for key in archive.files if key != _DESCRIPTION}
+
+
 def load(path) -> Car | Track | TrackInfo:
     """Load what `save` wrote.
 
@@ -138,21 +155,17 @@ def load(path) -> Car | Track | TrackInfo:
       The saved object, rebuilt.
 
     Raises:
-      ValueError: The file is not a jaxlap saved file or has a newer format version.
+      ValueError: The file is unreadable, not a jaxlap saved file, or of another format version.
     """
     path = Path(path)
-    if path.suffix.lower() == ".json":
-        description = json.loads(path.read_text())
-        arrays = {
-            key: np.asarray(entry["data"], dtype=np.dtype(entry["dtype"])).reshape(entry["shape"])
-            for key, entry in description.get("arrays", {}).items()
-        }
-    else:
-        with np.load(path, allow_pickle=False) as archive:
-            if _DESCRIPTION not in archive.files:
-                raise ValueError(f"{path}: not a jaxlap saved file (no {_DESCRIPTION!r} entry)")
-            description = json.loads(str(archive[_DESCRIPTION]))
-            arrays = {key: archive[key] for key in archive.files if key != _DESCRIPTION}
+    try:
+        description, arrays = _read(path)
+        if not isinstance(description, dict):
+            raise ValueError("the description is not a JSON object")
+    except (OSError, ValueError, KeyError, TypeError, zipfile.BadZipFile, EOFError) as err:
+        if isinstance(err, ValueError) and str(err).startswith(str(path)):
+            raise
+        raise ValueError(f"{path}: not a readable jaxlap saved file ({type(err).__name__}: {err})") from None
     if description.get("format") != FORMAT:
         raise ValueError(f"{path}: not a jaxlap saved file (format {description.get('format')!r})")
     if description.get("version", 0) < VERSION:

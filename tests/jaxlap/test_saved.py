@@ -65,6 +65,14 @@ def small_track() -> Track:
     )
 
 
+def without_tyre_sources(obj):
+    """The object with its tyre models' parsed .tir text dropped (saved files do not keep it)."""
+    if not isinstance(obj, Car) or not obj.has_tyre_models:
+        return obj
+    strip = {axle: dataclasses.replace(getattr(obj, axle), source=None) for axle in ("tyre_front", "tyre_rear")}
+    return dataclasses.replace(obj, **strip)
+
+
 def example_car() -> Car:
     car = load_vehicle(examples.vehicle)
     return dataclasses.replace(car, extra_rows=(("Anti-roll Bar", "12", "N*m/deg"), ("Colour", "red", "-")))
@@ -76,14 +84,14 @@ def test_round_trip_is_exact(tmp_path, suffix, make):
     obj = make()
     path = save(obj, tmp_path / f"obj{suffix}")
     assert path.suffix == suffix
-    assert_identical(load(path), obj)
+    assert_identical(load(path), without_tyre_sources(obj))
 
 
 def test_float32_leaves_keep_their_dtype(tmp_path):
     car = example_car()
     car32 = jax.tree.map(lambda x: x.astype(jnp.float32), car)
     for suffix in (".npz", ".json"):
-        assert_identical(load(save(car32, tmp_path / f"car{suffix}")), car32)
+        assert_identical(load(save(car32, tmp_path / f"car{suffix}")), without_tyre_sources(car32))
 
 
 def test_loaded_track_round_trip(tmp_path):
@@ -127,3 +135,11 @@ def test_bad_files(tmp_path):
         load(tmp_path / "new.json")
     with pytest.raises(TypeError, match="cannot save"):
         save(small_track().mesh.distance, tmp_path / "x.npz")
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_corrupt_files_name_the_file(tmp_path, suffix):
+    path = save(example_car(), tmp_path / f"car{suffix}")
+    path.write_bytes(path.read_bytes()[:50])
+    with pytest.raises(ValueError, match=rf"car{suffix}: not a readable jaxlap saved file"):
+        load(path)

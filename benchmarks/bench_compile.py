@@ -1,0 +1,101 @@
+"""Compile time as users feel it: every figure is measured in a fresh Python process.
+
+Run by hand: `python benchmarks/bench_compile.py [--repo PATH] [--shared ../shared] [--json out.json]`.
+`--repo` points at another checkout (e.g. a `git worktree` of an older commit) to measure "before" figures with
+the same script; the API used (`load_vehicle`, `load_track`, `lap_time`, `with_params`) exists in both.
+
+Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), float64:
+  * first lap: `jaxlap.lap_time` compiled and run once (`jax.jit` around it for checkouts where it is not
+    compiled itself);
+  * first gradient: `jax.grad` w.r.t. 5 parameters (mass, cl, cd, mu_y, final_drive), compiled and run once;
+  * `jaxlap lap` on the bundled example, wall time of the whole command, with an empty persistent compilation
+    cache and then with the cache it left (older checkouts have no cache: both runs are cold).
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+_SETUP = """
+import time, jax
+jax.config.update("jax_enable_x64", True)
+import jaxlap
+car = jaxlap.load_vehicle({vehicle!r})
+track = jaxlap.load_track({track!r}, mesh_size=1.0)
+compiled = getattr(jaxlap._api, "_compiled_lap", None) is not None
+lap = jaxlap.lap_time if compiled else jax.jit(jaxlap.lap_time)
+"""
+_FIRST_LAP = """
+t0 = time.perf_counter(); jax.block_until_ready(lap(car, track)); t1 = time.perf_counter()
+jax.block_until_ready(lap(car, track)); t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+_FIRST_GRADIENT = """
+names = ("mass", "cl", "cd", "mu_y", "final_drive")
+p = {n: jaxlap.params(car)[n] for n in names}
+grad = jax.grad(lambda p: lap(jaxlap.with_params(car, **p), track))
+t0 = time.perf_counter(); jax.block_until_ready(grad(p)); t1 = time.perf_counter()
+jax.block_until_ready(grad(p)); t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
+def run_python(code: str, repo: Path) -> list[float]:
+    env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR="")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return [float(x) for x in out.stdout.split()]
+
+
+def run_cli(repo: Path, cache: str) -> float:
+    env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR=cache, MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-c", "import sys; from jaxlap.cli import main; sys.exit(main(['lap']))"],
+        env=env,
+        capture_output=True,
+        check=True,
+    )
+    return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repo", default=str(REPO))
+    ap.add_argument("--shared", default=str(REPO.parent / "shared"))
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    repo, shared = Path(args.repo).resolve(), Path(args.shared)
+    setup = _SETUP.format(
+        vehicle=str(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx"),
+        track=str(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx"),
+    )
+    first_lap, lap = run_python(setup + _FIRST_LAP, repo)
+    first_grad, grad = run_python(setup + _FIRST_GRADIENT, repo)
+    with tempfile.TemporaryDirectory() as cache:
+        cold, warm = run_cli(repo, cache), run_cli(repo, cache)
+    results = {
+        "repo": str(repo),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "first_lap_s": first_lap,
+        "lap_ms": lap * 1e3,
+        "first_gradient_5_s": first_grad,
+        "gradient_5_ms": grad * 1e3,
+        "cli_lap_cold_s": cold,
+        "cli_lap_warm_cache_s": warm,
+    }
+    for key, value in results.items():
+        print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()
