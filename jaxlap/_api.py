@@ -17,6 +17,8 @@ from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
+from .io.logged_data import FILTER_DT
+from .io.track import MESH_SIZE
 
 SAVED_SUFFIXES = (".npz", ".json")
 
@@ -45,7 +47,7 @@ def load_vehicle(path) -> Car:
     return read_workbook(path)
 
 
-def load_track(path, mesh_size: float = 0.5, log_mode: str | None = None, filter_dt: float = 0.1) -> Track:
+def load_track(path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, filter_dt: float = FILTER_DT) -> Track:
     """Read and mesh a track: OpenTRACK shape-data workbook (.xlsx), logged-data CSV (.csv) or saved (.npz/.json).
 
     Args:

@@ -8,6 +8,8 @@ import warnings
 from pathlib import Path
 
 from . import __version__, examples
+from .io.logged_data import FILTER_DT
+from .io.track import MESH_SIZE
 
 EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a column or option says otherwise."
 
@@ -204,14 +206,19 @@ def _add_vehicle(p, with_set=True):
 
 
 def _add_track_options(p):
-    p.add_argument("--mesh-size", type=float, default=0.5, help="mesh spacing in m (default 0.5; OpenLAP used 1)")
+    p.add_argument(
+        "--mesh-size", type=float, default=MESH_SIZE, help=f"mesh spacing in m (default {MESH_SIZE}; OpenLAP used 1)"
+    )
     p.add_argument(
         "--log-mode",
         help="curvature source of a logged-data CSV track: latacc (a_y / v^2, the default) or yaw (yaw rate / v); "
         "OpenLAP's 'speed & latacc' and 'speed & yaw' work too; an error for a workbook track",
     )
     p.add_argument(
-        "--filter-dt", type=float, default=0.1, help="moving-average window of a logged-data CSV track, s (default 0.1)"
+        "--filter-dt",
+        type=float,
+        default=FILTER_DT,
+        help=f"moving-average window of a logged-data CSV track, s (default {FILTER_DT})",
     )
 
 

@@ -20,6 +20,9 @@ from .._track import TrackInfo
 from ._cells import finite_number
 from .track_workbook import INFO_CHOICES, check_choice
 
+#: Default moving-average window of a logged-data track, s.
+FILTER_DT = 0.1
+
 # Curvature source by accepted spelling: "latacc" (a_y / v^2, the default) or "yaw" (yaw rate / v), and OpenLAP's.
 LOG_MODES = {"latacc": "latacc", "yaw": "yaw", "speed & latacc": "latacc", "speed & yaw": "yaw"}
 # A distance step is implausible when it exceeds JUMP_FACTOR times what the faster of its two samples covers in
@@ -140,7 +143,7 @@ def _check_distance(path: Path, distance: np.ndarray, speed: np.ndarray, frequen
 
 
 def read_logged_data(
-    path: str | Path, log_mode: str | None = None, filter_dt: float = 0.1, curvature_gain: float = 1.0
+    path: str | Path, log_mode: str | None = None, filter_dt: float = FILTER_DT, curvature_gain: float = 1.0
 ) -> LoggedTrack:
     """Read an OpenTRACK logged-data CSV and pre-process it as OpenLAP does (`openlap.md` §c, §f).
 

@@ -14,8 +14,11 @@ import numpy as np
 import solver
 
 from .._track import Track, TrackInfo
-from .logged_data import moving_average, read_logged_data
+from .logged_data import FILTER_DT, moving_average, read_logged_data
 from .track_workbook import ShapeData, read_track_workbook
+
+#: Default mesh spacing, m (OpenLAP used 1 m; 0.5 m resolves FSAE corners better).
+MESH_SIZE = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -236,7 +239,9 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     )
 
 
-def load_track(path: str | Path, mesh_size: float = 0.5, log_mode: str | None = None, filter_dt: float = 0.1) -> Track:
+def load_track(
+    path: str | Path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, filter_dt: float = FILTER_DT
+) -> Track:
     """Load and mesh an OpenTRACK track file.
 
     The suffix picks the format: `.xlsx` is a shape-data workbook, `.csv` a logged-data file. Both are meshed
