@@ -1,0 +1,147 @@
+"""Four-wheel steady-state model: the linear bicycle model at trim, mirror symmetry, implicit derivatives."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import solver._numerics
+import tyre
+import ymd
+
+from .cars import BASE, chassis, fsae_tyre
+
+OPTIONS = ymd.Options()
+SPEED = 16.0
+
+
+@pytest.fixture(scope="module")
+def point_fn():
+    return jax.jit(ymd.steady_state, static_argnums=4)
+
+
+@pytest.fixture(scope="module")
+def derivative_fn():
+    return jax.jit(ymd.derivatives, static_argnums=4)
+
+
+def _bicycle(car: ymd.Chassis, speed: float, model: tyre.MagicFormula, force_factor: float) -> dict:
+    """Trim derivatives of the linear two-axle model from the tyre's cornering stiffness at the static loads."""
+    m, length, w = BASE["mass"], BASE["wheelbase"], BASE["front_mass_fraction"]
+    a, b = (1 - w) * length, w * length
+    down = -0.5 * BASE["air_density"] * BASE["cl"] * BASE["frontal_area"] * speed**2
+    load_f = m * ymd.G * w + BASE["front_aero_fraction"] * down
+    load_r = m * ymd.G * (1 - w) + (1 - BASE["front_aero_fraction"]) * down
+
+    def axle_stiffness(load):  # N/rad, two tyres (negative in ISO-W: Fy = C·α)
+        return 2 * force_factor * tyre.forces(model, load / 2, 0.0, 0.0, 0.0, BASE["tyre_pressure"]).kya
+
+    c_f, c_r = float(axle_stiffness(load_f)), float(axle_stiffness(load_r))
+    den = m - (a * c_f - b * c_r) / speed**2
+    day_dbeta, day_ddelta = (c_f + c_r) / den, -c_f / den
+    inertia_term = (a**2 * c_f + b**2 * c_r) / speed**2
+    return {
+        "dAy_dbeta": day_dbeta,
+        "dAy_ddelta": day_ddelta,
+        "dN_dbeta": a * c_f - b * c_r + inertia_term * day_dbeta,
+        "dN_ddelta": -a * c_f + inertia_term * day_ddelta,
+    }
+
+
+@pytest.mark.parametrize("grip_scaling", ["friction", "force"])
+@pytest.mark.parametrize("speed", [8.0, 25.0])
+def test_trim_derivatives_equal_the_bicycle_model(derivative_fn, grip_scaling, speed):
+    # Zero camber and camber gain: at trim the tyres then only see slip (load transfer and roll are second order).
+    model = fsae_tyre()
+    car = chassis(model, grip_scaling, camber_front=0.0, camber_rear=0.0, camber_gain_front=0.0, camber_gain_rear=0.0)
+    got = derivative_fn(car, speed, 0.0, 0.0, OPTIONS)
+    factor = BASE["tyre_grip_factor"] if grip_scaling == "force" else 1.0
+    want = _bicycle(car, speed, model, factor)
+    for name in ymd.DERIVATIVE_NAMES:
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-9, err_msg=name)
+    assert want["dN_dbeta"] > 0 and want["dAy_ddelta"] > 0  # a stable car; steering left accelerates left
+
+
+def test_mirror_symmetry_with_an_asymmetric_tyre():
+    # Shifts make one tyre asymmetric; the left tyres are its mirror image, so the car is symmetric.
+    car = chassis(fsae_tyre(PHY1=0.004, PVY1=0.03, PHY2=0.002))
+    steer = jnp.array([-0.12, 0.03, 0.1])
+    slip = jnp.array([-0.06, 0.0, 0.025])
+    grid = jax.jit(ymd.grid, static_argnums=4)
+    both = grid(car, SPEED, jnp.concatenate([steer, -steer]), jnp.concatenate([slip, -slip]), OPTIONS)
+    n, m = steer.shape[0], slip.shape[0]
+    assert bool(jnp.all(both.converged))
+    for field in ("yaw_moment", "lat_acc", "mu"):
+        value = getattr(both, field)
+        np.testing.assert_allclose(value[n:, m:], -value[:n, :m], rtol=1e-10, atol=1e-8, err_msg=field)
+    assert abs(float(tyre.forces(car.tyre_front, 700.0, 0.0, 0.0, 0.0).fy)) > 10.0  # the tyre is asymmetric
+
+
+def _params(car):
+    return jnp.stack(
+        [car.cg_height, car.roll_stiffness_front, car.track_front, car.camber_front, car.tyre_pressure,
+         car.tyre_front.params["LMUY"]]
+    )  # fmt: skip
+
+
+def _with(car, p):
+    fields = lambda c: (c.cg_height, c.roll_stiffness_front, c.track_front, c.camber_front, c.tyre_pressure)  # noqa: E731
+    car = eqx.tree_at(fields, car, tuple(p[:5]))
+    return eqx.tree_at(lambda c: c.tyre_front.params["LMUY"], car, p[5])
+
+
+def test_implicit_derivatives_match_central_differences():
+    car = chassis()
+
+    def outputs(p, steer, slip):
+        point = ymd.steady_state(_with(car, p), SPEED, steer, slip, OPTIONS)
+        return jnp.stack([point.lat_acc, point.yaw_moment, point.mu])
+
+    p0 = _params(car)
+    jac = jax.jit(jax.jacfwd(outputs))(p0, 0.06, -0.02)
+    f = jax.jit(outputs)
+    for i in range(p0.shape[0]):
+        h = 1e-6 * max(abs(float(p0[i])), 1e-2)
+        e = jnp.zeros_like(p0).at[i].set(h)
+        fd = (f(p0 + e, 0.06, -0.02) - f(p0 - e, 0.06, -0.02)) / (2 * h)
+        np.testing.assert_allclose(jac[:, i], fd, rtol=2e-6, atol=1e-6 * np.abs(fd).max(), err_msg=str(i))
+    # the steer/slip derivatives (stability and control derivatives) likewise
+    got = jax.jit(ymd.derivatives, static_argnums=4)(car, SPEED, 0.06, -0.02, OPTIONS)
+    h = 1e-6
+    d_delta = (f(p0, 0.06 + h, -0.02) - f(p0, 0.06 - h, -0.02)) / (2 * h)
+    d_beta = (f(p0, 0.06, -0.02 + h) - f(p0, 0.06, -0.02 - h)) / (2 * h)
+    np.testing.assert_allclose([got["dAy_ddelta"], got["dN_ddelta"]], d_delta[:2], rtol=1e-6)
+    np.testing.assert_allclose([got["dAy_dbeta"], got["dN_dbeta"]], d_beta[:2], rtol=1e-6)
+
+
+def test_fixed_point_is_converged_and_self_consistent(point_fn):
+    car = chassis()
+    point = point_fn(car, SPEED, 0.08, -0.03, OPTIONS)
+    assert bool(point.converged) and abs(float(point.residual)) < 1e-9
+    out = ymd.evaluate(car, SPEED, 0.08, -0.03, point.lat_acc)
+    np.testing.assert_allclose(out.lat_acc, point.lat_acc, rtol=1e-12)
+    np.testing.assert_allclose(point.mu, point.lat_acc / (ymd.G + float(-0.5 * 1.2 * -3.0 * 1.1 * SPEED**2) / 280.0))
+
+
+def test_no_root_gives_the_least_error_point_flagged():
+    # Far past the limit at 5 m/s with full lock and a large slip, the residual has no sign change on a tiny
+    # bracket (±2 m/s²): the least-error point is returned and flagged.
+    car = chassis()
+    tiny = OPTIONS._replace(bracket_max=2.0, bracket_points=5)
+    point = ymd.steady_state(car, 20.0, 0.2, 0.0, tiny)
+    assert not bool(point.converged)
+    assert abs(float(point.residual)) > 1.0
+
+
+def test_constants_and_labels():
+    assert ymd.G == solver._numerics.G
+    car = chassis()
+    assert car.tyre_front.name == "" and car.tyre_front.source is None  # labels stripped: no retrace on names
+    renamed = eqx.tree_at(lambda c: c.tyre_front, car, car.tyre_front)
+    assert jax.tree.structure(renamed) == jax.tree.structure(chassis(fsae_tyre()))
+    with pytest.raises(ValueError, match="grip_scaling"):
+        chassis(grip_scaling="both")
+    with pytest.raises(ValueError, match="tyre.MagicFormula"):
+        ymd.Chassis(**BASE, tyre_front=None, tyre_rear=None)
+    assert "5 m/s" in ymd.speed_error(4.0) and ymd.speed_error(5.0) is None

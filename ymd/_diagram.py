@@ -1,0 +1,133 @@
+"""Steady-state points, yaw moment diagrams over steer × body-slip grids, and stability/control derivatives."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike
+
+from ._chassis import Chassis
+from ._model import evaluate
+from ._solve import Options, fixed_point
+
+MIN_SPEED = 5.0  # m/s; see `speed_error`
+DERIVATIVE_NAMES = ("dN_dbeta", "dN_ddelta", "dAy_dbeta", "dAy_ddelta")
+
+
+def speed_error(speed: float) -> str | None:
+    """The reason a speed (m/s) is refused, or None."""
+    if not speed >= MIN_SPEED:
+        return (
+            f"speed {speed:g} m/s is below {MIN_SPEED:g} m/s: the steady-state yaw model sets the yaw rate to Ay/V, "
+            "which grows without bound at low speed (the fixed point has no reliable root), so the original QFSAE "
+            "tool clamps its speeds to 5 m/s"
+        )
+    return None
+
+
+class Point(NamedTuple):
+    """The steady state at one (speed, δ, β): where the tyres produce the lateral acceleration they assume.
+
+    Attributes:
+      lat_acc: Ay, m/s². yaw_moment: N, N·m. mu: m·Ay/ΣFz, -.
+      converged: Whether the fixed point had a root (else the original tool's least-error point).
+      residual: a_out − a_in at the returned Ay, m/s².
+    """
+
+    lat_acc: Array
+    yaw_moment: Array
+    mu: Array
+    converged: Array
+    residual: Array
+
+
+def steady_state(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options) -> Point:
+    """Steady state at one speed (m/s), road-wheel steer δ and body slip β (rad); scalars, differentiable."""
+    dtype = jnp.result_type(chassis.mass, speed, steer, slip)
+    speed, steer, slip = (jnp.asarray(x, dtype=dtype) for x in (speed, steer, slip))
+
+    def model(a):
+        return evaluate(chassis, speed, steer, slip, a, include_aligning_moment=options.include_aligning_moment)
+
+    root = fixed_point(lambda a: model(a).lat_acc - a, options, speed)
+    out = model(root.value)
+    return Point(root.value, out.yaw_moment, out.mu, root.converged, root.residual)
+
+
+def grid(chassis: Chassis, speed: ArrayLike, steer: Array, slip: Array, options: Options) -> Point:
+    """`steady_state` over every (δ, β) of two vectors: fields of shape (len(steer), len(slip))."""
+    over_slip = jax.vmap(steady_state, (None, None, None, 0, None))
+    return jax.vmap(over_slip, (None, None, 0, None, None))(chassis, speed, steer, slip, options)
+
+
+def derivatives(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options):
+    """Stability and control derivatives at (δ, β): dN/dβ, dN/dδ (N·m/rad), dAy/dβ, dAy/dδ (m/s² per rad).
+
+    Exact forward-mode derivatives of the steady state (through the implicit fixed point).
+    """
+
+    def outputs(angles):
+        point = steady_state(chassis, speed, angles[0], angles[1], options)
+        return jnp.stack([point.yaw_moment, point.lat_acc])
+
+    dtype = jnp.result_type(chassis.mass, speed, steer, slip)
+    jac = jax.jacfwd(outputs)(jnp.stack([jnp.asarray(steer, dtype=dtype), jnp.asarray(slip, dtype=dtype)]))
+    return {"dN_dbeta": jac[0, 1], "dN_ddelta": jac[0, 0], "dAy_dbeta": jac[1, 1], "dAy_ddelta": jac[1, 0]}
+
+
+class Diagram(eqx.Module):
+    """A yaw moment diagram at one speed (ISO axes, SI units, angles in rad).
+
+    Attributes:
+      speed: m/s.
+      steer: Road-wheel steer angles δ, rad, shape (n,). slip: Body slip angles β, rad, shape (m,).
+      lat_acc, yaw_moment, mu, converged, residual: Steady states, shape (n, m) (steer × slip), see `Point`.
+      limit_index: (i, j) of the converged grid point of largest Ay.
+      max_lat_acc, max_lat_acc_yaw_moment, max_lat_acc_mu: Ay, N and μ there.
+      derivatives: ``{"trim": {...}, "limit": {...}}`` at δ = β = 0 and at the limit point, each with
+        ``dN_dbeta``, ``dN_ddelta`` (N·m/rad), ``dAy_dbeta``, ``dAy_ddelta`` (m/s² per rad).
+    """
+
+    speed: Array
+    steer: Array
+    slip: Array
+    lat_acc: Array
+    yaw_moment: Array
+    mu: Array
+    converged: Array
+    residual: Array
+    limit_index: tuple[Array, Array]
+    max_lat_acc: Array
+    max_lat_acc_yaw_moment: Array
+    max_lat_acc_mu: Array
+    derivatives: dict[str, dict[str, Array]]
+
+
+def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options) -> Diagram:
+    """The yaw moment diagram over the steer × slip grid (rad vectors) at ``speed`` (m/s), vectorised."""
+    steer, slip = jnp.asarray(steer), jnp.asarray(slip)
+    points = grid(chassis, speed, steer, slip, options)
+    flat = jnp.argmax(jnp.where(points.converged, points.lat_acc, -jnp.inf))
+    i, j = jnp.unravel_index(flat, points.lat_acc.shape)
+    zero = jnp.zeros_like(steer[0])
+    return Diagram(
+        speed=jnp.asarray(speed, dtype=steer.dtype),
+        steer=steer,
+        slip=slip,
+        lat_acc=points.lat_acc,
+        yaw_moment=points.yaw_moment,
+        mu=points.mu,
+        converged=points.converged,
+        residual=points.residual,
+        limit_index=(i, j),
+        max_lat_acc=points.lat_acc[i, j],
+        max_lat_acc_yaw_moment=points.yaw_moment[i, j],
+        max_lat_acc_mu=points.mu[i, j],
+        derivatives={
+            "trim": derivatives(chassis, speed, zero, zero, options),
+            "limit": derivatives(chassis, speed, steer[i], slip[j], options),
+        },
+    )
