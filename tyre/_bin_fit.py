@@ -27,8 +27,8 @@ _NAMES = {
 }
 _LINEAR_SLIP = {"lateral": math.radians(1.5), "longitudinal": 0.015}  # "near zero" slip for the start slope
 _SH_BOUND = {"lateral": math.radians(6.0), "longitudinal": 0.05}
-_MAX_POINTS = 1536  # per bin; longer bins are decimated evenly
-_PAD_POINTS, _PAD_BINS = 256, 16  # array sizes are rounded up to these, so most fits share one compiled solver
+_MAX_POINTS = 1536  # per bin; longer bins are decimated evenly, shorter ones padded (one compiled solver for all)
+_PAD_BINS = 16  # the number of bins is rounded up to a multiple of this
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,7 +132,7 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
         return []
     direction = "lateral" if channel == "fy" else "longitudinal"
     slip_name = "alpha" if direction == "lateral" else "kappa"
-    size = _PAD_POINTS * math.ceil(min(_MAX_POINTS, max(b.n for b in bins)) / _PAD_POINTS)
+    size = _MAX_POINTS
     stacks = {k: [] for k in ("theta0", "lower", "upper", "x", "f", "ratio", "fz", "scale", "weight")}
     kept, noise = [], []
     for b in bins:

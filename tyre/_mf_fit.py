@@ -125,7 +125,9 @@ def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, St
     active = jnp.arange(_SLOTS) < len(fitted_names)
     data = {k: jnp.asarray(v) for k, v in rows.items() if k != "bin"}
     base = replace(base, **{k: np.float64(v) for k, v in base.params.items()})  # same leaf types every stage
-    result, pred = _solve(theta0, lower, upper, slots, active, base, data, names)
+    # Without the file metadata (static fields) every data set shares the compiled solver.
+    plain = dataclasses.replace(base, source=None, name="")
+    result, pred = _solve(theta0, lower, upper, slots, active, plain, data, names)
     fitted = {n: np.float64(v) for n, v in zip(fitted_names, np.asarray(result.x))}
     model = replace(base, **fitted)
     pred, used = np.asarray(pred), rows["weight"]

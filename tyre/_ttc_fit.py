@@ -91,7 +91,12 @@ def build_grid(lateral: list[BinFit], longitudinal: list[BinFit], model: MagicFo
       (grid, grid_from_bins) as in `TyreFit`.
     """
     axes = {k: _axis(np.array([getattr(f.bin, k) for f in lateral]), tol) for k, tol in _AXIS_TOL.items()}
-    base = _tabulate(model, jnp.asarray(axes["gamma"]), jnp.asarray(axes["fz"]), jnp.asarray(axes["pressure"]))
+    base = _tabulate(
+        dataclasses.replace(model, source=None, name=""),
+        jnp.asarray(axes["gamma"]),
+        jnp.asarray(axes["fz"]),
+        jnp.asarray(axes["pressure"]),
+    )
     values = {k: np.array(v) for k, v in base.values.items()}
     shape = tuple(len(axes[k]) for k in ("gamma", "fz", "pressure"))
     sources = {}

@@ -5,9 +5,11 @@ from __future__ import annotations
 import pathlib
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 import tyre
+from tyre._coefficients import COEFFICIENTS
 
 NAMES = ["ET", "V", "N", "SA", "IA", "RL", "RE", "P", "FX", "FY", "FZ", "MX", "MZ", "NFX", "NFY"]
 NAMES += ["RST", "TSTI", "TSTC", "TSTO", "AMBTMP", "SR", "SL"]
@@ -18,10 +20,30 @@ SPEED = 40.0 / 3.6  # m/s
 PRESSURE = 83e3  # Pa
 
 
+ROWS, SWEEP = 16, 1201  # the fixed shape of `evaluate` (one compilation for every model and condition)
+
+
 @jax.jit
 def _forces(model, fz, kappa, alpha, gamma, pressure, speed):
-    f = tyre.forces(model, fz, kappa, alpha, gamma, pressure, speed)
-    return f.fx, f.fy, f.mz
+    return tyre.forces(model, fz, kappa, alpha, gamma, pressure, speed)
+
+
+def _canonical(model: tyre.MagicFormula) -> tyre.MagicFormula:
+    """The model with only the coefficients the equations read and no file metadata (so jit traces it once)."""
+    return tyre.MagicFormula(params={k: jnp.asarray(float(model.params[k])) for k in COEFFICIENTS}, fittyp=61)
+
+
+def evaluate(model: tyre.MagicFormula, fz, kappa, alpha, gamma, pressure=PRESSURE, speed=SPEED) -> dict:
+    """`tyre.forces` (jitted) at up to ROWS conditions (fz, gamma: one per row) x SWEEP slip values.
+
+    ``kappa`` and ``alpha`` are each a scalar or a sweep of SWEEP values. Returns NumPy arrays (rows, SWEEP).
+    """
+    fz, gamma = np.atleast_1d(np.asarray(fz, float)), np.atleast_1d(np.asarray(gamma, float))
+    n = max(len(fz), len(gamma))
+    grid = [np.broadcast_to(np.asarray(x, float), (n, SWEEP)) for x in (fz[:, None], kappa, alpha, gamma[:, None])]
+    pad = [np.concatenate([x, np.repeat(x[-1:], ROWS - n, axis=0)]) for x in grid]
+    out = _forces(_canonical(model), *pad, np.full((ROWS, SWEEP), pressure), np.full((ROWS, SWEEP), speed))
+    return {k: np.asarray(getattr(out, k))[:n] for k in ("fx", "fy", "mz", "fx0", "fy0", "kya", "kxk", "mux", "muy")}
 
 
 def sweep_run(
@@ -31,11 +53,10 @@ def sweep_run(
     gammas=(0.0,),
     alphas=(0.0,),
     amplitude: float | None = None,
-    duration: float = 6.0,
     noise: float = 4.0,
     seed: int = 0,
 ) -> dict[str, np.ndarray]:
-    """Columns (TTC names, TTC SI units, SAE signs) of a run: one 0 → +A → −A → 0 sweep per set point.
+    """Columns (TTC names, TTC SI units, SAE signs) of a run: one 0 → +A → −A → 0 sweep (SWEEP samples) per set point.
 
     Args:
       kind: ``"cornering"`` (slip-angle sweeps, amplitude in rad, default 12°) or ``"drive/brake"`` (slip-ratio
@@ -44,31 +65,23 @@ def sweep_run(
     """
     rng = np.random.default_rng(seed)
     amp = amplitude if amplitude is not None else (np.radians(12.0) if kind == "cornering" else 0.2)
-    n = int(duration * RATE)
-    shape = np.sin(2 * np.pi * np.arange(n) / n)
-    cols = {k: [] for k in ("fz", "kappa", "alpha", "gamma")}
-    for gamma in gammas:
-        for alpha in alphas if kind != "cornering" else (0.0,):
-            for fz in loads:
-                cols["fz"].append(np.full(n, float(fz)))
-                cols["gamma"].append(np.full(n, gamma))
-                if kind == "cornering":
-                    cols["alpha"].append(amp * shape)
-                    cols["kappa"].append(np.zeros(n))
-                else:
-                    cols["alpha"].append(np.full(n, alpha))
-                    cols["kappa"].append(amp * shape)
-    iso = {k: np.concatenate(v) for k, v in cols.items()}
+    sweep = amp * np.sin(2 * np.pi * np.arange(SWEEP) / SWEEP)
+    sets = [(g, a, fz) for g in gammas for a in (alphas if kind != "cornering" else (0.0,)) for fz in loads]
+    gamma, alpha_set, fz = (np.array(c, dtype=float) for c in zip(*sets))
+    cornering = kind == "cornering"
+    kappa = np.zeros(SWEEP) if cornering else sweep
+    alpha = sweep if cornering else alpha_set[:, None]
+    f = evaluate(model, fz, kappa, alpha, gamma)
+    iso = {
+        "fz": np.repeat(fz, SWEEP),
+        "gamma": np.repeat(gamma, SWEEP),
+        "alpha": np.broadcast_to(alpha, (len(fz), SWEEP)).ravel(),
+        "kappa": np.broadcast_to(kappa, (len(fz), SWEEP)).ravel(),
+    }
     m = len(iso["fz"])
-    fx, fy, mz = (
-        np.asarray(x)
-        for x in _forces(
-            model, iso["fz"], iso["kappa"], iso["alpha"], iso["gamma"], np.full(m, PRESSURE), np.full(m, SPEED)
-        )
-    )
-    fx = fx + rng.normal(0, noise, m)
-    fy = fy + rng.normal(0, noise, m)
-    sae = tyre.iso_to_sae(fz=iso["fz"], alpha=iso["alpha"], fy=fy, mz=mz)
+    fx = f["fx"].ravel() + rng.normal(0, noise, m)
+    fy = f["fy"].ravel() + rng.normal(0, noise, m)
+    sae = tyre.iso_to_sae(fz=iso["fz"], alpha=iso["alpha"], fy=fy, mz=f["mz"].ravel())
     radius = 0.25 - iso["fz"] / 1.0e5
     return {
         "ET": np.arange(m) / RATE,
