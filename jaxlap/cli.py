@@ -189,6 +189,27 @@ def cmd_tyre(args) -> int:
     return 0
 
 
+def cmd_tyre_fit(args) -> int:
+    _enable_x64()
+    import tyre
+
+    from ._tyre_fit_report import format_fit_report, write_fit_report
+
+    fit = tyre.fit_ttc(args.runs)
+    print(format_fit_report(fit))
+    for path in (args.out, args.grid):
+        if path:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+    if args.out:
+        print(f"wrote {tyre.save_tir(fit.model, args.out)}")
+    if args.grid:
+        print(f"wrote {tyre.save_grid(fit.grid, args.grid)}")
+    if args.report:
+        for path in write_fit_report(fit, args.report):
+            print(f"wrote {path}")
+    return 0
+
+
 def _add_vehicle(p, with_set=True):
     p.add_argument(
         "vehicle",
@@ -355,6 +376,22 @@ def build_parser() -> argparse.ArgumentParser:
         "an MF-Tyre 5.0 (FITTYP 5) file",
     )
     q.set_defaults(func=cmd_tyre)
+    q = tyre_sub.add_parser(
+        "fit",
+        help="fit Magic Formula tyres to FSAE TTC runs (.dat/.mat): per-bin grid and full MF 6.1 .tir",
+        **_doc(
+            "Read TTC cornering and drive/brake runs (ASCII .dat or MATLAB .mat, SI or US units, SAE signs),\n"
+            "split them into sweeps, bin them by load, inclination, pressure and speed, fit the Magic Formula per bin\n"
+            "and as one MF 6.1 model, and print what was found, the fit statistics and the car's mu_x/mu_y.",
+            "jaxlap tyre fit B2356run4.dat B2356run8.dat --out tyre.tir",
+            "jaxlap tyre fit cornering.mat drivebrake.mat --out tyre.tir --grid grid.npz --report fit_report",
+        ),
+    )
+    q.add_argument("runs", nargs="+", help="TTC run files (.dat or .mat); cornering and/or drive/brake")
+    q.add_argument("--out", help="write the MF 6.1 fit as this .tir file")
+    q.add_argument("--grid", help="write the per-bin coefficient grid (.npz or .json) for the four-wheel model")
+    q.add_argument("--report", help="write the fit report (text, JSON statistics, PNG plots) into this folder")
+    q.set_defaults(func=cmd_tyre_fit)
 
     from ._sensitivity_cli import add_commands
 

@@ -57,6 +57,11 @@ class BinFit:
         """``"lateral"`` or ``"longitudinal"``."""
         return "lateral" if self.channel == "fy" else "longitudinal"
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of ``values`` in the order μ, C, K, E+, E−, SH, SV (lateral or longitudinal grid names)."""
+        return _NAMES[self.direction]
+
     def predict(self, slip: np.ndarray, fz: np.ndarray | float | None = None) -> np.ndarray:
         """The fitted curve at slip values (rad or –), N; ``fz`` (N) applies the load scaling (default F̄z)."""
         theta = jnp.asarray([self.values[n] for n in _NAMES[self.direction]])

@@ -235,14 +235,18 @@ def _nominal(values: np.ndarray, tol: float) -> float:
 
 
 def _radius(bins: list[Bin]) -> tuple[float, float]:
-    """Unloaded radius (m) and vertical stiffness (N/m) from a straight line RL = R0 − Fz/Cz through the bins."""
+    """Unloaded radius (m) and vertical stiffness (N/m) from a straight line RL = R0 − Fz/Cz through the bins.
+
+    Without a loaded-radius channel: 0.2 m and 0; a stiffness outside 10⁴–10⁷ N/m (RL not resolved) is 0.
+    """
     have = [b for b in bins if "loaded_radius" in b.data]
     if len(have) < 2:
         return 0.2, 0.0
     fz = np.array([b.fz for b in have])
     rl = np.array([np.median(b.data["loaded_radius"]) for b in have])
     slope, r0 = np.polyfit(fz, rl, 1)
-    return float(r0), float(-1.0 / slope) if slope < 0 else 0.0
+    stiffness = -1.0 / slope if slope < 0 else math.inf
+    return float(r0), float(stiffness) if 1e4 <= stiffness <= 1e7 else 0.0  # 0: not measurable from these data
 
 
 def _line(x, y) -> tuple[float, float]:

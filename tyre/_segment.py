@@ -17,7 +17,7 @@ import numpy as np
 from ._ttc import TTCRun
 
 CORNERING, DRIVE_BRAKE = "cornering", "drive/brake"
-_FIT_CHANNELS = ("alpha", "kappa", "gamma", "fz", "pressure", "speed", "fx", "fy", "mz")
+_FIT_CHANNELS = ("alpha", "kappa", "gamma", "fz", "pressure", "speed", "fx", "fy", "mz", "loaded_radius")
 
 
 class SegmentOptions(NamedTuple):
@@ -73,7 +73,7 @@ class Bin:
       alpha: Mean slip angle (drive/brake set point), rad; NaN for cornering bins.
       sweeps: Number of sweeps in the bin.
       data: Channels of the bin's samples (SI, ISO-W): ``alpha, kappa, gamma, fz, pressure, speed, fx, fy, mz``
-        (``mz`` only when the run has MZ) and ``time``.
+        (``mz`` only when the run has MZ), ``loaded_radius`` (m, when recorded) and ``time``.
     """
 
     kind: str

@@ -118,3 +118,27 @@ def write_dat(path: pathlib.Path, columns: dict[str, np.ndarray], **kwargs) -> p
     """Write `dat_text` to ``path``."""
     path.write_text(dat_text(columns, **kwargs), encoding="utf-8")
     return path
+
+
+# US-customary ("A" file) units: channel -> (unit token, factor from that unit to the SI file unit).
+US_FACTORS = {"V": 1.609344, "RL": 2.54, "RE": 2.54, "P": 6.894757293168361, "MX": 1.3558179483314004}
+US_FACTORS |= {"MZ": US_FACTORS["MX"], "FX": 4.4482216152605, "FY": 4.4482216152605, "FZ": 4.4482216152605}
+_US_UNITS = {"V": "mph", "RL": "in", "RE": "in", "P": "psi", "MX": "lb-ft", "MZ": "lb-ft", "FX": "lb", "FY": "lb"}
+_US_UNITS["FZ"] = "lb"
+_TEMPERATURES = ("RST", "TSTI", "TSTC", "TSTO", "AMBTMP")
+
+
+def to_us(columns: dict[str, np.ndarray]) -> tuple[list[str], dict[str, np.ndarray]]:
+    """The columns in US-customary units (mph, in, psi, lb, lb-ft, deg F) and their unit tokens, in order."""
+    units, out = [], {}
+    for name, values in columns.items():
+        if name in US_FACTORS:
+            units.append(_US_UNITS[name])
+            out[name] = values / US_FACTORS[name]
+        elif name in _TEMPERATURES:
+            units.append("deg F")
+            out[name] = values * 9 / 5 + 32
+        else:
+            units.append(UNITS_SI[NAMES.index(name)])
+            out[name] = values
+    return units, out

@@ -1,0 +1,141 @@
+"""The report of a TTC tyre fit (`tyre.fit_ttc`): what was found, the per-bin fits, the MF 6.1 stages, car μ."""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import tyre
+from solver import G
+
+from ._tyre_report import format_tyre_report, tyre_report
+
+
+def fit_summary(fit: tyre.TyreFit) -> dict:
+    """JSON-ready summary (SI units): segmentation counts, per-bin fits, MF 6.1 stage statistics, friction."""
+
+    def bin_row(f: tyre.BinFit) -> dict:
+        b = f.bin
+        return {
+            "run": b.run,
+            "fz_N": b.fz,
+            "gamma_rad": b.gamma,
+            "pressure_Pa": b.pressure,
+            "speed_mps": b.speed,
+            "alpha_set_rad": None if math.isnan(b.alpha) else b.alpha,
+            "samples": f.n,
+            "sweeps": b.sweeps,
+            "rms_N": f.rms,
+            "r2": f.r2,
+            "noise_N": f.noise,
+            "max_residual_N": f.max_residual,
+            **f.values,
+        }
+
+    return {
+        "runs": [
+            {
+                "run": s.run,
+                "kind": s.kind,
+                "samples": s.samples,
+                "nan_rows_dropped": s.dropped_rows,
+                "transition_samples": s.transition_samples,
+                "skipped_segments": len(s.skipped),
+                "sweeps": len(s.sweeps),
+                "bins": len(s.bins),
+            }
+            for s in fit.segmentations
+        ],
+        "lateral_bins": [bin_row(f) for f in fit.lateral],
+        "longitudinal_bins": [bin_row(f) for f in fit.longitudinal],
+        "mf61_stages": [
+            {
+                "stage": s.name,
+                "samples": s.n,
+                "rms": s.rms,
+                "r2": s.r2,
+                "coefficients": {k: float(v) for k, v in s.coefficients.items()},
+                "per_bin": s.per_bin,
+            }
+            for s in fit.mf.stages
+        ],
+        "friction": fit.friction(),
+    }
+
+
+def _bin_table(fits: list[tyre.BinFit], lateral: bool) -> list[str]:
+    mu, c, k, ep, en, sh, sv = fits[0].names
+    k_unit = "K [N/deg]" if lateral else "K [N]"
+    sh_unit = "SH [deg]" if lateral else "SH [-]"
+    lines = [
+        f"  {'Fz [N]':>8}{'IA [deg]':>9}{'P [kPa]':>8}{'n':>6}{mu:>7}{k_unit:>11}{c:>6}{ep:>8}{en:>8}{sh_unit:>10}"
+        f"{'SV [N]':>8}{'RMS [N]':>9}{'R2':>9}"
+    ]
+    for f in fits:
+        b, v = f.bin, f.values
+        stiff = v[k] * math.pi / 180 if lateral else v[k]
+        shift = math.degrees(v[sh]) if lateral else v[sh]
+        lines.append(
+            f"  {b.fz:8.1f}{math.degrees(b.gamma):9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:7.3f}{stiff:11.0f}"
+            f"{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{shift:10.4f}{v[sv]:8.1f}{f.rms:9.2f}{f.r2:9.5f}"
+        )
+    return lines
+
+
+def format_fit_report(fit: tyre.TyreFit) -> str:
+    """The fit report as text, units on every figure (the per-bin tables use the usual TTC units)."""
+    lines = ["TTC tyre fit"]
+    for s in fit.segmentations:
+        lines += [s.report(), ""]
+    if fit.lateral:
+        lines += ["Per-bin pure lateral fits Fy0(alpha) (ISO-W; K = cornering stiffness):"]
+        lines += _bin_table(fit.lateral, True) + [""]
+    if fit.longitudinal:
+        lines += ["Per-bin pure longitudinal fits Fx0(kappa) (K = slip stiffness):"]
+        lines += _bin_table(fit.longitudinal, False) + [""]
+    lines.append("Magic Formula 6.1 fit (stages in order; earlier stages frozen):")
+    for s in fit.mf.stages:
+        stats = ", ".join(f"{o} RMS {s.rms[o]:.2f} R2 {s.r2[o]:.5f}" for o in s.rms)
+        lines.append(f"  {s.name:<9}{len(s.coefficients):3d} coefficients, {s.n:5d} samples: {stats}")
+    grid = fit.grid
+    lines += [
+        "",
+        f"Coefficient grid: {grid.gamma.shape[0]} inclinations x {grid.fz.shape[0]} loads x "
+        f"{grid.pressure.shape[0]} pressures; nodes from per-bin fits: lateral "
+        f"{int(fit.grid_from_bins['lateral'].sum())}, longitudinal {int(fit.grid_from_bins['longitudinal'].sum())} "
+        f"of {fit.grid_from_bins['lateral'].size} (the rest from the MF 6.1 fit)",
+        "",
+        format_friction(fit.friction()),
+        "",
+        format_tyre_report(tyre_report(fit.model)),
+    ]
+    return "\n".join(lines)
+
+
+def format_friction(mu: dict) -> str:
+    """The car friction parameters (canonical names, SI; the rating also in kg as OpenLAP uses it)."""
+    rating = mu["load_rating_N"]
+    lines = [f"Car friction parameters (rated at {rating:.0f} N = {rating / G:.1f} kg per tyre):"]
+    for axis in ("x", "y"):
+        if mu[f"mu_{axis}"] is None:
+            lines.append(f"  mu_{axis}: no slip-ratio data (use mu_{axis} = mu_y)")
+        else:
+            lines.append(
+                f"  mu_{axis} = {mu[f'mu_{axis}']:.4f}, mu_{axis}_load_rating = {rating / G:.2f} kg, "
+                f"mu_{axis}_sensitivity = {mu[f'mu_{axis}_sensitivity']:.3e} 1/N"
+            )
+    return "\n".join(lines)
+
+
+def write_fit_report(fit: tyre.TyreFit, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
+    """Write ``fit_report.txt``, ``fit_summary.json`` and the fit plots into ``out_dir`` (created if needed)."""
+    from .plots.tyre_fit import plot_fit
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    text = out / "fit_report.txt"
+    text.write_text(format_fit_report(fit) + "\n", encoding="utf-8")
+    summary = out / "fit_summary.json"
+    summary.write_text(json.dumps(fit_summary(fit), indent=1), encoding="utf-8")
+    return [text, summary] + plot_fit(fit, out)

@@ -1,0 +1,50 @@
+"""`jaxlap tyre fit`: small hand-made TTC runs in, a .tir, a grid, a report and the car's mu out."""
+
+import math
+
+import numpy as np
+import pytest
+
+import tyre
+from jaxlap import examples
+from jaxlap.cli import main
+from tests.tyre.ttc_runs import US_FACTORS, sweep_run, to_us, write_dat
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ttc")
+    truth = tyre.load_tir(examples.tyre)
+    corner = sweep_run(truth, "cornering", (300.0, 900.0), gammas=(0.0, math.radians(3)), seed=5)
+    drive = sweep_run(truth, "drive/brake", (300.0, 900.0), alphas=(0.0, math.radians(4)), seed=6)
+    units, us_corner = to_us(corner)
+    return [write_dat(folder / "A9run1.dat", us_corner, units=units), write_dat(folder / "B9run2.dat", drive)]
+
+
+def test_tyre_fit_writes_tir_grid_and_report(runs, tmp_path, capsys):
+    out, grid, report = tmp_path / "fit.tir", tmp_path / "grid.npz", tmp_path / "report"
+    assert main(["tyre", "fit", *map(str, runs), "--out", str(out), "--grid", str(grid), "--report", str(report)]) == 0
+    text = capsys.readouterr().out
+    assert "A9run1.dat: cornering run" in text and "B9run2.dat: drive/brake run" in text
+    assert "mu_x = " in text and "mu_y = " in text and "Magic Formula 6.1 fit" in text
+    model = tyre.load_tir(out)
+    assert model.version == 61 and float(model["PDY1"]) == pytest.approx(3.0, rel=0.1)  # read from US-unit data
+    g = tyre.load_grid(grid)
+    assert g.fz.shape == (2,) and g.gamma.shape == (2,) and g.has_longitudinal
+    names = {p.name for p in report.iterdir()}
+    assert {"fit_report.txt", "fit_summary.json", "fit_fy.png", "fit_fx.png", "fit_trends.png"} <= names
+    assert {"fit_mz.png", "fit_combined.png", "fit_residuals.png"} <= names
+
+
+def test_us_unit_helper_is_consistent():
+    cols = {"FZ": np.array([-100.0]), "P": np.array([83.0])}
+    units, us = to_us(cols)
+    assert us["FZ"][0] * US_FACTORS["FZ"] == pytest.approx(-100.0) and units == ["lb", "psi"]
+
+
+def test_tyre_fit_bad_file_is_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "B1run1.dat"
+    bad.write_text("desc\nET\tSA\tIA\tP\tFX\tFY\tFZ\nsec\tdeg\tdeg\tkPa\tN\tN\tN\n0\t1\t0\t83\t0\tx\t-500\n")
+    assert main(["tyre", "fit", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "line 4, channel FY: 'x' is not a number" in err and err.count("\n") == 1
