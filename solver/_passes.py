@@ -7,6 +7,7 @@ final point-wise minimum. The combination of the passes is `combine_passes` (the
 taken).
 """
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -85,23 +86,102 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     return v_next, ax, ay, throttle, brake
 
 
+class _PassParams(NamedTuple):
+    """Everything a pass depends on besides its start speed (what its tangent rule differentiates)."""
+
+    vehicle: Vehicle
+    table: TractiveTable
+    top_speed: jnp.ndarray
+    inputs: PointInputs
+
+
+def _cap(p: PointInputs, flat_apex: bool):
+    """Speed cap at the next point (m/s): its envelope speed, and after an apex with `flat_apex` the apex's."""
+    return jnp.where(p.apex, jnp.minimum(p.v_max_next, p.v_max), p.v_max_next) if flat_apex else p.v_max_next
+
+
+def _steps(theta: _PassParams, v, mode: int):
+    """The step from every point at once (the step is element-wise): (uncapped next speed, ax, ay, throttle,
+    brake), given the speeds `v` (m/s) at the points."""
+    return step(theta.vehicle, theta.table, theta.top_speed, theta.inputs, v, mode)
+
+
+def _scan_speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
+    """Speed (m/s) at each point of the pass, by a `lax.scan` that records nothing else.
+
+    One recorded output keeps the loop small enough for XLA:CPU to compile it as a single kernel; the other
+    channels are evaluated afterwards at all points at once.
+    """
+
+    def body(v, p: PointInputs):
+        v_next = step(theta.vehicle, theta.table, theta.top_speed, p, v, mode)[0]
+        return jnp.minimum(v_next, _cap(p, flat_apex)), v
+
+    return jax.lax.scan(body, v_start, theta.inputs)[1]
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2, 3))
+def _speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
+    return _scan_speeds(theta, v_start, mode, flat_apex)
+
+
+@_speeds.defjvp
+def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
+    """Tangent of the pass speeds as the linear recurrence dv[j+1] = a[j] dv[j] + b[j].
+
+    v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
+    theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. The step is re-evaluated at the primal speeds of
+    all points at once: one `jvp` along the speed gives every a[j], one along the parameter tangent every b[j].
+    The minimum is differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrence is a
+    scan with a multiply-add body; the rule is linear in the tangents, so reverse mode transposes it.
+    """
+    theta, v_start = primals
+    theta_dot, v_start_dot = tangents
+    v = _scan_speeds(theta, v_start, mode, flat_apex)
+
+    def next_speed(th: _PassParams, speed):
+        return _steps(th, speed, mode)[0], _cap(th.inputs, flat_apex)
+
+    (reached, cap), (d_reached, d_cap) = jax.jvp(lambda th: next_speed(th, v), (theta,), (theta_dot,))
+    slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v,), (jnp.ones_like(v),))[1]
+    # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
+    capped = jnp.where(v[1:] < cap[:-1], 0.0, jnp.where(reached[:-1] == cap[:-1], 0.5, 1.0))
+    a = (1 - capped) * slope[:-1]
+    b = (1 - capped) * d_reached[:-1] + capped * d_cap[:-1]
+    dv = _RECURRENCE(a, b, v_start_dot)
+    return v, jnp.concatenate([jnp.broadcast_to(v_start_dot, (1,)).astype(dv.dtype), dv])
+
+
+def _recurrence_scan(a, b, x0):
+    """x[j] = a[j] x[j-1] + b[j] with x[-1] = x0, by a `lax.scan` with a multiply-add body."""
+    return jax.lax.scan(lambda x, ab: (ab[0] * x + ab[1],) * 2, jnp.asarray(x0, b.dtype), (a, b))[1]
+
+
+def _recurrence_associative(a, b, x0):
+    """x[j] = a[j] x[j-1] + b[j] with x[-1] = x0, by `lax.associative_scan` over affine maps (measured slower
+    to compile and run on XLA:CPU than `_recurrence_scan`; kept for the benchmark)."""
+    b = b.at[0].add(a[0] * x0)
+    return jax.lax.associative_scan(lambda e1, e2: (e2[0] * e1[0], e2[0] * e1[1] + e2[1]), (a, b))[1]
+
+
+_RECURRENCE = _recurrence_scan
+_PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the scan instead of `_speeds_jvp`
+
+
 def run_pass(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex):
-    """Scan one pass over `inputs` (in pass order) from speed `v_start` at the first point.
+    """Run one pass over `inputs` (in pass order) from speed `v_start` at the first point.
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a
     pass that would overshoot; capping instead keeps it a fixed-length scan, and the final minimum is the same).
     With `flat_apex`, the point after an envelope apex keeps the apex speed (OpenLAP's flat three-point apex).
+    The speeds come from a scan whose derivative is the linear-recurrence rule `_speeds_jvp` (about the cost
+    of the pass for any number of tangents); the other channels are functions of the speed at the same point,
+    evaluated at all points at once.
     """
-
-    def body(v, p: PointInputs):
-        v_next, ax, ay, throttle, brake = step(vehicle, table, top_speed, p, v, mode)
-        v_next = jnp.minimum(v_next, p.v_max_next)
-        if flat_apex:
-            v_next = jnp.where(p.apex, jnp.minimum(v_next, p.v_max), v_next)
-        return v_next, StepOutput(v, ax, ay, throttle, brake)
-
-    _, out = jax.lax.scan(body, v_start, inputs)
-    return out
+    theta = _PassParams(vehicle, table, top_speed, inputs)
+    v = (_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex)
+    _, ax, ay, throttle, brake = _steps(theta, v, mode)
+    return StepOutput(v, ax, ay, throttle, brake)
 
 
 def combine_passes(forward: StepOutput, backward: StepOutput):
