@@ -13,13 +13,21 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from ._forces import braking_limit, drive_factors, friction, point_loads, traction_limit
+from ._forces import (
+    braking_limit,
+    drive_factors,
+    friction,
+    point_loads,
+    resistance_coefficients,
+    traction_limit,
+    traction_limited_speed,
+)
 from ._powertrain import (
     TractiveTable,
     driveline_efficiency,
-    engine_force,
     gear_curves,
     overall_ratios,
+    sustained_speed,
     tractive_table,
 )
 from ._vehicle import Vehicle
@@ -101,20 +109,18 @@ def _flat_accelerations(vehicle: Vehicle, speed):
 
 
 def drag_limited_top_speed(vehicle: Vehicle, table: TractiveTable | None = None) -> Float[Array, ""]:
-    """Speed (m/s) where the tractive envelope, capped by traction, equals drag + rolling resistance.
+    """The car's reachable top speed on a flat road, m/s: where the tractive force, capped by traction, no longer
+    beats drag + rolling resistance.
 
-    Found on the tractive table (first sign change of the net force, linearly interpolated); the rev-limited
-    top speed (the table's last speed) if the net force stays positive, 0 if the car cannot move off.
+    The lower of the engine's crossing (`sustained_speed`, exact on the piecewise-linear tractive table) and the
+    driven tyres' (`traction_limited_speed`); the rev-limited top speed if neither comes first, 0 if the car
+    cannot move off.
     """
     table = tractive_table(vehicle) if table is None else table
-    traction, _, resistance = _flat_accelerations(vehicle, table.speed)
-    net = jnp.minimum(engine_force(vehicle, table, table.speed) / vehicle.mass, traction) + resistance
-    stalled = net <= 0
-    k = jnp.argmax(stalled)
-    k0 = jnp.maximum(k - 1, 0)
-    v0, v1, n0, n1 = table.speed[k0], table.speed[k], net[k0], net[k]
-    crossing = v0 + (v1 - v0) * n0 / jnp.where(n0 != n1, n0 - n1, 1.0)
-    return jnp.where(jnp.any(stalled), jnp.where(k == 0, 0.0, crossing), table.speed[-1])
+    r0, r2 = resistance_coefficients(vehicle, 0.0, 0.0)
+    engine = sustained_speed(vehicle, table, r0, r2)
+    tyres = traction_limited_speed(vehicle, friction(vehicle, 1.0), 0.0, 0.0, drive_factors(vehicle))
+    return jnp.minimum(engine, tyres)
 
 
 def _first_crossing(time, value, target, valid):

@@ -12,16 +12,19 @@ from ._forces import (
     friction,
     lateral_limit,
     point_loads,
+    resistance_coefficients,
     traction_limit,
 )
 from ._numerics import G, safe_div, safe_sqrt
-from ._powertrain import TractiveTable, engine_force
+from ._powertrain import TractiveTable, engine_force, sustained_speed
 from ._track import Track
 from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
-DRAG_COMPENSATION_MAX_ITERATIONS = 200  # safety bound; the reference cars and tracks need at most 11
+DRAG_COMPENSATION_MAX_ITERATIONS = 200  # bound of OpenLAP's loop; the reference cars and tracks need at most 11
 DRAG_COMPENSATION_REPLAY = 12  # steps replayed with gradients (exact derivative up to this many)
+DRAG_COMPENSATION_MIN_RATIO = 0.5  # a step to below this fraction of the speed is unstable (see below)
+BISECTION_STEPS = 64  # halvings of the grip-balance bracket: below float64 resolution for any speed
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
 
 
@@ -32,13 +35,19 @@ class Envelope(NamedTuple):
       speed: Maximum steady cornering speed, m/s.
       throttle: Throttle (0..1) needed to hold that speed against drag.
       brake_pressure: Brake pressure needed to hold it downhill, Pa.
-      converged: False where the drag-compensation loop stopped at its iteration bound.
+      converged: True where the speed is one the grip holds (False would make the lap fail).
+      power_limited: True at corner points whose grip-limited speed is above the car's reachable speed, so the
+        envelope starts from that instead (OpenLAP's quirk 10; always False with `openlap_compat`).
+      bisected: True where OpenLAP's drag-compensation step is undefined or unstable (drag takes nearly all the
+        tyres' longitudinal grip) and the grip balance was solved by bisection instead.
     """
 
     speed: jnp.ndarray
     throttle: jnp.ndarray
     brake_pressure: jnp.ndarray
     converged: jnp.ndarray
+    power_limited: jnp.ndarray
+    bisected: jnp.ndarray
 
 
 def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
@@ -65,15 +74,36 @@ def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
     return jnp.where(r == 0, top_speed, jnp.minimum(v, top_speed))
 
 
-def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top_speed) -> Envelope:
+def cornering_envelope(
+    vehicle: Vehicle, track: Track, table: TractiveTable, top_speed, *, openlap_compat: bool = False
+) -> Envelope:
     """Maximum cornering speed at each mesh point, with OpenLAP's drag-compensation loop.
 
-    Where drag takes part of the tyres' grip (friction ellipse), OpenLAP lowers the speed step by step to
-    sqrt((ay_available - g sin(bank)) / r) - 1 mm/s until the remaining lateral grip suffices. The loop runs as
-    a `lax.while_loop` (no gradient) that counts each point's steps; each point's last
-    `DRAG_COMPENSATION_REPLAY` steps are then replayed in a fixed-length loop that carries gradients, so
-    `jax.grad` gives the derivative of the computed speed itself (what finite differences see). A point that
-    took more steps starts its replay from the implicit derivative of the grip balance, a close approximation.
+    The start is the speed at which lateral grip alone balances the corner (capped at `top_speed`, m/s).
+    OpenLAP never limits corner speed by power (its quirk 10), so a car can be sent into a fast corner at a speed
+    it cannot reach (the closed lap starts at the slowest envelope point, at envelope speed). Unless
+    `openlap_compat` (static), a corner point's start is also capped at the car's reachable speed: the highest
+    speed at which the engine still beats drag, rolling resistance and grade at some point of the track
+    (`sustained_speed`, the maximum over the track, so a car that carries speed from a downhill into an uphill
+    corner keeps it). No speed above it can be reached from below, so the cap never removes a speed the passes
+    can reach. Straight points (r = 0) keep `top_speed`; the passes limit the speed there.
+
+    Where drag takes part of the grip (friction ellipse), OpenLAP lowers the speed step by step to
+    sqrt((ay_available - g sin(bank)) / r) - 1 mm/s until the remaining lateral grip suffices. The tractive force
+    left after the lateral load therefore holds the speed against drag at the result. The loop runs as a
+    `lax.while_loop` (no gradient) that counts each point's steps; each point's last `DRAG_COMPENSATION_REPLAY`
+    steps are then replayed in a fixed-length loop that carries gradients, so `jax.grad` gives the derivative of
+    the computed speed itself (what finite differences see). A point that took more steps starts its replay from
+    the implicit derivative of the grip balance, a close approximation.
+
+    OpenLAP's step is a fixed-point iteration that only works where it contracts: where drag takes nearly all
+    the tyres' longitudinal grip (a tall gear on a car with a rev-limited top speed far above its reachable
+    one), the available lateral grip collapses, the step falls to a fraction of the speed or below zero, and
+    where drag exceeds the grip the ellipse is undefined (complex numbers in OpenLAP). Such points (a step to
+    below `DRAG_COMPENSATION_MIN_RATIO` of the speed, or an undefined ellipse, or no convergence within
+    `DRAG_COMPENSATION_MAX_ITERATIONS`) get the highest speed the grip balances instead, found by bisection
+    below the start and differentiated through the implicit function theorem (exact at the root); they are
+    reported in `bisected`. The reference cases have no such point.
     """
     r = track.curvature
     bank = track.banking
@@ -84,66 +114,106 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
     corner = r != 0
     g_sin_bank = G * jnp.sin(bank)
 
-    def available_ay(v):
-        """Lateral acceleration left after holding speed against drag (m/s^2), and the drag deceleration."""
+    def ellipse_terms(v):
+        """Loads, drag deceleration, lateral limit and the ellipse argument 1 - (ax_drag / ax_tyre)^2."""
         loads = point_loads(vehicle, v, track.inclination, bank)
         ax_drag = loads.resistance / m
         ay_max = lateral_limit(f, loads, s, m, include_banking=False)
         ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, factors), braking_limit(f, loads, m))
-        return ay_max * safe_sqrt(1 - safe_div(ax_drag, ax_tyre) ** 2), ay_max, ax_drag, loads
+        return loads, ax_drag, ay_max, 1 - safe_div(ax_drag, ax_tyre) ** 2
 
-    def short_of_grip(v, ay):
-        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - BALANCE_TOLERANCE)
+    def available_ay(v):
+        """Lateral acceleration left after holding speed against drag, m/s^2 (0 where drag exceeds the grip)."""
+        _, _, ay_max, arg = ellipse_terms(v)
+        return ay_max * safe_sqrt(arg)
+
+    def short_of_grip(v, ay, tolerance=BALANCE_TOLERANCE):
+        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - tolerance)
 
     def lowered(v, ay):
         """One OpenLAP drag-compensation step: the speed the available grip holds, less 1 mm/s."""
         return safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
 
+    def unstable(v, v_next):
+        """OpenLAP's step from v is undefined (drag beyond the grip) or falls below a fraction of v."""
+        return (ellipse_terms(v)[3] < 0) | (v_next < DRAG_COMPENSATION_MIN_RATIO * v)
+
+    v_lateral = _steady_corner_speed(vehicle, track, top_speed)
+    if openlap_compat:
+        power_limited = jnp.zeros(r.shape, bool)
+        v0 = v_lateral
+    else:
+        r0, r2 = resistance_coefficients(vehicle, track.inclination, bank)
+        v_reachable = jnp.max(sustained_speed(vehicle, table, r0, r2))
+        power_limited = corner & (v_reachable < v_lateral)
+        v0 = jnp.where(power_limited, v_reachable, v_lateral)
+
     def cond(state):
-        i, _, _, short, _ = state
+        i, _, _, short, _, _ = state
         return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
 
     def body(state):
-        i, v, ay, short, count = state
-        v = jnp.where(short, lowered(v, ay), v)
-        ay = available_ay(v)[0]
-        return i + 1, v, ay, short_of_grip(v, ay), count + short
+        i, v, ay, short, count, bad = state
+        v_next = lowered(v, ay)
+        bad = bad | (short & unstable(v, v_next))
+        step = short & ~bad
+        v = jnp.where(step, v_next, v)
+        ay = available_ay(v)
+        return i + 1, v, ay, step & short_of_grip(v, ay), count + step, bad
 
-    v0 = _steady_corner_speed(vehicle, track, top_speed)
     v_start = jax.lax.stop_gradient(v0)
-    ay_start = available_ay(v_start)[0]
+    ay_start = available_ay(v_start)
     count = jnp.zeros(v_start.shape, jnp.int32)
-    _, _, _, short, count = jax.lax.while_loop(
-        cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start), count)
+    bad = jnp.zeros(v_start.shape, bool)
+    _, _, _, short, count, bad = jax.lax.while_loop(
+        cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, bad)
     )
+    bisected = bad | short
+
+    # Bisection for the unstable points: the highest speed below the start whose grip balance holds.
+    def bisect(_, bracket):
+        lo, hi = bracket
+        mid = 0.5 * (lo + hi)
+        mid_short = short_of_grip(mid, available_ay(mid), tolerance=0.0)  # strict: round-off cannot undo it
+        return jnp.where(mid_short, lo, mid), jnp.where(mid_short, mid, hi)
+
+    zero = jnp.zeros_like(v_start)
+    v_root, _ = jax.lax.fori_loop(0, BISECTION_STEPS, bisect, (zero, jnp.where(bisected, v_start, zero)))
+    v_root = jax.lax.stop_gradient(v_root)
+
+    def balance(v):
+        return available_ay(v) - (v**2 * r + g_sin_bank)
+
+    def implicit(v_fixed):
+        """`v_fixed` (no gradient) with the implicit derivative of the grip balance held there."""
+        value, slope = jax.jvp(balance, (v_fixed,), (jnp.ones_like(v_fixed),))
+        slope = jax.lax.stop_gradient(jnp.where(slope != 0, slope, 1.0))
+        return v_fixed - (value - jax.lax.stop_gradient(value)) / slope
 
     # Replay each point's last DRAG_COMPENSATION_REPLAY steps with gradients, so that the derivative is that of
     # the loop itself. Points that took more steps are first advanced (without gradient) to where their replay
     # starts, and that speed is given the implicit derivative of the grip balance, which the iterates approach.
-    count = jax.lax.stop_gradient(count)
+    count = jax.lax.stop_gradient(jnp.where(bisected, 0, count))
     skip = jnp.maximum(count - DRAG_COMPENSATION_REPLAY, 0)
 
     def advance(state):
         i, v = state
-        return i + 1, jnp.where(i < skip, lowered(v, available_ay(v)[0]), v)
+        return i + 1, jnp.where(i < skip, lowered(v, available_ay(v)), v)
 
     _, v_skipped = jax.lax.while_loop(lambda st: jnp.any(st[0] < skip), advance, (0, v_start))
-    v_skipped = jax.lax.stop_gradient(v_skipped)
-
-    def balance(v):
-        return available_ay(v)[0] - (v**2 * r + g_sin_bank)
-
-    value, slope = jax.jvp(balance, (v_skipped,), (jnp.ones_like(v_skipped),))
-    slope = jax.lax.stop_gradient(jnp.where(slope != 0, slope, 1.0))
-    v_first = jnp.where(skip > 0, v_skipped - (value - jax.lax.stop_gradient(value)) / slope, v0)
+    v_first = jnp.where(skip > 0, implicit(jax.lax.stop_gradient(v_skipped)), v0)
     first_step = DRAG_COMPENSATION_REPLAY - jnp.minimum(count, DRAG_COMPENSATION_REPLAY)
 
     def replay(j, v):
-        return jnp.where(j >= first_step, lowered(v, available_ay(v)[0]), v)
+        return jnp.where(j >= first_step, lowered(v, available_ay(v)), v)
 
     v = jax.lax.fori_loop(0, DRAG_COMPENSATION_REPLAY, replay, v_first)
+    v = jnp.where(bisected, implicit(v_root), v)
 
-    ay, ay_max, ax_drag, loads = available_ay(v)
+    # The loop's points stopped once the grip sufficed; a bisected point's lower bracket holds it unless the
+    # bracket never left 0 and 0 itself is short of grip.
+    converged = ~bisected | (v_root > 0) | ~short_of_grip(zero, available_ay(zero), tolerance=0.0)
+    loads, ax_drag, ay_max, _ = ellipse_terms(v)
     ay_needed = v**2 * r + g_sin_bank
     ellipse = safe_sqrt(1 - safe_div(ay_needed, ay_max) ** 2)
     ax_acc = traction_limit(f, loads, m, factors)
@@ -153,4 +223,4 @@ def cornering_envelope(vehicle: Vehicle, track: Track, table: TractiveTable, top
     uphill_or_flat = ax_drag <= 0
     throttle = jnp.where(corner, jnp.where(uphill_or_flat, throttle, 0.0), 1.0)
     brake = jnp.where(corner & ~uphill_or_flat, brake * brake_pressure_per_force(vehicle), 0.0)
-    return Envelope(v, throttle, brake, ~short)
+    return Envelope(v, throttle, brake, converged, power_limited, bisected)

@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from ._numerics import G
+from ._numerics import G, safe_div, safe_sqrt
 from ._vehicle import Vehicle
 
 
@@ -109,6 +109,33 @@ def traction_limit(f: Friction, loads: PointLoads, mass, factors):
     f_drive, f_aero, wheels = factors
     wd = (f_drive * loads.wz - f_aero * loads.downforce) / wheels
     return (f.mux + f.dmx * (f.nx - wd)) * wd * wheels / mass
+
+
+def resistance_coefficients(vehicle: Vehicle, grade, bank):
+    """Resistance (drag + rolling + weight component) as r0 + r2 v^2: r0 in N (per point), r2 in N s^2/m^2."""
+    cl_half, cd_half = aero_coefficients(vehicle)
+    return point_loads(vehicle, 0.0, grade, bank).resistance, cd_half - vehicle.rolling_resistance * cl_half
+
+
+def traction_limited_speed(vehicle: Vehicle, f: Friction, grade, bank, factors):
+    """The lowest speed (m/s) at which the driven tyres can no longer transmit the resistance; inf if never.
+
+    With u = v^2, the driven-wheel load is linear in u, so traction + resistance is a quadratic in u; this is its
+    smallest non-negative root (0 if the tyres cannot even hold the car at rest).
+    """
+    f_drive, f_aero, wheels = factors
+    rest, unit = point_loads(vehicle, 0.0, grade, bank), point_loads(vehicle, 1.0, grade, bank)
+    wd0 = f_drive * rest.wz / wheels
+    wd1 = -f_aero * unit.downforce / wheels
+    r0, r2 = resistance_coefficients(vehicle, grade, bank)
+    k = f.mux + f.dmx * f.nx
+    alpha = -wheels * f.dmx * wd1**2
+    beta = wheels * (k * wd1 - 2 * f.dmx * wd0 * wd1) + r2
+    gamma = wheels * (k * wd0 - f.dmx * wd0**2) + r0
+    disc = beta**2 - 4 * alpha * gamma
+    den = -beta + safe_sqrt(disc)
+    u = safe_div(2 * gamma, jnp.where((disc >= 0) & (den > 0), den, 0.0), jnp.inf)
+    return jnp.where(gamma <= 0, 0.0, safe_sqrt(u))
 
 
 def braking_limit(f: Friction, loads: PointLoads, mass):

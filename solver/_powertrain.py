@@ -7,11 +7,12 @@ one place, `best_gear`.
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
-from ._numerics import interp_zero_outside
+from ._numerics import interp_zero_outside, safe_div, safe_sqrt
 from ._vehicle import Vehicle
 
 SPEED_STEP = 0.5 / 3.6  # m/s, OpenVEHICLE's nominal speed-grid step (0.5 km/h)
@@ -114,6 +115,36 @@ def engine_force(vehicle: Vehicle, table: TractiveTable, speed: Float[Array, "..
     return vehicle.power_factor * table_interp(table, table.force, speed)
 
 
+def sustained_speed(vehicle: Vehicle, table: TractiveTable, resistance_0, resistance_v2) -> Float[Array, "..."]:
+    """The lowest speed (m/s) at which the engine force no longer beats the resistance `r0 + r2 v^2` (N).
+
+    The speed a car accelerating from rest cannot pass: 0 if it cannot move off, the rev limit (the table's last
+    speed, beyond which the engine gives no force) if the force stays ahead. `resistance_0` (N, negative when it
+    slows the car) may vary per point; `resistance_v2` (N s^2/m^2) is one number. On each table interval the
+    engine force is linear, so the crossing is the exact root of a quadratic (and differentiable). The first
+    interval whose end is behind is found from the running minimum of the net force at the table speeds; with
+    `resistance_v2 < 0` (drag beats rolling resistance, always unless the car has lift) the net force is concave
+    on each interval, so it cannot dip below zero between two table speeds where it is ahead.
+    """
+    speed = table.speed
+    force = vehicle.power_factor * table.force
+    net = force + resistance_v2 * speed**2  # N, without resistance_0
+    behind = -jax.lax.cummin(net)  # non-decreasing
+    threshold = -jnp.asarray(resistance_0)
+    k = jnp.searchsorted(behind, -threshold, side="left")  # first table speed where net + r0 <= 0
+    n = speed.shape[0]
+    k1 = jnp.clip(k, 1, n - 1)
+    v0, v1 = speed[k1 - 1], speed[k1]
+    slope = safe_div(force[k1] - force[k1 - 1], v1 - v0)
+    # net + r0 on the interval, in w = v - v0: a w^2 + b w + c with c > 0 and a root in [0, v1 - v0].
+    a = resistance_v2
+    b = 2 * resistance_v2 * v0 + slope
+    c = net[k1 - 1] + resistance_0
+    den = -b + safe_sqrt(b**2 - 4 * a * c)
+    w = jnp.clip(safe_div(2 * c, den, v1 - v0), 0.0, v1 - v0)
+    return jnp.where(k == 0, 0.0, jnp.where(k >= n, speed[-1], v0 + w))
+
+
 def engine_state(vehicle: Vehicle, table: TractiveTable):
     """Engine speed (rad/s), engine torque (N*m) and engine power (W) along the tractive table."""
     ratio = overall_ratios(vehicle)[table.gear - 1]
@@ -142,3 +173,10 @@ def shift_points(vehicle: Vehicle, table: TractiveTable):
         }
         for i in changes
     ]
+
+
+def speed_grid_points(vehicle: Vehicle) -> int:
+    """Length of OpenLAP's tractive-force speed grid (without the v = 0 point) for the vehicle's ratios and torque
+    curve: floor((v_max - v_min) / SPEED_STEP) over every gear and torque-curve point (eager)."""
+    speeds = np.asarray(gear_curves(vehicle).speed)
+    return int(np.floor((speeds.max() - speeds.min()) / SPEED_STEP))

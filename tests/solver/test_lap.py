@@ -22,7 +22,9 @@ def case(request, shared):
     track = track_from_reference(shared, request.param)
     folder = case_dir(shared, request.param)
     n_sectors = int(track.sector.max())
-    sol = jax.jit(lambda v, t: solver.solve_lap(v, t, n_sectors=n_sectors))(vehicle, track)
+    # OpenLAP's own envelope (its quirk 10: the FSAE car's envelope exceeds its reachable speed at 365 corner
+    # points; the lap is the same in both modes, see test_envelope.py).
+    sol = jax.jit(lambda v, t: solver.solve_lap(v, t, n_sectors=n_sectors, openlap_compat=True))(vehicle, track)
     return vehicle, track, folder, sol
 
 
@@ -101,7 +103,7 @@ def test_scan_equals_numpy_loop(case):
             np.asarray(table.force),
             np.asarray(apex),
         )
-        got = solver.solve_lap(vehicle, t)
+        got = solver.solve_lap(vehicle, t, openlap_compat=True)
         np.testing.assert_allclose(got.channels["speed"], ref_v, rtol=1e-11, atol=1e-11)
         assert float(got.lap_time) == pytest.approx(ref_t, rel=1e-12)
 
@@ -109,7 +111,8 @@ def test_scan_equals_numpy_loop(case):
 def test_mirrored_track_same_lap_time(case):
     vehicle, track, _, sol = case
     mirrored = eqx.tree_at(lambda t: t.curvature, track, -track.curvature)
-    assert float(solver.solve_lap(vehicle, mirrored).lap_time) == pytest.approx(float(sol.lap_time), rel=1e-12)
+    lap = solver.solve_lap(vehicle, mirrored, openlap_compat=True).lap_time
+    assert float(lap) == pytest.approx(float(sol.lap_time), rel=1e-12)
 
 
 def test_vmap_equals_loop_and_no_retrace(shared):

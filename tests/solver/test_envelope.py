@@ -1,0 +1,218 @@
+"""Cornering envelope: the reachable-speed cap (OpenLAP's quirk 10), tall gearing, and the exact speed roots."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import solver
+from solver._forces import (
+    drive_factors,
+    friction,
+    point_loads,
+    resistance_coefficients,
+    traction_limit,
+    traction_limited_speed,
+)
+from solver._powertrain import engine_force, sustained_speed
+
+from .reference import CASES, case_dir, simple_vehicle, track_from_reference, vehicle_from_reference
+
+G = 9.81
+
+
+def envelope(vehicle, track, openlap_compat=False):
+    table = solver.tractive_table(vehicle)
+    top = solver.rev_limited_top_speed(vehicle)
+    return solver.cornering_envelope(vehicle, track, table, top, openlap_compat=openlap_compat)
+
+
+def first_crossing(v, net):
+    """First speed of a dense grid where `net` <= 0 (linear between samples), the last speed if never."""
+    k = int(np.argmax(net <= 0))
+    if net[k] > 0:
+        return v[-1]
+    if k == 0:
+        return 0.0
+    return v[k - 1] + (v[k] - v[k - 1]) * net[k - 1] / (net[k - 1] - net[k])
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def both_modes(request, shared):
+    vehicle = vehicle_from_reference(shared, request.param)
+    track = track_from_reference(shared, request.param)
+    laps = {compat: solver.solve_lap(vehicle, track, openlap_compat=compat) for compat in (False, True)}
+    envs = {compat: envelope(vehicle, track, compat) for compat in (False, True)}
+    return request.param, vehicle, track, laps, envs
+
+
+def test_modes_agree_on_reference_cases(both_modes):
+    """Default and OpenLAP-compatible modes give the same lap on both reference cases. The FSAE car's
+    envelope exceeds its reachable speed (quirk 10) at corner points the car never gets near, so only the
+    envelope differs there, and the cap is flagged; Formula 1 at Spa does not trigger it."""
+    case, vehicle, track, laps, envs = both_modes
+    fixed, compat = laps[False], laps[True]
+    assert bool(fixed.status == solver.LapStatus.ok)
+    assert float(fixed.lap_time) == pytest.approx(float(compat.lap_time), rel=1e-13)
+    np.testing.assert_allclose(fixed.channels["speed"], compat.channels["speed"], rtol=1e-13)
+    capped = np.asarray(envs[False].power_limited)
+    assert not np.any(envs[True].power_limited)
+    assert not np.any(envs[False].bisected) and not np.any(envs[True].bisected)
+    np.testing.assert_array_equal(np.asarray(envs[False].speed)[~capped], np.asarray(envs[True].speed)[~capped])
+    if case == "f1":
+        assert not capped.any()
+        return
+    assert capped.sum() > 100
+    reachable = float(solver.drag_limited_top_speed(vehicle))  # a flat track: the flat-road top speed
+    capped_speed = np.asarray(envs[False].speed)[capped]
+    assert np.all(capped_speed <= reachable * (1 + 1e-12))  # below it where drag also takes lateral grip
+    assert np.mean(np.abs(capped_speed / reachable - 1) < 1e-12) > 0.9
+    assert np.mean(np.asarray(envs[True].speed)[capped] > reachable) > 0.9
+    assert np.all(np.asarray(fixed.channels["speed"])[capped] < reachable)
+
+
+def test_reference_lap_time_in_default_mode(both_modes, shared):
+    """The default mode still reproduces OpenLAP's lap times (as the compatible mode does in test_lap.py)."""
+    case, _, _, laps, _ = both_modes
+    ref = json.loads((case_dir(shared, case) / "summary.json").read_text())["results"]
+    assert abs(float(laps[False].lap_time) - ref["laptime_s"]) < 5e-5
+
+
+@pytest.fixture(scope="module")
+def caltech(shared):
+    import jaxlap
+
+    car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
+    return jaxlap, car
+
+
+def test_indianapolis_corner_speed_is_reachable(shared, caltech):
+    """OpenLAP's quirk 10: the FSAE car (drag-limited at 146 km/h) is sent into Indianapolis' corners at their
+    grip-limited 384 km/h. By default the envelope is capped at the reachable speed and the result says so."""
+    jaxlap, car = caltech
+    track = jaxlap.load_track(shared / "data/openlap/Indianapolis Motor Speedway.xlsx", mesh_size=1.0)
+    vehicle = car.vehicle
+    v_top = float(solver.drag_limited_top_speed(vehicle))
+    assert v_top == pytest.approx(146.32 / 3.6, rel=1e-3)
+    compat = solver.solve_lap(vehicle, track.mesh, openlap_compat=True)
+    fixed = solver.solve_lap(vehicle, track.mesh)
+    assert float(np.max(compat.channels["speed"])) > 2.5 * v_top  # the quirk
+    assert float(np.max(fixed.channels["speed"])) <= v_top * (1 + 1e-9)
+    assert float(fixed.lap_time) > float(compat.lap_time) + 5.0
+    assert float(fixed.lap_time) == pytest.approx(99.55, abs=0.1)
+    env = envelope(vehicle, track.mesh)
+    assert bool(np.any(env.power_limited)) and not bool(np.any(envelope(vehicle, track.mesh, True).power_limited))
+    # No sudden speed jumps: the speed changes by less than the car's own accelerations allow.
+    v = np.asarray(fixed.channels["speed"])
+    assert np.max(np.abs(np.diff(v**2)) / (2 * np.asarray(track.mesh.dx)[:-1])) < 3 * G
+
+
+@pytest.mark.parametrize("scale", [0.6, 0.4])
+def test_tall_final_drive_gives_finite_lap(shared, caltech, scale):
+    """Regression: a rev-limited top speed above ~150 m/s made drag exceed the tyres' grip at the start of the
+    drag-compensation loop (an undefined ellipse), so the envelope fell to -1 mm/s and the lap was inf."""
+    jaxlap, car = caltech
+    track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
+    base = float(solver.solve_lap(car.vehicle, track.mesh).lap_time)
+    tall = jaxlap.with_params(car, final_drive=float(jaxlap.params(car)["final_drive"]) * scale).vehicle
+    assert float(solver.rev_limited_top_speed(tall)) > 150
+    times = []
+    for compat in (False, True):
+        sol = solver.solve_lap(tall, track.mesh, openlap_compat=compat)
+        assert bool(sol.status == solver.LapStatus.ok), sol.status
+        times.append(float(sol.lap_time))
+    assert base < times[0] < 130
+    assert times[1] == pytest.approx(times[0], rel=1e-12)  # the undefined points are never reached
+    assert np.any(envelope(tall, track.mesh, openlap_compat=True).bisected)
+
+
+@pytest.mark.parametrize("ratios", [[3.0, 2.0], [1.0], [0.3], [3.0, 2.0, 1.0, 0.5], [12.0]])
+def test_bundled_car_any_gearing_finite(ratios):
+    """Any gearing with which the car can move gives a finite lap on the bundled track, in both modes."""
+    import jaxlap
+    from jaxlap import examples
+
+    car = jaxlap.with_params(jaxlap.load_vehicle(examples.vehicle), gear_ratios=jnp.asarray(ratios))
+    mesh = jaxlap.load_track(examples.track, mesh_size=1.0).mesh
+    for compat in (False, True):
+        sol = solver.solve_lap(car.vehicle, mesh, openlap_compat=compat)
+        assert bool(sol.status == solver.LapStatus.ok), (ratios, compat, sol.status)
+        assert np.all(np.isfinite(sol.channels["speed"]))
+
+
+def test_sustained_speed_matches_dense_scan():
+    """The exact per-interval root equals the first crossing found on a dense speed grid, on any grade; 0 when
+    the car cannot move off, the rev limit when the engine stays ahead."""
+    veh = simple_vehicle(cd=-1.5, power_factor=0.2)
+    table = solver.tractive_table(veh)
+    grade = jnp.asarray([-0.2, -0.05, 0.0, 0.05, 0.15, 0.6])
+    r0, r2 = resistance_coefficients(veh, grade, 0.0)
+    got = np.asarray(sustained_speed(veh, table, r0, r2))
+    v = np.linspace(0.0, float(table.speed[-1]), 400001)
+    force = np.asarray(engine_force(veh, table, jnp.asarray(v)))
+    for k in range(grade.size):
+        want = first_crossing(v, force + float(r0[k]) + float(r2) * v**2)
+        assert got[k] == pytest.approx(want, abs=1e-6), k
+    assert got[-1] == 0.0  # 0.6 rad uphill: cannot move off
+    assert got[0] == pytest.approx(float(table.speed[-1]))  # downhill: rev limited
+    assert 0 < got[4] < got[3] < got[2] < got[1]
+
+
+def test_traction_limited_speed_matches_dense_scan():
+    """Where drag beats the driven tyres' grip: the smallest root of a quadratic in v^2 equals a dense scan."""
+    veh = simple_vehicle(mu_x=0.5, cd=-2.5, cl=-0.5, mu_x_sensitivity=5e-4)
+    f = friction(veh, 1.0)
+    grade = jnp.asarray([0.0, 0.03, 0.6])
+    got = np.asarray(traction_limited_speed(veh, f, grade, 0.0, drive_factors(veh)))
+    v = np.linspace(0.0, 200.0, 400001)
+    for k in range(grade.size):
+        loads = point_loads(veh, jnp.asarray(v), grade[k], 0.0)
+        net = np.asarray(traction_limit(f, loads, veh.mass, drive_factors(veh)) + loads.resistance / veh.mass)
+        assert got[k] == pytest.approx(first_crossing(v, net), abs=1e-6), k
+    assert got[2] == 0.0 and 0 < got[1] < got[0] < 200
+    lossless = simple_vehicle(cd=0.0, rolling_resistance=0.0, mu_x_sensitivity=0.0)
+    assert np.isinf(float(traction_limited_speed(lossless, friction(lossless, 1.0), 0.0, 0.0, (0.55, 0.5, 2.0))))
+
+
+def central_difference_check(speeds, x, points, rtol):
+    tangent = np.asarray(jax.jvp(speeds, (x,), (jnp.ones_like(x),))[1])
+    h = 1e-6 * abs(float(x))
+    fd = np.asarray(speeds(x + h) - speeds(x - h)) / (2 * h)
+    assert points.sum() > 0
+    np.testing.assert_allclose(tangent[points], fd[points], rtol=rtol, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ["cd", "mass", "final_drive", "engine_torque"])
+def test_reachable_cap_derivative_matches_central_differences(shared, name):
+    """At capped points the envelope is the exact crossing of engine force and resistance: exact derivative."""
+    import dataclasses
+
+    vehicle = vehicle_from_reference(shared, "fsae")
+    track = track_from_reference(shared, "fsae")
+
+    def speeds(x):
+        value = getattr(vehicle, name) * x
+        return envelope(dataclasses.replace(vehicle, **{name: value}), track).speed
+
+    capped = np.asarray(envelope(vehicle, track).power_limited)
+    central_difference_check(jax.jit(speeds), jnp.asarray(1.0), capped, rtol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["cd", "cl", "mu_x"])
+def test_bisected_derivative_matches_central_differences(shared, caltech, name):
+    """Where OpenLAP's step is undefined, the grip balance is solved by bisection and differentiated through the
+    implicit function theorem: the derivative of the root itself."""
+    import dataclasses
+
+    jaxlap, car = caltech
+    track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0).mesh
+    vehicle = jaxlap.with_params(car, final_drive=float(jaxlap.params(car)["final_drive"]) * 0.5).vehicle
+
+    def speeds(x):
+        value = getattr(vehicle, name) * x
+        return envelope(dataclasses.replace(vehicle, **{name: value}), track, openlap_compat=True).speed
+
+    bisected = np.asarray(envelope(vehicle, track, openlap_compat=True).bisected)
+    central_difference_check(jax.jit(speeds), jnp.asarray(1.0), bisected, rtol=1e-5)
