@@ -93,6 +93,12 @@ def _fit_all(theta0, lower, upper, x, f, ratio, fz_bin, scale, weight):
     return jax.vmap(one)(theta0, lower, upper, x, f, ratio, fz_bin, scale, weight)
 
 
+def fit_statistics(residual: np.ndarray, target: np.ndarray) -> tuple[float, float]:
+    """RMS of the residuals (units of the data) and R² = 1 − SSres/SStot (NaN for constant data)."""
+    sst = float(np.sum((target - target.mean()) ** 2))
+    return float(np.sqrt(np.mean(residual**2))), float(1 - np.sum(residual**2) / sst) if sst > 0 else math.nan
+
+
 def noise_sigma(f: np.ndarray) -> float:
     """Noise σ of a sampled force from the MAD of its second differences (the signal's curvature is small), N."""
     d2 = np.diff(np.asarray(f, dtype=float), 2)
@@ -171,6 +177,7 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
         x, f, ratio = (np.asarray(stacks[k][i][: kept[i]]) for k in ("x", "f", "ratio"))
         model = np.asarray(curve(jnp.asarray(t), jnp.asarray(x), jnp.asarray(ratio), b.fz))
         res = model - f
+        rms, r2 = fit_statistics(res, f)
         values = dict(zip(_NAMES[direction], (float(v) for v in t)))
         values[_NAMES[direction][2]] *= b.fz  # K in N/rad (lateral) or N (longitudinal)
         values[_NAMES[direction][6]] *= b.fz  # SV in N
@@ -179,8 +186,8 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
                 bin=b,
                 channel=channel,
                 values=values,
-                rms=float(np.sqrt(np.mean(res**2))),
-                r2=float(1.0 - np.sum(res**2) / np.sum((f - f.mean()) ** 2)),
+                rms=rms,
+                r2=r2,
                 noise=noise[i],
                 max_residual=float(np.max(np.abs(res))),
                 n=kept[i],

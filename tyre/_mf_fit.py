@@ -18,7 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._bin_fit import BinFit, noise_sigma
+from ._bin_fit import BinFit, fit_statistics, noise_sigma
 from ._equations import forces
 from ._lm import least_squares
 from ._magic_formula import MagicFormula, replace
@@ -106,12 +106,6 @@ def _solve(theta0, lower, upper, slots, active, base, rows, names):
     return result, predict(result.x)
 
 
-def _stats(res: np.ndarray, target: np.ndarray) -> tuple[float, float]:
-    """RMS of the residuals and R² (1 − SSres/SStot)."""
-    sst = float(np.sum((target - target.mean()) ** 2))
-    return float(np.sqrt(np.mean(res**2))), float(1 - np.sum(res**2) / sst) if sst > 0 else math.nan
-
-
 def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, StageFit]:
     """Fit the coefficients in ``start`` (bounded) to ``rows``; returns the updated model and the stage summary."""
     fitted_names = tuple(start)
@@ -135,10 +129,10 @@ def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, St
     rms, r2, per_bin = {}, {}, []
     for code in np.unique(rows["code"][used]):
         m = used & (rows["code"] == code)
-        rms[OUTPUTS[code]], r2[OUTPUTS[code]] = _stats(res[m], rows["target"][m])
+        rms[OUTPUTS[code]], r2[OUTPUTS[code]] = fit_statistics(res[m], rows["target"][m])
         for i in np.unique(rows["bin"][m]):
             mb = m & (rows["bin"] == i)
-            b_rms, b_r2 = _stats(res[mb], rows["target"][mb])
+            b_rms, b_r2 = fit_statistics(res[mb], rows["target"][mb])
             per_bin.append({"bin": int(i), "output": OUTPUTS[code], "rms": b_rms, "r2": b_r2, "n": int(mb.sum())})
     return model, StageFit("", fitted, rms, r2, int(used.sum()), int(result.accepted), bins, per_bin)
 

@@ -101,7 +101,8 @@ class TTCRun:
       channels: Our channel name -> float64 array, one value per sample: ``time`` (s), ``speed`` (m/s),
         ``wheel_speed`` (rad/s), ``alpha`` (slip angle, rad), ``gamma`` (inclination, rad), ``loaded_radius``,
         ``effective_radius`` (m), ``pressure`` (Pa), ``fx``, ``fy``, ``fz`` (N, Fz > 0 under load), ``mx``,
-        ``mz`` (N·m), ``kappa`` (slip ratio SL), ``slip_ratio_rl`` (SR), temperatures (°C), ratios (–).
+        ``mz`` (N·m), ``kappa`` (slip ratio SL; SR when a file has no SL), ``slip_ratio_rl`` (SR), temperatures
+        (°C), ratios (–).
       path: The file read.
       description: Free-text description (line 1 of a .dat; ``testid``/``tireid`` of a .mat).
       units: TTC channel name -> unit token as written.
@@ -170,8 +171,8 @@ def to_run(names: list[str], units: list[str], data: np.ndarray, path: str, desc
         factor, offset = _unit(token, name, f"{path}, channel {name}")
         raw[CHANNELS[name][0]] = data[:, i] * factor + offset
     channels = _to_iso(raw)
-    if "kappa" not in channels:
-        channels["kappa"] = np.zeros(len(data))
+    if "kappa" not in channels:  # older rounds have no SL: the RL-based SR is the closest slip ratio
+        channels["kappa"] = channels.get("slip_ratio_rl", np.zeros(len(data)))
     if "time" not in channels:
         channels["time"] = np.arange(len(data)) * 0.01
     return TTCRun(channels, str(path), description, dict(zip(upper, units)), int(bad.sum()))

@@ -12,6 +12,7 @@ from jaxlap import examples
 
 from .ttc_runs import SWEEP, evaluate, sweep_run, write_dat
 
+_grid_forces = jax.jit(tyre.grid_forces)
 ALPHA = np.radians(np.linspace(-30, 30, SWEEP))
 KAPPA = np.linspace(-0.6, 0.6, SWEEP)
 
@@ -90,10 +91,10 @@ def _check_bin(f, slip, force, stiffness, lateral):
 def test_grid_nodes_hold_the_per_bin_fits(small_fit):
     fit, _ = small_fit
     assert fit.grid_from_bins["lateral"].all()
-    for f in fit.lateral:
-        b = f.bin
-        g = tyre.grid_forces(fit.grid, b.fz, 0.0, ALPHA, b.gamma, b.pressure)
-        np.testing.assert_allclose(np.asarray(g.fy0), f.predict(ALPHA), rtol=1e-9, atol=1e-6)
+    fz, gamma = (np.array([getattr(f.bin, k) for f in fit.lateral])[:, None] for k in ("fz", "gamma"))
+    g = _grid_forces(fit.grid, fz, 0.0, ALPHA[None, :], gamma, fit.lateral[0].bin.pressure)
+    for i, f in enumerate(fit.lateral):
+        np.testing.assert_allclose(np.asarray(g.fy0[i]), f.predict(ALPHA), rtol=1e-9, atol=1e-6)
 
 
 def test_full_fit_round_trips_through_tir_and_grid_files(small_fit, tmp_path):
@@ -183,7 +184,7 @@ def test_shared_fit_statistics_and_grid(shared_fit):
     assert fit.grid_from_bins["lateral"].all() and fit.grid_from_bins["longitudinal"].sum() == 3
     # The grid's per-bin nodes: cornering stiffness within 3 %, peak within 2.5 % (one sweep per node, the
     # peak lies beyond the ±12 deg tested, so a single bin pins μ less well than the pooled MF 6.1 fit).
-    g = tyre.grid_forces(fit.grid, fit.grid.fz[:, None], 0.0, ALPHA[None, :], 0.0, fit.grid.pressure[0])
+    g = _grid_forces(fit.grid, fit.grid.fz[:, None], 0.0, ALPHA[None, :], 0.0, fit.grid.pressure[0])
     ref = evaluate(generating, fit.grid.fz, 0.0, ALPHA, 0.0, float(fit.grid.pressure[0]))
     np.testing.assert_allclose(np.asarray(g.kya)[:, 0], ref["kya"][:, 0], rtol=0.03)
     np.testing.assert_allclose(np.asarray(g.fy0).max(axis=1), ref["fy0"].max(axis=1), rtol=0.025)

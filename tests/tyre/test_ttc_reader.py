@@ -116,3 +116,10 @@ def test_shared_runs_dat_and_mat_agree(shared):
         for key, atol in (("fy", 0.006), ("fz", 0.006), ("alpha", math.radians(0.0006)), ("pressure", 6.0)):
             np.testing.assert_allclose(dat[key], mat[key], atol=atol, rtol=0, err_msg=f"{run} {key}")
         assert np.median(dat["fz"]) > 0  # SAE FZ < 0 became ISO-W Fz > 0
+
+
+def test_older_rounds_without_sl_use_sr_as_slip_ratio(tmp_path):
+    names = NAMES[:-1] + ["SR"]
+    run = tyre.read_ttc(_dat(tmp_path, names=names))
+    np.testing.assert_allclose(run["kappa"], [0.05, -0.02])
+    np.testing.assert_allclose(run["slip_ratio_rl"], [0.05, -0.02])
