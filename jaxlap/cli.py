@@ -1,4 +1,4 @@
-"""The `jaxlap` command line: lap, drag, vehicle, track, new, tyre, sensitivity, sweep, optimise."""
+"""The `jaxlap` command line: lap, drag, vehicle, track, new, tyre, ymd, sensitivity, sweep, optimise."""
 
 import argparse
 import json
@@ -210,6 +210,23 @@ def cmd_tyre_fit(args) -> int:
     return 0
 
 
+def cmd_ymd(args) -> int:
+    _enable_x64()
+    from ._ymd import diagram_summary, format_summary, steady_mu, write_diagram, yaw_moment_diagram
+
+    car = _load_car(args)
+    diagram = yaw_moment_diagram(car, args.speed, args.steer_max, args.slip_max, args.resolution)
+    steady = steady_mu(car)
+    summary = diagram_summary(diagram, steady)
+    print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
+    if args.out:
+        from .plots.ymd import plot_ymd
+
+        for path in write_diagram(diagram, summary, args.out) + plot_ymd(diagram, args.out, steady):
+            print(f"  wrote {path}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 def _add_vehicle(p, with_set=True):
     p.add_argument(
         "vehicle",
@@ -392,6 +409,26 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--grid", help="write the per-bin coefficient grid (.npz or .json) for the four-wheel model")
     q.add_argument("--report", help="write the fit report (text, JSON statistics, PNG plots) into this folder")
     q.set_defaults(func=cmd_tyre_fit)
+
+    p = sub.add_parser(
+        "ymd",
+        help="yaw moment diagram, stability derivatives and steady-state mu of a car with tyre models",
+        **_doc(
+            "Solve the four-wheel steady-state model over a road-wheel steer x body-slip grid at one speed (ISO 8855:\n"
+            "Ay > 0 left, N > 0 counter-clockwise); print the limit point, the trim and limit stability/control\n"
+            "derivatives and the speed-weighted steady-state mu; --out writes the plots and the matrices.",
+            "jaxlap ymd",
+            "jaxlap ymd car.xlsx --speed 20 --steer-max 15 --resolution 31 --out ymd_plots",
+        ),
+    )
+    _add_vehicle(p)
+    p.add_argument("--speed", type=float, default=16.0, help="speed, m/s (>= 5; default 16)")
+    p.add_argument("--steer-max", type=float, default=12.0, help="road-wheel steer range +-, deg (default 12)")
+    p.add_argument("--slip-max", type=float, default=8.0, help="body slip range +-, deg (default 8)")
+    p.add_argument("--resolution", type=int, default=41, help="points per angle (default 41)")
+    p.add_argument("--out", help="write ymd.png, steady_mu.png, the matrices (CSV) and ymd.json here")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=cmd_ymd)
 
     from ._sensitivity_cli import add_commands
 

@@ -85,7 +85,7 @@ class Diagram(eqx.Module):
       speed: m/s.
       steer: Road-wheel steer angles δ, rad, shape (n,). slip: Body slip angles β, rad, shape (m,).
       lat_acc, yaw_moment, mu, converged, residual: Steady states, shape (n, m) (steer × slip), see `Point`.
-      limit_index: (i, j) of the converged grid point of largest Ay.
+      limit_index: (i, j) of the converged grid point of largest Ay (`limit_steer`, `limit_slip`: its angles).
       max_lat_acc, max_lat_acc_yaw_moment, max_lat_acc_mu: Ay, N and μ there.
       derivatives: ``{"trim": {...}, "limit": {...}}`` at δ = β = 0 and at the limit point, each with
         ``dN_dbeta``, ``dN_ddelta`` (N·m/rad), ``dAy_dbeta``, ``dAy_ddelta`` (m/s² per rad).
@@ -104,6 +104,16 @@ class Diagram(eqx.Module):
     max_lat_acc_yaw_moment: Array
     max_lat_acc_mu: Array
     derivatives: dict[str, dict[str, Array]]
+
+    @property
+    def limit_steer(self) -> Array:
+        """Steer angle of the limit point, rad."""
+        return self.steer[self.limit_index[0]]
+
+    @property
+    def limit_slip(self) -> Array:
+        """Body slip angle of the limit point, rad."""
+        return self.slip[self.limit_index[1]]
 
 
 def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options) -> Diagram:

@@ -1,0 +1,283 @@
+"""Yaw moment diagrams and the steady-state friction coefficient of a `Car` with tyre models (the `ymd` engine).
+
+Conventions: ISO 8855 axes (x forward, y left, z up); δ is the road-wheel steer angle (δ > 0 turns left), β the
+body slip of the CG velocity (β > 0 when it points left of the heading), Ay > 0 to the left, N > 0
+counter-clockwise seen from above. Radians inside, degrees in the arguments named ``*_deg``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pathlib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike
+
+import ymd
+
+# Chassis numbers read from the car under the same names (`cl` is folded with `cl_scale`).
+_SAME_NAME = (
+    "mass", "front_mass_fraction", "wheelbase", "cg_height", "track_front", "track_rear", "roll_stiffness_front",
+    "roll_stiffness_rear", "roll_centre_front", "roll_centre_rear", "front_aero_fraction", "frontal_area",
+    "air_density", "camber_front", "camber_rear", "camber_gain_front", "camber_gain_rear", "tyre_pressure",
+    "tyre_grip_factor",
+)  # fmt: skip
+# m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
+DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
+STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
+STEADY_MU_SLIP_MAX_DEG = 15.0
+STEADY_MU_STEP_DEG = 1.0
+
+_diagram = jax.jit(ymd.diagram, static_argnums=4)
+_steady_mu = jax.jit(ymd.steady_mu, static_argnums=5, static_argnames="narrow_steer")
+
+
+def four_wheel(car) -> ymd.Chassis:
+    """The four-wheel model's input from a car's leaves (pure `jax.numpy`, works under jit and grad).
+
+    Raises:
+      ValueError: when the car has no tyre models (a plain OpenLAP workbook).
+    """
+    if car.tyre_front is None or car.tyre_rear is None:
+        raise ValueError(
+            f"car {car.name!r} has no tyre models: the yaw moment diagram and steady mu need a tyre per axle "
+            "(workbook rows 'Front Tyre File' and 'Rear Tyre File', a .tir or coefficient-grid file)"
+        )
+    return ymd.Chassis(
+        **{name: getattr(car, name) for name in _SAME_NAME},
+        cl=car.cl * car.cl_scale,
+        tyre_front=car.tyre_front,
+        tyre_rear=car.tyre_rear,
+        grip_scaling=car.grip_scaling,
+    )
+
+
+def _dtype(car):
+    return jnp.result_type(car.mass, float)
+
+
+def _check_speeds(speeds) -> None:
+    for speed in np.atleast_1d(np.asarray(speeds, dtype=float)):
+        reason = ymd.speed_error(float(speed))
+        if reason:
+            raise ValueError(reason)
+
+
+def _angles(name: str, max_deg: float, resolution: int, values_deg, symmetric: bool = True) -> np.ndarray:
+    """An angle vector in rad from explicit degrees or from ±max (0..max when not symmetric)."""
+    if values_deg is not None:
+        values = np.atleast_1d(np.asarray(values_deg, dtype=float))
+        if values.ndim != 1 or values.size < 2 or not np.all(np.isfinite(values)):
+            raise ValueError(f"{name}_deg must be a vector of at least 2 finite angles in degrees, got {values_deg!r}")
+        return np.deg2rad(values)
+    if not (math.isfinite(max_deg) and max_deg > 0):
+        raise ValueError(f"{name}_max_deg must be a positive angle in degrees, got {max_deg!r}")
+    if int(resolution) != resolution or resolution < 2:
+        raise ValueError(f"resolution must be an integer >= 2, got {resolution!r}")
+    return np.deg2rad(np.linspace(-max_deg if symmetric else 0.0, max_deg, int(resolution)))
+
+
+def yaw_moment_diagram(
+    car,
+    speed: float,
+    steer_max_deg: float = 12.0,
+    slip_max_deg: float = 8.0,
+    resolution: int = 41,
+    steer_deg: ArrayLike | None = None,
+    slip_deg: ArrayLike | None = None,
+    *,
+    include_aligning_moment: bool = False,
+    options: ymd.Options | None = None,
+) -> ymd.Diagram:
+    """The yaw moment diagram of a car with tyre models at one speed, vectorised and compiled.
+
+    Args:
+      car: A `jaxlap.Car` with `tyre_front`/`tyre_rear`.
+      speed: Speed of the car, m/s (≥ 5).
+      steer_max_deg, slip_max_deg, resolution: Road-wheel steer and body-slip grids from −max to +max, deg.
+      steer_deg, slip_deg: Explicit steer/slip vectors in degrees instead (asymmetric ranges allowed).
+      include_aligning_moment: Add the tyres' aligning moments to N (Magic Formula tyres only).
+      options: Fixed-point settings (`ymd.Options`); the defaults suit FSAE cars.
+
+    Returns:
+      A `ymd.Diagram`: ``.steer``, ``.slip`` (rad), ``.lat_acc`` (m/s²), ``.yaw_moment`` (N·m), ``.mu``,
+      ``.converged`` (steer × slip), ``.max_lat_acc`` with ``.max_lat_acc_yaw_moment`` and ``.max_lat_acc_mu``,
+      ``.limit_steer``/``.limit_slip`` and ``.derivatives["trim"]``/``["limit"]`` (dN_dbeta, dN_ddelta in N·m/rad,
+      dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point).
+
+    Raises:
+      ValueError: speed below 5 m/s, a car without tyre models, or bad angle inputs.
+    """
+    _check_speeds(speed)
+    chassis = four_wheel(car)
+    dtype = _dtype(car)
+    steer = jnp.asarray(_angles("steer", steer_max_deg, resolution, steer_deg), dtype)
+    slip = jnp.asarray(_angles("slip", slip_max_deg, resolution, slip_deg), dtype)
+    options = (options or ymd.Options())._replace(include_aligning_moment=include_aligning_moment)
+    return _diagram(chassis, jnp.asarray(speed, dtype), steer, slip, options)
+
+
+def _steady_grids(steer_max_deg: float, slip_max_deg: float, step_deg: float, dtype) -> tuple[Array, Array]:
+    """The original tool's grids: steer 0..max and slip ±max, spaced by at most ``step_deg`` (rad)."""
+    for name, value in (("steer_max_deg", steer_max_deg), ("slip_max_deg", slip_max_deg), ("step_deg", step_deg)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be a positive angle in degrees, got {value!r}")
+    steer = np.linspace(0.0, steer_max_deg, math.ceil(steer_max_deg / step_deg) + 1)
+    slip = np.linspace(-slip_max_deg, slip_max_deg, math.ceil(2 * slip_max_deg / step_deg) + 1)
+    return jnp.asarray(np.deg2rad(steer), dtype), jnp.asarray(np.deg2rad(slip), dtype)
+
+
+def steady_mu(
+    car,
+    speeds: ArrayLike = DEFAULT_SPEEDS,
+    weighting_speed: float = 16.0,
+    *,
+    steer_max_deg: float = STEADY_MU_STEER_MAX_DEG,
+    slip_max_deg: float = STEADY_MU_SLIP_MAX_DEG,
+    step_deg: float = STEADY_MU_STEP_DEG,
+    narrow_steer: bool = True,
+    options: ymd.Options | None = None,
+) -> ymd.SteadyMu:
+    """The steady-state friction coefficient the point-mass lap uses in place of the workbook μ.
+
+    At each speed: the largest μ = m·Ay/ΣFz of a zero-yaw-moment steady state over steer 0..``steer_max_deg``
+    and body slip ±``slip_max_deg`` (``step_deg`` apart), with the original QFSAE tool's narrowing of the steer
+    window from one speed to the next (``narrow_steer``); then the average weighted by
+    v_w/max(|v − v_w|, 1), which peaks at ``weighting_speed`` (m/s).
+
+    Returns:
+      A `ymd.SteadyMu`: ``.mu`` (the weighted value), ``.speeds`` (m/s), ``.mu_per_speed``, ``.found`` (a
+      zero-yaw-moment state existed; a speed without one has weight 0), and the steer, slip and Ay of each
+      speed's best state.
+
+    Raises:
+      ValueError: a speed below 5 m/s, a car without tyre models, bad angles, or no zero-yaw-moment state at
+        any speed (widen the steer or slip range).
+    """
+    _check_speeds(speeds)
+    if not (math.isfinite(weighting_speed) and weighting_speed > 0):
+        raise ValueError(f"weighting_speed must be a positive speed in m/s, got {weighting_speed!r}")
+    dtype = _dtype(car)
+    steer, slip = _steady_grids(steer_max_deg, slip_max_deg, step_deg, dtype)
+    result = _steady_mu(
+        four_wheel(car),
+        jnp.asarray(speeds, dtype),
+        jnp.asarray(weighting_speed, dtype),
+        steer,
+        slip,
+        options or ymd.Options(),
+        narrow_steer=narrow_steer,
+    )
+    if not bool(jnp.any(result.found)):
+        raise ValueError(
+            f"no zero-yaw-moment state at any speed within steer 0..{steer_max_deg:g} deg and body slip "
+            f"±{slip_max_deg:g} deg: widen steer_max_deg / slip_max_deg"
+        )
+    return result
+
+
+def steady_mu_value(
+    car,
+    speeds: ArrayLike = DEFAULT_SPEEDS,
+    weighting_speed: ArrayLike = 16.0,
+    *,
+    steer_max_deg: float = STEADY_MU_STEER_MAX_DEG,
+    slip_max_deg: float = STEADY_MU_SLIP_MAX_DEG,
+    step_deg: float = STEADY_MU_STEP_DEG,
+    narrow_steer: bool = True,
+    options: ymd.Options | None = None,
+) -> Array:
+    """`steady_mu(...).mu` as a pure function: jit-able, vmap-able and differentiable w.r.t. the car's leaves.
+
+    Speeds given as concrete numbers are checked (≥ 5 m/s); traced speeds are not. It returns 0 when no speed
+    found a zero-yaw-moment state (`steady_mu` raises instead).
+    """
+    if not isinstance(speeds, jax.core.Tracer):
+        _check_speeds(speeds)
+    dtype = _dtype(car)
+    steer, slip = _steady_grids(steer_max_deg, slip_max_deg, step_deg, dtype)
+    return ymd.steady_mu(
+        four_wheel(car),
+        jnp.asarray(speeds, dtype),
+        jnp.asarray(weighting_speed, dtype),
+        steer,
+        slip,
+        options or ymd.Options(),
+        narrow_steer=narrow_steer,
+    ).mu
+
+
+def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) -> dict:
+    """Plain numbers of a diagram (and a steady μ) for printing and JSON: limit point, derivatives, SI/deg."""
+    out = {
+        "speed_m_s": float(diagram.speed),
+        "converged_fraction": float(jnp.mean(diagram.converged)),
+        "limit": {
+            "lat_acc_m_s2": float(diagram.max_lat_acc),
+            "yaw_moment_N_m": float(diagram.max_lat_acc_yaw_moment),
+            "mu": float(diagram.max_lat_acc_mu),
+            "steer_deg": math.degrees(float(diagram.limit_steer)),
+            "slip_deg": math.degrees(float(diagram.limit_slip)),
+        },
+        "derivatives": {
+            where: {name: float(value) for name, value in values.items()}
+            for where, values in diagram.derivatives.items()
+        },
+    }
+    if steady is not None:
+        out["steady_mu"] = {
+            "mu": float(steady.mu),
+            "speeds_m_s": np.asarray(steady.speeds).tolist(),
+            "mu_per_speed": np.asarray(steady.mu_per_speed).tolist(),
+            "found": np.asarray(steady.found).tolist(),
+        }
+    return out
+
+
+def format_summary(summary: dict) -> str:
+    """Human-readable lines of `diagram_summary`."""
+    limit = summary["limit"]
+    units = {"dN_dbeta": "N*m/rad", "dN_ddelta": "N*m/rad", "dAy_dbeta": "m/s^2/rad", "dAy_ddelta": "m/s^2/rad"}
+    lines = [
+        f"yaw moment diagram at {summary['speed_m_s']:g} m/s ({100 * summary['converged_fraction']:.1f} % of "
+        "the points converged)",
+        f"  limit: Ay {limit['lat_acc_m_s2']:.3f} m/s^2, N {limit['yaw_moment_N_m']:.1f} N*m, mu {limit['mu']:.4f}"
+        f" at steer {limit['steer_deg']:.2f} deg, body slip {limit['slip_deg']:.2f} deg",
+    ]
+    for where, values in summary["derivatives"].items():
+        terms = ", ".join(f"{name} {value:.4g} {units[name]}" for name, value in values.items())
+        lines.append(f"  {where} derivatives: {terms}")
+    if "steady_mu" in summary:
+        steady = summary["steady_mu"]
+        per_speed = ", ".join(f"{v:g}: {m:.4f}" for v, m in zip(steady["speeds_m_s"], steady["mu_per_speed"]))
+        lines.append(f"  steady mu {steady['mu']:.4f} (per speed, m/s: {per_speed})")
+    return "\n".join(lines)
+
+
+def write_diagram(diagram: ymd.Diagram, summary: dict, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
+    """The diagram's matrices as CSV (rows = steer, columns = slip, degrees in the headers) and the summary as
+    JSON (``ymd.json``, with the matrices in SI units)."""
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    steer_deg, slip_deg = np.rad2deg(np.asarray(diagram.steer)), np.rad2deg(np.asarray(diagram.slip))
+    paths = []
+    for name, unit in (("lat_acc", "m/s^2"), ("yaw_moment", "N*m"), ("mu", "-"), ("converged", "bool")):
+        values = np.asarray(getattr(diagram, name), dtype=float)
+        path = out / f"ymd_{name}.csv"
+        header = f"steer_deg \\ slip_deg ({name}, {unit})," + ",".join(f"{b:g}" for b in slip_deg)
+        rows = [f"{d:g}," + ",".join(f"{v:.9g}" for v in row) for d, row in zip(steer_deg, values)]
+        path.write_text("\n".join([header, *rows]) + "\n", encoding="utf-8")
+        paths.append(path)
+    document = summary | {
+        "steer_rad": np.asarray(diagram.steer).tolist(),
+        "slip_rad": np.asarray(diagram.slip).tolist(),
+        **{f"{name}": np.asarray(getattr(diagram, name)).tolist() for name in ("lat_acc", "yaw_moment", "mu")},
+        "converged": np.asarray(diagram.converged).tolist(),
+        "units": {"lat_acc": "m/s^2", "yaw_moment": "N*m", "mu": "-", "steer_rad": "rad", "slip_rad": "rad"},
+    }
+    path = out / "ymd.json"
+    path.write_text(json.dumps(document, indent=1), encoding="utf-8")
+    return [*paths, path]

@@ -1,0 +1,100 @@
+"""jaxlap's yaw moment diagram and steady mu on the bundled car: wiring, errors, gradients, CLI."""
+
+import dataclasses
+import json
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxlap
+import ymd
+from jaxlap import _ymd
+from jaxlap.cli import main
+
+RESOLUTION = 5  # the CLI test below uses the same grid, so both share one compiled diagram
+
+
+@pytest.fixture(scope="module")
+def car():
+    return jaxlap.load_vehicle(jaxlap.examples.vehicle)
+
+
+@pytest.fixture(scope="module")
+def diagram(car):
+    return jaxlap.yaw_moment_diagram(car, 16.0, resolution=RESOLUTION)
+
+
+def test_four_wheel_reads_the_car(car):
+    chassis = _ymd.four_wheel(car)
+    assert float(chassis.cl) == pytest.approx(float(car.cl * car.cl_scale))
+    for name in ("mass", "cg_height", "track_rear", "roll_stiffness_front", "camber_gain_rear", "tyre_grip_factor"):
+        assert float(getattr(chassis, name)) == float(getattr(car, name)), name
+    assert chassis.grip_scaling == car.grip_scaling
+    assert chassis.tyre_front.name == ""  # labels stripped
+
+
+def test_diagram_shapes_limit_and_derivatives(diagram):
+    shape = (RESOLUTION, RESOLUTION)
+    for field in ("lat_acc", "yaw_moment", "mu", "converged"):
+        assert getattr(diagram, field).shape == shape, field
+    np.testing.assert_allclose(diagram.steer, np.deg2rad(np.linspace(-12, 12, RESOLUTION)))
+    assert bool(jnp.all(diagram.converged))
+    assert float(diagram.max_lat_acc) == pytest.approx(float(jnp.max(diagram.lat_acc)))
+    assert 10.0 < float(diagram.max_lat_acc) < 30.0 and 1.0 < float(diagram.max_lat_acc_mu) < 3.0
+    trim = diagram.derivatives["trim"]
+    assert set(trim) == set(ymd.DERIVATIVE_NAMES) and set(diagram.derivatives) == {"trim", "limit"}
+    assert trim["dN_dbeta"] > 0 and trim["dAy_ddelta"] > 0 and trim["dAy_dbeta"] < 0
+
+
+def test_explicit_asymmetric_angles(car):
+    d = jaxlap.yaw_moment_diagram(car, 20.0, steer_deg=[0.0, 2.0, 5.0], slip_deg=[-4.0, 1.0])
+    assert d.lat_acc.shape == (3, 2)
+    np.testing.assert_allclose(d.slip, np.deg2rad([-4.0, 1.0]))
+
+
+def test_errors(car):
+    with pytest.raises(ValueError, match="below 5 m/s"):
+        jaxlap.yaw_moment_diagram(car, 4.0)
+    with pytest.raises(ValueError, match="below 5 m/s"):
+        jaxlap.steady_mu(car, speeds=[3.0, 10.0])
+    with pytest.raises(ValueError, match="resolution"):
+        jaxlap.yaw_moment_diagram(car, 16.0, resolution=1)
+    with pytest.raises(ValueError, match="steer_deg"):
+        jaxlap.yaw_moment_diagram(car, 16.0, steer_deg=[1.0])
+    plain = dataclasses.replace(car, tyre_front=None, tyre_rear=None)
+    with pytest.raises(ValueError, match="no tyre models"):
+        jaxlap.yaw_moment_diagram(plain, 16.0)
+
+
+def test_steady_mu_value_is_differentiable_through_the_car(car):
+    # A coarse grid keeps the test small: gradients w.r.t. car leaves, through four_wheel, vs central differences.
+    settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
+
+    def mu(values):
+        changed = eqx.tree_at(lambda c: (c.cg_height, c.cl_scale, c.tyre_pressure), car, tuple(values))
+        return _ymd.steady_mu_value(changed, **settings)
+
+    p0 = jnp.stack([car.cg_height, car.cl_scale, car.tyre_pressure])
+    value, grad = jax.jit(jax.value_and_grad(mu))(p0)
+    f = jax.jit(mu)
+    for i in range(3):
+        h = 1e-6 * float(p0[i])
+        e = jnp.zeros_like(p0).at[i].set(h)
+        np.testing.assert_allclose(grad[i], (f(p0 + e) - f(p0 - e)) / (2 * h), rtol=1e-5, err_msg=str(i))
+    steady = jaxlap.steady_mu(car, **settings)
+    assert float(steady.mu) == pytest.approx(float(value), rel=1e-12)
+    assert steady.mu_per_speed.shape == (2,) and bool(jnp.all(steady.found))
+
+
+def test_cli_ymd_json_and_out(tmp_path, capsys):
+    assert main(["ymd", "--resolution", str(RESOLUTION), "--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["limit"]["lat_acc_m_s2"] > 10 and 1.0 < summary["steady_mu"]["mu"] < 3.0
+    assert summary["steady_mu"]["speeds_m_s"] == list(_ymd.DEFAULT_SPEEDS)
+    for name in ("ymd.png", "steady_mu.png", "ymd.json", "ymd_yaw_moment.csv", "ymd_lat_acc.csv"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    assert main(["ymd", "--speed", "3"]) == 2
+    assert "below 5 m/s" in capsys.readouterr().err
