@@ -33,9 +33,13 @@ class GGV(NamedTuple):
     ay: Float[Array, "n_v n_p"]
 
 
-def ggv_speeds(vehicle: Vehicle) -> np.ndarray:
-    """OpenVEHICLE's GGV speeds 0:2:v_max with the rev-limited top speed appended, m/s (eager NumPy)."""
-    v_max = float(rev_limited_top_speed(vehicle))
+def ggv_speeds(vehicle: Vehicle, top_speed: float | None = None) -> np.ndarray:
+    """OpenVEHICLE's GGV speeds 0:2:v_max with v_max appended, m/s (eager NumPy).
+
+    v_max is `top_speed` (m/s), by default the rev-limited top speed as in OpenVEHICLE; plots pass the reachable
+    (drag-limited) top speed, beyond which the map describes speeds the car never reaches.
+    """
+    v_max = float(rev_limited_top_speed(vehicle) if top_speed is None else top_speed)
     return np.append(SPEED_STEP * np.arange(int(np.floor(v_max / SPEED_STEP)) + 1), v_max)
 
 

@@ -20,21 +20,33 @@ _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
 _RPM = 2 * math.pi / 60  # rad/s per rpm
 _GGV_CURVES = 5  # speeds drawn in the GGV figure
+_TRACTIVE_MARGIN = 1.15  # the tractive-force figure runs this far past the reachable top speed
+
+
+def _plot_top_speed(car: Car, margin: float) -> float:
+    """The speed (m/s) a figure ends at: the reachable (drag-limited) top speed times `margin`, at most the rev
+    limit (and the rev limit for a car that cannot move off)."""
+    v_rev = float(solver.rev_limited_top_speed(car.vehicle))
+    v_drag = float(drag_limited_top_speed(car.vehicle))
+    return min(v_drag * margin, v_rev) if v_drag > 0 else v_rev
 
 
 def _tractive_force(car: Car, path: pathlib.Path) -> None:
     veh = car.vehicle
     curves = solver.gear_curves(veh)
     table = solver.tractive_table(veh)
-    speed = np.asarray(table.speed)
     power_factor = float(veh.power_factor)
-    loads = solver._forces.point_loads(veh, table.speed, 0.0, 0.0)
-    drag, rolling = -np.asarray(loads.drag), -np.asarray(loads.rolling)
     v_drag = float(drag_limited_top_speed(veh, table))
+    v_end = _plot_top_speed(car, _TRACTIVE_MARGIN)
+    # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
+    speed = np.linspace(0.0, v_end, 400)
+    loads = solver._forces.point_loads(veh, speed, 0.0, 0.0)
+    drag, rolling = -np.asarray(loads.drag), -np.asarray(loads.rolling)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):
         ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
-    ax.plot(speed * 3.6, np.asarray(table.force) * power_factor, color="k", linewidth=2.2, label="ideal envelope")
+    envelope = np.asarray(solver.engine_force(veh, table, speed))
+    ax.plot(speed * 3.6, envelope, color="k", linewidth=2.2, label="ideal envelope")
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
     ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
@@ -42,8 +54,8 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("force [N]")
     ax.set_title(f"{car.name}: tractive force (flat road)")
-    ax.set_xlim(0, speed[-1] * 3.6 * 1.02)
-    ax.set_ylim(bottom=0)
+    ax.set_xlim(0, v_end * 3.6)
+    ax.set_ylim(0, 1.05 * max(float(np.max(curves.force)) * power_factor, float(np.max(drag + rolling))))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2, loc="upper right")
     fig.savefig(path, dpi=_DPI)
@@ -73,13 +85,13 @@ def _engine(car: Car, path: pathlib.Path) -> None:
 
 
 def _ggv(car: Car, path: pathlib.Path) -> None:
-    all_speeds = ggv_speeds(car.vehicle)
+    all_speeds = ggv_speeds(car.vehicle, _plot_top_speed(car, 1.0))
     speeds = all_speeds[np.unique(np.linspace(0, len(all_speeds) - 1, _GGV_CURVES).round().astype(int))]
     g = ggv(car.vehicle, speeds, openlap_order=False)
     fig, ax = plt.subplots(figsize=(6.0, 6.0), constrained_layout=True)
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(speeds)))
     for v, ax_row, ay_row, colour in zip(speeds, np.asarray(g.ax), np.asarray(g.ay), colours):
-        ax.plot(ay_row / 9.81, ax_row / 9.81, color=colour, label=f"{v * 3.6:.0f} km/h")
+        ax.plot(ay_row / solver.G, ax_row / solver.G, color=colour, label=f"{v * 3.6:.0f} km/h")
     ax.axhline(0, color="0.5", linewidth=0.6)
     ax.axvline(0, color="0.5", linewidth=0.6)
     ax.set_xlabel("lateral acceleration [g]")
@@ -101,8 +113,9 @@ def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
 
     Returns:
       The paths written: vehicle_tractive_force.png (force per gear, the ideal envelope, aero drag, rolling
-      resistance and their sum against speed, with the drag-limited top speed), vehicle_engine.png (torque and
-      power against engine speed) and vehicle_ggv.png (ax against ay at a few speeds).
+      resistance and their sum against speed, up to a little past the reachable (drag-limited) top speed),
+      vehicle_engine.png (torque and power against engine speed) and vehicle_ggv.png (ax against ay at a few
+      speeds up to the reachable top speed).
     """
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -61,3 +61,8 @@ def test_engine_caps_driving_branch_when_grip_is_ample():
     expected = float(solver.engine_force(veh, table, speed)) / 300 + resistance
     assert float(g.ax[0, 22]) == pytest.approx(expected, rel=1e-12)  # ay = 0
     np.testing.assert_allclose(np.asarray(g.ax[0, 5:40]), expected, rtol=1e-12)  # flat top: engine-limited
+
+
+def test_speeds_end_at_a_given_top_speed():
+    """Plots pass the reachable top speed: the grid is 0:2:v with v appended."""
+    np.testing.assert_allclose(ggv_speeds(simple_vehicle(), 7.5), [0.0, 2.0, 4.0, 6.0, 7.5])

@@ -1,0 +1,42 @@
+"""The car's report figures end at the reachable (drag-limited) top speed, not at the rev limit."""
+
+import matplotlib.figure
+import numpy as np
+import pytest
+
+import solver
+
+
+@pytest.fixture
+def drawn(monkeypatch, tmp_path):
+    """Draw the report figures of a car and return {file name: the figure's axes} instead of only PNGs."""
+    from jaxlap.plots.vehicle import plot_vehicle
+
+    figures = {}
+    save = matplotlib.figure.Figure.savefig
+
+    def keep(fig, path, *args, **kwargs):
+        figures[path.name] = fig.axes[0]
+        return save(fig, path, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
+    return lambda car: (plot_vehicle(car, tmp_path), figures)[1]
+
+
+def test_figures_end_at_reachable_top_speed(shared, drawn):
+    import jaxlap
+
+    car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
+    v_drag = float(solver.drag_limited_top_speed(car.vehicle))
+    v_rev = float(solver.rev_limited_top_speed(car.vehicle))
+    assert v_rev > 2.5 * v_drag  # 416 km/h against 146 km/h
+    figures = drawn(car)
+    x_end = figures["vehicle_tractive_force.png"].get_xlim()[1] / 3.6
+    assert v_drag < x_end <= 1.2 * v_drag
+    labels = [t.get_text() for t in figures["vehicle_ggv.png"].get_legend().get_texts()]
+    assert labels[-1] == f"{v_drag * 3.6:.0f} km/h"
+    # The force axis fits the forces up to there (not the drag at the rev limit).
+    y_top = figures["vehicle_tractive_force.png"].get_ylim()[1]
+    resistance = -solver._forces.point_loads(car.vehicle, v_rev, 0.0, 0.0).drag
+    assert y_top < 0.5 * float(resistance)
+    assert np.isfinite(y_top)
