@@ -21,8 +21,8 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jaxlap  # noqa: E402
 import solver  # noqa: E402
-from benchmarks.numpy_lap import lap as numpy_lap  # noqa: E402
 from solver._lap import _strict_minima  # noqa: E402
+from tests.solver.numpy_lap import lap as numpy_lap  # noqa: E402
 
 
 def best_of(fn, repeats):

@@ -1,8 +1,9 @@
-"""A plain NumPy/Python-loop implementation of jaxlap's two-pass lap (the same algorithm, one point at a time).
+"""A plain NumPy/Python-loop implementation of jaxlap's two passes (the same algorithm, one point at a time).
 
-It is the baseline the benchmarks compare against and a second implementation the tests check the
-`lax.scan` passes with. The cornering envelope and the tractive-force table come in as arrays (they are
-vectorised NumPy-style work in both implementations); the loops here are the forward and backward passes.
+A second implementation the tests check the `lax.scan` passes with, and the NumPy baseline of
+`benchmarks/bench_lap.py`. The cornering envelope and the tractive-force table come in as arrays (vectorised
+work in both implementations); the loops here are the forward and backward passes. `benchmarks/numba_lap.py` is
+the compiled loop of the whole lap.
 """
 
 import math

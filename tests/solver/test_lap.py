@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import solver
-from benchmarks.numpy_lap import lap as numpy_lap
 from solver._lap import _strict_minima
 
+from .numpy_lap import lap as numpy_lap
 from .reference import case_dir, read_csv, track_from_reference, vehicle_from_reference
 
 
