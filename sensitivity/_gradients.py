@@ -13,6 +13,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._sweep import map_batch
+
 Theta = Mapping[str, jax.Array]
 Mode = Literal["auto", "forward", "reverse"]
 
@@ -66,20 +68,13 @@ def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = 
     return y, jac, mode
 
 
-def _batched(f: Callable, thetas: Theta, context):
-    return jax.vmap(lambda th: f(th, context))(thetas)
-
-
-_compiled_batched = eqx.filter_jit(_batched)
-
-
 def fd_steps(theta: Theta, rel_step: float = 1e-6, floor: float = 1e-3) -> dict:
     """Central-difference steps: `rel_step` times the magnitude of each element (at least `floor`), SI units."""
     return {k: rel_step * np.maximum(np.abs(np.asarray(v, float)), floor) for k, v in theta.items()}
 
 
 def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mapping | None = None) -> dict:
-    """Central finite differences of `f` for every element of every entry of `theta`, in one `vmap`.
+    """Central finite differences of `f` for every element of every entry of `theta`, as one batched sweep.
 
     Only meaningful in float64 (float32 lap times carry too few digits for any step size).
 
@@ -98,8 +93,8 @@ def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mappi
             for sign in (1.0, -1.0):
                 cases.append({**base, name: value.at[i].add(sign * h[i])})
             index.append((name, i, h[i]))
-    stacked = jax.tree.map(lambda *xs: jnp.stack(xs), *cases)
-    y = np.asarray(_compiled_batched(f, stacked, context))
+    batch = {k: np.stack([np.asarray(c[k]) for c in cases]) for k in base}
+    y = np.asarray(map_batch(f, batch, context, progress=False).values)
     out = {name: np.zeros(y.shape[1:] + value.shape) for name, value in base.items()}
     for k, (name, i, h) in enumerate(index):
         out[name][(...,) + i] = (y[2 * k] - y[2 * k + 1]) / (2 * h)

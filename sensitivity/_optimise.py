@@ -193,7 +193,12 @@ def _stepper(f: Callable, opt: optax.GradientTransformation, lbfgs: bool, projec
 
 @functools.lru_cache(maxsize=32)
 def _initialiser(opt: optax.GradientTransformation) -> Callable:
-    return eqx.filter_jit(jax.vmap(opt.init))
+    """The optimiser state of every start, strongly typed like the states the step returns (no retrace)."""
+
+    def init(w):
+        return jax.tree.map(lambda x: jnp.asarray(x, dtype=x.dtype), opt.init(w))
+
+    return eqx.filter_jit(jax.vmap(init))
 
 
 def screened_starts(
@@ -218,7 +223,7 @@ def screened_starts(
         k: np.asarray(low) + (np.asarray(high) - np.asarray(low)) * rng.uniform(size=(n_candidates, *np.shape(low)))
         for k, (low, high) in box.items()
     }
-    value = map_batch(_tied(f), candidates, (ties, context), progress=False).values
+    value = map_batch(f, apply_ties(candidates, ties), context, progress=False).values
     order = np.argsort(np.where(np.isfinite(value), value, np.inf), kind="stable")[: n_starts - 1]
     return {k: np.concatenate([np.asarray(theta0[k])[None], candidates[k][order]]) for k in theta0}
 

@@ -1,0 +1,159 @@
+"""Sweep throughput: laps/s of `jaxlap.sweep` at 1024 and 16384 cars, float32 and float64, against a compiled
+scalar loop of the same lap on one core (Numba, `benchmarks/numba_lap.py`; the NumPy loop without it).
+
+Run by hand: `python benchmarks/bench_sweep.py [--shared ../shared] [--devices N] [--json out.json]`. Each dtype
+runs in its own process (x64 is a process-wide switch) with N CPU host devices (default: one per core), so the
+sweep is sharded over every core. Uses the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points) when the
+shared data is present, else the bundled example at 1 m. float32 lap times are checked against float64 (1e-5
+relative).
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+SIZES = (1024, 16384)
+
+
+def _case(shared: Path):
+    import jaxlap
+
+    if shared.is_dir():
+        car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
+        track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
+    else:
+        car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
+        track = jaxlap.load_track(jaxlap.examples.track, mesh_size=1.0)
+    return car, track
+
+
+def _masses(n: int):
+    import numpy as np
+
+    return np.linspace(0.9, 1.1, n) * 250.0
+
+
+def child(args) -> None:
+    """One dtype: sweep throughput at every size; lap times saved for the float32/float64 comparison."""
+    import jax
+
+    jax.config.update("jax_enable_x64", args.dtype == "float64")
+    import numpy as np
+
+    import jaxlap
+
+    car, track = _case(Path(args.shared))
+    car = jaxlap.with_params(car, mass=250.0)
+    out = {"dtype": args.dtype, "devices": jax.device_count(), "case": f"{car.name} @ {track.name}"}
+    out["n_points"] = track.n_points
+    laps = {}
+    for n in SIZES:
+        axes = {"mass": _masses(n)}
+        t0 = time.perf_counter()
+        result = jaxlap.sweep(car, track, axes, progress=False)
+        out[f"first_call_{n}_s"] = time.perf_counter() - t0
+        best = min(_timed(lambda: jaxlap.sweep(car, track, axes, progress=False)) for _ in range(args.repeats))
+        out[f"laps_per_s_{n}"] = n / best
+        out[f"ok_{n}"] = bool(result.ok.all())
+        laps[str(n)] = result.lap_time
+    np.savez(args.laps, **laps)
+    print("RESULT " + json.dumps(out))
+
+
+def _timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def reference(shared: Path) -> dict:
+    """Laps/s of one core running the scalar reference loop of the same passes (envelope and table precomputed)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+
+    import jaxlap
+    import solver
+    from solver._lap import _strict_minima
+
+    car, track = _case(shared)
+    vehicle, mesh = jaxlap.with_params(car, mass=250.0).vehicle, track.mesh
+    table = solver.tractive_table(vehicle)
+    env = solver.cornering_envelope(vehicle, mesh, table, solver.rev_limited_top_speed(vehicle))
+    loop_args = (vehicle, mesh, np.asarray(env.speed), np.asarray(table.speed), np.asarray(table.force))
+    loop_args += (np.asarray(_strict_minima(env.speed)),)
+    try:
+        from benchmarks.numba_lap import lap as loop
+
+        name = "Numba loop (1 core)"
+    except ImportError:
+        from tests.solver.numpy_lap import lap as loop
+
+        name = "NumPy loop (1 core; benchmarks/numba_lap.py missing)"
+    loop(*loop_args)  # compile (Numba) / warm up
+    best = min(_timed(lambda: loop(*loop_args)) for _ in range(5))
+    return {"reference": name, "reference_laps_per_s": 1.0 / best}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--shared", default=str(ROOT.parent / "shared"))
+    ap.add_argument("--devices", type=int, default=os.cpu_count())
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--json")
+    ap.add_argument("--dtype", help=argparse.SUPPRESS)
+    ap.add_argument("--laps", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.dtype:
+        child(args)
+        return
+    import numpy as np
+
+    env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={args.devices}"}
+    runs, laps = {}, {}
+    for dtype in ("float32", "float64"):
+        path = Path(f"/tmp/bench_sweep_{os.getpid()}_{dtype}.npz")
+        cmd = [sys.executable, __file__, "--dtype", dtype, "--laps", str(path), "--shared", args.shared]
+        cmd += ["--repeats", str(args.repeats)]
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True, cwd=ROOT)
+        runs[dtype] = json.loads(next(s for s in done.stdout.splitlines() if s.startswith("RESULT "))[7:])
+        laps[dtype] = dict(np.load(path))
+        path.unlink()
+    results = {"case": runs["float64"]["case"], "n_points": runs["float64"]["n_points"], "devices": args.devices}
+    results |= reference(Path(args.shared))
+    for n in SIZES:
+        rel = np.max(np.abs(laps["float32"][str(n)] / laps["float64"][str(n)] - 1.0))
+        results[f"float32_vs_float64_max_rel_{n}"] = float(rel)
+        for dtype in ("float32", "float64"):
+            results[f"{dtype}_laps_per_s_{n}"] = runs[dtype][f"laps_per_s_{n}"]
+            results[f"{dtype}_first_call_{n}_s"] = runs[dtype][f"first_call_{n}_s"]
+    results["machine"] = {
+        "cpu": platform.processor() or platform.machine(),
+        "cores": os.cpu_count(),
+        "load_average_1min": os.getloadavg()[0],
+        "python": platform.python_version(),
+    }
+    ref = results["reference_laps_per_s"]
+    print(f"{results['case']}, {results['n_points']} points, {args.devices} host devices; {results['reference']}")
+    print(f"{'cars':>6} {'dtype':>8} {'laps/s':>10} {'x reference':>12} {'f32 vs f64':>11}")
+    print(f"{1:>6} {'float64':>8} {ref:10.0f} {1.0:12.2f} {'':>11}")
+    for n in SIZES:
+        for dtype in ("float32", "float64"):
+            rate = results[f"{dtype}_laps_per_s_{n}"]
+            rel = f"{results[f'float32_vs_float64_max_rel_{n}']:.1e}" if dtype == "float32" else ""
+            print(f"{n:>6} {dtype:>8} {rate:10.0f} {rate / ref:12.2f} {rel:>11}")
+    print(f"load average (1 min) {results['machine']['load_average_1min']:.1f} on {os.cpu_count()} cores")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""`jaxlap.optimise` against answers computed independently (dense sweeps of the exact model); bounds, flat
+starts, ties; the `jaxlap optimise` command."""
+
+import json
+
+import numpy as np
+import pytest
+
+import jaxlap
+from jaxlap import examples
+from jaxlap.cli import main
+
+MESH = 5.0  # m
+FD_BOUNDS = (2.5, 4.5)
+STEPS = 100
+
+
+@pytest.fixture(scope="module")
+def car_track():
+    return jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+
+
+def resolution(lap: np.ndarray) -> tuple[float, float]:
+    """The best lap of a sweep and how much a step of the sweep can hide there (largest change to a neighbour)."""
+    k = np.unravel_index(np.argmin(lap), lap.shape)
+    neighbours = []
+    for axis in range(lap.ndim):
+        for d in (-1, 1):
+            j = list(k)
+            j[axis] += d
+            if 0 <= j[axis] < lap.shape[axis]:
+                neighbours.append(abs(lap[tuple(j)] - lap[k]))
+    return float(lap[k]), max(neighbours)
+
+
+def assert_inside(history_params: dict, bounds: dict):
+    for name, (low, high) in bounds.items():
+        values = history_params[name]
+        assert np.all(values >= low) and np.all(values <= high), name
+
+
+@pytest.fixture(scope="module")
+def final_drive(car_track):
+    car, track = car_track
+    dense = jaxlap.sweep(car, track, {"final_drive": np.linspace(*FD_BOUNDS, 64)})
+    found = jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": FD_BOUNDS}, starts=4, steps=STEPS)
+    return dense, found
+
+
+def test_best_final_drive_within_the_dense_sweeps_resolution(car_track, final_drive):
+    """The exact lap is rough in the final drive (gear and torque-table kinks); several starts find the basin."""
+    car, track = car_track
+    dense, found = final_drive
+    best, hidden = resolution(dense.lap_time)
+    assert dense.ok.all()
+    assert found.lap_time <= best + hidden
+    assert found.lap_time <= found.start_lap_time
+    assert found.lap_time == pytest.approx(float(jaxlap.lap_time(found.car, track)), rel=1e-15)
+    assert float(found.car.final_drive) == pytest.approx(float(found.params["final_drive"]), rel=1e-15)
+    assert found.history.value.shape[1] == 4 and not np.any(np.isnan(found.history.value))
+    assert_inside(found.history.params, {"final_drive": FD_BOUNDS})
+
+
+def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
+    """CD follows CL (|CL/CD| = 1 fixed), so downforce costs drag and the best CL is inside the box; mass goes to
+    its lower bound. The answer: a dense grid of the exact model."""
+    car, track = car_track
+    car = jaxlap.with_params(car, cd=float(car.cl))  # |CL/CD| = 1
+    bounds = {"cl": (-8.0, -1.0), "mass": (250.0, 320.0)}
+    axes = {"cl": np.linspace(*bounds["cl"], 57), "mass": np.linspace(*bounds["mass"], 8), "aero_efficiency": [1.0]}
+    best, hidden = resolution(jaxlap.sweep(car, track, axes).lap_time[..., 0])
+    starts = [{"cl": -2.0, "mass": 300.0}, {"cl": -7.0, "mass": 260.0}]
+    found = jaxlap.optimise(
+        car, track, ["cl", "mass"], bounds=bounds, fixed_ratio={"cd": "cl"}, method="lbfgs", starts=starts, steps=60
+    )
+    assert found.lap_time <= best + hidden
+    assert float(found.params["mass"]) == pytest.approx(250.0, abs=0.5)
+    assert -6.0 < float(found.params["cl"]) < -3.0
+    assert float(found.car.cd) == pytest.approx(float(found.car.cl), rel=1e-12)
+    assert_inside(found.history.params, bounds)
+
+
+def test_flat_start_gives_no_nan(car_track):
+    """The steering rack ratio does not change the lap (a flat objective): no step, no NaN."""
+    car, track = car_track
+    found = jaxlap.optimise(car, track, ["steering_rack_ratio"], steps=STEPS)
+    assert found.steps == 0 and found.converged.all()
+    assert found.lap_time == found.start_lap_time
+    assert np.all(np.isfinite(found.history.value)) and np.all(np.isfinite(found.history.grad_norm))
+    low, high = found.bounds["steering_rack_ratio"]
+    # default bounds: 10 typical steps (0.5) either way, the lower end kept inside the open range (> 0)
+    assert 0 < low < 1e-3 and high == pytest.approx(10.0)
+
+
+def test_bad_requests_are_value_errors(car_track):
+    car, track = car_track
+    with pytest.raises(ValueError, match="not in wrt"):
+        jaxlap.optimise(car, track, ["final_drive"], bounds={"mass": (200, 300)})
+    with pytest.raises(ValueError, match="cannot be free"):
+        jaxlap.optimise(car, track, ["cl", "cd"], fixed_ratio={"cd": "cl"})
+    with pytest.raises(ValueError, match="outside its bounds"):
+        jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": FD_BOUNDS}, starts=[{"final_drive": 5.0}])
+
+
+def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
+    _, found = final_drive
+    args = ["optimise", "--mesh-size", str(MESH), "--wrt", "final_drive", "--bound", "final_drive=2.5:4.5"]
+    assert main([*args, "--steps", str(STEPS), "--starts", "4", "--out", str(tmp_path)]) == 0
+    assert "lap time" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "optimise_summary.json").read_text())
+    assert summary["lap_time_s"] == pytest.approx(found.lap_time, rel=1e-12)
+    written = jaxlap.load_vehicle(tmp_path / "optimised_vehicle.xlsx")
+    assert float(written.final_drive) == pytest.approx(float(found.params["final_drive"]), rel=1e-9)
+    assert (tmp_path / "optimise_convergence.png").stat().st_size > 0

@@ -1,0 +1,94 @@
+"""`jaxlap.sensitivities` equals central differences (bundled and reference cases); the `jaxlap sensitivity`
+command's table, JSON and report."""
+
+import json
+
+import numpy as np
+import pytest
+
+import jaxlap
+from jaxlap import examples
+from jaxlap._sensitivity import finite_difference_check
+from jaxlap.cli import main
+
+MESH = 5.0  # m
+WRT = ["mass", "cl", "cd", "final_drive", "gear_ratios"]
+
+
+def assert_matches_fd(sens, fd):
+    """Every element within 1e-5 relative of central differences (plus the two lap times' round-off)."""
+    for name in sens:
+        h = 1e-6 * np.maximum(np.abs(sens.value[name]), 1e-3)
+        noise = 1e-13 * sens.lap_time / h
+        error = np.abs(sens[name] - fd[name])
+        assert np.all(error <= 1e-5 * np.abs(fd[name]) + noise), (name, sens[name], fd[name])
+
+
+@pytest.fixture(scope="module")
+def case():
+    car = jaxlap.load_vehicle(examples.vehicle)
+    track = jaxlap.load_track(examples.track, mesh_size=MESH)
+    return car, track, jaxlap.sensitivities(car, track, WRT)
+
+
+def test_gradients_equal_central_differences(case):
+    car, track, sens = case
+    assert sens.mode == "forward" and sens.lap_time == pytest.approx(float(jaxlap.lap_time(car, track)), rel=1e-14)
+    assert sens["gear_ratios"].shape == (6,) and set(sens) == set(WRT)
+    assert_matches_fd(sens, finite_difference_check(car, track, WRT))
+    # physics signs: weight and drag cost time, downforce (more negative cl) saves it
+    assert sens["mass"] > 0 and sens["cl"] > 0 and sens["cd"] < 0
+
+
+def test_sectors_elasticities_and_typical_effects(case):
+    car, track, sens = case
+    np.testing.assert_allclose(sens.sector_times.sum(), sens.lap_time, rtol=1e-12)
+    for name in WRT:
+        assert sens.sectors[name].shape == (3, *np.shape(sens[name]))
+        np.testing.assert_allclose(sens.sectors[name].sum(axis=0), sens[name], rtol=1e-9, atol=1e-14)
+        step = jaxlap.parameter_info(name).typical_step
+        np.testing.assert_allclose(sens.typical_effect[name], sens[name] * step, rtol=1e-15)
+        np.testing.assert_allclose(sens.elasticity[name], sens.value[name] / sens.lap_time * sens[name], rtol=1e-15)
+    assert sens.units["mass"] == "kg" and sens.ranked()[0] == max(WRT, key=lambda n: abs(sens.total_effect(n)))
+
+
+def test_unknown_name_and_failing_car_are_value_errors(case):
+    car, track, _ = case
+    with pytest.raises(ValueError, match="unknown parameter 'downforce'"):
+        jaxlap.sensitivities(car, track, ["mass", "downforce"])
+    with pytest.raises(ValueError, match="more than once"):
+        jaxlap.sensitivities(car, track, ["mass", "mass"])
+    with pytest.raises(ValueError, match="cannot complete"):
+        jaxlap.sensitivities(jaxlap.with_params(car, power_factor=1e-6), track, WRT)
+
+
+@pytest.mark.parametrize(
+    "vehicle, track, mesh",
+    [
+        ("caltech-fsae/FSAE Car.xlsx", "caltech-fsae/2019_Endurance.xlsx", 2.0),
+        ("Formula 1.xlsx", "Spa-Francorchamps.xlsx", 5.0),
+    ],
+)
+def test_reference_cases_equal_central_differences(shared, vehicle, track, mesh):
+    folder = shared / "data" / "openlap"
+    car = jaxlap.load_vehicle(folder / vehicle)
+    mesh_track = jaxlap.load_track(folder / track, mesh_size=mesh)
+    names = ["mass", "cl", "cd", "mu_y", "final_drive"]
+    assert_matches_fd(jaxlap.sensitivities(car, mesh_track, names), finite_difference_check(car, mesh_track, names))
+
+
+def test_sensitivity_command_json_table_and_report(tmp_path, capsys, case):
+    *_, sens = case
+    base = ["sensitivity", "--mesh-size", str(MESH), "--wrt", ",".join(WRT)]
+    assert main([*base, "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert set(printed) == {"lap_time_s", "gradients", "units", "elasticities"}
+    assert printed["gradients"]["mass"] == pytest.approx(float(sens["mass"]), rel=1e-12)
+    assert len(printed["gradients"]["gear_ratios"]) == 6 and printed["units"]["mass"] == "kg"
+    assert main([*base, "--fd-check", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "elasticity" in out and "FD dT/dp" in out and "gear_ratios[5]" in out
+    report = (tmp_path / "sensitivity_report.md").read_text()
+    assert "What is worth most lap time" in report and "sector 3 [ms]" in report
+    for name in ("sensitivity_ranked.png", "sensitivity_sectors.png"):
+        assert (tmp_path / name).stat().st_size > 0
