@@ -95,6 +95,10 @@ def format_fit_report(fit: tyre.TyreFit) -> str:
         lines += ["Per-bin pure longitudinal fits Fx0(kappa) (K = slip stiffness):"]
         lines += _bin_table(fit.longitudinal, False) + [""]
     lines.append("Magic Formula 6.1 fit (stages in order; earlier stages frozen):")
+    if not fit.longitudinal:
+        lines.append(
+            "  no drive/brake data: the longitudinal and combined-slip coefficients are not fitted (neutral values)"
+        )
     for s in fit.mf.stages:
         stats = ", ".join(f"{o} RMS {s.rms[o]:.2f} R2 {s.r2[o]:.5f}" for o in s.rms)
         lines.append(f"  {s.name:<9}{len(s.coefficients):3d} coefficients, {s.n:5d} samples: {stats}")

@@ -4,7 +4,8 @@ Stages (each a robust bounded Levenberg–Marquardt fit of a subset of .tir coef
 pure lateral Fy0 (cornering bins), aligning moment Mz0 (cornering bins with MZ), pure longitudinal Fx0
 (drive/brake bins at α ≈ 0), combined slip Fx and Fy (drive/brake bins at α ≠ 0). A coefficient is fitted only
 when the data can determine it (load terms need two or more loads, camber terms two or more inclinations, and so
-on); the rest keep their neutral values (0, PKY4 = 2). Start values come from the per-bin fits.
+on); the rest keep their neutral values (0; PKY4 = 2 with fewer than three loads). Start values come from the
+per-bin fits.
 """
 
 from __future__ import annotations
@@ -54,7 +55,14 @@ class StageFit:
 # Model outputs a row can be compared with, by code (one compiled solver serves every stage).
 OUTPUTS = ("fy0", "mz", "fx0", "fx", "fy")
 _ROWS = 4096  # rows per stage (samples x channels); more samples are decimated evenly, fewer are padded
-_SLOTS = 24  # most coefficients fitted in one stage
+_SLOTS = 28  # most coefficients fitted in one stage
+# Every coefficient a stage may fit: one static list, so that one compiled solver serves every stage and data set.
+FITTED = tuple(
+    """PCY1 PDY1 PDY2 PDY3 PEY1 PEY2 PEY3 PEY4 PKY1 PKY2 PKY3 PKY4 PKY5 PKY6 PKY7 PHY1 PHY2 PVY1 PVY2 PVY3 PVY4
+    PPY1 PPY2 PPY3 PPY4 PPY5 PCX1 PDX1 PDX2 PDX3 PEX1 PEX2 PEX3 PEX4 PKX1 PKX2 PKX3 PHX1 PHX2 PVX1 PVX2 PPX1 PPX2
+    PPX3 PPX4 QBZ1 QBZ2 QBZ3 QBZ9 QCZ1 QDZ1 QDZ2 QDZ3 QDZ4 QDZ6 QDZ7 QDZ8 QDZ9 QEZ1 QEZ2 QHZ1 QHZ2 QHZ3 QHZ4 PPZ1
+    RBX1 RBX2 RCX1 REX1 RHX1 RBY1 RBY2 RCY1 REY1 RHY1 RVY1 RVY2 RVY5 RVY6""".split()
+)
 
 
 def _rows(bins: list[Bin], channels: dict[str, str], pure_lateral: bool = False) -> dict[str, np.ndarray]:
@@ -278,6 +286,7 @@ def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
         ("PEY3", 0.0, (-2.0, 2.0), {}),
         ("PKY1", pky1, tuple(sorted((sign * 0.1, sign * 1000.0))), {}),
         ("PKY2", pky2, (0.05, 50.0), {}),
+        ("PKY4", 2.0, (1.0, 4.0), {"fz": 3}),
         ("PHY1", phy1, (-0.2, 0.2), {}),
         ("PVY1", pvy1, (-1.0, 1.0), {}),
         ("PDY2", pdy2, (-5.0, 5.0), {"fz": 2}),
@@ -295,7 +304,7 @@ def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
         ("PPY1", 0.0, (-_WIDE, _WIDE), {"pressure": 2}),
         ("PPY3", 0.0, (-_WIDE, _WIDE), {"pressure": 2}),
         ("PPY5", 0.0, (-_WIDE, _WIDE), {"pressure": 2, "gamma": 2}),
-        ("PPY2", 0.0, (-_WIDE, _WIDE), {"pressure": 3}),
+        ("PPY2", 0.0, (-_WIDE, _WIDE), {"pressure": 2, "fz": 3}),
         ("PPY4", 0.0, (-_WIDE, _WIDE), {"pressure": 3}),
     ]
 
@@ -430,8 +439,10 @@ def fit_mf61(
       combined: Drive/brake bins at α ≠ 0 (combined-slip data; may be empty).
 
     Returns:
-      A `GlobalFit`; FNOMIN is the middle tested load, NOMPRES = INFLPRES the middle tested pressure, LONGVL the
-      mean belt speed, UNLOADED_RADIUS and VERTICAL_STIFFNESS from the loaded radius (when RL was recorded).
+      A `GlobalFit`; without ``longitudinal`` fits the Fx and combined-slip coefficients keep neutral placeholder
+      values (PCX1 = 1.6, PDX1 = 1, PKX1 = 20, RCX1 = RCY1 = 1, the rest 0). FNOMIN is the middle tested load,
+      NOMPRES = INFLPRES the middle tested pressure, LONGVL the mean belt speed, UNLOADED_RADIUS and
+      VERTICAL_STIFFNESS from the loaded radius (when RL was recorded).
     """
     if not lateral:
         raise ValueError("the MF 6.1 fit needs cornering data (pure lateral sweeps); none was found")
@@ -466,8 +477,6 @@ def fit_mf61(
             {"fx": "fx", "fy": "fy"},
         ),
     ]
-    # One list of coefficient names for every stage, so that one compiled solver serves them all.
-    names = tuple(dict.fromkeys(t[0] for _, terms, *_ in plan for t in terms))
     stages = []
     for name, terms, level_counts, bins, channels in plan:
         start, bounds = _select(terms, level_counts)
@@ -475,7 +484,7 @@ def fit_mf61(
             continue
         model = replace(model, **{k: np.float64(v) for k, v in start.items()})
         model, fit = _fit_stage(
-            model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), names, bins
+            model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), FITTED, bins
         )
         stages.append(dataclasses.replace(fit, name=name))
     return GlobalFit(model=model, stages=stages)

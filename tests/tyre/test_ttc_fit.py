@@ -189,3 +189,18 @@ def test_shared_fit_statistics_and_grid(shared_fit):
     np.testing.assert_allclose(np.asarray(g.kya)[:, 0], ref["kya"][:, 0], rtol=0.03)
     np.testing.assert_allclose(np.asarray(g.fy0).max(axis=1), ref["fy0"].max(axis=1), rtol=0.025)
     assert jax.tree.leaves(fit.grid)  # a valid pytree for the four-wheel model
+
+
+def test_pressure_dependence_is_fitted(tmp_path):
+    """MFeval's MF 6.1 sample (a car tyre with pressure terms): 3 loads x 2 pressures, cornering only."""
+    truth = tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
+    loads, pressures = (3000.0, 6000.0, 9000.0), (220e3, 300e3)
+    corner = sweep_run(truth, "cornering", loads, pressures=pressures, noise=20.0, seed=7)
+    fit = tyre.fit_ttc([write_dat(tmp_path / "B7run1.dat", corner)])
+    assert fit.grid.pressure.shape == (2,) and fit.grid.fz.shape == (3,) and not fit.longitudinal
+    assert fit.friction()["mu_x"] is None
+    assert {"PPY1", "PPY2", "PPY3"} <= set(fit.mf.stages[0].coefficients)
+    for p in pressures:
+        ref, got = evaluate(truth, loads, 0.0, ALPHA, 0.0, p), evaluate(fit.model, loads, 0.0, ALPHA, 0.0, p)
+        np.testing.assert_allclose(got["fy0"].max(axis=1), ref["fy0"].max(axis=1), rtol=0.01)
+        np.testing.assert_allclose(got["kya"][:, 0], ref["kya"][:, 0], rtol=0.02)

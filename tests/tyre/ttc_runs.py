@@ -42,7 +42,9 @@ def evaluate(model: tyre.MagicFormula, fz, kappa, alpha, gamma, pressure=PRESSUR
     n = max(len(fz), len(gamma))
     grid = [np.broadcast_to(np.asarray(x, float), (n, SWEEP)) for x in (fz[:, None], kappa, alpha, gamma[:, None])]
     pad = [np.concatenate([x, np.repeat(x[-1:], ROWS - n, axis=0)]) for x in grid]
-    out = _forces(_canonical(model), *pad, np.full((ROWS, SWEEP), pressure), np.full((ROWS, SWEEP), speed))
+    p = np.broadcast_to(np.asarray(pressure, float), (n, SWEEP)) if np.ndim(pressure) else np.full((n, SWEEP), pressure)
+    p = np.concatenate([p, np.repeat(p[-1:], ROWS - n, axis=0)])
+    out = _forces(_canonical(model), *pad, p, np.full((ROWS, SWEEP), speed))
     return {k: np.asarray(getattr(out, k))[:n] for k in ("fx", "fy", "mz", "fx0", "fy0", "kya", "kxk", "mux", "muy")}
 
 
@@ -55,23 +57,25 @@ def sweep_run(
     amplitude: float | None = None,
     noise: float = 4.0,
     seed: int = 0,
+    pressures=(PRESSURE,),
 ) -> dict[str, np.ndarray]:
     """Columns (TTC names, TTC SI units, SAE signs) of a run: one 0 → +A → −A → 0 sweep (SWEEP samples) per set point.
 
     Args:
       kind: ``"cornering"`` (slip-angle sweeps, amplitude in rad, default 12°) or ``"drive/brake"`` (slip-ratio
         sweeps, default amplitude 0.2) at each slip angle of ``alphas`` (rad, ISO).
-      loads: Normal loads, N. gammas: inclinations, rad. noise: σ of the force noise, N.
+      loads: Normal loads, N. gammas: inclinations, rad. pressures: Pa. noise: σ of the force noise, N.
     """
     rng = np.random.default_rng(seed)
     amp = amplitude if amplitude is not None else (np.radians(12.0) if kind == "cornering" else 0.2)
     sweep = amp * np.sin(2 * np.pi * np.arange(SWEEP) / SWEEP)
-    sets = [(g, a, fz) for g in gammas for a in (alphas if kind != "cornering" else (0.0,)) for fz in loads]
-    gamma, alpha_set, fz = (np.array(c, dtype=float) for c in zip(*sets))
+    alphas = alphas if kind != "cornering" else (0.0,)
+    sets = [(p, g, a, fz) for p in pressures for g in gammas for a in alphas for fz in loads]
+    pressure, gamma, alpha_set, fz = (np.array(c, dtype=float) for c in zip(*sets))
     cornering = kind == "cornering"
     kappa = np.zeros(SWEEP) if cornering else sweep
     alpha = sweep if cornering else alpha_set[:, None]
-    f = evaluate(model, fz, kappa, alpha, gamma)
+    f = evaluate(model, fz, kappa, alpha, gamma, pressure[:, None])
     iso = {
         "fz": np.repeat(fz, SWEEP),
         "gamma": np.repeat(gamma, SWEEP),
@@ -91,7 +95,7 @@ def sweep_run(
         "IA": np.degrees(iso["gamma"]),
         "RL": radius * 100,
         "RE": radius * 100,
-        "P": np.full(m, PRESSURE / 1e3),
+        "P": np.repeat(pressure, SWEEP) / 1e3,
         "FX": fx,
         "FY": np.asarray(sae["fy"]),
         "FZ": np.asarray(sae["fz"]),
