@@ -24,6 +24,7 @@ class LMResult(NamedTuple):
       initial_cost: Robust cost at the start values.
       accepted: Number of accepted steps.
       damping: Final Marquardt damping λ (large means the last steps stalled).
+      residual: The residual vector at ``x``.
     """
 
     x: Array
@@ -31,6 +32,7 @@ class LMResult(NamedTuple):
     initial_cost: Array
     accepted: Array
     damping: Array
+    residual: Array
 
 
 def soft_l1(r: Array, robust: bool) -> tuple[Array, Array]:
@@ -99,5 +101,5 @@ def least_squares(
     zeros_r = jnp.zeros(r_shape.shape, x0.dtype)
     init = (x0, jnp.asarray(jnp.inf, x0.dtype), zeros_r, jnp.zeros(r_shape.shape + (n,), x0.dtype))
     init += (jnp.asarray(1e-3, x0.dtype), 0, jnp.asarray(jnp.inf, x0.dtype))
-    x, c, _, _, lam, accepted, c0 = jax.lax.fori_loop(0, iterations + 1, step, init)
-    return LMResult(x=x, cost=c, initial_cost=c0, accepted=accepted, damping=lam)
+    x, c, r, _, lam, accepted, c0 = jax.lax.fori_loop(0, iterations + 1, step, init)
+    return LMResult(x=x, cost=c, initial_cost=c0, accepted=accepted, damping=lam, residual=r)

@@ -110,8 +110,8 @@ def _solve(theta0, lower, upper, slots, active, base, rows, names):
     def residual(theta):
         return jnp.where(rows["weight"], (predict(theta) - rows["target"]) / rows["scale"], 0.0)
 
-    result = least_squares(lambda t: residual(t), theta0, lower, upper, active=active, iterations=40)
-    return result, predict(result.x)
+    result = least_squares(residual, theta0, lower, upper, active=active, iterations=40)
+    return result, result.residual * rows["scale"] + rows["target"]  # the model at the solution (used rows)
 
 
 def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, StageFit]:
