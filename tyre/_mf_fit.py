@@ -363,57 +363,49 @@ def _aligning_terms(bins: list[Bin], base: MagicFormula):
     mz = np.concatenate([b.data["mz"][m] for b, m in zip(bins, small)])
     fz = np.concatenate([b.data["fz"][m] for b, m in zip(bins, small)])
     trail = -np.polyfit(a, mz / fz, 1)[0] / np.polyfit(a, fy / fz, 1)[0]
-    r0, fz0 = float(base["UNLOADED_RADIUS"]), float(base["FNOMIN"])
-    qdz1 = float(np.clip(trail / r0, -1.0, 1.0))
-    return (
-        [
-            ("QBZ1", 10.0, (0.1, _WIDE), {}),
-            ("QCZ1", 1.1, (0.5, 3.0), {}),
-            ("QDZ1", qdz1, (-1.0, 1.0), {}),
-            ("QEZ1", 0.0, (-10.0, 1.0), {}),
-            ("QHZ1", 0.0, (-0.2, 0.2), {}),
-            ("QBZ9", 10.0, (0.0, _WIDE), {}),
-            ("QDZ6", 0.0, (-1.0, 1.0), {}),
-            ("QBZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
-            ("QDZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
-            ("QEZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
-            ("QHZ2", 0.0, (-1.0, 1.0), {"fz": 2}),
-            ("QDZ7", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
-            ("QBZ3", 0.0, (-_WIDE, _WIDE), {"fz": 3}),
-            ("QDZ8", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
-            ("QHZ3", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
-            ("QDZ3", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
-            ("QDZ9", 0.0, (-_WIDE, _WIDE), {"gamma": 2, "fz": 2}),
-            ("QHZ4", 0.0, (-_WIDE, _WIDE), {"gamma": 2, "fz": 2}),
-            ("QDZ4", 0.0, (-_WIDE, _WIDE), {"gamma": 3}),
-            ("PPZ1", 0.0, (-_WIDE, _WIDE), {"pressure": 2}),
-        ]
-        if fz0 > 0
-        else []
-    )
+    qdz1 = float(np.clip(trail / float(base["UNLOADED_RADIUS"]), -1.0, 1.0))
+    return [
+        ("QBZ1", 10.0, (0.1, _WIDE), {}),
+        ("QCZ1", 1.1, (0.5, 3.0), {}),
+        ("QDZ1", qdz1, (-1.0, 1.0), {}),
+        ("QEZ1", 0.0, (-10.0, 1.0), {}),
+        ("QHZ1", 0.0, (-0.2, 0.2), {}),
+        ("QBZ9", 10.0, (0.0, _WIDE), {}),
+        ("QDZ6", 0.0, (-1.0, 1.0), {}),
+        ("QBZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
+        ("QDZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
+        ("QEZ2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
+        ("QHZ2", 0.0, (-1.0, 1.0), {"fz": 2}),
+        ("QDZ7", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
+        ("QBZ3", 0.0, (-_WIDE, _WIDE), {"fz": 3}),
+        ("QDZ8", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
+        ("QHZ3", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
+        ("QDZ3", 0.0, (-_WIDE, _WIDE), {"gamma": 2}),
+        ("QDZ9", 0.0, (-_WIDE, _WIDE), {"gamma": 2, "fz": 2}),
+        ("QHZ4", 0.0, (-_WIDE, _WIDE), {"gamma": 2, "fz": 2}),
+        ("QDZ4", 0.0, (-_WIDE, _WIDE), {"gamma": 3}),
+        ("PPZ1", 0.0, (-_WIDE, _WIDE), {"pressure": 2}),
+    ]
 
 
-def _combined_terms(alpha_levels: int):
-    return (
-        [
-            ("RBX1", 10.0, (0.1, _WIDE), {}),
-            ("RBX2", 10.0, (-_WIDE, _WIDE), {}),
-            ("RBY1", 10.0, (0.1, _WIDE), {}),
-            ("RCY1", 1.0, (0.3, 3.0), {}),
-            ("RHY1", 0.0, (-0.2, 0.2), {}),
-            ("RVY1", 0.0, (-_WIDE, _WIDE), {}),
-            ("RVY5", 1.9, (-_WIDE, _WIDE), {}),
-            ("RVY6", 10.0, (-_WIDE, _WIDE), {}),
-            ("RVY2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
-            ("REY1", 0.0, (-10.0, 1.0), {}),
-            ("RCX1", 1.0, (0.3, 3.0), {"alpha": 2}),
-            ("REX1", 0.0, (-10.0, 1.0), {"alpha": 2}),
-            ("RBY2", 0.0, (-_WIDE, _WIDE), {"alpha": 2}),
-            ("RHX1", 0.0, (-0.2, 0.2), {"alpha": 2}),
-        ]
-        if alpha_levels
-        else []
-    )
+def _combined_terms():
+    """Combined-slip terms; RCX1, REX1, RBY2 and RHX1 need two or more slip angles besides zero."""
+    return [
+        ("RBX1", 10.0, (0.1, _WIDE), {}),
+        ("RBX2", 10.0, (-_WIDE, _WIDE), {}),
+        ("RBY1", 10.0, (0.1, _WIDE), {}),
+        ("RCY1", 1.0, (0.3, 3.0), {}),
+        ("RHY1", 0.0, (-0.2, 0.2), {}),
+        ("RVY1", 0.0, (-_WIDE, _WIDE), {}),
+        ("RVY5", 1.9, (-_WIDE, _WIDE), {}),
+        ("RVY6", 10.0, (-_WIDE, _WIDE), {}),
+        ("RVY2", 0.0, (-_WIDE, _WIDE), {"fz": 2}),
+        ("REY1", 0.0, (-10.0, 1.0), {}),
+        ("RCX1", 1.0, (0.3, 3.0), {"alpha": 2}),
+        ("REX1", 0.0, (-10.0, 1.0), {"alpha": 2}),
+        ("RBY2", 0.0, (-_WIDE, _WIDE), {"alpha": 2}),
+        ("RHX1", 0.0, (-0.2, 0.2), {"alpha": 2}),
+    ]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -471,7 +463,7 @@ def fit_mf61(
         ("Fx0", _longitudinal_terms(longitudinal, fz0, p0) if pure_x else [], counts_x, pure_x, {"fx": "fx0"}),
         (
             "combined",
-            _combined_terms(counts_c["alpha"]) if pure_x else [],
+            _combined_terms() if pure_x else [],
             counts_c,
             combined,
             {"fx": "fx", "fy": "fy"},

@@ -45,6 +45,8 @@ CHANNELS: dict[str, tuple[str, str]] = {
     "RUN": ("run", "ratio"),
 }
 REQUIRED = ("SA", "IA", "P", "FX", "FY", "FZ")
+# Channels the segmentation and fits use: a row with NaN in one of them is dropped (NaN elsewhere is kept).
+_FITTED = REQUIRED + ("ET", "V", "MZ", "SL", "SR", "RL")
 
 # Unit token (lower case, spaces/underscores removed) -> (quantity, factor to SI, offset to SI).
 _UNITS: dict[str, tuple[str, float, float]] = {
@@ -106,7 +108,7 @@ class TTCRun:
       path: The file read.
       description: Free-text description (line 1 of a .dat; ``testid``/``tireid`` of a .mat).
       units: TTC channel name -> unit token as written.
-      dropped_rows: Rows dropped because a channel the reader uses was NaN.
+      dropped_rows: Rows dropped because a channel the fits use was NaN.
     """
 
     channels: dict[str, np.ndarray]
@@ -144,7 +146,8 @@ def to_run(names: list[str], units: list[str], data: np.ndarray, path: str, desc
     Args:
       names: TTC channel names, one per column of ``data``.
       units: Unit token of each column as written (``deg``, ``kPa``, ``lb``, ``deg C`` ...).
-      data: Array (rows, columns) in the file's units and SAE signs; NaN rows are dropped and counted.
+      data: Array (rows, columns) in the file's units and SAE signs; rows with NaN in a channel the fits use
+        (ET V SA IA RL P FX FY FZ MZ SR SL) are dropped and counted.
       path: File name for messages. description: Free text kept with the run.
 
     Raises:
@@ -161,7 +164,7 @@ def to_run(names: list[str], units: list[str], data: np.ndarray, path: str, desc
     if len(units) != len(names):
         raise ValueError(f"{path}: {len(names)} channel names but {len(units)} unit tokens")
     data = np.asarray(data, dtype=float)
-    used = [i for i, n in enumerate(upper) if CHANNELS[n][1] != "ratio" or n == "SL"]
+    used = [i for i, n in enumerate(upper) if n in _FITTED]
     bad = ~np.isfinite(data[:, used]).all(axis=1)
     data = data[~bad]
     if len(data) == 0:

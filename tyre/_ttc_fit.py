@@ -79,10 +79,6 @@ def friction_parameters(model: MagicFormula, has_longitudinal: bool = True) -> d
     return out
 
 
-def _axis(values: np.ndarray, tol: float) -> np.ndarray:
-    return levels(values, tol, 1)
-
-
 def build_grid(lateral: list[BinFit], longitudinal: list[BinFit], model: MagicFormula):
     """The coefficient grid over the cornering bins' (γ, Fz, p) levels: per-bin fits at their nodes, the MF 6.1 fit
     at the rest (and for the longitudinal quantities where no drive/brake bin is at a node).
@@ -90,7 +86,7 @@ def build_grid(lateral: list[BinFit], longitudinal: list[BinFit], model: MagicFo
     Returns:
       (grid, grid_from_bins) as in `TyreFit`.
     """
-    axes = {k: _axis(np.array([getattr(f.bin, k) for f in lateral]), tol) for k, tol in _AXIS_TOL.items()}
+    axes = {k: levels(np.array([getattr(f.bin, k) for f in lateral]), tol, 1) for k, tol in _AXIS_TOL.items()}
     base = _tabulate(
         dataclasses.replace(model, source=None, name=""),
         jnp.asarray(axes["gamma"]),
@@ -120,15 +116,12 @@ def build_grid(lateral: list[BinFit], longitudinal: list[BinFit], model: MagicFo
     return grid, sources
 
 
-def fit_ttc(
-    runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = SegmentOptions(), max_bins: int | None = None
-) -> TyreFit:
+def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = SegmentOptions()) -> TyreFit:
     """Fit tyre models to TTC runs (cornering and/or drive/brake; the kind of each run is found from its data).
 
     Args:
       runs: Files (.dat/.mat) or runs already read.
       options: Segmentation tolerances.
-      max_bins: Fit only this many cornering bins, evenly spread (None: all); for quick checks.
 
     Returns:
       The `TyreFit`.
@@ -143,8 +136,6 @@ def fit_ttc(
     if not cornering:
         names = ", ".join(s.run for s in segs)
         raise ValueError(f"no cornering sweeps found in {names}; the tyre fit needs at least one cornering run")
-    if max_bins is not None and max_bins < len(cornering):
-        cornering = [cornering[int(i)] for i in np.linspace(0, len(cornering) - 1, max_bins).round()]
     pure_x = longitudinal_bins(bins)
     pure_ids = {id(b) for b in pure_x}
     combined = [b for b in bins if b.kind != CORNERING and id(b) not in pure_ids]
