@@ -49,6 +49,7 @@ def fit_summary(fit: tyre.TyreFit) -> dict:
         ],
         "lateral_bins": [bin_row(f) for f in fit.lateral],
         "longitudinal_bins": [bin_row(f) for f in fit.longitudinal],
+        "aligning_bins": [bin_row(f) for f in fit.aligning],
         "mf61_stages": [
             {
                 "stage": s.name,
@@ -64,21 +65,28 @@ def fit_summary(fit: tyre.TyreFit) -> dict:
     }
 
 
-def _bin_table(fits: list[tyre.BinFit], lateral: bool) -> list[str]:
+# Column labels and display factors (to the usual TTC units) of the per-bin tables, by direction.
+_TABLE = {
+    "lateral": ("K [N/deg]", math.pi / 180, "SH [deg]", 180 / math.pi, "SV [N]", "RMS [N]"),
+    "longitudinal": ("K [N]", 1.0, "SH [-]", 1.0, "SV [N]", "RMS [N]"),
+    "aligning": ("K [Nm/deg]", math.pi / 180, "SH [deg]", 180 / math.pi, "SV [Nm]", "RMS [Nm]"),
+}
+
+
+def _bin_table(fits: list[tyre.BinFit]) -> list[str]:
     mu, c, k, ep, en, sh, sv = fits[0].names
-    k_unit = "K [N/deg]" if lateral else "K [N]"
-    sh_unit = "SH [deg]" if lateral else "SH [-]"
+    k_unit, k_factor, sh_unit, sh_factor, sv_unit, rms_unit = _TABLE[fits[0].direction]
+    mu_label = f"{mu} [m]" if fits[0].direction == "aligning" else mu
     lines = [
-        f"  {'Fz [N]':>8}{'IA [deg]':>9}{'P [kPa]':>8}{'n':>6}{mu:>7}{k_unit:>11}{c:>6}{ep:>8}{en:>8}{sh_unit:>10}"
-        f"{'SV [N]':>8}{'RMS [N]':>9}{'R2':>9}"
+        f"  {'Fz [N]':>8}{'IA [deg]':>9}{'P [kPa]':>8}{'n':>6}{mu_label:>9}{k_unit:>12}{c:>6}{ep:>8}{en:>8}"
+        f"{sh_unit:>10}{sv_unit:>9}{rms_unit:>10}{'R2':>9}"
     ]
     for f in fits:
         b, v = f.bin, f.values
-        stiff = v[k] * math.pi / 180 if lateral else v[k]
-        shift = math.degrees(v[sh]) if lateral else v[sh]
         lines.append(
-            f"  {b.fz:8.1f}{math.degrees(b.gamma):9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:7.3f}{stiff:11.0f}"
-            f"{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{shift:10.4f}{v[sv]:8.1f}{f.rms:9.2f}{f.r2:9.5f}"
+            f"  {b.fz:8.1f}{math.degrees(b.gamma):9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
+            f"{v[k] * k_factor:12.1f}{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{v[sh] * sh_factor:10.4f}{v[sv]:9.2f}"
+            f"{f.rms:10.3f}{f.r2:9.5f}"
         )
     return lines
 
@@ -88,12 +96,13 @@ def format_fit_report(fit: tyre.TyreFit) -> str:
     lines = ["TTC tyre fit"]
     for s in fit.segmentations:
         lines += [s.report(), ""]
-    if fit.lateral:
-        lines += ["Per-bin pure lateral fits Fy0(alpha) (ISO-W; K = cornering stiffness):"]
-        lines += _bin_table(fit.lateral, True) + [""]
-    if fit.longitudinal:
-        lines += ["Per-bin pure longitudinal fits Fx0(kappa) (K = slip stiffness):"]
-        lines += _bin_table(fit.longitudinal, False) + [""]
+    for fits, title in (
+        (fit.lateral, "Per-bin pure lateral fits Fy0(alpha) (ISO-W; K = cornering stiffness):"),
+        (fit.longitudinal, "Per-bin pure longitudinal fits Fx0(kappa) (K = slip stiffness):"),
+        (fit.aligning, "Per-bin aligning moment fits Mz0(alpha) (dz = peak Mz / Fz; K = aligning stiffness):"),
+    ):
+        if fits:
+            lines += [title] + _bin_table(fits) + [""]
     lines.append("Magic Formula 6.1 fit (stages in order; earlier stages frozen):")
     if not fit.longitudinal:
         lines.append(

@@ -24,9 +24,19 @@ PARAMS = ("mu", "c", "k", "e_pos", "e_neg", "sh", "sv")
 _NAMES = {
     "lateral": ("muy", "cy", "kya", "ey_pos", "ey_neg", "shy", "svy"),
     "longitudinal": ("mux", "cx", "kxk", "ex_pos", "ex_neg", "shx", "svx"),
+    # Mz0(α) with the same sine curve (the original Magic Formula form of the aligning moment; not in the grid):
+    # dz = peak Mz / Fz (m), kz = aligning stiffness (N·m/rad), svz (N·m).
+    "aligning": ("dz", "cz", "kz", "ez_pos", "ez_neg", "shz", "svz"),
 }
-_LINEAR_SLIP = {"lateral": math.radians(1.5), "longitudinal": 0.015}  # "near zero" slip for the start slope
-_SH_BOUND = {"lateral": math.radians(6.0), "longitudinal": 0.05}
+_DIRECTION = {"fy": "lateral", "fx": "longitudinal", "mz": "aligning"}
+_SLIP = {"lateral": "alpha", "longitudinal": "kappa", "aligning": "alpha"}
+_LINEAR_SLIP = {"lateral": math.radians(1.5), "longitudinal": 0.015, "aligning": math.radians(1.5)}
+# Bounds per direction: μ (or dz, m), C upper, |K|/F̄z range, |SH| (rad or –), |SV|/F̄z.
+_BOUNDS = {
+    "lateral": ((0.05, 8.0), 2.5, (0.2, 1000.0), math.radians(6.0), 0.5),
+    "longitudinal": ((0.05, 8.0), 2.5, (0.2, 1000.0), 0.05, 0.5),
+    "aligning": ((1e-5, 0.5), 3.0, (1e-3, 100.0), math.radians(6.0), 0.05),
+}
 _MAX_POINTS = 1536  # per bin; longer bins are decimated evenly, shorter ones padded (one compiled solver for all)
 _PAD_BINS = 16  # the number of bins is rounded up to a multiple of this
 
@@ -36,10 +46,12 @@ class BinFit:
     """The fit of one bin.
 
     Attributes:
-      bin: The fitted bin. channel: ``"fy"`` (lateral, slip α) or ``"fx"`` (longitudinal, slip κ).
-      values: Grid quantities (`tyre.CoefficientGrid` names): μ, K (N/rad or N), C, E±, SH (rad or –), SV (N).
-      rms: RMS residual, N. r2: coefficient of determination. noise: noise σ estimated from the data, N.
-      max_residual: Largest |residual|, N. n: samples fitted. accepted: accepted LM steps.
+      bin: The fitted bin. channel: ``"fy"`` (lateral, slip α), ``"fx"`` (longitudinal, slip κ) or ``"mz"``
+        (aligning moment, slip α).
+      values: Grid quantities (`tyre.CoefficientGrid` names; see `names`): μ, K (N/rad or N), C, E±, SH (rad or –),
+        SV (N); for ``"mz"`` dz (peak Mz/Fz, m), kz (N·m/rad), cz, ez±, shz (rad), svz (N·m).
+      rms: RMS residual, N (N·m). r2: coefficient of determination. noise: noise σ estimated from the data.
+      max_residual: Largest |residual|. n: samples fitted. accepted: accepted LM steps.
     """
 
     bin: Bin
@@ -54,12 +66,12 @@ class BinFit:
 
     @property
     def direction(self) -> str:
-        """``"lateral"`` or ``"longitudinal"``."""
-        return "lateral" if self.channel == "fy" else "longitudinal"
+        """``"lateral"``, ``"longitudinal"`` or ``"aligning"``."""
+        return _DIRECTION[self.channel]
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Names of ``values`` in the order μ, C, K, E+, E−, SH, SV (lateral or longitudinal grid names)."""
+        """Names of ``values`` in the order μ, C, K, E+, E−, SH, SV."""
         return _NAMES[self.direction]
 
     def predict(self, slip: np.ndarray, fz: np.ndarray | float | None = None) -> np.ndarray:
@@ -124,25 +136,26 @@ def start_values(x: np.ndarray, fn: np.ndarray, fz: float, direction: str) -> tu
     fall = float(np.clip(np.mean(ends) / peak, 0.0, 1.0))
     c0 = 2.0 - 2.0 / math.pi * math.asin(fall) if fall < 0.97 else 1.3
     mu0 = peak / fz
-    k0 = float(np.clip(abs(slope) / fz, 1.0, 400.0))
-    theta0 = np.array([mu0, np.clip(c0, 1.0, 2.0), sign * k0, 0.0, 0.0, 0.0, 0.0])
-    k_bounds = sorted([sign * 0.2, sign * 1000.0])
-    sh = _SH_BOUND[direction]
-    lower = np.array([0.05, 0.5, k_bounds[0], -20.0, -20.0, -sh, -0.5])
-    upper = np.array([8.0, 2.5, k_bounds[1], 1.0, 1.0, sh, 0.5])
+    mu_range, c_max, k_range, sh, sv = _BOUNDS[direction]
+    k0 = float(np.clip(abs(slope) / fz, 5 * k_range[0], 0.4 * k_range[1]))
+    theta0 = np.array([np.clip(mu0, *mu_range), np.clip(c0, 1.0, 2.0), sign * k0, 0.0, 0.0, 0.0, 0.0])
+    k_bounds = sorted([sign * k_range[0], sign * k_range[1]])
+    lower = np.array([mu_range[0], 0.5, k_bounds[0], -20.0, -20.0, -sh, -sv])
+    upper = np.array([mu_range[1], c_max, k_bounds[1], 1.0, 1.0, sh, sv])
     return theta0, lower, upper
 
 
 def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
-    """Fit every bin's pure-slip curve: ``channel="fy"`` over α (cornering bins), ``"fx"`` over κ (drive/brake bins).
+    """Fit every bin's pure-slip curve: ``channel="fy"`` or ``"mz"`` over α (cornering bins), ``"fx"`` over κ
+    (drive/brake bins).
 
     Returns:
       One `BinFit` per bin, in the order given (empty list for no bins).
     """
     if not bins:
         return []
-    direction = "lateral" if channel == "fy" else "longitudinal"
-    slip_name = "alpha" if direction == "lateral" else "kappa"
+    direction = _DIRECTION[channel]
+    slip_name = _SLIP[direction]
     size = _MAX_POINTS
     stacks = {k: [] for k in ("theta0", "lower", "upper", "x", "f", "ratio", "fz", "scale", "weight")}
     kept, noise = [], []
@@ -179,8 +192,8 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
         res = model - f
         rms, r2 = fit_statistics(res, f)
         values = dict(zip(_NAMES[direction], (float(v) for v in t)))
-        values[_NAMES[direction][2]] *= b.fz  # K in N/rad (lateral) or N (longitudinal)
-        values[_NAMES[direction][6]] *= b.fz  # SV in N
+        values[_NAMES[direction][2]] *= b.fz  # K in N/rad (lateral), N (longitudinal) or N·m/rad (aligning)
+        values[_NAMES[direction][6]] *= b.fz  # SV in N or N·m
         fits.append(
             BinFit(
                 bin=b,

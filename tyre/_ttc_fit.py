@@ -33,6 +33,7 @@ class TyreFit:
     Attributes:
       segmentations: One per run (what was found: bins, sweeps, skipped segments).
       lateral: Per-bin Fy0 fits (cornering bins). longitudinal: per-bin Fx0 fits (drive/brake bins at α ≈ 0).
+      aligning: Per-bin Mz0 fits (cornering bins with MZ; reported, not part of the grid).
       mf: The full MF 6.1 fit (`GlobalFit`: model and stage statistics).
       grid: Coefficient grid over the tested (γ, Fz, p) of the cornering bins.
       grid_from_bins: Per grid quantity set (``"lateral"``, ``"longitudinal"``), a boolean array (γ, Fz, p): True
@@ -42,6 +43,7 @@ class TyreFit:
     segmentations: list[Segmentation]
     lateral: list[BinFit]
     longitudinal: list[BinFit]
+    aligning: list[BinFit]
     mf: GlobalFit
     grid: CoefficientGrid
     grid_from_bins: dict[str, np.ndarray]
@@ -141,6 +143,7 @@ def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = S
     combined = [b for b in bins if b.kind != CORNERING and id(b) not in pure_ids]
     lateral = fit_bins(cornering, "fy")
     longitudinal = fit_bins(pure_x, "fx")
+    aligning = fit_bins([b for b in cornering if "mz" in b.data], "mz")
     mf = fit_mf61(lateral, longitudinal, cornering, combined)
     grid, sources = build_grid(lateral, longitudinal, mf.model)
-    return TyreFit(segs, lateral, longitudinal, mf, grid, sources)
+    return TyreFit(segs, lateral, longitudinal, aligning, mf, grid, sources)

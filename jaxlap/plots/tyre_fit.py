@@ -89,6 +89,7 @@ def plot_fit(fit: tyre.TyreFit, out_dir: str | pathlib.Path) -> list[pathlib.Pat
     out.mkdir(parents=True, exist_ok=True)
     rows = _rows(fit)
     model = _model_curves(fit, rows)
+    aligning = {id(f.bin): f for f in fit.aligning}
     paths = []
 
     def save(fig, name):
@@ -113,8 +114,9 @@ def plot_fit(fit: tyre.TyreFit, out_dir: str | pathlib.Path) -> list[pathlib.Pat
             x = np.degrees if kind == "lateral" else (lambda s: s)
             data_slip, idx = rows[i + 1][4], rows[i + 1][5]
             ax.plot(x(data_slip), b.data[channel][idx], ".", ms=2, color="0.6", label="data")
-            if f is not None and channel == f.channel:
-                ax.plot(x(slip), f.predict(slip), "-", lw=1.2, label="per-bin fit")
+            per_bin = aligning.get(id(b)) if channel == "mz" else f
+            if per_bin is not None and kind != "combined":
+                ax.plot(x(slip), per_bin.predict(slip), "-", lw=1.2, label="per-bin fit")
             ax.plot(x(slip), model[output][i], "--", lw=1.2, label="MF 6.1 fit")
             if kind == "combined":
                 ax.plot(x(data_slip), b.data["fy"][idx], ".", ms=2, color="0.8")

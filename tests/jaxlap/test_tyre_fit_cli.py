@@ -27,6 +27,7 @@ def test_tyre_fit_writes_tir_grid_and_report(runs, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "A9run1.dat: cornering run" in text and "B9run2.dat: drive/brake run" in text
     assert "mu_x = " in text and "mu_y = " in text and "Magic Formula 6.1 fit" in text
+    assert "Per-bin aligning moment fits" in text
     model = tyre.load_tir(out)
     assert model.version == 61 and float(model["PDY1"]) == pytest.approx(3.0, rel=0.1)  # read from US-unit data
     g = tyre.load_grid(grid)

@@ -80,6 +80,18 @@ def test_per_bin_fits_recover_peak_and_stiffness(truth, small_fit):
             _check_bin(f, slip, ref["fy0" if lateral else "fx0"][i], ref["kya" if lateral else "kxk"][i, 0], lateral)
 
 
+def test_per_bin_aligning_moment_fits(truth, small_fit):
+    fit, _ = small_fit
+    assert len(fit.aligning) == 4 and all(f.channel == "mz" for f in fit.aligning)
+    alpha = np.radians(np.linspace(-20, 20, SWEEP))  # the swept range of the hand-made runs
+    fz, gamma = [f.bin.fz for f in fit.aligning], [f.bin.gamma for f in fit.aligning]
+    ref = evaluate(truth, fz, 0.0, alpha, gamma)["mz"]
+    for f, mz in zip(fit.aligning, ref):
+        got = f.predict(alpha)
+        assert got.max() == pytest.approx(mz.max(), rel=0.03) and got.min() == pytest.approx(mz.min(), rel=0.03)
+        assert f.r2 > 0.99
+
+
 def _check_bin(f, slip, force, stiffness, lateral):
     got = f.predict(slip)
     assert got.max() == pytest.approx(force.max(), rel=0.01)
