@@ -3,6 +3,7 @@
 import dataclasses
 import warnings
 from pathlib import Path
+from typing import Literal
 
 import equinox as eqx
 import jax
@@ -94,37 +95,104 @@ class Lap(eqx.Module):
       solution: The `solver.LapSolution`; its status is `parameter_out_of_range` (and its lap time inf) when a
         parameter of the car is outside the table's range.
       bad_parameter: Index into `PARAMETER_NAMES` of that parameter, or -1.
+      mu_x, mu_y: The friction coefficients the lap used at the rated load (the steady-state ones with
+        friction "tyre"), before grip factors, -.
     """
 
     solution: solver.LapSolution
     bad_parameter: jax.Array
+    mu_x: jax.Array
+    mu_y: jax.Array
 
 
-def _lap(car: Car, mesh: solver.Track, n_sectors: int, openlap_compat: bool) -> Lap:
+Friction = Literal["auto", "workbook", "tyre"]
+FRICTION_MODELS = {
+    "workbook": "workbook friction coefficients (OpenLAP)",
+    "tyre": "steady-state mu of the four-wheel model with the car's tyre models",
+}
+
+
+def friction_model(car: Car, friction: Friction = "auto") -> str:
+    """The friction model a lap of `car` uses: "tyre" (the steady-state mu of the four-wheel model) for a car
+    with tyre models, "workbook" (OpenLAP's friction rows) otherwise or when asked.
+
+    Raises:
+      ValueError: an unknown mode, or "tyre" for a car without tyre models.
+    """
+    if friction not in ("auto", *FRICTION_MODELS):
+        raise ValueError(f"friction must be 'auto', 'workbook' or 'tyre', got {friction!r}")
+    if friction == "tyre" and not car.has_tyre_models:
+        raise ValueError(f"friction='tyre': car {car.name!r} has no tyre models (workbook rows 'Front/Rear Tyre File')")
+    if friction == "auto":
+        return "tyre" if car.has_tyre_models else "workbook"
+    return friction
+
+
+def _longitudinal_ratio(car: Car) -> jax.Array:
+    """mu_x / mu_y of the tyre models at each axle's static corner load (mean of the axles), -.
+
+    So the tyre-based lap brakes and accelerates with the tyre data's own longitudinal friction; 1 for a
+    coefficient grid without longitudinal data.
+    """
+    ratios = []
+    for model, share in ((car.tyre_front, car.front_mass_fraction), (car.tyre_rear, 1 - car.front_mass_fraction)):
+        fz = car.mass * solver.G * share / 2
+        if isinstance(model, tyre.MagicFormula):
+            out = tyre.forces(model, fz, 0.0, 0.0, 0.0, car.tyre_pressure)
+            ratios.append(out.mux / out.muy)
+        elif model.has_longitudinal:
+            values = tyre.interpolate(model, 0.0, fz, car.tyre_pressure)
+            ratios.append(values["mux"] / values["muy"])
+        else:
+            ratios.append(jnp.ones_like(fz))
+    return (ratios[0] + ratios[1]) / 2
+
+
+def point_mass(car: Car, friction: str) -> solver.Vehicle:
+    """The lap solver's input; with friction "tyre", mu_y is the steady-state mu of the four-wheel model (load
+    transfer included, so no load sensitivity) and mu_x that times the tyres' own mu_x / mu_y (pure jnp)."""
+    vehicle = car.vehicle
+    if friction == "workbook":
+        return vehicle
+    from ._ymd import steady_mu_value
+
+    mu = steady_mu_value(car)
+    zero = jnp.zeros_like(mu)
+    return eqx.tree_at(
+        lambda v: (v.mu_x, v.mu_y, v.mu_x_sensitivity, v.mu_y_sensitivity),
+        vehicle,
+        (mu * _longitudinal_ratio(car), mu, zero, zero),
+    )
+
+
+def _lap(car: Car, mesh: solver.Track, n_sectors: int, openlap_compat: bool, friction: Friction = "auto") -> Lap:
     """The lap of a (label-free) car: range checks from the parameter table, then the point-mass solver."""
     bad = parameter_violation(car)
-    sol = solver.solve_lap(car.vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat)
+    vehicle = point_mass(car, friction_model(car, friction))
+    sol = solver.solve_lap(vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat)
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
-    return Lap(sol._replace(status=status, lap_time=lap_time), bad)
+    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y)
 
 
 _compiled_lap = eqx.filter_jit(_lap)
 
 
 @eqx.filter_jit
-def _compiled_lap_time(car: Car, mesh: solver.Track, openlap_compat: bool) -> jax.Array:
+def _compiled_lap_time(car: Car, mesh: solver.Track, openlap_compat: bool, friction: Friction) -> jax.Array:
     """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
-    return _lap(car, mesh, 1, openlap_compat).solution.lap_time
+    return _lap(car, mesh, 1, openlap_compat, friction).solution.lap_time
 
 
-def solve(car: Car, track: Track, *, openlap_compat: bool = False) -> Lap:
+def solve(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto") -> Lap:
     """The compiled lap (one compilation per array shape, drive type and mode; names do not retrace).
 
     Pure and traceable: works under `jax.jit`, `jax.vmap` and `jax.grad` with respect to the car's leaves.
+    `friction` as in `simulate`.
     """
-    return _compiled_lap(_numbers(car), track.mesh, _n_sectors(track), openlap_compat)
+    friction_model(car, friction)  # a clear error for a bad mode before tracing
+    return _compiled_lap(_numbers(car), track.mesh, _n_sectors(track), openlap_compat, friction)
 
 
 def _n_sectors(track: Track) -> int:
@@ -152,7 +220,7 @@ def _failure_message(lap: Lap, car: Car, track: Track) -> str:
     return f"{where}: {solver.LapStatus[status]}"
 
 
-def simulate(car: Car, track: Track, *, openlap_compat: bool = False) -> LapResult:
+def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto") -> LapResult:
     """Simulate one lap of `car` on `track` and return every channel, the lap and sector times and the KPIs.
 
     Args:
@@ -160,13 +228,17 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False) -> LapResu
       track: The meshed track (`load_track`).
       openlap_compat: Reproduce OpenLAP exactly, including its corner speeds that ignore power (quirk 10 of
         OpenLAP); default False, where a corner is never faster than the car can sustain against drag.
+      friction: "auto" (default): the tyre-based friction for a car with tyre models, else the workbook's;
+        "workbook": OpenLAP's friction rows (mu, load rating and sensitivity); "tyre": the steady-state mu of
+        the four-wheel model with the car's tyre models (`jaxlap.steady_mu`) as mu_y, and that times the tyres'
+        mu_x / mu_y as mu_x. OpenLAP's `grip_factor` and the track's grip factors multiply either.
 
     Raises:
       ValueError: a parameter out of range, or a car that cannot complete the track (the message says where).
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        lap = solve(car, track, openlap_compat=openlap_compat)
+        lap = solve(car, track, openlap_compat=openlap_compat, friction=friction)
         if lap.solution.status != solver.LapStatus.ok:
             raise ValueError(_failure_message(lap, car, track))
         top_speed = float(solver.rev_limited_top_speed(car.vehicle))
@@ -179,17 +251,28 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False) -> LapResu
         "n_points": track.n_points,
         "closed": track.closed,
         "openlap_compat": openlap_compat,
-        "friction_model": "workbook friction coefficients (OpenLAP)",
+        "friction_model": FRICTION_MODELS[friction_model(car, friction)],
+        "mu_x": float(lap.mu_x),
+        "mu_y": float(lap.mu_y),
         "solver": "jaxlap two-scan point-mass solver (OpenLAP model)",
     }
     result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
-    return dataclasses.replace(result, warnings=tuple(str(w.message) for w in caught))
+    notes = [str(w.message) for w in caught]
+    capped = int(np.count_nonzero(result.channels["power_limited_corner"]))
+    if capped:
+        notes.append(
+            f"the corner speed was limited by power (drag against the tractive force left after the lateral load) "
+            f"at {capped} mesh points; OpenLAP ignores that limit there (its quirk 10, openlap_compat=True)"
+        )
+    result.settings["power_limited_corner_points"] = capped
+    return dataclasses.replace(result, warnings=tuple(notes))
 
 
-def lap_time(car: Car, track: Track, *, openlap_compat: bool = False):
+def lap_time(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto"):
     """Lap time (s), compiled and cached; a pure JAX function of the car (jit-, vmap- and grad-friendly).
 
     A car that cannot complete the lap, or has an out-of-range parameter, gets `inf` (so a batched sweep
     flags it instead of failing); `simulate` says why, `solve` gives the status code.
     """
-    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat)
+    friction_model(car, friction)
+    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat, friction)

@@ -153,7 +153,8 @@ def from_solution(
     """Convert the solver's JAX result to a `LapResult`."""
     channels = {name: np.asarray(value) for name, value in sol.channels.items()}
     channels["gear"] = channels["gear"].astype(int)
-    channels["from_forward_pass"] = channels["from_forward_pass"].astype(int)
+    for flag in ("from_forward_pass", "power_limited_corner"):
+        channels[flag] = channels[flag].astype(int)
     return LapResult(
         lap_time=float(sol.lap_time),
         sector_times=np.asarray(sol.sector_times),

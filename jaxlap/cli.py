@@ -71,6 +71,8 @@ def _format_lap(result, mesh_size: float) -> str:
         f"{result.car} @ {result.track}",
         f"  lap time            {result.lap_time:10.3f} s",
         f"  mesh size           {mesh_size:10.3g} m   (OpenLAP used 1 m: --mesh-size 1 to compare)",
+        f"  friction            {result.settings['friction_model']}: mu_x {result.settings['mu_x']:.3f}, "
+        f"mu_y {result.settings['mu_y']:.3f}",
         "  sector   time [s]   OpenLAP-style [s]",
     ]
     for i, (t, t_ol) in enumerate(zip(result.sector_times, result.sector_times_openlap), 1):
@@ -96,7 +98,9 @@ def cmd_lap(args) -> int:
 
     car = _load_car(args)
     track = _load_track(args)
-    result = simulate(car, track, openlap_compat=args.openlap_compat)
+    result = simulate(car, track, openlap_compat=args.openlap_compat, friction=args.friction)
+    for note in result.warnings:
+        print(f"jaxlap: warning: {note}", file=sys.stderr)
     if args.json:
         print(json.dumps(result.summary(), indent=2))
         if args.out:
@@ -306,6 +310,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--openlap-compat",
         action="store_true",
         help="reproduce OpenLAP exactly, including corner speeds that ignore engine power (its quirk 10)",
+    )
+    p.add_argument(
+        "--friction",
+        choices=["auto", "workbook", "tyre"],
+        default="auto",
+        help="friction model: the steady-state mu of the car's tyre models (tyre), OpenLAP's friction rows "
+        "(workbook), or tyre when the car has tyre models (auto, the default)",
     )
     p.set_defaults(func=cmd_lap)
 

@@ -80,6 +80,7 @@ CHANNEL_UNITS = {
     "curvature": "1/m",
     "elevation": "m",
     "from_forward_pass": "-",
+    "power_limited_corner": "-",
 }
 
 
@@ -229,6 +230,7 @@ def solve_lap(
 
     channels = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
     channels["from_forward_pass"] = from_forward
+    channels["power_limited_corner"] = env.power_limited
     return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, channels)
 
 

@@ -12,21 +12,21 @@ import pytest
 
 import jaxlap
 import solver
-import tyre
 from jaxlap import cli, examples
 from jaxlap._parameters import ANY, PARAMETERS
 from jaxlap.io.templates import write_vehicle_workbook
 
 
 @pytest.fixture(scope="module")
-def car():
+def tyre_car():
+    """The bundled car: the FSAE tyre on both axles."""
     return jaxlap.load_vehicle(examples.vehicle)
 
 
 @pytest.fixture(scope="module")
-def tyre_car(car):
-    model = tyre.load_tir(examples.tyre)
-    return dataclasses.replace(car, tyre_front=model, tyre_rear=model)
+def car(tyre_car):
+    """The bundled car without tyre models (a plain OpenLAP car: the lap uses the workbook's friction)."""
+    return dataclasses.replace(tyre_car, tyre_front=None, tyre_rear=None)
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +64,7 @@ def test_range_check_is_the_same_in_with_params_and_set(car, param):
         jaxlap.with_params(car, **{param.name: bad})
     assert expected in str(from_api.value)
     text = ",".join(str(x) for x in np.atleast_1d(bad))
-    args = argparse.Namespace(vehicle=str(examples.vehicle), set=[f"{param.name}={text}"])
+    args = argparse.Namespace(vehicle=str(examples.vehicle), set=[f"{param.name}={text}"])  # the same car
     with pytest.raises(ValueError) as from_cli:
         cli._load_car(args)
     assert str(from_cli.value) == str(from_api.value)
@@ -103,9 +103,13 @@ def test_gear_ratio_rows_use_the_same_rule(tmp_path, tyre_workbook):
         jaxlap.load_vehicle(bad)
 
 
-def test_old_openlap_workbook_gets_plain_car(car):
+def test_old_openlap_workbook_gets_plain_car(shared):
+    car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
     assert not car.has_tyre_models and car.tyre_front is None
     assert float(car.cg_height) == jaxlap.parameter_info("cg_height").default
+    assert jaxlap._api.friction_model(car) == "workbook"
+    with pytest.raises(ValueError, match="friction='tyre'.*has no tyre models"):
+        jaxlap._api.friction_model(car, "tyre")
 
 
 def test_tyre_workbook_round_trip(tyre_car, tyre_workbook):
@@ -206,3 +210,16 @@ def test_saved_car_gives_identical_laps_and_gradients(car, track, tmp_path):
     grad = jax.grad(lambda c: jaxlap.lap_time(c, track))
     for a, b in zip(jax.tree.leaves(grad(loaded)), jax.tree.leaves(grad(changed)), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_tyre_based_lap(tyre_car):
+    """A car with tyre models laps on the four-wheel model's steady-state mu; the workbook mode is still there."""
+    track = jaxlap.load_track(examples.track)
+    tyre_based = jaxlap.simulate(tyre_car, track)
+    assert tyre_based.settings["friction_model"].startswith("steady-state mu")
+    assert 1.0 < tyre_based.settings["mu_y"] < 2.0  # the FSAE tyre's rig-belt mu 3 x tyre grip factor 0.55
+    assert 0 < tyre_based.settings["mu_x"] < tyre_based.settings["mu_y"]  # the FSAE tyre's PDX1 < PDY1
+    workbook = jaxlap.simulate(tyre_car, track, friction="workbook")
+    assert workbook.settings["mu_y"] == float(tyre_car.mu_y)
+    assert np.isfinite(tyre_based.lap_time) and tyre_based.lap_time != workbook.lap_time
+    assert float(jaxlap.lap_time(tyre_car, track)) == pytest.approx(tyre_based.lap_time, rel=1e-12)

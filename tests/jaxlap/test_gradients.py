@@ -10,28 +10,56 @@ import solver
 import solver._envelope as solver_envelope
 from jaxlap import examples
 
+# The parameters that enter the OpenLAP lap (the others have an exactly zero gradient: tests/jaxlap/test_car.py).
+LAP_PARAMETERS = [name for name in jaxlap.PARAMETER_NAMES if jaxlap.parameter_info(name).effect == "lap"]
+# The four-wheel parameters, through the steady-state mu of the tyre-based lap.
+TYRE_PARAMETERS = ["cg_height", "roll_stiffness_front", "track_front", "tyre_pressure", "camber_front", "tyre.LMUY"]
+
+
+def check_central_differences(lap, params, grad, name, rel_step=1e-6, rel=1e-5):
+    x = params[name]
+    got = np.asarray(grad[name]).reshape(-1)
+    lap_time = float(lap(params))
+    for i in range(x.size):
+        h = rel_step * max(abs(float(x.reshape(-1)[i])), 1e-3)  # small: the tractive table is piecewise linear
+        e = jnp.zeros(x.size).at[i].set(h).reshape(x.shape)
+        fd = float(lap({**params, name: x + e}) - lap({**params, name: x - e})) / (2 * h)
+        noise = 1e-13 * lap_time / h  # round-off of the two lap times, s per unit of the parameter
+        assert got[i] == pytest.approx(fd, rel=rel, abs=noise), f"d(lap time)/d {name}[{i}]"
+        assert got[i] != 0.0, f"d(lap time)/d {name}[{i}] is zero: the check would prove nothing"
+
 
 @pytest.fixture(scope="module")
 def setup():
     car = jaxlap.load_vehicle(examples.vehicle)
     track = jaxlap.load_track(examples.track)
-    lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track))
-    params = {k: jnp.asarray(v, jnp.float64) for k, v in jaxlap.params(car).items()}
+    lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track, friction="workbook"))
+    params = {k: jnp.asarray(jaxlap.params(car)[k], jnp.float64) for k in LAP_PARAMETERS}
     return lap, params, jax.grad(lap)(params)
 
 
-@pytest.mark.parametrize("name", jaxlap.PARAMETER_NAMES)
+@pytest.mark.parametrize("name", LAP_PARAMETERS)
 def test_gradient_matches_central_differences(setup, name):
-    lap, params, grad = setup
-    x = params[name]
-    got = np.asarray(grad[name]).reshape(-1)
-    lap_time = float(lap(params))
-    for i in range(x.size):
-        h = 1e-6 * max(abs(float(x.reshape(-1)[i])), 1e-3)  # small: the tractive table is piecewise linear
-        e = jnp.zeros(x.size).at[i].set(h).reshape(x.shape)
-        fd = float(lap({**params, name: x + e}) - lap({**params, name: x - e})) / (2 * h)
-        noise = 1e-13 * lap_time / h  # round-off of the two lap times, s per unit of the parameter
-        assert got[i] == pytest.approx(fd, rel=1e-5, abs=noise), f"d(lap time)/d {name}[{i}]"
+    check_central_differences(*setup, name)
+
+
+@pytest.fixture(scope="module")
+def tyre_setup():
+    car = jaxlap.load_vehicle(examples.vehicle)
+    # The bundled FSAE tyre has no pressure dependence; these coefficients (MFeval's MF 6.1 sample) give it one.
+    car = jaxlap.with_params(car, **{"tyre.PPY1": 0.34, "tyre.PPY3": 0.0985, "tyre.PPY4": -0.1})
+    track = jaxlap.load_track(examples.track, mesh_size=2.0)
+    lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track, friction="tyre"))
+    params = {
+        k: jnp.asarray(jaxlap.params(car)[k.replace("tyre.", "tyre_front.")], jnp.float64) for k in TYRE_PARAMETERS
+    }
+    return lap, params, jax.grad(lap)(params)
+
+
+@pytest.mark.parametrize("name", TYRE_PARAMETERS)
+def test_tyre_based_lap_gradient_matches_central_differences(tyre_setup, name):
+    """d(lap time)/d(chassis and tyre parameters) through the four-wheel model's steady-state mu."""
+    check_central_differences(*tyre_setup, name, rel_step=1e-5)
 
 
 REPLAY = solver_envelope.DRAG_COMPENSATION_REPLAY

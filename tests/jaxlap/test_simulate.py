@@ -1,5 +1,6 @@
 """End to end: workbooks -> simulate, with_params, lap_time, exports, every shared track."""
 
+import dataclasses
 import json
 import math
 
@@ -15,7 +16,9 @@ OPENLAP = "data/openlap"
 
 @pytest.fixture(scope="module")
 def example():
-    return jaxlap.load_vehicle(jaxlap.examples.vehicle), jaxlap.load_track(jaxlap.examples.track)
+    """The bundled car without its tyre models (OpenLAP's point-mass friction) on the bundled track."""
+    car = dataclasses.replace(jaxlap.load_vehicle(jaxlap.examples.vehicle), tyre_front=None, tyre_rear=None)
+    return car, jaxlap.load_track(jaxlap.examples.track)
 
 
 def test_fsae_reference_through_readers(shared):
