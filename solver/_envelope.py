@@ -65,8 +65,10 @@ def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
     disc = b**2 - 4 * a * c
     sq = safe_sqrt(disc)
     linear = safe_div(-c, b, -1.0)
-    root_plus = safe_div(-b + sq, 2 * a, -1.0)
-    root_minus = safe_div(-b - sq, 2 * a, -1.0)
+    # OpenLAP's roots (-b +- sq) / (2 a), written as 2 c / (-b -+ sq): no cancellation when a is tiny (a car
+    # with almost no downforce), where the root that matters tends to the linear one, -c / b.
+    root_plus = safe_div(2 * c, -b - sq, -1.0)
+    root_minus = safe_div(2 * c, -b + sq, -1.0)
     quadratic = jnp.where(root_plus >= 0, root_plus, root_minus)
     v2 = jnp.where(a == 0, linear, jnp.where(disc >= 0, quadratic, -1.0))
     # No non-negative root: grip grows faster than the need (downforce), so only the top speed limits.
@@ -170,15 +172,19 @@ def cornering_envelope(
     )
     bisected = bad | short
 
-    # Bisection for the unstable points: the highest speed below the start whose grip balance holds.
-    def bisect(_, bracket):
-        lo, hi = bracket
+    # Bisection for the unstable points: the highest speed below the start whose grip balance holds. It runs no
+    # step when no point needs it (most laps), which saves half the cost of a lap.
+    def bisect(state):
+        i, lo, hi = state
         mid = 0.5 * (lo + hi)
         mid_short = short_of_grip(mid, available_ay(mid), tolerance=0.0)  # strict: round-off cannot undo it
-        return jnp.where(mid_short, lo, mid), jnp.where(mid_short, mid, hi)
+        return i + 1, jnp.where(mid_short, lo, mid), jnp.where(mid_short, mid, hi)
+
+    def bisecting(state):
+        return (state[0] < BISECTION_STEPS) & jnp.any(bisected)
 
     zero = jnp.zeros_like(v_start)
-    v_root, _ = jax.lax.fori_loop(0, BISECTION_STEPS, bisect, (zero, jnp.where(bisected, v_start, zero)))
+    _, v_root, _ = jax.lax.while_loop(bisecting, bisect, (0, zero, jnp.where(bisected, v_start, zero)))
     v_root = jax.lax.stop_gradient(v_root)
 
     def balance(v):

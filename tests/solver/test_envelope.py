@@ -216,3 +216,18 @@ def test_bisected_derivative_matches_central_differences(shared, caltech, name):
 
     bisected = np.asarray(envelope(vehicle, track, openlap_compat=True).bisected)
     central_difference_check(jax.jit(speeds), jnp.asarray(1.0), bisected, rtol=1e-5)
+
+
+def test_almost_no_downforce_is_the_no_downforce_limit():
+    """Regression (found by the property test): with a tiny CL the quadratic's leading coefficient is ~1e-260
+    and OpenLAP's root formula cancels; the speed must tend to the linear root and its gradient stay finite."""
+    from .test_analytic import uniform_track
+
+    track = uniform_track(jnp.linspace(-0.1, 0.1, 50), n=50)
+
+    def speeds(cl):
+        veh = simple_vehicle(cl=cl)
+        return envelope(veh, track, openlap_compat=True).speed
+
+    np.testing.assert_allclose(speeds(-1e-131), speeds(0.0), rtol=1e-12)
+    assert np.all(np.isfinite(jax.jacfwd(speeds)(jnp.asarray(-1e-131))))
