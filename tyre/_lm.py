@@ -14,6 +14,9 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array
 
+_STALLED = 1e8  # damping at which the steps are negligible: the solver stops early
+_FTOL = 1e-10  # ... as it does when an accepted step lowers the cost by less than this fraction
+
 
 class LMResult(NamedTuple):
     """Solution of `least_squares`.
@@ -61,7 +64,8 @@ def least_squares(
       lower, upper: Box bounds (±inf allowed).
       *args: Data passed to ``residual`` (arrays; traced, so new data does not recompile).
       active: Boolean mask of the parameters to fit (default: all).
-      iterations: Fixed number of LM iterations (each evaluates the residual and its Jacobian once).
+      iterations: Most LM iterations (each evaluates the residual and its Jacobian once); fewer when the damping
+        grows past 1e8 (no step reduces the cost any more) or a step lowers the cost by less than 1e-10 of it.
       robust: Soft-L1 loss (True) or plain least squares.
     """
     x0 = jnp.clip(jnp.asarray(x0, dtype=float), lower, upper)
@@ -74,10 +78,10 @@ def least_squares(
         jac, r = jax.jacfwd(lambda y: (residual(y, *args),) * 2, has_aux=True)(x)
         return jnp.sum(soft_l1(r, robust)[0]), r, jac
 
-    def step(i, state):
+    def step(state):
         # The Jacobian is evaluated once per iteration, at the trial point (kept when the step is accepted), so
         # the residual is traced only once; iteration 0 "steps" to x0 itself (zero Jacobian, infinite cost).
-        x, c, r, jac, lam, accepted, c0 = state
+        i, x, c, r, jac, lam, accepted, c0, _ = state
         w = soft_l1(r, robust)[1]
         a = jac.T @ (w[:, None] * jac)
         g = jac.T @ (w * r)
@@ -88,6 +92,7 @@ def least_squares(
         c_new, r_new, jac_new = evaluate(x_new)
         better = jnp.isfinite(c_new) & (c_new < c)
         return (
+            i + 1,
             jnp.where(better, x_new, x),
             jnp.where(better, c_new, c),
             jnp.where(better, r_new, r),
@@ -95,11 +100,15 @@ def least_squares(
             jnp.where(i == 0, lam, jnp.where(better, lam / 3.0, lam * 4.0)),
             accepted + (better & (i > 0)),
             jnp.where(i == 0, c_new, c0),
+            better & (i > 0) & (c - c_new <= _FTOL * c),  # converged: the last step gained almost nothing
         )
+
+    def more(state):
+        return (state[0] <= iterations) & (state[5] < _STALLED) & ~state[8]
 
     r_shape = jax.eval_shape(residual, x0, *args)
     zeros_r = jnp.zeros(r_shape.shape, x0.dtype)
-    init = (x0, jnp.asarray(jnp.inf, x0.dtype), zeros_r, jnp.zeros(r_shape.shape + (n,), x0.dtype))
-    init += (jnp.asarray(1e-3, x0.dtype), 0, jnp.asarray(jnp.inf, x0.dtype))
-    x, c, r, _, lam, accepted, c0 = jax.lax.fori_loop(0, iterations + 1, step, init)
+    init = (0, x0, jnp.asarray(jnp.inf, x0.dtype), zeros_r, jnp.zeros(r_shape.shape + (n,), x0.dtype))
+    init += (jnp.asarray(1e-3, x0.dtype), 0, jnp.asarray(jnp.inf, x0.dtype), jnp.asarray(False))
+    _, x, c, r, _, lam, accepted, c0, _ = jax.lax.while_loop(more, step, init)
     return LMResult(x=x, cost=c, initial_cost=c0, accepted=accepted, damping=lam, residual=r)
