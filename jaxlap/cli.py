@@ -199,7 +199,8 @@ def cmd_tyre_fit(args) -> int:
 
     from ._tyre_fit_report import format_fit_report, write_fit_report
 
-    fit = tyre.fit_ttc(args.runs)
+    options = tyre.SegmentOptions(skip_before_s=args.skip_before, min_tread_temperature=args.min_tread_temperature)
+    fit = tyre.fit_ttc(args.runs, options)
     print(format_fit_report(fit))
     for path in (args.out, args.grid):
         if path:
@@ -419,6 +420,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", help="write the MF 6.1 fit as this .tir file")
     q.add_argument("--grid", help="write the per-bin coefficient grid (.npz or .json) for the four-wheel model")
     q.add_argument("--report", help="write the fit report (text, JSON statistics, PNG plots) into this folder")
+    q.add_argument("--skip-before", type=float, metavar="SECONDS", help="skip samples before this ET (warm-up), s")
+    q.add_argument(
+        "--min-tread-temperature", type=float, metavar="DEG_C", help="skip samples with a colder centre tread, °C"
+    )
     q.set_defaults(func=cmd_tyre_fit)
 
     p = sub.add_parser(

@@ -49,3 +49,8 @@ def test_tyre_fit_bad_file_is_one_line_error(tmp_path, capsys):
     assert main(["tyre", "fit", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "line 4, channel FY: 'x' is not a number" in err and err.count("\n") == 1
+
+
+def test_tyre_fit_skip_before_drops_warm_up(runs, capsys):
+    assert main(["tyre", "fit", str(runs[0]), "--skip-before", "1e6"]) == 2
+    assert "no cornering sweeps found in A9run1.dat" in capsys.readouterr().err
