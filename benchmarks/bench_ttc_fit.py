@@ -86,8 +86,7 @@ def main():
     start, bounds = _mf_fit._select(terms, _mf_fit._levels_of(cornering))
     base = tyre.replace(base, **{k: np.float64(v) for k, v in start.items()})
     rows = _mf_fit._rows(cornering, {"fy": "fy0"}, pure_lateral=True)
-    names = _mf_fit.FITTED  # the solver compiled by fit_ttc above
-    (jax_model, jax_stage), jax_time = timed(_mf_fit._fit_stage, base, start, bounds, rows, names, cornering)
+    (jax_model, jax_stage), jax_time = timed(_mf_fit._fit_stage, base, start, bounds, rows, cornering)  # compiled
     (ref_x, ref_cost, nfev), scipy_time = timed(scipy_stage, base, start, bounds, rows)
     ref_rms = jax_stage.rms["fy0"]  # compare the fitted curves at the data
     used = rows["weight"]

@@ -23,11 +23,10 @@ from ._bin_fit import BinFit, fit_statistics, noise_sigma
 from ._equations import forces
 from ._lm import least_squares
 from ._magic_formula import MagicFormula, replace
-from ._segment import Bin, levels
+from ._segment import TOLERANCE, Bin, levels
 from ._tir import parse_tir
 from ._tir_model import model_from_tir
 
-_MAX_ROWS = 4000  # per stage; more samples are decimated evenly (the fit converges the same, 100 Hz is dense)
 _WIDE = 100.0
 
 
@@ -114,13 +113,13 @@ def _solve(theta0, lower, upper, slots, active, base, rows, names):
     return result, result.residual * rows["scale"] + rows["target"]  # the model at the solution (used rows)
 
 
-def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, StageFit]:
+def _fit_stage(base, start, bounds, rows, bins) -> tuple[MagicFormula, StageFit]:
     """Fit the coefficients in ``start`` (bounded) to ``rows``; returns the updated model and the stage summary."""
     fitted_names = tuple(start)
     if len(fitted_names) > _SLOTS:
         raise ValueError(f"a stage fits at most {_SLOTS} coefficients, got {len(fitted_names)}")
     pad = _SLOTS - len(fitted_names)
-    slots = jnp.asarray([names.index(n) for n in fitted_names] + [len(names)] * pad)
+    slots = jnp.asarray([FITTED.index(n) for n in fitted_names] + [len(FITTED)] * pad)
     theta0 = jnp.asarray([start[n] for n in fitted_names] + [0.0] * pad)
     lower = jnp.asarray([bounds[n][0] for n in fitted_names] + [-1.0] * pad)
     upper = jnp.asarray([bounds[n][1] for n in fitted_names] + [1.0] * pad)
@@ -129,7 +128,7 @@ def _fit_stage(base, start, bounds, rows, names, bins) -> tuple[MagicFormula, St
     base = replace(base, **{k: np.float64(v) for k, v in base.params.items()})  # same leaf types every stage
     # Without the file metadata (static fields) every data set shares the compiled solver.
     plain = dataclasses.replace(base, source=None, name="")
-    result, pred = _solve(theta0, lower, upper, slots, active, plain, data, names)
+    result, pred = _solve(theta0, lower, upper, slots, active, plain, data, FITTED)
     fitted = {n: np.float64(v) for n, v in zip(fitted_names, np.asarray(result.x))}
     model = replace(base, **fitted)
     pred, used = np.asarray(pred), rows["weight"]
@@ -151,9 +150,7 @@ def _count_levels(values: np.ndarray, tol: float) -> int:
 
 def _levels_of(bins: list[Bin]) -> dict[str, int]:
     return {
-        "fz": _count_levels(np.array([b.fz for b in bins]), 80.0),
-        "gamma": _count_levels(np.array([b.gamma for b in bins]), math.radians(0.6)),
-        "pressure": _count_levels(np.array([b.pressure for b in bins]), 5e3),
+        k: _count_levels(np.array([getattr(b, k) for b in bins]), TOLERANCE[k]) for k in ("fz", "gamma", "pressure")
     }
 
 
@@ -262,9 +259,9 @@ def _line(x, y) -> tuple[float, float]:
 def _nearest(fits: list[BinFit], gamma: float, pressure: float) -> list[BinFit]:
     """The bin fits at the inclination and pressure closest to (gamma, pressure): the load series for start values."""
     g = min(abs(f.bin.gamma - gamma) for f in fits)
-    near_g = [f for f in fits if abs(f.bin.gamma - gamma) <= g + math.radians(0.6)]
+    near_g = [f for f in fits if abs(f.bin.gamma - gamma) <= g + TOLERANCE["gamma"]]
     p = min(abs(f.bin.pressure - pressure) for f in near_g)
-    return [f for f in near_g if abs(f.bin.pressure - pressure) <= p + 5e3]
+    return [f for f in near_g if abs(f.bin.pressure - pressure) <= p + TOLERANCE["pressure"]]
 
 
 def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
@@ -439,8 +436,8 @@ def fit_mf61(
     if not lateral:
         raise ValueError("the MF 6.1 fit needs cornering data (pure lateral sweeps); none was found")
     every = cornering + combined + [f.bin for f in longitudinal]
-    fz0 = _nominal(np.array([f.bin.fz for f in lateral]), 80.0)
-    p0 = _nominal(np.array([f.bin.pressure for f in lateral]), 5e3)
+    fz0 = _nominal(np.array([f.bin.fz for f in lateral]), TOLERANCE["fz"])
+    p0 = _nominal(np.array([f.bin.pressure for f in lateral]), TOLERANCE["pressure"])
     r0, cz = _radius(every)
     ranges = {
         "fz": (0.0, max(b.fz for b in every) * 1.25),
@@ -456,7 +453,9 @@ def fit_mf61(
     pure_x = [f.bin for f in longitudinal]
     counts = _levels_of([f.bin for f in lateral])
     counts_x = _levels_of(pure_x) if pure_x else {}
-    counts_c = _levels_of(combined) | {"alpha": _count_levels(np.array([b.alpha for b in combined]), 0.01)}
+    counts_c = _levels_of(combined) | {
+        "alpha": _count_levels(np.array([b.alpha for b in combined]), TOLERANCE["alpha"])
+    }
     plan = [
         ("Fy0", _lateral_terms(lateral, fz0, p0), counts, cornering, {"fy": "fy0"}),
         ("Mz0", _aligning_terms(with_mz, model) if with_mz else [], counts, with_mz, {"mz": "mz"}),
@@ -475,8 +474,6 @@ def fit_mf61(
         if not start or not bins:
             continue
         model = replace(model, **{k: np.float64(v) for k, v in start.items()})
-        model, fit = _fit_stage(
-            model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), FITTED, bins
-        )
+        model, fit = _fit_stage(model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), bins)
         stages.append(dataclasses.replace(fit, name=name))
     return GlobalFit(model=model, stages=stages)

@@ -53,6 +53,16 @@ class SegmentOptions(NamedTuple):
     min_tread_temperature: float | None = None
 
 
+# The default half widths of the set-point levels by channel (also used to group bins into grid axes).
+TOLERANCE = {
+    "fz": SegmentOptions().fz_tol,
+    "gamma": SegmentOptions().gamma_tol,
+    "pressure": SegmentOptions().pressure_tol,
+    "speed": SegmentOptions().speed_tol,
+    "alpha": SegmentOptions().alpha_tol,
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class Sweep:
     """A contiguous segment of one run at constant set points (sample indices ``start:stop`` of the run)."""

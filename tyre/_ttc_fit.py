@@ -8,7 +8,6 @@ friction coefficients μx and μy with their load sensitivity (car parameters), 
 from __future__ import annotations
 
 import dataclasses
-import math
 import pathlib
 
 import jax
@@ -19,11 +18,11 @@ from ._bin_fit import BinFit, fit_bins, lateral_bins, longitudinal_bins
 from ._grid import LATERAL, LONGITUDINAL, CoefficientGrid, grid_from_model
 from ._magic_formula import MagicFormula
 from ._mf_fit import GlobalFit, fit_mf61
-from ._segment import CORNERING, Bin, Segmentation, SegmentOptions, assign, levels, segment
+from ._segment import CORNERING, TOLERANCE, Bin, Segmentation, SegmentOptions, assign, levels, segment
 from ._ttc import TTCRun, read_ttc
 
 _tabulate = jax.jit(grid_from_model)
-_AXIS_TOL = {"gamma": math.radians(0.6), "fz": 80.0, "pressure": 5e3}
+_AXIS_TOL = {k: TOLERANCE[k] for k in ("gamma", "fz", "pressure")}
 
 
 @dataclasses.dataclass(frozen=True)
