@@ -60,10 +60,12 @@ def truth():
 
 @pytest.fixture(scope="module")
 def small_fit(truth, tmp_path_factory):
-    """A full fit of two small hand-made runs (2 loads x 2 inclinations cornering, 2 loads drive/brake)."""
+    """A full fit of two small hand-made runs (2 loads x 2 inclinations cornering, 2 loads drive/brake); the
+    cornering run has outliers (every 50th FY sample 300 N off) that the robust loss must ignore."""
     folder = tmp_path_factory.mktemp("runs")
     loads = (300.0, 900.0)
     corner = sweep_run(truth, "cornering", loads, gammas=(0.0, math.radians(3)), amplitude=math.radians(20), seed=1)
+    corner["FY"] = corner["FY"] + np.where(np.arange(len(corner["FY"])) % 50 == 0, 300.0, 0.0)
     drive = sweep_run(truth, "drive/brake", loads, alphas=(0.0, math.radians(4)), amplitude=0.3, seed=2)
     runs = [write_dat(folder / "B9run1.dat", corner), write_dat(folder / "B9run2.dat", drive)]
     return tyre.fit_ttc(runs), runs
@@ -97,7 +99,15 @@ def _check_bin(f, slip, force, stiffness, lateral):
     assert got.max() == pytest.approx(force.max(), rel=0.01)
     assert got.min() == pytest.approx(force.min(), rel=0.01)
     assert f.values["kya" if lateral else "kxk"] == pytest.approx(stiffness, rel=0.02)
-    assert f.rms < 6.0 and f.r2 > 0.999  # noise sigma 4 N
+    if lateral:  # median residual: the outliers are in the RMS
+        assert np.median(np.abs(got_at_data(f))) < 6.0
+    else:
+        assert f.rms < 6.0 and f.r2 > 0.999  # noise sigma 4 N
+
+
+def got_at_data(f):
+    """Residuals of a bin fit at its own samples, N."""
+    return f.predict(f.bin.slip, f.bin.data["fz"]) - f.bin.data[f.channel]
 
 
 def test_grid_nodes_hold_the_per_bin_fits(small_fit):
