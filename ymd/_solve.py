@@ -30,7 +30,7 @@ class Options(NamedTuple):
 
     bracket_points: int = 32
     bracket_max: float = 40.0
-    newton_steps: int = 8
+    newton_steps: int = 6
     tolerance: float = 1e-3
     include_aligning_moment: bool = False
 
@@ -113,7 +113,8 @@ def trim_root(g, start: Array, lo: Array, hi: Array, found: Array, options: Opti
 
     Newton from ``start``, with β kept inside the bracketing slip interval [lo, hi] and a inside
     ±``bracket_max``; differentiated implicitly (2 × 2 tangent solve). ``converged`` needs ``found`` (a sign change
-    of N on the slip grid), a fixed-point residual within tolerance and β strictly inside the bracket.
+    of N on the slip grid), both residuals within tolerance (g's second component is N scaled to m/s²) and β
+    strictly inside the bracket.
     """
     low = jnp.stack([-options.bracket_max, jnp.minimum(lo, hi)])
     high = jnp.stack([options.bracket_max, jnp.maximum(lo, hi)])
@@ -129,5 +130,5 @@ def trim_root(g, start: Array, lo: Array, hi: Array, found: Array, options: Opti
         return z, f(z)
 
     z, residual = jax.lax.custom_root(g, jax.lax.stop_gradient(start), solve, _solve2, has_aux=True)
-    ok = found & (jnp.abs(residual[0]) <= options.tolerance) & (z[1] > low[1]) & (z[1] < high[1])
+    ok = found & jnp.all(jnp.abs(residual) <= options.tolerance) & (z[1] > low[1]) & (z[1] < high[1])
     return Root(z, ok, residual)

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from ._chassis import Chassis
-from ._diagram import grid
+from ._diagram import MIN_SPEED, grid
 from ._model import evaluate
 from ._numerics import safe_div
 from ._solve import Options, trim_root
@@ -77,7 +77,7 @@ def _column_states(chassis: Chassis, speed, steer: Array, slip: Array, options: 
             out = model(z)
             return jnp.stack([out.lat_acc - z[0], out.yaw_moment / scale])
 
-        root = trim_root(residual, z0, lo, hi, has, options)
+        root = trim_root(residual, z0, lo, hi, has & (speed >= MIN_SPEED), options)
         return root.value[1], model(root.value).mu, root.value[0], root.converged
 
     return jax.vmap(column)(steer, jnp.stack([a0, beta0], axis=1), slip[k], slip[k + 1], jnp.any(change, axis=1))

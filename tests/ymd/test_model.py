@@ -119,6 +119,7 @@ def test_fixed_point_is_converged_and_self_consistent(point_fn):
     car = chassis()
     point = point_fn(car, SPEED, 0.08, -0.03, OPTIONS)
     assert bool(point.converged) and abs(float(point.residual)) < 1e-9
+    assert not bool(point_fn(car, 4.0, 0.08, -0.03, OPTIONS).converged)  # below 5 m/s: flagged inside jit
     out = ymd.evaluate(car, SPEED, 0.08, -0.03, point.lat_acc)
     np.testing.assert_allclose(out.lat_acc, point.lat_acc, rtol=1e-12)
     np.testing.assert_allclose(point.mu, point.lat_acc / (ymd.G + float(-0.5 * 1.2 * -3.0 * 1.1 * SPEED**2) / 280.0))

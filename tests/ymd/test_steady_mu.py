@@ -15,7 +15,7 @@ OPTIONS = ymd.Options()
 STEADY_MU = jax.jit(ymd.steady_mu, static_argnums=5, static_argnames="narrow_steer")
 
 
-@pytest.mark.parametrize("grip_scaling", ["friction", "force"])
+@pytest.mark.parametrize("grip_scaling", ["friction", pytest.param("force", marks=pytest.mark.slow)])
 def test_load_independent_tyre_without_load_transfer_gives_tyre_mu_times_grip_factor(grip_scaling):
     # μy = PDY1 = 3 at every load and pressure; no CG height (no load transfer); aero balance = weight balance.
     # A stiff tyre peaks at a small slip angle, so the front forces point almost along the body y axis.
