@@ -215,24 +215,30 @@ def read_dat(path: str | pathlib.Path) -> TTCRun:
         raise ValueError(f"{path}: the file ends after the channel names (no units line)")
     units = [t.strip() for t in lines[head + 1].split("\t")]
     units += [""] * (len(names) - len(units))  # trailing empty unit tokens may be stripped by editors
-    body = [line for line in lines[head + 2 :]]
+    body = lines[head + 2 :]
     while body and not body[-1].strip():
         body.pop()
     if not body:
         raise ValueError(f"{path}: no data rows after the header")
-    rows = np.empty((len(body), len(names)))
-    for k, line in enumerate(body):
-        cells = line.split("\t")
-        lineno = head + 3 + k
-        if len(cells) != len(names):
+    cells = [line.split("\t") for line in body]
+    for k, row in enumerate(cells):
+        if len(row) != len(names):
             what = "truncated file" if k == len(body) - 1 else "wrong number of cells"
-            raise ValueError(f"{path}, line {lineno}: {what}: {len(cells)} cells, expected {len(names)}")
-        try:
-            rows[k] = [_parse_float(c) for c in cells]
-        except ValueError:
-            j = next(j for j, c in enumerate(cells) if not _is_number(c))
-            raise ValueError(f"{path}, line {lineno}, channel {names[j]}: {cells[j]!r} is not a number") from None
+            raise ValueError(f"{path}, line {head + 3 + k}: {what}: {len(row)} cells, expected {len(names)}")
+    try:
+        rows = np.array(cells, dtype=float)  # fast path: NumPy parses every cell (NaN spelled nan/NaN)
+    except ValueError:
+        rows = np.array([_parse_row(row, names, f"{path}, line {head + 3 + k}") for k, row in enumerate(cells)])
     return to_run(names, units, rows, str(path), lines[0].strip() if head > 0 else "")
+
+
+def _parse_row(cells: list[str], names: list[str], where: str) -> list[float]:
+    """One data row cell by cell (blank or NaN cells are NaN), naming the channel of a non-numeric cell."""
+    try:
+        return [_parse_float(c) for c in cells]
+    except ValueError:
+        j = next(j for j, c in enumerate(cells) if not _is_number(c))
+        raise ValueError(f"{where}, channel {names[j]}: {cells[j]!r} is not a number") from None
 
 
 def _is_names_line(line: str) -> bool:
