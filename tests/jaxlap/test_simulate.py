@@ -116,9 +116,11 @@ def test_lap_time_is_pure_jit_vmap(example):
 def test_simulate_errors(example):
     car, track = example
     with pytest.raises(ValueError, match="cannot complete"):
-        jaxlap.simulate(jaxlap.with_params(car, grip_factor=0.0), track)
-    with pytest.raises(ValueError, match="smoothing"):
-        jaxlap.simulate(car, track, smoothing=0.1)
+        jaxlap.simulate(jaxlap.with_params(car, grip_factor=1e-3), track)
+    with pytest.raises(ValueError, match="'grip_factor' must be > 0, got 0.0"):
+        jaxlap.with_params(car, grip_factor=0.0)
+    with pytest.raises(ValueError, match="friction must be 'auto', 'workbook' or 'tyre'"):
+        jaxlap.simulate(car, track, friction="magic")
 
 
 def test_exports(example, tmp_path):
