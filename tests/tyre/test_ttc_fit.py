@@ -1,5 +1,6 @@
 """Magic Formula fitting: the LM solver against SciPy, per-bin fits and the full MF 6.1 fit recovering known tyres."""
 
+import functools
 import math
 
 import jax
@@ -17,25 +18,27 @@ ALPHA = np.radians(np.linspace(-30, 30, SWEEP))
 KAPPA = np.linspace(-0.6, 0.6, SWEEP)
 
 
-def _decay(x, t):
-    return x[0] * jnp.exp(-x[1] * t) + x[2]
+T = np.linspace(0, 4, 80)
+SCALE = 0.05
+
+
+def _residual(x, t, y):
+    return (x[0] * jnp.exp(-x[1] * t) + x[2] - y) / SCALE
+
+
+# One compiled solver for both LM tests (same residual, shapes and options).
+_solve = jax.jit(functools.partial(tyre.least_squares, _residual))
 
 
 def test_lm_matches_scipy_soft_l1_with_outliers():
     scipy_opt = pytest.importorskip("scipy.optimize")
     rng = np.random.default_rng(3)
-    t = np.linspace(0, 4, 80)
-    y = 2.0 * np.exp(-1.3 * t) + 0.5 + rng.normal(0, 0.02, t.size)
+    y = 2.0 * np.exp(-1.3 * T) + 0.5 + rng.normal(0, 0.02, T.size)
     y[::9] += 1.0  # outliers
-    scale = 0.05
-
-    def residual(x, t, y):
-        return (_decay(x, t) - y) / scale
-
     lower, upper = jnp.array([0.0, 0.0, -1.0]), jnp.array([10.0, 10.0, 1.0])
-    got = tyre.least_squares(residual, jnp.array([1.0, 0.5, 0.0]), lower, upper, jnp.asarray(t), jnp.asarray(y))
+    got = _solve(jnp.array([1.0, 0.5, 0.0]), lower, upper, T, y, active=jnp.ones(3, bool))
     ref = scipy_opt.least_squares(
-        lambda x: residual(x, t, y), [1.0, 0.5, 0.0], loss="soft_l1", bounds=(lower, upper), xtol=1e-12, ftol=1e-12
+        lambda x: _residual(x, T, y), [1.0, 0.5, 0.0], loss="soft_l1", bounds=(lower, upper), xtol=1e-12, ftol=1e-12
     )
     np.testing.assert_allclose(got.x, ref.x, rtol=1e-5)
     assert float(got.cost) == pytest.approx(2 * ref.cost, rel=1e-8)  # SciPy's cost is ½ Σ ρ
@@ -43,11 +46,9 @@ def test_lm_matches_scipy_soft_l1_with_outliers():
 
 
 def test_lm_bounds_and_fixed_parameters():
-    t = jnp.linspace(0, 4, 40)
-    y = _decay(jnp.array([2.0, 1.3, 0.5]), t)
+    y = 2.0 * np.exp(-1.3 * T) + 0.5
     lower, upper = jnp.array([0.0, 0.0, -1.0]), jnp.array([10.0, 1.0, 1.0])  # the true rate 1.3 is out of bounds
-    active = jnp.array([True, True, False])
-    got = tyre.least_squares(lambda x: _decay(x, t) - y, jnp.array([1.0, 0.5, 0.4]), lower, upper, active=active)
+    got = _solve(jnp.array([1.0, 0.5, 0.4]), lower, upper, T, y, active=jnp.array([True, True, False]))
     assert float(got.x[1]) == pytest.approx(1.0)  # at its bound
     assert float(got.x[2]) == 0.4  # fixed
     assert float(got.cost) < float(got.initial_cost)
