@@ -100,3 +100,11 @@ def test_shared_runs_segment_into_the_tested_set_points(shared):
     drive = tyre.segment(tyre.read_ttc(folder / "B0000run2.mat"))
     assert drive.kind == "drive/brake" and len(drive.bins) == 6
     assert sorted({round(math.degrees(b.alpha)) for b in drive.bins}) == [-4, 0]  # ISO: SAE SA = 4 deg
+
+
+def test_speed_is_a_set_point():
+    run = _run([(8, 450, 0, 12.0, 0), (8, 450, 0, 12.0, 0)])
+    run.channels["speed"][800:] = 20.0  # the second sweep at 72 km/h
+    seg = tyre.segment(run)
+    assert sorted(round(b.speed, 1) for b in seg.bins) == [11.1, 20.0]
+    assert all(b.n == 800 for b in seg.bins)
