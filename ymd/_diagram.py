@@ -125,6 +125,8 @@ def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLik
     flat = jnp.argmax(jnp.where(points.converged, points.lat_acc, -jnp.inf))
     i, j = jnp.unravel_index(flat, points.lat_acc.shape)
     zero = jnp.zeros_like(steer[0])
+    at = jax.vmap(derivatives, (None, None, 0, 0, None))  # trim and limit in one trace
+    both = at(chassis, speed, jnp.stack([zero, steer[i]]), jnp.stack([zero, slip[j]]), options)
     return Diagram(
         speed=jnp.asarray(speed, dtype=steer.dtype),
         steer=steer,
@@ -138,8 +140,5 @@ def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLik
         max_lat_acc=points.lat_acc[i, j],
         max_lat_acc_yaw_moment=points.yaw_moment[i, j],
         max_lat_acc_mu=points.mu[i, j],
-        derivatives={
-            "trim": derivatives(chassis, speed, zero, zero, options),
-            "limit": derivatives(chassis, speed, steer[i], slip[j], options),
-        },
+        derivatives={where: {k: v[n] for k, v in both.items()} for n, where in enumerate(("trim", "limit"))},
     )
