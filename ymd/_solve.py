@@ -20,8 +20,10 @@ class Options(NamedTuple):
     """Settings of the lateral-acceleration fixed point (all static).
 
     Attributes:
-      bracket_points: Points of the bracketing grid over ±``bracket_max`` (the original tool used 400; a
-        coarse grid is enough because Newton refines the root, see benchmarks/bench_ymd.py).
+      bracket_points: Points of the bracketing grid over ±``bracket_max`` (the original tool used 400; Newton
+        refines the root, so a coarse grid is enough: on a 41 × 41 FSAE YMD at 16 m/s 8 points give the roots of
+        400; at 6 m/s 2 of 1,681 points have three fixed points within 4 m/s², and 32 points then find the inner
+        one where 64 and 400 find the outermost; see benchmarks/bench_ymd.py).
       bracket_max: Half-width of the bracketing grid, m/s² (the original tool's 40).
       newton_steps: Safeguarded Newton iterations after the bracket.
       tolerance: |a_out − a_in| below which a point counts as converged, m/s².
