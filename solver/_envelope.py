@@ -23,7 +23,7 @@ from ._vehicle import Vehicle
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # bound of OpenLAP's loop; the reference cars and tracks need at most 11
 DRAG_COMPENSATION_REPLAY = 12  # steps replayed with gradients (exact derivative up to this many)
-DRAG_COMPENSATION_MIN_RATIO = 0.5  # a step to below this fraction of the speed is unstable (see below)
+DRAG_COMPENSATION_SLACK = 1e-2  # m/s; OpenLAP's loop ending further below the grip balance has overshot
 BISECTION_STEPS = 64  # halvings of the grip-balance bracket: below float64 resolution for any speed
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
 
@@ -38,8 +38,9 @@ class Envelope(NamedTuple):
       converged: True where the speed is one the grip holds (False would make the lap fail).
       power_limited: True at corner points whose grip-limited speed is above the car's reachable speed, so the
         envelope starts from that instead (OpenLAP's quirk 10; always False with `openlap_compat`).
-      bisected: True where OpenLAP's drag-compensation step is undefined or unstable (drag takes nearly all the
-        tyres' longitudinal grip) and the grip balance was solved by bisection instead.
+      bisected: True where OpenLAP's drag-compensation loop overshot (ended more than `DRAG_COMPENSATION_SLACK`
+        below the grip balance; not with `openlap_compat`), was undefined (drag beyond the grip) or did not
+        converge, so the balance was solved by bisection instead.
     """
 
     speed: jnp.ndarray
@@ -98,14 +99,17 @@ def cornering_envelope(
     the computed speed itself (what finite differences see). A point that took more steps starts its replay from
     the implicit derivative of the grip balance, a close approximation.
 
-    OpenLAP's step is a fixed-point iteration that only works where it contracts: where drag takes nearly all
-    the tyres' longitudinal grip (a tall gear on a car with a rev-limited top speed far above its reachable
-    one), the available lateral grip collapses, the step falls to a fraction of the speed or below zero, and
-    where drag exceeds the grip the ellipse is undefined (complex numbers in OpenLAP). Such points (a step to
-    below `DRAG_COMPENSATION_MIN_RATIO` of the speed, or an undefined ellipse, or no convergence within
-    `DRAG_COMPENSATION_MAX_ITERATIONS`) get the highest speed the grip balances instead, found by bisection
-    below the start and differentiated through the implicit function theorem (exact at the root); they are
-    reported in `bisected`. The reference cases have no such point.
+    OpenLAP's step is a fixed-point iteration that overshoots where the available grip falls steeply with speed
+    (drag taking much of the tyres' grip without downforce to help): its first step can land far below the grip
+    balance, where the loop stops. Where drag exceeds the grip (a tall gear on a car whose rev-limited top speed
+    is far above its reachable one) the ellipse is undefined (complex numbers in OpenLAP) and the step falls to
+    -1 mm/s. So where grip still holds `DRAG_COMPENSATION_SLACK` above the loop's result (or the loop did not
+    converge within `DRAG_COMPENSATION_MAX_ITERATIONS`), the envelope is instead the highest speed below the
+    start that the grip balances, found by bisection, less the slack (continuous with the loop's result), and
+    differentiated through the implicit function theorem (exact at the root); such points are reported in
+    `bisected`. With `openlap_compat` only undefined and unconverged points are, an overshoot is OpenLAP's
+    answer. The reference cases have none in the default mode, and no bisection step runs when no point needs
+    it.
     """
     r = track.curvature
     bank = track.banking
@@ -136,10 +140,6 @@ def cornering_envelope(
         """One OpenLAP drag-compensation step: the speed the available grip holds, less 1 mm/s."""
         return safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
 
-    def unstable(v, v_next):
-        """OpenLAP's step from v is undefined (drag beyond the grip) or falls below a fraction of v."""
-        return (ellipse_terms(v)[3] < 0) | (v_next < DRAG_COMPENSATION_MIN_RATIO * v)
-
     v_lateral = _steady_corner_speed(vehicle, track, top_speed)
     if openlap_compat:
         power_limited = jnp.zeros(r.shape, bool)
@@ -155,25 +155,24 @@ def cornering_envelope(
         return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
 
     def body(state):
-        i, v, ay, short, count, bad = state
-        v_next = lowered(v, ay)
-        bad = bad | (short & unstable(v, v_next))
-        step = short & ~bad
-        v = jnp.where(step, v_next, v)
+        i, v, ay, short, count, undefined = state
+        undefined = undefined | (short & (ellipse_terms(v)[3] < 0))
+        v = jnp.where(short, lowered(v, ay), v)
         ay = available_ay(v)
-        return i + 1, v, ay, step & short_of_grip(v, ay), count + step, bad
+        return i + 1, v, ay, short_of_grip(v, ay), count + short, undefined
 
     v_start = jax.lax.stop_gradient(v0)
     ay_start = available_ay(v_start)
     count = jnp.zeros(v_start.shape, jnp.int32)
-    bad = jnp.zeros(v_start.shape, bool)
-    _, _, _, short, count, bad = jax.lax.while_loop(
-        cond, body, (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, bad)
-    )
-    bisected = bad | short
+    start = (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, jnp.zeros(v_start.shape, bool))
+    _, v_loop, _, short, count, undefined = jax.lax.while_loop(cond, body, start)
+    above = v_loop + DRAG_COMPENSATION_SLACK
+    overshot = (count > 0) & ~short & (above < v_start) & ~short_of_grip(above, available_ay(above))
+    # OpenLAP's behaviour is kept wherever it is defined, overshoot included.
+    bisected = short | (undefined if openlap_compat else overshot)
 
-    # Bisection for the unstable points: the highest speed below the start whose grip balance holds. It runs no
-    # step when no point needs it (most laps), which saves half the cost of a lap.
+    # Bisection for those points: the highest speed below the start whose grip balance holds (above the loop's
+    # result plus the slack where it overshot). It runs no step when no point needs it (most laps).
     def bisect(state):
         i, lo, hi = state
         mid = 0.5 * (lo + hi)
@@ -184,7 +183,8 @@ def cornering_envelope(
         return (state[0] < BISECTION_STEPS) & jnp.any(bisected)
 
     zero = jnp.zeros_like(v_start)
-    _, v_root, _ = jax.lax.while_loop(bisecting, bisect, (0, zero, jnp.where(bisected, v_start, zero)))
+    lo = jnp.where(overshot & bisected, above, zero)
+    _, v_root, _ = jax.lax.while_loop(bisecting, bisect, (0, lo, jnp.where(bisected, v_start, zero)))
     v_root = jax.lax.stop_gradient(v_root)
 
     def balance(v):
@@ -214,7 +214,7 @@ def cornering_envelope(
         return jnp.where(j >= first_step, lowered(v, available_ay(v)), v)
 
     v = jax.lax.fori_loop(0, DRAG_COMPENSATION_REPLAY, replay, v_first)
-    v = jnp.where(bisected, implicit(v_root), v)
+    v = jnp.where(bisected, jnp.maximum(implicit(v_root) - DRAG_COMPENSATION_SLACK, 0.0), v)
 
     # The loop's points stopped once the grip sufficed; a bisected point's lower bracket holds it unless the
     # bracket never left 0 and 0 itself is short of grip.

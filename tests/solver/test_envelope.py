@@ -231,3 +231,36 @@ def test_almost_no_downforce_is_the_no_downforce_limit():
 
     np.testing.assert_allclose(speeds(-1e-131), speeds(0.0), rtol=1e-12)
     assert np.all(np.isfinite(jax.jacfwd(speeds)(jnp.asarray(-1e-131))))
+
+
+def test_overshooting_drag_compensation_gives_the_grip_balance():
+    """Without downforce and with much drag, OpenLAP's drag-compensation step lands far below the speed the
+    grip balances (and stops there). By default the envelope is that balance speed less the slack, checked
+    against a root found with SciPy from OpenLAP's equations (d1); the compatible mode keeps the overshoot."""
+    from scipy.optimize import brentq
+
+    from solver._envelope import DRAG_COMPENSATION_SLACK
+
+    from .test_analytic import uniform_track
+
+    veh = simple_vehicle(cl=0.0, cd=-2.0, mass=150.0, mu_x=1.0, mu_y=1.0, mu_x_sensitivity=3e-4)
+    radius = 60.0
+    track = uniform_track(1 / radius, n=20)
+    fixed, compat = envelope(veh, track), envelope(veh, track, openlap_compat=True)
+    assert np.all(fixed.bisected) and not np.any(compat.bisected)
+    m, g = 150.0, G
+    fz = m * g  # no downforce: the normal load does not change with speed
+    drag_area = 0.5 * 1.2 * 1.0 * 2.0  # 1/2 rho A |CD|
+    wd = 0.55 * fz / 2  # per driven (rear) wheel
+    mu_y = 1.0 + 1e-4 * (80 * g - fz / 4)
+    mu_x = 1.0 + 3e-4 * (80 * g - wd)
+
+    def balance(v):
+        ax_drag = (drag_area * v**2 + 0.01 * fz) / m
+        ax_tyre = mu_x * wd * 2 / m
+        return mu_y * fz / m * np.sqrt(1 - (ax_drag / ax_tyre) ** 2) - v**2 / radius
+
+    v_traction = np.sqrt((mu_x * wd * 2 - 0.01 * fz) / drag_area)  # drag takes all the grip here
+    v_root = brentq(balance, 1.0, v_traction * (1 - 1e-12), xtol=1e-14)
+    np.testing.assert_allclose(np.asarray(fixed.speed), v_root - DRAG_COMPENSATION_SLACK, rtol=1e-10)
+    assert np.all(np.asarray(compat.speed) < v_root - 0.5)  # OpenLAP's overshoot

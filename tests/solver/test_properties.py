@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import solver
@@ -106,8 +106,15 @@ def leaves(draw: dict) -> dict:
     }
 
 
+# Found by this test: OpenLAP's drag-compensation step overshoots on a draggy car without downforce, which
+# made the heavier car faster until overshoots were replaced by the grip balance.
+OVERSHOOT = dict(mass=150.0, cl=0.0, cd=-2.0, mu_x=1.0, mu_y=1.0, final_drive=1.0, first_gear=2.0)
+OVERSHOOT.update(gear_steps=[0.75] * (N_GEARS - 1), torque_scale=45.0, torque_shape=[1.0] * 11)
+
+
 @settings(max_examples=40, deadline=None, derandomize=True)  # compiling dominates: examples are cheap
 @given(draw=cars())
+@example(draw=OVERSHOOT)
 def test_random_cars_finite_flagged_monotone_in_mass(setup, draw):
     base, evaluate, n_tracks = setup
     times, (status, failed_at, nan_free), grads = evaluate(leaves(draw))
