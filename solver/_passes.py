@@ -132,8 +132,8 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
     theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. The step is re-evaluated at the primal speeds of
     all points at once: one `jvp` along the speed gives every a[j], one along the parameter tangent every b[j].
-    The minimum is differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrence is a
-    scan with a multiply-add body; the rule is linear in the tangents, so reverse mode transposes it.
+    The minimum is differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrence is
+    `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents
@@ -148,23 +148,20 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     capped = jnp.where(v[1:] < cap[:-1], 0.0, jnp.where(reached[:-1] == cap[:-1], 0.5, 1.0))
     a = (1 - capped) * slope[:-1]
     b = (1 - capped) * d_reached[:-1] + capped * d_cap[:-1]
-    dv = _RECURRENCE(a, b, v_start_dot)
+    dv = _recurrence_scan(a, b, v_start_dot)
     return v, jnp.concatenate([jnp.broadcast_to(v_start_dot, (1,)).astype(dv.dtype), dv])
 
 
 def _recurrence_scan(a, b, x0):
-    """x[j] = a[j] x[j-1] + b[j] with x[-1] = x0, by a `lax.scan` with a multiply-add body."""
+    """x[j] = a[j] x[j-1] + b[j] with x[-1] = x0, by a `lax.scan` with a multiply-add body.
+
+    On XLA:CPU this small loop compiles to one kernel; `lax.associative_scan` over the affine maps was measured
+    2-3x slower to compile and no faster to run (one pass of the 1825-point endurance mesh, reverse and
+    forward mode).
+    """
     return jax.lax.scan(lambda x, ab: (ab[0] * x + ab[1],) * 2, jnp.asarray(x0, b.dtype), (a, b))[1]
 
 
-def _recurrence_associative(a, b, x0):
-    """x[j] = a[j] x[j-1] + b[j] with x[-1] = x0, by `lax.associative_scan` over affine maps (measured slower
-    to compile and run on XLA:CPU than `_recurrence_scan`; kept for the benchmark)."""
-    b = b.at[0].add(a[0] * x0)
-    return jax.lax.associative_scan(lambda e1, e2: (e2[0] * e1[0], e2[0] * e1[1] + e2[1]), (a, b))[1]
-
-
-_RECURRENCE = _recurrence_scan
 _PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the scan instead of `_speeds_jvp`
 
 

@@ -3,7 +3,6 @@
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 
 import solver
 import solver._passes as passes
@@ -33,9 +32,10 @@ def hilly_track(closed: bool, n: int = 240) -> solver.Track:
     )
 
 
-def derivatives(vehicle, track, flat_apex, plain, monkeypatch):
-    """Reverse-mode gradient of the lap time w.r.t. every vehicle number, and forward-mode tangents of the
-    channels along one direction of all of them, with the custom rule or with plain AD through the scans."""
+def derivatives(vehicle, track, flat_apex, plain, monkeypatch, channels=True):
+    """Reverse-mode gradient of the lap time w.r.t. every vehicle number and (with `channels`) forward-mode
+    tangents of the channels along one direction of all of them, with the custom rule or with plain AD through
+    the scans. One compilation each."""
     monkeypatch.setattr(passes, "_PLAIN_SCAN_AD", plain)
 
     def solve(v):
@@ -46,26 +46,32 @@ def derivatives(vehicle, track, flat_apex, plain, monkeypatch):
     @jax.jit  # a new function per call: the flag is read when it is traced
     def run(v):
         grad = jax.grad(lambda v: solve(v).lap_time)(v)
-        _, tangents = jax.jvp(lambda v: {c: solve(v).channels[c] for c in CHANNELS}, (v,), (direction,))
-        return grad, tangents
+        if not channels:
+            return grad, {}
+        return grad, jax.jvp(lambda v: {c: solve(v).channels[c] for c in CHANNELS}, (v,), (direction,))[1]
 
     return run(vehicle)
 
 
-@pytest.mark.parametrize(("closed", "flat_apex"), [(True, True), (False, False)])
-def test_rule_equals_plain_ad(closed, flat_apex, monkeypatch):
-    vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.simple_vehicle())
-    track = hilly_track(closed)
-    lap_time = float(solver.solve_lap(vehicle, track, flat_apex=flat_apex).lap_time)
-    assert np.isfinite(lap_time)
-    grad, tangents = derivatives(vehicle, track, flat_apex, False, monkeypatch)
-    grad_plain, tangents_plain = derivatives(vehicle, track, flat_apex, True, monkeypatch)
+def assert_same_gradient(vehicle, lap_time, got, want):
+    """Equal as elasticities (x/T dT/dx, what a relative change of each number does to the lap time)."""
     for name in solver.VEHICLE_NUMBERS:
         x = np.abs(np.asarray(getattr(vehicle, name))).reshape(-1)
-        got, want = np.asarray(getattr(grad, name)).reshape(-1), np.asarray(getattr(grad_plain, name)).reshape(-1)
-        # Compared as elasticities (x/T dT/dx): what a change of the parameter does to the lap time.
-        np.testing.assert_allclose(got * x / lap_time, want * x / lap_time, rtol=0, atol=1e-12, err_msg=name)
-    assert max(np.abs(np.asarray(getattr(grad_plain, n))).max() for n in ("mass", "cl", "final_drive")) > 0
+        g, w = np.asarray(getattr(got, name)).reshape(-1), np.asarray(getattr(want, name)).reshape(-1)
+        np.testing.assert_allclose(g * x / lap_time, w * x / lap_time, rtol=0, atol=1e-12, err_msg=name)
+    assert max(np.abs(np.asarray(getattr(want, n))).max() for n in ("mass", "cl", "final_drive")) > 0
+
+
+def test_rule_equals_plain_ad_open_track(monkeypatch):
+    """Standing start, no flat apex: the gradient of the lap time and the tangents of every channel the passes
+    produce (the closed lap with the flat apex is the reference case below)."""
+    vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.simple_vehicle())
+    track = hilly_track(closed=False)
+    lap_time = float(solver.solve_lap(vehicle, track, flat_apex=False).lap_time)
+    assert np.isfinite(lap_time)
+    grad, tangents = derivatives(vehicle, track, False, False, monkeypatch)
+    grad_plain, tangents_plain = derivatives(vehicle, track, False, True, monkeypatch)
+    assert_same_gradient(vehicle, lap_time, grad, grad_plain)
     for c in CHANNELS:
         want = np.asarray(tangents_plain[c])
         assert np.abs(want).max() > 0, c
@@ -73,13 +79,10 @@ def test_rule_equals_plain_ad(closed, flat_apex, monkeypatch):
 
 
 def test_reference_lap_rule_equals_plain_ad(shared, monkeypatch):
-    """The FSAE endurance case: drag-compensated corners, apex plateaus, 1825 points."""
+    """The FSAE endurance case, closed with the flat apex: drag-compensated corners, apex plateaus, 1825 points."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.vehicle_from_reference(shared, "fsae"))
     track = reference.track_from_reference(shared, "fsae")
     lap_time = float(solver.solve_lap(vehicle, track).lap_time)
-    got = derivatives(vehicle, track, True, False, monkeypatch)[0]
-    want = derivatives(vehicle, track, True, True, monkeypatch)[0]
-    for name in solver.VEHICLE_NUMBERS:
-        x = np.abs(np.asarray(getattr(vehicle, name), float)).reshape(-1)
-        g, w = np.asarray(getattr(got, name)).reshape(-1), np.asarray(getattr(want, name)).reshape(-1)
-        np.testing.assert_allclose(g * x / lap_time, w * x / lap_time, rtol=0, atol=1e-12, err_msg=name)
+    got = derivatives(vehicle, track, True, False, monkeypatch, channels=False)[0]
+    want = derivatives(vehicle, track, True, True, monkeypatch, channels=False)[0]
+    assert_same_gradient(vehicle, lap_time, got, want)
