@@ -91,7 +91,7 @@ def _with(car, p):
     return eqx.tree_at(lambda c: c.tyre_front.params["LMUY"], car, p[5])
 
 
-def test_implicit_derivatives_match_central_differences():
+def test_implicit_derivatives_match_central_differences(derivative_fn):
     car = chassis()
 
     def outputs(p, steer, slip):
@@ -107,7 +107,7 @@ def test_implicit_derivatives_match_central_differences():
         fd = (f(p0 + e, 0.06, -0.02) - f(p0 - e, 0.06, -0.02)) / (2 * h)
         np.testing.assert_allclose(jac[:, i], fd, rtol=2e-6, atol=1e-6 * np.abs(fd).max(), err_msg=str(i))
     # the steer/slip derivatives (stability and control derivatives) likewise
-    got = jax.jit(ymd.derivatives, static_argnums=4)(car, SPEED, 0.06, -0.02, OPTIONS)
+    got = derivative_fn(car, SPEED, 0.06, -0.02, OPTIONS)
     h = 1e-6
     d_delta = (f(p0, 0.06 + h, -0.02) - f(p0, 0.06 - h, -0.02)) / (2 * h)
     d_beta = (f(p0, 0.06, -0.02 + h) - f(p0, 0.06, -0.02 - h)) / (2 * h)
