@@ -28,7 +28,7 @@ def _enable_x64() -> None:
 
     jax.config.update("jax_enable_x64", True)
     folder = cache_dir()
-    if folder is not None:
+    if folder is not None and not jax.config.jax_compilation_cache_dir:  # a cache set by the caller wins
         jax.config.update("jax_compilation_cache_dir", str(folder))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
