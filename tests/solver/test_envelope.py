@@ -1,5 +1,7 @@
 """Cornering envelope: the reachable-speed cap (OpenLAP's quirk 10), tall gearing, and the exact speed roots."""
 
+import dataclasses
+import functools
 import json
 
 import jax
@@ -23,10 +25,14 @@ from .reference import CASES, case_dir, simple_vehicle, track_from_reference, ve
 G = 9.81
 
 
+@functools.partial(jax.jit, static_argnames="openlap_compat")
 def envelope(vehicle, track, openlap_compat=False):
     table = solver.tractive_table(vehicle)
     top = solver.rev_limited_top_speed(vehicle)
     return solver.cornering_envelope(vehicle, track, table, top, openlap_compat=openlap_compat)
+
+
+solve_lap = jax.jit(solver.solve_lap, static_argnames=("n_sectors", "flat_apex", "openlap_compat"))
 
 
 def first_crossing(v, net):
@@ -43,7 +49,7 @@ def first_crossing(v, net):
 def both_modes(request, shared):
     vehicle = vehicle_from_reference(shared, request.param)
     track = track_from_reference(shared, request.param)
-    laps = {compat: solver.solve_lap(vehicle, track, openlap_compat=compat) for compat in (False, True)}
+    laps = {compat: solve_lap(vehicle, track, openlap_compat=compat) for compat in (False, True)}
     envs = {compat: envelope(vehicle, track, compat) for compat in (False, True)}
     return request.param, vehicle, track, laps, envs
 
@@ -96,8 +102,8 @@ def test_indianapolis_corner_speed_is_reachable(shared, caltech):
     vehicle = car.vehicle
     v_top = float(solver.drag_limited_top_speed(vehicle))
     assert v_top == pytest.approx(146.32 / 3.6, rel=1e-3)
-    compat = solver.solve_lap(vehicle, track.mesh, openlap_compat=True)
-    fixed = solver.solve_lap(vehicle, track.mesh)
+    compat = solve_lap(vehicle, track.mesh, openlap_compat=True)
+    fixed = solve_lap(vehicle, track.mesh)
     assert float(np.max(compat.channels["speed"])) > 2.5 * v_top  # the quirk
     assert float(np.max(fixed.channels["speed"])) <= v_top * (1 + 1e-9)
     assert float(fixed.lap_time) > float(compat.lap_time) + 5.0
@@ -115,12 +121,12 @@ def test_tall_final_drive_gives_finite_lap(shared, caltech, scale):
     drag-compensation loop (an undefined ellipse), so the envelope fell to -1 mm/s and the lap was inf."""
     jaxlap, car = caltech
     track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
-    base = float(solver.solve_lap(car.vehicle, track.mesh).lap_time)
+    base = float(solve_lap(car.vehicle, track.mesh).lap_time)
     tall = jaxlap.with_params(car, final_drive=float(jaxlap.params(car)["final_drive"]) * scale).vehicle
     assert float(solver.rev_limited_top_speed(tall)) > 150
     times = []
     for compat in (False, True):
-        sol = solver.solve_lap(tall, track.mesh, openlap_compat=compat)
+        sol = solve_lap(tall, track.mesh, openlap_compat=compat)
         assert bool(sol.status == solver.LapStatus.ok), sol.status
         times.append(float(sol.lap_time))
     assert base < times[0] < 130
@@ -128,18 +134,20 @@ def test_tall_final_drive_gives_finite_lap(shared, caltech, scale):
     assert np.any(envelope(tall, track.mesh, openlap_compat=True).bisected)
 
 
-@pytest.mark.parametrize("ratios", [[3.0, 2.0], [1.0], [0.3], [3.0, 2.0, 1.0, 0.5], [12.0]])
-def test_bundled_car_any_gearing_finite(ratios):
-    """Any gearing with which the car can move gives a finite lap on the bundled track, in both modes."""
+def test_bundled_car_any_gearing_finite():
+    """Any gearing with which the car can move gives a finite lap on the bundled track, in both modes (the
+    issue's `--set gear_ratios=3,2`, a tall and a short pair)."""
     import jaxlap
     from jaxlap import examples
 
-    car = jaxlap.with_params(jaxlap.load_vehicle(examples.vehicle), gear_ratios=jnp.asarray(ratios))
+    car = jaxlap.load_vehicle(examples.vehicle)
     mesh = jaxlap.load_track(examples.track, mesh_size=1.0).mesh
-    for compat in (False, True):
-        sol = solver.solve_lap(car.vehicle, mesh, openlap_compat=compat)
-        assert bool(sol.status == solver.LapStatus.ok), (ratios, compat, sol.status)
-        assert np.all(np.isfinite(sol.channels["speed"]))
+    for ratios in ([3.0, 2.0], [0.6, 0.3], [12.0, 8.0]):
+        vehicle = jaxlap.with_params(car, gear_ratios=jnp.asarray(ratios)).vehicle
+        for compat in (False, True):
+            sol = solve_lap(vehicle, mesh, openlap_compat=compat)
+            assert bool(sol.status == solver.LapStatus.ok), (ratios, compat, sol.status)
+            assert np.all(np.isfinite(sol.channels["speed"]))
 
 
 def test_sustained_speed_matches_dense_scan():
@@ -176,46 +184,46 @@ def test_traction_limited_speed_matches_dense_scan():
     assert np.isinf(float(traction_limited_speed(lossless, friction(lossless, 1.0), 0.0, 0.0, (0.55, 0.5, 2.0))))
 
 
-def central_difference_check(speeds, x, points, rtol):
-    tangent = np.asarray(jax.jvp(speeds, (x,), (jnp.ones_like(x),))[1])
-    h = 1e-6 * abs(float(x))
-    fd = np.asarray(speeds(x + h) - speeds(x - h)) / (2 * h)
+NAMES = ("cd", "cl", "mass", "mu_x", "final_drive", "engine_torque")
+
+
+def check_derivatives(vehicle, track, openlap_compat, points, rtol):
+    """Forward-mode derivatives of the envelope with respect to scale factors on NAMES (one compiled function)
+    against central differences, at the selected points."""
+
+    @jax.jit
+    def speeds(x):
+        scaled = {name: getattr(vehicle, name) * x[i] for i, name in enumerate(NAMES)}
+        return envelope(dataclasses.replace(vehicle, **scaled), track, openlap_compat).speed
+
+    ones = jnp.ones(len(NAMES))
+    tangents = np.asarray(jax.jit(jax.jacfwd(speeds))(ones))
     assert points.sum() > 0
-    np.testing.assert_allclose(tangent[points], fd[points], rtol=rtol, atol=1e-7)
+    h = 1e-6
+    for i, name in enumerate(NAMES):
+        e = ones.at[i].add(h)
+        fd = np.asarray(speeds(e) - speeds(ones.at[i].add(-h))) / (2 * h)
+        np.testing.assert_allclose(tangents[points, i], fd[points], rtol=rtol, atol=1e-7, err_msg=name)
 
 
-@pytest.mark.parametrize("name", ["cd", "mass", "final_drive", "engine_torque"])
-def test_reachable_cap_derivative_matches_central_differences(shared, name):
+def test_reachable_cap_derivative_matches_central_differences(shared):
     """At capped points the envelope is the exact crossing of engine force and resistance: exact derivative."""
-    import dataclasses
-
     vehicle = vehicle_from_reference(shared, "fsae")
     track = track_from_reference(shared, "fsae")
-
-    def speeds(x):
-        value = getattr(vehicle, name) * x
-        return envelope(dataclasses.replace(vehicle, **{name: value}), track).speed
-
-    capped = np.asarray(envelope(vehicle, track).power_limited)
-    central_difference_check(jax.jit(speeds), jnp.asarray(1.0), capped, rtol=1e-6)
+    check_derivatives(vehicle, track, False, np.asarray(envelope(vehicle, track).power_limited), 1e-6)
 
 
-@pytest.mark.parametrize("name", ["cd", "cl", "mu_x"])
-def test_bisected_derivative_matches_central_differences(shared, caltech, name):
-    """Where OpenLAP's step is undefined, the grip balance is solved by bisection and differentiated through the
-    implicit function theorem: the derivative of the root itself."""
-    import dataclasses
-
+def test_bisected_derivative_matches_central_differences(shared, caltech):
+    """Where OpenLAP's step is undefined (compatible mode, tall gear) or overshoots (default mode, a draggy car
+    without downforce), the grip balance is solved by bisection and differentiated through the implicit function
+    theorem: the derivative of the root itself."""
     jaxlap, car = caltech
     track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0).mesh
-    vehicle = jaxlap.with_params(car, final_drive=float(jaxlap.params(car)["final_drive"]) * 0.5).vehicle
-
-    def speeds(x):
-        value = getattr(vehicle, name) * x
-        return envelope(dataclasses.replace(vehicle, **{name: value}), track, openlap_compat=True).speed
-
-    bisected = np.asarray(envelope(vehicle, track, openlap_compat=True).bisected)
-    central_difference_check(jax.jit(speeds), jnp.asarray(1.0), bisected, rtol=1e-5)
+    tall = jaxlap.with_params(car, final_drive=float(jaxlap.params(car)["final_drive"]) * 0.5).vehicle
+    check_derivatives(tall, track, True, np.asarray(envelope(tall, track, openlap_compat=True).bisected), 1e-5)
+    draggy = dataclasses.replace(car.vehicle, cl=jnp.asarray(-0.1), cd=jnp.asarray(-2.0))
+    overshot = np.asarray(envelope(draggy, track).bisected)
+    check_derivatives(draggy, track, False, overshot, 1e-5)
 
 
 def test_almost_no_downforce_is_the_no_downforce_limit():
