@@ -98,6 +98,8 @@ class Parameter:
       default: SI value when the row is absent; None = required.
       aliases: Other accepted row descriptions.
       vector: True for vector parameters (gears, torque curve).
+      openlap_row: True for OpenLAP's own ``Info`` rows (written first, in OpenLAP's order), False for jaxlap's
+        four-wheel rows (written after the gear ratios).
     """
 
     name: str
@@ -113,6 +115,7 @@ class Parameter:
     default: float | None = None
     aliases: tuple[str, ...] = ()
     vector: bool = False
+    openlap_row: bool = True
 
     @property
     def sheet_factor(self) -> float:
@@ -139,8 +142,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("front_mass_fraction", "-", FRACTION, "Share of the static weight on the front axle.", "Inertia", 0.01,
        row="Front Mass Distribution", kind="percent", sheet_unit="%",
        aliases=("Front Weight Distribution", "Weight Distribution Front")),
-    _P("wheelbase", "m", POSITIVE, "Front to rear axle distance.", "Dimensions", 0.02,
-       row="Wheelbase", kind="length", sheet_unit="mm"),
+    _P("wheelbase", "m", POSITIVE, "Front to rear axle distance (the point mass uses it for steering only).",
+       "Dimensions", 0.02, "tyre model", row="Wheelbase", kind="length", sheet_unit="mm"),
     _P("steering_rack_ratio", "-", POSITIVE, "Steering-wheel angle per road-wheel angle.", "Steering", 0.5,
        "none", row="Steering Rack Ratio", aliases=("Steering Ratio",)),
     _P("cl", "-", ANY, "Lift coefficient; negative means downforce.", "Aerodynamics", 0.1,
@@ -223,40 +226,43 @@ PARAMETERS: tuple[Parameter, ...] = (
     # Four-wheel (chassis and tyre) rows: used by the yaw-moment model and the tyre-based lap.
     _P("cg_height", "m", POSITIVE, "Centre of gravity height above the ground.", "Chassis", 0.01,
        "tyre model", row="CG Height", kind="length", sheet_unit="mm", default=0.3,
-       aliases=("Centre of Gravity Height", "Center of Gravity Height", "CoG Height")),
+       aliases=("Centre of Gravity Height", "Center of Gravity Height", "CoG Height"), openlap_row=False),
     _P("track_front", "m", POSITIVE, "Front track width, tyre centre to tyre centre.", "Chassis", 0.02,
        "tyre model", row="Front Track Width", kind="length", sheet_unit="mm", default=1.2,
-       aliases=("Front Track",)),
+       aliases=("Front Track",), openlap_row=False),
     _P("track_rear", "m", POSITIVE, "Rear track width, tyre centre to tyre centre.", "Chassis", 0.02,
        "tyre model", row="Rear Track Width", kind="length", sheet_unit="mm", default=1.2,
-       aliases=("Rear Track",)),
+       aliases=("Rear Track",), openlap_row=False),
     _P("roll_stiffness_front", "N*m/rad", POSITIVE, "Front roll stiffness (springs and anti-roll bar).",
        "Chassis", 20 / DEG, "tyre model", row="Front Roll Stiffness", kind="roll stiffness",
-       sheet_unit="Nm/deg", default=300.0 / DEG),
+       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False),
     _P("roll_stiffness_rear", "N*m/rad", POSITIVE, "Rear roll stiffness (springs and anti-roll bar).",
        "Chassis", 20 / DEG, "tyre model", row="Rear Roll Stiffness", kind="roll stiffness",
-       sheet_unit="Nm/deg", default=300.0 / DEG),
+       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False),
     _P("roll_centre_front", "m", ANY, "Front roll centre height above the ground; 0 = none.", "Chassis", 0.01,
        "tyre model", row="Front Roll Centre Height", kind="length", sheet_unit="mm", default=0.0,
-       aliases=("Front Roll Center Height",)),
+       aliases=("Front Roll Center Height",), openlap_row=False),
     _P("roll_centre_rear", "m", ANY, "Rear roll centre height above the ground; 0 = none.", "Chassis", 0.01,
        "tyre model", row="Rear Roll Centre Height", kind="length", sheet_unit="mm", default=0.0,
-       aliases=("Rear Roll Center Height",)),
+       aliases=("Rear Roll Center Height",), openlap_row=False),
     _P("tyre_pressure", "Pa", POSITIVE, "Inflation pressure of all four tyres.", "Tyres", 6894.757,
        "tyre model", row="Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
-       aliases=("Tire Pressure",)),
+       aliases=("Tire Pressure",), openlap_row=False),
     _P("camber_front", "rad", Range(-0.2, 0.2), "Front static camber; negative = top of the wheel inward.",
        "Tyres", 0.25 * DEG, "tyre model", row="Front Static Camber", kind="angle", sheet_unit="deg",
-       default=0.0, aliases=("Front Camber",)),
+       default=0.0, aliases=("Front Camber",), openlap_row=False),
     _P("camber_rear", "rad", Range(-0.2, 0.2), "Rear static camber; negative = top of the wheel inward.",
        "Tyres", 0.25 * DEG, "tyre model", row="Rear Static Camber", kind="angle", sheet_unit="deg",
-       default=0.0, aliases=("Rear Camber",)),
+       default=0.0, aliases=("Rear Camber",), openlap_row=False),
     _P("camber_gain_front", "rad/rad", Range(-5.0, 5.0), "Front camber change per unit body roll.", "Tyres",
-       0.05, "tyre model", row="Front Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0),
+       0.05, "tyre model", row="Front Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0,
+       openlap_row=False),
     _P("camber_gain_rear", "rad/rad", Range(-5.0, 5.0), "Rear camber change per unit body roll.", "Tyres",
-       0.05, "tyre model", row="Rear Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0),
+       0.05, "tyre model", row="Rear Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0,
+       openlap_row=False),
     _P("tyre_grip_factor", "-", POSITIVE, "Scales the tyre-model data (rig belt to road), 0.75 typical.",
-       "Tyres", 0.02, "tyre model", row="Tyre Grip Factor", default=1.0, aliases=("Tire Grip Factor",)),
+       "Tyres", 0.02, "tyre model", row="Tyre Grip Factor", default=1.0, aliases=("Tire Grip Factor",),
+       openlap_row=False),
 )  # fmt: skip
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)

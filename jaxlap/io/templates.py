@@ -111,14 +111,14 @@ def write_vehicle_workbook(path, car: Car | None = None, tyre_files: tuple[str, 
     for field in ("name", "type"):
         category, description, help_text = _TEXT_ROWS[field]
         info.append([category or None, description, text[field], "-", help_text])
-    openlap_rows = [p for p in PARAMETERS if p.row and p.effect != "tyre model"]
+    openlap_rows = [p for p in PARAMETERS if p.row and p.openlap_row]
     _append_params(info, openlap_rows, car, text)
     ratios = [None] * _BLANK_GEARS if car is None else [_float(r) for r in np.asarray(car.gear_ratios)]
     for gear, ratio in enumerate(ratios, start=1):
         help_text = "Gearbox ratio; add rows for more gears, leave empty for fewer." if gear == 1 else None
         info.append([None, f"{_ordinal(gear)} Gear Ratio", ratio, "-", help_text])
     if car is None or car.has_tyre_models:
-        _append_params(info, [p for p in PARAMETERS if p.effect == "tyre model"], car, text)
+        _append_params(info, [p for p in PARAMETERS if p.row and not p.openlap_row], car, text)
         for field in ("tyre_front", "tyre_rear", "grip_scaling"):
             row_category, description, help_text = _TEXT_ROWS[field]
             info.append([row_category or None, description, text[field], "-", help_text])

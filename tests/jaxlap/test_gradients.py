@@ -26,7 +26,9 @@ def check_central_differences(lap, params, grad, name, rel_step=1e-6, rel=1e-5):
         fd = float(lap({**params, name: x + e}) - lap({**params, name: x - e})) / (2 * h)
         noise = 1e-13 * lap_time / h  # round-off of the two lap times, s per unit of the parameter
         assert got[i] == pytest.approx(fd, rel=rel, abs=noise), f"d(lap time)/d {name}[{i}]"
-        assert got[i] != 0.0, f"d(lap time)/d {name}[{i}] is zero: the check would prove nothing"
+    # 0 = 0 proves nothing: every parameter must move the lap (a vector in at least one entry: an unused top
+    # gear or a torque point the car never reaches has an exactly zero derivative).
+    assert np.any(got != 0.0), f"d(lap time)/d {name} is zero"
 
 
 @pytest.fixture(scope="module")

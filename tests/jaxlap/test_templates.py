@@ -45,7 +45,7 @@ def test_blank_vehicle_template(tmp_path):
     assert descriptions[first_gear : first_gear + 10] == [
         f"{n}{s} Gear Ratio" for n, s in zip(range(1, 11), ["st", "nd", "rd"] + ["th"] * 7, strict=True)
     ]
-    four_wheel = [p.row for p in PARAMETERS if p.effect == "tyre model"]
+    four_wheel = [p.row for p in PARAMETERS if p.row and not p.openlap_row]
     assert descriptions[first_gear + 10 :] == four_wheel + ["Front Tyre File", "Rear Tyre File", "Tyre Grip Scaling"]
     assert all(row[4] for row in info[1:42]), "every parameter row has a help text"
     assert cells(path, "Torque Curve") == [("Engine Speed [rpm]", "Torque [Nm]")]
