@@ -150,22 +150,27 @@ def cornering_envelope(
         power_limited = corner & (v_reachable < v_lateral)
         v0 = jnp.where(power_limited, v_reachable, v_lateral)
 
+    def grip_at(v):
+        """Available lateral acceleration (m/s^2) and whether the ellipse is undefined (drag beyond the grip)."""
+        _, _, ay_max, arg = ellipse_terms(v)
+        return ay_max * safe_sqrt(arg), arg < 0
+
     def cond(state):
-        i, _, _, short, _, _ = state
+        i, _, _, short, _, _, _ = state
         return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
 
     def body(state):
-        i, v, ay, short, count, undefined = state
-        undefined = undefined | (short & (ellipse_terms(v)[3] < 0))
+        i, v, ay, short, count, beyond, undefined = state
+        undefined = undefined | (short & beyond)
         v = jnp.where(short, lowered(v, ay), v)
-        ay = available_ay(v)
-        return i + 1, v, ay, short_of_grip(v, ay), count + short, undefined
+        ay, beyond = grip_at(v)
+        return i + 1, v, ay, short_of_grip(v, ay), count + short, beyond, undefined
 
     v_start = jax.lax.stop_gradient(v0)
-    ay_start = available_ay(v_start)
+    ay_start, beyond = grip_at(v_start)
     count = jnp.zeros(v_start.shape, jnp.int32)
-    start = (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, jnp.zeros(v_start.shape, bool))
-    _, v_loop, _, short, count, undefined = jax.lax.while_loop(cond, body, start)
+    start = (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, beyond, jnp.zeros(v_start.shape, bool))
+    _, v_loop, _, short, count, _, undefined = jax.lax.while_loop(cond, body, start)
     above = v_loop + DRAG_COMPENSATION_SLACK
     overshot = (count > 0) & ~short & (above < v_start) & ~short_of_grip(above, available_ay(above))
     # OpenLAP's behaviour is kept wherever it is defined, overshoot included.
