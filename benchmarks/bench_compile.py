@@ -9,7 +9,8 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
     compiled itself);
   * first gradient: `jax.grad` w.r.t. 5 parameters (mass, cl, cd, mu_y, final_drive), compiled and run once;
   * `jaxlap lap` on the bundled example, wall time of the whole command, with an empty persistent compilation
-    cache and then with the cache it left (older checkouts have no cache: both runs are cold).
+    cache and then with the cache it left (older checkouts have no cache: both runs are cold), with the car's
+    default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`.
 """
 
 import argparse
@@ -54,11 +55,12 @@ def run_python(code: str, repo: Path) -> list[float]:
     return [float(x) for x in out.stdout.split()]
 
 
-def run_cli(repo: Path, cache: str) -> float:
+def run_cli(repo: Path, cache: str, *options: str) -> float:
     env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR=cache, MPLBACKEND="Agg")
     t0 = time.perf_counter()
+    argv = ["lap", *options]
     subprocess.run(
-        [sys.executable, "-c", "import sys; from jaxlap.cli import main; sys.exit(main(['lap']))"],
+        [sys.executable, "-c", f"import sys; from jaxlap.cli import main; sys.exit(main({argv!r}))"],
         env=env,
         capture_output=True,
         check=True,
@@ -81,6 +83,9 @@ def main():
     first_grad, grad = run_python(setup + _FIRST_GRADIENT, repo)
     with tempfile.TemporaryDirectory() as cache:
         cold, warm = run_cli(repo, cache), run_cli(repo, cache)
+    workbook = ("--friction", "workbook") if "--friction" in (repo / "jaxlap/cli.py").read_text() else ()
+    with tempfile.TemporaryDirectory() as cache:
+        cold_workbook, warm_workbook = run_cli(repo, cache, *workbook), run_cli(repo, cache, *workbook)
     results = {
         "repo": str(repo),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -90,6 +95,8 @@ def main():
         "gradient_5_ms": grad * 1e3,
         "cli_lap_cold_s": cold,
         "cli_lap_warm_cache_s": warm,
+        "cli_lap_workbook_friction_cold_s": cold_workbook,
+        "cli_lap_workbook_friction_warm_cache_s": warm_workbook,
     }
     for key, value in results.items():
         print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")

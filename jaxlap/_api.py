@@ -258,11 +258,13 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: 
     }
     result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
     notes = [str(w.message) for w in caught]
-    capped = int(np.count_nonzero(result.channels["power_limited_corner"]))
+    ch = result.channels
+    binding = (ch["power_limited_corner"] == 1) & (ch["speed"] >= ch["speed_envelope"] * (1 - 1e-12))
+    capped = int(np.count_nonzero(binding))
     if capped:
         notes.append(
-            f"the corner speed was limited by power (drag against the tractive force left after the lateral load) "
-            f"at {capped} mesh points; OpenLAP ignores that limit there (its quirk 10, openlap_compat=True)"
+            f"the lap reaches the power limit of the corner speed (the highest speed the car can reach) at "
+            f"{capped} mesh points, where OpenLAP would corner faster (its quirk 10; openlap_compat=True keeps it)"
         )
     result.settings["power_limited_corner_points"] = capped
     return dataclasses.replace(result, warnings=tuple(notes))
