@@ -1,5 +1,5 @@
 """Sweep throughput: laps/s of `jaxlap.sweep` at 1024 and 16384 cars, float32 and float64, against a compiled
-scalar loop of the same lap on one core (Numba, `benchmarks/numba_lap.py`; the NumPy loop without it).
+scalar loop of the same whole lap on one core (Numba, `benchmarks/numba_lap.py`; both in OpenLAP's exact mode).
 
 Run by hand: `python benchmarks/bench_sweep.py [--shared ../shared] [--devices N] [--json out.json]`. Each dtype
 runs in its own process (x64 is a process-wide switch) with N CPU host devices (default: one per core), so the
@@ -57,9 +57,12 @@ def child(args) -> None:
     for n in SIZES:
         axes = {"mass": _masses(n)}
         t0 = time.perf_counter()
-        result = jaxlap.sweep(car, track, axes, progress=False)
+        result = jaxlap.sweep(car, track, axes, progress=False, openlap_compat=True)
         out[f"first_call_{n}_s"] = time.perf_counter() - t0
-        best = min(_timed(lambda: jaxlap.sweep(car, track, axes, progress=False)) for _ in range(args.repeats))
+        best = min(
+            _timed(lambda: jaxlap.sweep(car, track, axes, progress=False, openlap_compat=True))
+            for _ in range(args.repeats)
+        )
         out[f"laps_per_s_{n}"] = n / best
         out[f"ok_{n}"] = bool(result.ok.all())
         laps[str(n)] = result.lap_time
@@ -74,33 +77,40 @@ def _timed(fn) -> float:
 
 
 def reference(shared: Path) -> dict:
-    """Laps/s of one core running the scalar reference loop of the same passes (envelope and table precomputed)."""
+    """Laps/s of one core running the compiled scalar loop of the same whole lap (Numba; the NumPy loop of the
+    passes, with the envelope precomputed, when Numba is not installed)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    import numpy as np
-
     import jaxlap
-    import solver
-    from solver._lap import _strict_minima
 
     car, track = _case(shared)
-    vehicle, mesh = jaxlap.with_params(car, mass=250.0).vehicle, track.mesh
-    table = solver.tractive_table(vehicle)
-    env = solver.cornering_envelope(vehicle, mesh, table, solver.rev_limited_top_speed(vehicle))
-    loop_args = (vehicle, mesh, np.asarray(env.speed), np.asarray(table.speed), np.asarray(table.force))
-    loop_args += (np.asarray(_strict_minima(env.speed)),)
+    car = jaxlap.with_params(car, mass=250.0)
+    vehicle = car.vehicle
     try:
-        from benchmarks.numba_lap import lap as loop
+        from benchmarks.numba_lap import lap_time_arrays, prepare
 
-        name = "Numba loop (1 core)"
+        params, gear_speed, gear_force, n_grid, mesh, closed = prepare(vehicle, track.mesh)
+        loop_args = (params, gear_speed, gear_force, n_grid, *mesh, closed)
+        loop, name = lap_time_arrays, "Numba loop, whole lap (1 core)"
+        check = float(loop(*loop_args))
     except ImportError:
-        from tests.solver.numpy_lap import lap as loop
+        import numpy as np
 
-        name = "NumPy loop (1 core; benchmarks/numba_lap.py missing)"
-    loop(*loop_args)  # compile (Numba) / warm up
-    best = min(_timed(lambda: loop(*loop_args)) for _ in range(5))
-    return {"reference": name, "reference_laps_per_s": 1.0 / best}
+        import solver
+        from benchmarks.numpy_lap import lap as loop
+        from solver._lap import _strict_minima
+
+        table = solver.tractive_table(vehicle)
+        env = solver.cornering_envelope(vehicle, track.mesh, table, solver.rev_limited_top_speed(vehicle))
+        loop_args = (vehicle, track.mesh, np.asarray(env.speed), np.asarray(table.speed), np.asarray(table.force))
+        loop_args += (np.asarray(_strict_minima(env.speed)),)
+        name = "NumPy loop of the passes (1 core; Numba not installed)"
+        check = float("nan")
+    loop(*loop_args)  # compiled / warmed up
+    best = min(_timed(lambda: loop(*loop_args)) for _ in range(20))
+    same = float(jaxlap.lap_time(car, track, openlap_compat=True))
+    return {"reference": name, "reference_laps_per_s": 1.0 / best, "reference_minus_jaxlap_lap_s": check - same}
 
 
 def main() -> None:
@@ -150,6 +160,7 @@ def main() -> None:
             rate = results[f"{dtype}_laps_per_s_{n}"]
             rel = f"{results[f'float32_vs_float64_max_rel_{n}']:.1e}" if dtype == "float32" else ""
             print(f"{n:>6} {dtype:>8} {rate:10.0f} {rate / ref:12.2f} {rel:>11}")
+    print(f"reference lap time - jaxlap lap time: {results['reference_minus_jaxlap_lap_s']:.2e} s")
     print(f"load average (1 min) {results['machine']['load_average_1min']:.1f} on {os.cpu_count()} cores")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2))

@@ -89,7 +89,7 @@ def optimise(
     bound_mode: sensitivity.BoundMode | None = None,
     candidates: int | None = None,
     seed: int = 0,
-    openlap_compat: bool = False,
+    **lap_options,
 ) -> Optimised:
     """Minimise the lap time of `car` on `track` over the parameters `wrt`, within box bounds.
 
@@ -112,7 +112,7 @@ def optimise(
       bound_mode: "project" or "reparametrise" (default: by method).
       candidates: Random candidates screened for the starts (default 16 per start).
       seed: Seed of the candidates.
-      openlap_compat: As in `jaxlap.lap_time`.
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
 
     Returns:
       An `Optimised`; its `lap_time` is that of the optimised car on the exact model.
@@ -130,7 +130,7 @@ def optimise(
     box = sensitivity.check_box(theta0, limits)
     all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
     ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
-    context = lap_context(car, track, sectors=False, openlap_compat=openlap_compat)
+    context = lap_context(car, track, sectors=False, **lap_options)
     if isinstance(starts, int):
         if starts < 1:
             raise ValueError(f"starts must be >= 1, got {starts}")
@@ -170,8 +170,8 @@ def optimise(
     return Optimised(
         car=best,
         params={k: np.asarray(v) for k, v in found.params.items()},
-        lap_time=float(lap_time(best, track, openlap_compat=openlap_compat)),
-        start_lap_time=float(lap_time(car, track, openlap_compat=openlap_compat)),
+        lap_time=float(lap_time(best, track, **lap_options)),
+        start_lap_time=float(lap_time(car, track, **lap_options)),
         bounds={k: tuple(np.asarray(b) for b in box[k]) for k in names},
         history=found.history,
         converged=found.converged,

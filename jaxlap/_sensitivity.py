@@ -92,7 +92,7 @@ def sensitivities(
     wrt: Sequence[str] | None = None,
     *,
     mode: sensitivity.Mode = "auto",
-    openlap_compat: bool = False,
+    **lap_options,
 ) -> Sensitivities:
     """Derivatives of the lap and sector times of `car` on `track` with respect to parameters, in one compiled call.
 
@@ -105,18 +105,18 @@ def sensitivities(
       wrt: Canonical parameter names (vectors such as `gear_ratios` and `engine_torque` included; tyre
         coefficients as `tyre_front.LMUY`); default `default_wrt(car)`.
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (forward for few inputs per output).
-      openlap_compat: As in `jaxlap.lap_time`.
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
 
     Raises:
       ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).
     """
     names = check_names(default_wrt(car) if wrt is None else wrt)
     theta = parameter_values(car, names)
-    context = lap_context(car, track, sectors=True, openlap_compat=openlap_compat)
+    context = lap_context(car, track, sectors=True, **lap_options)
     y, jac, used = sensitivity.value_and_jacobian(lap_times, theta, context, mode=mode)
     y = np.asarray(y)
     if not np.isfinite(y[0]):
-        simulate(car, track, openlap_compat=openlap_compat)  # raises the diagnostic ValueError
+        simulate(car, track, **lap_options)  # raises the diagnostic ValueError
         raise ValueError(f"car {car.name!r} has no finite lap time on track {track.name!r}")
     gradients = {k: np.asarray(v)[0] for k, v in jac.items()}
     steps = {k: np.broadcast_to(parameter_info(k).typical_step, np.shape(v)).astype(float) for k, v in theta.items()}
@@ -134,8 +134,8 @@ def sensitivities(
     )
 
 
-def finite_difference_check(car: Car, track: Track, names: Sequence[str], *, openlap_compat: bool = False) -> dict:
+def finite_difference_check(car: Car, track: Track, names: Sequence[str], **lap_options) -> dict:
     """Central differences of the lap time (relative step 1e-6, float64), name -> dT/dp, for checking gradients."""
     theta = parameter_values(car, check_names(names))
-    context = lap_context(car, track, sectors=False, openlap_compat=openlap_compat)
+    context = lap_context(car, track, sectors=False, **lap_options)
     return sensitivity.central_differences(lap_times, theta, context)

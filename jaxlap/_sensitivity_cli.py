@@ -8,6 +8,11 @@ import numpy as np
 from . import cli
 
 
+def _lap_options(args) -> dict:
+    """The lap options of the command line (as `jaxlap lap`)."""
+    return {"openlap_compat": args.openlap_compat, "friction": args.friction}
+
+
 def _names(text: str | None) -> list[str] | None:
     return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
 
@@ -105,7 +110,7 @@ def cmd_sensitivity(args) -> int:
     from ._sensitivity import finite_difference_check, sensitivities
 
     car, track = cli._load_car(args), cli._load_track(args)
-    sens = sensitivities(car, track, _names(args.wrt), openlap_compat=args.openlap_compat)
+    sens = sensitivities(car, track, _names(args.wrt), **_lap_options(args))
     if args.json:
         print(
             json.dumps(
@@ -119,7 +124,7 @@ def cmd_sensitivity(args) -> int:
             )
         )
         return 0
-    fd = finite_difference_check(car, track, list(sens), openlap_compat=args.openlap_compat) if args.fd_check else None
+    fd = finite_difference_check(car, track, list(sens), **_lap_options(args)) if args.fd_check else None
     header = _HEADER + (_FD_HEADER if fd is not None else [])
     rows = _table(sens, fd)
     print(f"{car.name} @ {track.name}: lap {sens.lap_time:.3f} s, derivatives by {sens.mode} mode")
@@ -152,7 +157,7 @@ def cmd_sweep(args) -> int:
 
     axes = dict(_parse_axis(item) for item in args.param)
     car, track = cli._load_car(args), cli._load_track(args)
-    result = sweep(car, track, axes, grid=not args.zip, sectors=args.sectors, openlap_compat=args.openlap_compat)
+    result = sweep(car, track, axes, grid=not args.zip, sectors=args.sectors, **_lap_options(args))
     percent = np.where(result.ok, result.percent_of_baseline, np.inf)
     best = np.unravel_index(np.argmin(percent), percent.shape)
     at = ", ".join(
@@ -230,7 +235,7 @@ def cmd_optimise(args) -> int:
         starts=args.starts,
         learning_rate=args.learning_rate,
         fixed_ratio=_parse_pairs(args.fixed_ratio, "--fixed-ratio", ":"),
-        openlap_compat=args.openlap_compat,
+        **_lap_options(args),
     )
     summary = _summary(result, car, track)
     print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s)")
@@ -261,6 +266,7 @@ def _add_common(p) -> None:
     p.add_argument("track", nargs="?", default=str(cli.examples.track), help="track file (default: bundled track)")
     cli._add_track_options(p)
     p.add_argument("--openlap-compat", action="store_true", help="OpenLAP's exact model (see 'jaxlap lap -h')")
+    p.add_argument("--friction", choices=["auto", "workbook", "tyre"], default="auto", help="as in 'jaxlap lap'")
 
 
 def add_commands(sub) -> None:

@@ -6,6 +6,7 @@ lap: a pure function of a dict of parameter values (`theta`) and the car and tra
 
 import csv
 import dataclasses
+import inspect
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -66,19 +67,30 @@ class LapContext(eqx.Module):
       n_sectors: Number of sectors reported (0: the lap time only).
       setters: (name, setter) for the entries of `theta` that are not parameters, applied in order after the
         parameters (static).
-      openlap_compat: As in `jaxlap.lap_time` (static).
+      options: Keyword options of `jaxlap.lap_time` (e.g. openlap_compat, friction) as (name, value) pairs
+        (static).
     """
 
     car: Car
     track: Track
     n_sectors: int = eqx.field(static=True)
     setters: tuple[tuple[str, Setter], ...] = eqx.field(static=True, default=())
-    openlap_compat: bool = eqx.field(static=True, default=False)
+    options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
 
 
-def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), openlap_compat: bool = False) -> LapContext:
-    """The `LapContext` of a car on a track (sector times included when `sectors`)."""
-    return LapContext(car, track, track.n_sectors if sectors else 0, tuple(setters), openlap_compat)
+def _lap_options(given: Mapping) -> tuple[tuple[str, object], ...]:
+    """Every keyword option of `jaxlap.lap_time`, defaults filled in (so equal settings compile once)."""
+    known = {n: p.default for n, p in inspect.signature(_api.lap_time).parameters.items() if p.kind is p.KEYWORD_ONLY}
+    unknown = sorted(set(given) - set(known))
+    if unknown:
+        raise ValueError(f"unknown lap option(s) {unknown}; jaxlap.lap_time takes {sorted(known)}")
+    return tuple(sorted({**known, **given}.items()))
+
+
+def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_options) -> LapContext:
+    """The `LapContext` of a car on a track (sector times included when `sectors`); `lap_options` are keyword
+    options of `jaxlap.lap_time`."""
+    return LapContext(car, track, track.n_sectors if sectors else 0, tuple(setters), _lap_options(lap_options))
 
 
 def apply(theta: Mapping, context: LapContext) -> Car:
@@ -95,11 +107,11 @@ def lap_times(theta: Mapping, context: LapContext):
 
     inf everywhere when the car cannot complete the lap or a value is out of range.
     """
-    car = apply(theta, context)
+    car, options = apply(theta, context), dict(context.options)
     if not context.n_sectors:
-        return _api.lap_time(car, context.track, openlap_compat=context.openlap_compat)
+        return _api.lap_time(car, context.track, **options)
     # The public `solve` cannot count the sectors of a traced track, so the sector count comes from the context.
-    solution = _api._lap(car, context.track.mesh, context.n_sectors, context.openlap_compat).solution
+    solution = _api._lap(car, context.track.mesh, context.n_sectors, **options).solution
     finite = jnp.isfinite(solution.lap_time)
     return jnp.concatenate([solution.lap_time[None], jnp.where(finite, solution.sector_times, jnp.inf)])
 
@@ -208,7 +220,7 @@ def sweep(
     chunk_size: int = sensitivity.DEFAULT_CHUNK,
     progress: bool | None = None,
     devices=None,
-    openlap_compat: bool = False,
+    **lap_options,
 ) -> SweepResult:
     """Lap times of `car` on `track` over a sweep of parameters, in one vectorised, sharded, chunked computation.
 
@@ -226,7 +238,7 @@ def sweep(
       progress: tqdm progress bar; default for sweeps of more than one chunk.
       devices: Devices to shard over; default all (`jax.devices()`: every process under `jax.distributed`;
         on a CPU set `XLA_FLAGS=--xla_force_host_platform_device_count=N` before importing JAX).
-      openlap_compat: As in `jaxlap.lap_time`.
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
 
     Returns:
       A `SweepResult`; a combination where the car fails is inf and flagged in `.ok`, never an error.
@@ -235,10 +247,10 @@ def sweep(
     values = {name: s[0] for name, s in specs.items()}
     setters = tuple((name, s[1]) for name, s in specs.items() if s[1] is not None)
     batch, shape = sensitivity.cases(values, grid=grid)
-    context = lap_context(car, track, sectors=sectors, setters=setters, openlap_compat=openlap_compat)
+    context = lap_context(car, track, sectors=sectors, setters=setters, **lap_options)
     out = sensitivity.map_batch(lap_times, batch, context, chunk_size=chunk_size, progress=progress, devices=devices)
     times = np.asarray(out.values)
-    baseline = _api.solve(car, track, openlap_compat=openlap_compat).solution
+    baseline = _api.solve(car, track, **lap_options).solution
     lap = times[:, 0] if sectors else times
     return SweepResult(
         axes=values,

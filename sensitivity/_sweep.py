@@ -90,8 +90,11 @@ def _to_host(tree):
 
 
 def _progress_bar(n: int):
-    from tqdm.auto import tqdm
-
+    """A tqdm bar over the cases, or None without tqdm (an optional dependency)."""
+    try:
+        from tqdm.auto import tqdm
+    except ImportError:
+        return None
     return tqdm(total=n, unit="case", leave=False)
 
 
@@ -120,7 +123,8 @@ def map_batch(
       context: Passed unchanged to every case (a car, a track).
       chunk_size: Cases per compiled call (bounds memory; the last chunk is padded to it).
       devices: Devices to shard over; default every device of every process (`jax.devices()`).
-      progress: Show a tqdm progress bar; default when there is more than one chunk (process 0 only).
+      progress: Show a tqdm progress bar (if tqdm is installed); default when there is more than one chunk
+        (process 0 only).
 
     Returns:
       A `SweepOutput`: the outputs with a leading case axis, and `ok` (every output finite). A failed case

@@ -67,15 +67,18 @@ def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
     car, track = car_track
     car = jaxlap.with_params(car, cd=float(car.cl))  # |CL/CD| = 1
     bounds = {"cl": (-8.0, -1.0), "mass": (250.0, 320.0)}
-    axes = {"cl": np.linspace(*bounds["cl"], 57), "mass": np.linspace(*bounds["mass"], 8), "aero_efficiency": [1.0]}
-    best, hidden = resolution(jaxlap.sweep(car, track, axes).lap_time[..., 0])
+    axes = {"cl": np.linspace(*bounds["cl"], 29), "mass": np.linspace(*bounds["mass"], 4), "aero_efficiency": [1.0]}
+    dense = jaxlap.sweep(car, track, axes).lap_time[..., 0]
+    best, hidden = resolution(dense)
+    best_cl = axes["cl"][np.unravel_index(np.argmin(dense), dense.shape)[0]]
+    assert -7.5 < best_cl < -1.5  # an interior optimum
     starts = [{"cl": -2.0, "mass": 300.0}, {"cl": -7.0, "mass": 260.0}]
     found = jaxlap.optimise(
-        car, track, ["cl", "mass"], bounds=bounds, fixed_ratio={"cd": "cl"}, method="lbfgs", starts=starts, steps=60
+        car, track, ["cl", "mass"], bounds=bounds, fixed_ratio={"cd": "cl"}, starts=starts, steps=STEPS
     )
     assert found.lap_time <= best + hidden
     assert float(found.params["mass"]) == pytest.approx(250.0, abs=0.5)
-    assert -6.0 < float(found.params["cl"]) < -3.0
+    assert float(found.params["cl"]) == pytest.approx(best_cl, abs=2 * np.diff(axes["cl"])[0])
     assert float(found.car.cd) == pytest.approx(float(found.car.cl), rel=1e-12)
     assert_inside(found.history.params, bounds)
 

@@ -52,7 +52,7 @@ def test_grid_equals_a_loop_of_lap_times(car_track, grid):
             np.testing.assert_allclose(grid.sector_times[i, j], sol.sector_times, rtol=1e-13)
     assert grid.baseline_lap_time == pytest.approx(float(jaxlap.lap_time(car, track)), rel=1e-14)
     np.testing.assert_allclose(grid.percent_of_baseline, 100 * grid.lap_time / grid.baseline_lap_time)
-    assert grid.baseline == {"cl": pytest.approx(-3.2), "aero_efficiency": pytest.approx(3.2 / 1.3)}
+    assert grid.baseline == {"cl": pytest.approx(float(car.cl)), "aero_efficiency": pytest.approx(car.cl / car.cd)}
 
 
 def test_zipped_custom_axis_and_failed_cases(car_track):
@@ -68,7 +68,7 @@ def test_zipped_custom_axis_and_failed_cases(car_track):
     np.testing.assert_array_equal(r.ok, [True, False, True, True, True])
     assert np.isinf(r.lap_time[1]) and r.baseline["ballast"] is None
     for i in np.flatnonzero(r.ok):
-        expected = jaxlap.lap_time(jaxlap.with_params(car, cl=cl[i], mass=300.0 + kg[i]), track)
+        expected = jaxlap.lap_time(jaxlap.with_params(car, cl=cl[i], mass=float(car.mass) + kg[i]), track)
         assert r.lap_time[i] == pytest.approx(float(expected), rel=1e-13)
 
 
