@@ -1,6 +1,7 @@
 """`jaxlap.optimise` against answers computed independently (dense sweeps of the exact model); bounds, flat
 starts, ties; the `jaxlap optimise` command."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -17,7 +18,9 @@ STEPS = 100
 
 @pytest.fixture(scope="module")
 def car_track():
-    return jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+    return dataclasses.replace(
+        jaxlap.load_vehicle(examples.vehicle), tyre_front=None, tyre_rear=None
+    ), jaxlap.load_track(examples.track, mesh_size=MESH)
 
 
 def resolution(lap: np.ndarray) -> tuple[float, float]:
@@ -107,7 +110,8 @@ def test_bad_requests_are_value_errors(car_track):
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
     _, found = final_drive
-    args = ["optimise", "--mesh-size", str(MESH), "--wrt", "final_drive", "--bound", "final_drive=2.5:4.5"]
+    args = ["optimise", "--mesh-size", str(MESH), "--friction", "workbook", "--wrt", "final_drive"]
+    args += ["--bound", "final_drive=2.5:4.5"]
     assert main([*args, "--steps", str(STEPS), "--starts", "4", "--out", str(tmp_path)]) == 0
     assert "lap time" in capsys.readouterr().out
     summary = json.loads((tmp_path / "optimise_summary.json").read_text())

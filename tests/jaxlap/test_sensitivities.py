@@ -1,6 +1,7 @@
 """`jaxlap.sensitivities` equals central differences (bundled and reference cases); the `jaxlap sensitivity`
 command's table, JSON and report."""
 
+import dataclasses
 import json
 
 import numpy as np
@@ -26,7 +27,9 @@ def assert_matches_fd(sens, fd):
 
 @pytest.fixture(scope="module")
 def case():
-    car = jaxlap.load_vehicle(examples.vehicle)
+    car = dataclasses.replace(
+        jaxlap.load_vehicle(examples.vehicle), tyre_front=None, tyre_rear=None
+    )  # the machinery, on the point-mass friction (the tyre-based lap: test_gradients.py)
     track = jaxlap.load_track(examples.track, mesh_size=MESH)
     return car, track, jaxlap.sensitivities(car, track, WRT)
 
@@ -79,7 +82,7 @@ def test_reference_cases_equal_central_differences(shared, vehicle, track, mesh)
 
 def test_sensitivity_command_json_table_and_report(tmp_path, capsys, case):
     *_, sens = case
-    base = ["sensitivity", "--mesh-size", str(MESH), "--wrt", ",".join(WRT)]
+    base = ["sensitivity", "--mesh-size", str(MESH), "--wrt", ",".join(WRT), "--friction", "workbook"]
     assert main([*base, "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
     assert set(printed) == {"lap_time_s", "gradients", "units", "elasticities"}

@@ -2,6 +2,7 @@
 `jax.distributed`, failures flagged; and the `jaxlap sweep` command."""
 
 import csv
+import dataclasses
 import json
 import os
 import socket
@@ -22,7 +23,7 @@ import jax
 jax.config.update("jax_enable_x64", True)
 import json, numpy as np, jaxlap
 from jaxlap import examples
-car = jaxlap.load_vehicle(examples.vehicle)
+car = dataclasses.replace(jaxlap.load_vehicle(examples.vehicle), tyre_front=None, tyre_rear=None)
 track = jaxlap.load_track(examples.track, mesh_size={MESH})
 def dump(r):
     print("RESULT " + json.dumps({{"lap": r.lap_time.tolist(), "sectors": r.sector_times.tolist(),
@@ -32,7 +33,9 @@ def dump(r):
 
 @pytest.fixture(scope="module")
 def car_track():
-    return jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+    return dataclasses.replace(
+        jaxlap.load_vehicle(examples.vehicle), tyre_front=None, tyre_rear=None
+    ), jaxlap.load_track(examples.track, mesh_size=MESH)
 
 
 @pytest.fixture(scope="module")
@@ -122,7 +125,8 @@ def test_two_processes_of_two_host_devices_equal_one_device(grid):
 
 
 def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
-    args = ["sweep", "--mesh-size", str(MESH), "--param", "cl=-3.5:-1.5:3", "--param", "aero_efficiency=2,3"]
+    args = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:3"]
+    args += ["--param", "aero_efficiency=2,3"]
     assert main([*args, "--sectors", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "6 cases, 0 failed" in out and "best lap" in out
