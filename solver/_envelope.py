@@ -10,6 +10,7 @@ from ._forces import (
     braking_limit,
     drive_factors,
     friction,
+    friction_ellipse,
     lateral_limit,
     point_loads,
     resistance_coefficients,
@@ -226,7 +227,7 @@ def cornering_envelope(
     converged = ~bisected | (v_root > 0) | ~short_of_grip(zero, available_ay(zero), tolerance=0.0)
     loads, ax_drag, ay_max, _ = ellipse_terms(v)
     ay_needed = v**2 * r + g_sin_bank
-    ellipse = safe_sqrt(1 - safe_div(ay_needed, ay_max) ** 2)
+    ellipse = friction_ellipse(ay_needed, ay_max)
     ax_acc = traction_limit(f, loads, m, factors)
     power = engine_force(vehicle, table, v) / m
     throttle = jnp.clip(safe_div(jnp.minimum(-ax_drag, ax_acc * ellipse), power, 1.0), 0.0, 1.0)

@@ -138,6 +138,12 @@ def traction_limited_speed(vehicle: Vehicle, f: Friction, grade, bank, factors):
     return jnp.where(gamma <= 0, 0.0, safe_sqrt(u))
 
 
+def friction_ellipse(used, limit):
+    """sqrt(1 - (used / limit)^2): the share of the tyres' grip left in one direction when `used` of the `limit`
+    in the other is taken (0 at and beyond the limit, 1 when nothing is used or the limit is 0), -."""
+    return safe_sqrt(1 - safe_div(used, limit) ** 2)
+
+
 def braking_limit(f: Friction, loads: PointLoads, mass):
     """Maximum braking deceleration of all four wheels, m/s^2 (< 0)."""
     fz = loads.normal

@@ -11,8 +11,15 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._forces import braking_limit, drive_factors, friction, lateral_limit, point_loads, traction_limit
-from ._numerics import safe_sqrt
+from ._forces import (
+    braking_limit,
+    drive_factors,
+    friction,
+    friction_ellipse,
+    lateral_limit,
+    point_loads,
+    traction_limit,
+)
 from ._powertrain import engine_force, rev_limited_top_speed, tractive_table
 from ._vehicle import Vehicle
 
@@ -73,7 +80,7 @@ def ggv(vehicle: Vehicle, speeds=None, n_points: int = 45, openlap_order: bool =
 
     angle = jnp.linspace(0.0, jnp.pi, n_points, dtype=speed.dtype)
     ay = ay_max * jnp.cos(angle)
-    ellipse = safe_sqrt(1 - (ay / ay_max) ** 2)
+    ellipse = friction_ellipse(ay, ay_max)
     ax_acc = jnp.minimum(traction * ellipse, power) + drag
     ax_dec = braking * ellipse + drag
     if openlap_order:

@@ -196,7 +196,7 @@ def solve_lap(
     at_apex = apex & (v >= v_max)
     ax = jnp.where(at_apex, 0.0, sol.ax)
     throttle = jnp.where(at_apex, env.throttle, sol.throttle)
-    brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake)
+    brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake_pressure)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
     moving = jnp.isfinite(v) & (v > 0)

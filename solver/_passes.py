@@ -18,6 +18,7 @@ from ._forces import (
     braking_limit,
     drive_factors,
     friction,
+    friction_ellipse,
     lateral_limit,
     point_loads,
     traction_limit,
@@ -48,7 +49,7 @@ class StepOutput(NamedTuple):
     ax: jnp.ndarray
     ay: jnp.ndarray
     throttle: jnp.ndarray
-    brake: jnp.ndarray
+    brake_pressure: jnp.ndarray
 
 
 def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, mode: int):
@@ -66,8 +67,7 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     ax_needed = ax_max - ax_drag
     ay = v**2 * p.curvature + G * jnp.sin(p.bank)
     ay_max = lateral_limit(f, loads, jnp.sign(ay), m, include_banking=True)
-    ratio = safe_div(ay, ay_max)
-    ellipse = jnp.where(ay != 0, jnp.where(jnp.abs(ratio) > 1, 0.0, safe_sqrt(1 - ratio**2)), 1.0)
+    ellipse = friction_ellipse(ay, ay_max)
     # Throttle branch.
     ax_traction = traction_limit(f, loads, m, factors) * ellipse
     ax_power = engine_force(vehicle, table, v) / m
