@@ -34,19 +34,10 @@ import jaxlap  # noqa: E402
 import solver  # noqa: E402
 import solver._passes as passes  # noqa: E402
 from benchmarks import numba_lap  # noqa: E402
+from benchmarks.cases import endurance_case  # noqa: E402
 
 FIVE = ("mass", "cl", "cd", "mu_y", "final_drive")
 FD_STEP = 1e-6  # relative central-difference step (the tractive table is piecewise linear on a ~1e-3 scale)
-
-
-def load_case(shared: Path):
-    if shared.is_dir():
-        car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
-        track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
-    else:
-        car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
-        track = jaxlap.load_track(jaxlap.examples.track, mesh_size=1.0)
-    return car, track
 
 
 def compiled(fn, *args):
@@ -85,7 +76,7 @@ def main():
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--json")
     args = ap.parse_args()
-    car, track = load_case(Path(args.shared))
+    car, track = endurance_case(Path(args.shared))
     params = {k: jnp.asarray(v, jnp.float64) for k, v in jaxlap.params(car).items()}
     x_all, unravel = ravel_pytree(params)
     x_five = jnp.stack([params[n] for n in FIVE])

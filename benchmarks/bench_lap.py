@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jaxlap  # noqa: E402
 import solver  # noqa: E402
+from benchmarks.cases import endurance_case  # noqa: E402
 from solver._lap import _strict_minima  # noqa: E402
 from tests.solver.numpy_lap import lap as numpy_lap  # noqa: E402
 
@@ -40,12 +41,7 @@ def main():
     ap.add_argument("--json")
     args = ap.parse_args()
     shared = Path(args.shared)
-    if shared.is_dir():
-        car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
-        track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
-    else:
-        car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
-        track = jaxlap.load_track(jaxlap.examples.track, mesh_size=1.0)
+    car, track = endurance_case(shared)
     vehicle, mesh = car.vehicle, track.mesh
     results = {"case": f"{car.name} @ {track.name}", "n_points": track.n_points}
 

@@ -22,18 +22,6 @@ sys.path.insert(0, str(ROOT))
 SIZES = (1024, 16384)
 
 
-def _case(shared: Path):
-    import jaxlap
-
-    if shared.is_dir():
-        car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
-        track = jaxlap.load_track(shared / "data/openlap/caltech-fsae/2019_Endurance.xlsx", mesh_size=1.0)
-    else:
-        car = jaxlap.load_vehicle(jaxlap.examples.vehicle)
-        track = jaxlap.load_track(jaxlap.examples.track, mesh_size=1.0)
-    return car, track
-
-
 def _masses(n: int):
     import numpy as np
 
@@ -48,8 +36,9 @@ def child(args) -> None:
     import numpy as np
 
     import jaxlap
+    from benchmarks.cases import endurance_case
 
-    car, track = _case(Path(args.shared))
+    car, track = endurance_case(Path(args.shared))
     car = jaxlap.with_params(car, mass=250.0)
     out = {"dtype": args.dtype, "devices": jax.device_count(), "case": f"{car.name} @ {track.name}"}
     out["n_points"] = track.n_points
@@ -83,8 +72,9 @@ def reference(shared: Path) -> dict:
 
     jax.config.update("jax_enable_x64", True)
     import jaxlap
+    from benchmarks.cases import endurance_case
 
-    car, track = _case(shared)
+    car, track = endurance_case(shared)
     car = jaxlap.with_params(car, mass=250.0)
     vehicle = car.vehicle
     try:
