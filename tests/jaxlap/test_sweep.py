@@ -21,7 +21,7 @@ AXES = {"cl": [-3.5, -2.5, -1.5], "aero_efficiency": [2.0, 3.0]}
 SETUP = f"""
 import jax
 jax.config.update("jax_enable_x64", True)
-import json, numpy as np, jaxlap
+import dataclasses, json, numpy as np, jaxlap
 from jaxlap import examples
 car = dataclasses.replace(jaxlap.load_vehicle(examples.vehicle), tyre_front=None, tyre_rear=None)
 track = jaxlap.load_track(examples.track, mesh_size={MESH})
