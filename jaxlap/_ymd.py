@@ -130,6 +130,21 @@ def _steady_grids(steer_max_deg: float, slip_max_deg: float, step_deg: float, dt
     return jnp.asarray(np.deg2rad(steer), dtype), jnp.asarray(np.deg2rad(slip), dtype)
 
 
+def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: bool, options) -> ymd.SteadyMu:
+    """The one evaluation behind `steady_mu` and `steady_mu_value`; `angles_deg` = (steer max, slip max, step)."""
+    dtype = _dtype(car)
+    steer, slip = _steady_grids(*angles_deg, dtype)
+    return _steady_mu(
+        four_wheel(car),
+        jnp.asarray(speeds, dtype),
+        jnp.asarray(weighting_speed, dtype),
+        steer,
+        slip,
+        options or ymd.Options(),
+        narrow_steer=narrow_steer,
+    )
+
+
 def steady_mu(
     car,
     speeds: ArrayLike = DEFAULT_SPEEDS,
@@ -160,16 +175,8 @@ def steady_mu(
     _check_speeds(speeds)
     if not (math.isfinite(weighting_speed) and weighting_speed > 0):
         raise ValueError(f"weighting_speed must be a positive speed in m/s, got {weighting_speed!r}")
-    dtype = _dtype(car)
-    steer, slip = _steady_grids(steer_max_deg, slip_max_deg, step_deg, dtype)
-    result = _steady_mu(
-        four_wheel(car),
-        jnp.asarray(speeds, dtype),
-        jnp.asarray(weighting_speed, dtype),
-        steer,
-        slip,
-        options or ymd.Options(),
-        narrow_steer=narrow_steer,
+    result = _steady_state_mu(
+        car, speeds, weighting_speed, (steer_max_deg, slip_max_deg, step_deg), narrow_steer, options
     )
     if not bool(jnp.any(result.found)):
         raise ValueError(
@@ -197,16 +204,8 @@ def steady_mu_value(
     """
     if not isinstance(speeds, jax.core.Tracer):
         _check_speeds(speeds)
-    dtype = _dtype(car)
-    steer, slip = _steady_grids(steer_max_deg, slip_max_deg, step_deg, dtype)
-    return ymd.steady_mu(
-        four_wheel(car),
-        jnp.asarray(speeds, dtype),
-        jnp.asarray(weighting_speed, dtype),
-        steer,
-        slip,
-        options or ymd.Options(),
-        narrow_steer=narrow_steer,
+    return _steady_state_mu(
+        car, speeds, weighting_speed, (steer_max_deg, slip_max_deg, step_deg), narrow_steer, options
     ).mu
 
 
