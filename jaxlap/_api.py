@@ -18,6 +18,7 @@ from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
+from ._ymd import steady_mu_value
 from .io.logged_data import FILTER_DT
 from .io.track import MESH_SIZE
 
@@ -154,8 +155,6 @@ def point_mass(car: Car, friction: str) -> solver.Vehicle:
     vehicle = car.vehicle
     if friction == "workbook":
         return vehicle
-    from ._ymd import steady_mu_value
-
     mu = steady_mu_value(car)
     zero = jnp.zeros_like(mu)
     return eqx.tree_at(
