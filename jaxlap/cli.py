@@ -16,10 +16,31 @@ EPILOG = "Run 'jaxlap COMMAND -h' for a command's options. Units: SI unless a co
 
 def cache_dir() -> Path | None:
     """Folder of JAX's persistent compilation cache for the CLI: ``$JAXLAP_CACHE_DIR`` (empty: no cache), else
-    ``$XDG_CACHE_HOME/jaxlap``, else ``~/.cache/jaxlap``."""
+    ``$XDG_CACHE_HOME/jaxlap``, else ``~/.cache/jaxlap``; inside it, one subfolder per jaxlib version and host
+    CPU, so a home folder shared between machines never loads code compiled for another processor."""
     if "JAXLAP_CACHE_DIR" in os.environ:
-        return Path(os.environ["JAXLAP_CACHE_DIR"]) if os.environ["JAXLAP_CACHE_DIR"] else None
-    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "jaxlap"
+        if not os.environ["JAXLAP_CACHE_DIR"]:
+            return None
+        root = Path(os.environ["JAXLAP_CACHE_DIR"])
+    else:
+        root = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "jaxlap"
+    return root / _host_key()
+
+
+def _host_key() -> str:
+    """``jaxlib-<version>-<machine>-<hash of the CPU model and feature flags>``."""
+    import hashlib
+    import platform
+    from importlib.metadata import version
+
+    cpu = platform.processor()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu += "".join(line for line in fh if line.startswith(("model name", "flags")))
+    except OSError:
+        pass
+    digest = hashlib.sha256(cpu.encode()).hexdigest()[:12]
+    return f"jaxlib-{version('jaxlib')}-{platform.machine()}-{digest}"
 
 
 def _enable_x64() -> None:

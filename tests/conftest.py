@@ -1,18 +1,17 @@
 """Test configuration: float64 everywhere, and the location of the shared reference data."""
 
 import os
-import tempfile
 from pathlib import Path
 
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
-# JAX's persistent compilation cache: tests that wrap the same computation in their own `jax.jit` compile it once.
-jax.config.update(
-    "jax_compilation_cache_dir", os.environ.get("JAXLAP_TEST_CACHE", str(Path(tempfile.gettempdir()) / "jaxlap-tests"))
-)
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+# JAX's persistent compilation cache only on request (`JAXLAP_TEST_CACHE=/folder`): reloading cached CPU
+# executables has crashed a CI run inside jaxlib, so by default each test process compiles what it uses.
+if os.environ.get("JAXLAP_TEST_CACHE"):
+    jax.config.update("jax_compilation_cache_dir", os.environ["JAXLAP_TEST_CACHE"])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 REPO = Path(__file__).resolve().parents[1]
 
