@@ -69,13 +69,6 @@ def load_track(path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, 
     return read_track(path, mesh_size=mesh_size, log_mode=log_mode, filter_dt=filter_dt)
 
 
-def _strip_tyre(model):
-    """A tyre model without its labels (file name, parsed source), which are not numbers."""
-    if isinstance(model, tyre.MagicFormula):
-        return dataclasses.replace(model, name="", source=None)
-    return model
-
-
 def _numbers(car: Car) -> Car:
     """The car without names and sources, so that compiled functions do not retrace when only they differ."""
     return dataclasses.replace(
@@ -84,8 +77,8 @@ def _numbers(car: Car) -> Car:
         type="",
         source="",
         extra_rows=(),
-        tyre_front=_strip_tyre(car.tyre_front),
-        tyre_rear=_strip_tyre(car.tyre_rear),
+        tyre_front=tyre.without_labels(car.tyre_front),
+        tyre_rear=tyre.without_labels(car.tyre_rear),
     )
 
 

@@ -26,6 +26,7 @@ from ._lm import least_squares as least_squares
 from ._magic_formula import Forces as Forces
 from ._magic_formula import MagicFormula as MagicFormula
 from ._magic_formula import replace as replace
+from ._magic_formula import without_labels as without_labels
 from ._mf_fit import GlobalFit as GlobalFit
 from ._mf_fit import StageFit as StageFit
 from ._mf_fit import fit_mf61 as fit_mf61

@@ -5,6 +5,8 @@ The equations are in `_equations`, the coefficient table in `_coefficients`, the
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
@@ -46,6 +48,17 @@ class MagicFormula(eqx.Module):
     def __getitem__(self, key: str):
         """Coefficient by its .tir name (case-insensitive)."""
         return self.params[key.upper()]
+
+
+def without_labels(model):
+    """The tyre model without its labels (file name, parsed source, TYRESIDE), which do not change its forces.
+
+    Two cars whose tyres differ only by these labels then share one compiled function. A model without labels (a
+    `CoefficientGrid`) or None is returned as it is.
+    """
+    if isinstance(model, MagicFormula):
+        return dataclasses.replace(model, name="", source=None, tyreside="UNKNOWN")
+    return model
 
 
 class Forces(eqx.Module):

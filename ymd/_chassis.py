@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Literal
 
 import equinox as eqx
@@ -19,15 +18,11 @@ Scalar = Float[ArrayLike, ""]
 
 
 def evaluation_tyre(model: TyreModel) -> TyreModel:
-    """The tyre model without its labels (file name, parsed source, TYRESIDE), which do not change its forces.
-
-    Stripping them keeps two cars that differ only by a tyre's file name on one compiled function.
-    """
-    if isinstance(model, tyre.MagicFormula):
-        return dataclasses.replace(model, name="", source=None, tyreside="UNKNOWN")
-    if isinstance(model, tyre.CoefficientGrid):
-        return model
-    raise ValueError(f"ymd.Chassis: a tyre must be a tyre.MagicFormula or a tyre.CoefficientGrid, got {type(model)}")
+    """The tyre model without its labels (`tyre.without_labels`), after checking that it is a tyre model."""
+    if not isinstance(model, (tyre.MagicFormula, tyre.CoefficientGrid)):
+        kinds = "a tyre.MagicFormula or a tyre.CoefficientGrid"
+        raise ValueError(f"ymd.Chassis: a tyre must be {kinds}, got {type(model)}")
+    return tyre.without_labels(model)
 
 
 class Chassis(eqx.Module):
