@@ -6,6 +6,8 @@ from pathlib import Path
 import numpy as np
 
 from . import cli
+from ._sweep import OUTPUTS, sweep
+from ._ymd import DIAGRAM_SPEED
 
 
 def _lap_options(args) -> dict:
@@ -151,22 +153,52 @@ def _parse_axis(text: str) -> tuple[str, np.ndarray]:
         raise ValueError(f"--param {name.strip()}: {spec!r} is not START:STOP:N or V1,V2,...") from None
 
 
-def cmd_sweep(args) -> int:
-    cli._enable_x64()
-    from ._sweep import sweep
-
-    axes = dict(_parse_axis(item) for item in args.param)
-    car, track = cli._load_car(args), cli._load_track(args)
-    result = sweep(car, track, axes, grid=not args.zip, sectors=args.sectors, **_lap_options(args))
-    percent = np.where(result.ok, result.percent_of_baseline, np.inf)
-    best = np.unravel_index(np.argmin(percent), percent.shape)
-    at = ", ".join(
-        f"{k}={float(np.asarray(v)[best[0] if not result.grid else best[i]]):g}"
+def _case_label(result, index: tuple[int, ...]) -> str:
+    """The axis values of one case, e.g. ``cl=-2.5, aero_efficiency=3``."""
+    return ", ".join(
+        f"{k}={float(np.asarray(v)[index[0] if not result.grid else index[i]]):g}"
         for i, (k, v) in enumerate(result.axes.items())
     )
-    print(f"{car.name} @ {track.name}: {result.ok.size} cases, {int((~result.ok).sum())} failed")
-    print(f"  baseline lap  {result.baseline_lap_time:.3f} s")
-    print(f"  best lap      {float(result.lap_time[best]):.3f} s ({float(percent[best]):.3f} % of baseline) at {at}")
+
+
+def cmd_sweep(args) -> int:
+    cli._enable_x64()
+    axes = dict(_parse_axis(item) for item in args.param)
+    outputs = args.output or ["lap_time"]
+    car = cli._load_car(args)
+    track = cli._load_track(args) if "lap_time" in outputs else None
+    diagram = {"steer_max_deg": args.steer_max, "slip_max_deg": args.slip_max, "resolution": args.resolution}
+    result = sweep(
+        car,
+        track,
+        axes,
+        outputs=outputs,
+        grid=not args.zip,
+        sectors=args.sectors,
+        ymd_speed=args.ymd_speed,
+        ymd_options={k: v for k, v in diagram.items() if v is not None},
+        **_lap_options(args),
+    )
+    where = f" @ {track.name}" if track is not None else ""
+    print(f"{car.name}{where}: {result.ok.size} cases, {int((~result.ok).sum())} failed")
+    for name, values in result.outputs.items():
+        finite = np.isfinite(values)
+        if name == "lap_time":
+            percent = np.where(result.ok, result.percent_of_baseline, np.inf)
+            best = np.unravel_index(np.argmin(percent), percent.shape)
+            print(f"  baseline lap  {result.baseline_lap_time:.3f} s")
+            print(
+                f"  best lap      {float(result.lap_time[best]):.3f} s ({float(percent[best]):.3f} % of baseline) "
+                f"at {_case_label(result, best)}"
+            )
+        elif finite.any():
+            low = np.unravel_index(np.argmin(np.where(finite, values, np.inf)), values.shape)
+            high = np.unravel_index(np.argmax(np.where(finite, values, -np.inf)), values.shape)
+            print(
+                f"  {name} [{result.output_units[name]}]: baseline {result.baseline_outputs[name]:.6g}, "
+                f"min {float(values[low]):.6g} at {_case_label(result, low)}, "
+                f"max {float(values[high]):.6g} at {_case_label(result, high)}"
+            )
     if args.out:
         from .plots.sweep import plot_sweep
 
@@ -291,13 +323,16 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser(
         "sweep",
-        help="lap time over a grid of parameter values (vectorised, all cores)",
+        help="lap time or YMD outputs over a grid of parameter values (vectorised, all cores)",
         **cli._doc(
-            "Lap times over every combination of parameter values (or zipped lists), vectorised and sharded over\n"
-            "the devices. Axes: canonical parameters (SI units), aero_efficiency (|CL/CD|, changing CD) and\n"
-            "cl_area (|CL| x area, m^2). Multi-core CPU: XLA_FLAGS=--xla_force_host_platform_device_count=N.",
+            "Lap times (or yaw moment diagram outputs) over every combination of parameter values (or zipped lists),\n"
+            "vectorised and sharded over the devices. Axes: canonical parameters (SI units), aero_efficiency\n"
+            "(|CL/CD|, changing CD) and cl_area (|CL| x area, m^2). Outputs: lap_time [s], max_lat_acc [m/s^2] and\n"
+            "trim_dN_dbeta [N*m/rad] of the yaw moment diagram at --ymd-speed, steady_mu [-] (as 'jaxlap ymd').\n"
+            "Multi-core CPU: XLA_FLAGS=--xla_force_host_platform_device_count=N.",
             "jaxlap sweep --param final_drive=2.5:4.5:41 --out sweep",
             "jaxlap sweep --param cl=-3.5:-1.5:41 --param aero_efficiency=2:4:41 --sectors --out sweep",
+            "jaxlap sweep --param cg_height=0.2:0.35:16 --output steady_mu --output max_lat_acc --out sweep",
         ),
     )
     _add_common(p)
@@ -310,7 +345,17 @@ def add_commands(sub) -> None:
     )
     p.add_argument("--zip", action="store_true", help="zip the axes (equal lengths) instead of every combination")
     p.add_argument("--sectors", action="store_true", help="also sweep the sector times")
-    p.add_argument("--out", help="write sweep.csv, sweep.npz and line / contour / surface plots here")
+    p.add_argument(
+        "--output",
+        action="append",
+        choices=list(OUTPUTS),
+        help="an output to sweep (repeatable; default lap_time); the YMD ones need a car with tyre models",
+    )
+    p.add_argument("--ymd-speed", type=float, default=DIAGRAM_SPEED, help=f"YMD speed, m/s (default {DIAGRAM_SPEED:g})")
+    p.add_argument("--steer-max", type=float, help="YMD road-wheel steer range +-, deg (as 'jaxlap ymd')")
+    p.add_argument("--slip-max", type=float, help="YMD body slip range +-, deg (as 'jaxlap ymd')")
+    p.add_argument("--resolution", type=int, help="YMD points per angle (as 'jaxlap ymd')")
+    p.add_argument("--out", help="write sweep.csv, sweep.npz and line / contour / surface plots of each output here")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(

@@ -1,13 +1,15 @@
-"""Sweeps of the lap time over parameters of the car: grids or zipped lists, derived axes, CSV and NPZ output.
+"""Sweeps of the lap time and of yaw moment diagram outputs over parameters of the car: grids or zipped lists,
+derived axes, CSV and NPZ output.
 
 `LapContext` and `lap_times` are the one place where the sensitivity, sweep and optimisation tools evaluate a
 lap: a pure function of a dict of parameter values (`theta`) and the car and track (`LapContext`).
+`sweep_outputs` adds the four-wheel model's numbers to it, all in one function of `theta`.
 """
 
 import csv
 import dataclasses
 import inspect
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import equinox as eqx
@@ -16,9 +18,9 @@ import numpy as np
 
 import sensitivity
 
-from . import _api
+from . import _api, _ymd
 from ._car import Car
-from ._params import parameter_info, params, with_params
+from ._params import parameter_info, parameter_violation, params, with_params
 from ._track import Track
 
 Setter = Callable[[Car, object], Car]
@@ -107,13 +109,125 @@ def lap_times(theta: Mapping, context: LapContext):
 
     inf everywhere when the car cannot complete the lap or a value is out of range.
     """
-    car, options = apply(theta, context), dict(context.options)
+    return _lap_times(apply(theta, context), context)
+
+
+def _lap_times(car: Car, context: LapContext):
+    """`lap_times` of a car with the values already applied."""
+    options = dict(context.options)
     if not context.n_sectors:
         return _api.lap_time(car, context.track, **options)
     # The public `solve` cannot count the sectors of a traced track, so the sector count comes from the context.
     solution = _api._lap(car, context.track.mesh, context.n_sectors, **options).solution
     finite = jnp.isfinite(solution.lap_time)
     return jnp.concatenate([solution.lap_time[None], jnp.where(finite, solution.sector_times, jnp.inf)])
+
+
+#: What a sweep can evaluate per case: name -> unit. lap_time: the lap (s); max_lat_acc: the largest converged Ay
+#: of the yaw moment diagram (m/s^2); trim_dN_dbeta: the yaw stability derivative dN/dbeta at zero steer and
+#: body slip (N*m/rad, > 0 stable); steady_mu: the speed-weighted steady-state friction coefficient (-).
+OUTPUTS = {"lap_time": "s", "max_lat_acc": "m/s^2", "trim_dN_dbeta": "N*m/rad", "steady_mu": "-"}
+_DIAGRAM_OUTPUTS = ("max_lat_acc", "trim_dN_dbeta")
+
+
+class SweepContext(eqx.Module):
+    """What `sweep_outputs` needs besides the swept values.
+
+    Attributes:
+      lap: The car and the setters (with "lap_time" also the track, sector count and lap options).
+      outputs: Names from `OUTPUTS`, in the order asked (static).
+      ymd_speed: Speed of the yaw moment diagram, m/s (static).
+      ymd_options: Every option of `jaxlap.yaw_moment_diagram` after the speed, as (name, value) pairs (static).
+      steady_mu_options: Every option of `jaxlap.steady_mu`, likewise (static).
+    """
+
+    lap: LapContext
+    outputs: tuple[str, ...] = eqx.field(static=True)
+    ymd_speed: float = eqx.field(static=True, default=_ymd.DIAGRAM_SPEED)
+    ymd_options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
+    steady_mu_options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
+
+
+def _static(options: dict) -> tuple[tuple[str, object], ...]:
+    """Options as hashable (name, value) pairs: vectors (speeds, angles in deg) become tuples of floats."""
+
+    def hashable(value):
+        if value is None or isinstance(value, (bool, int, float, str, tuple)):  # ymd.Options is a tuple
+            return value
+        return tuple(float(v) for v in np.ravel(value))
+
+    return tuple((name, hashable(value)) for name, value in options.items())
+
+
+def _ymd_values(car: Car, context: SweepContext) -> dict:
+    """The requested four-wheel-model outputs of a car (NaN where a fixed point failed or a parameter is out of
+    its range); traceable in the car's leaves."""
+    out = {}
+    if any(name in context.outputs for name in _DIAGRAM_OUTPUTS):
+        values = _ymd.diagram_outputs(car, context.ymd_speed, **dict(context.ymd_options))
+        out |= {name: values[name] for name in _DIAGRAM_OUTPUTS if name in context.outputs}
+    if "steady_mu" in context.outputs:
+        out["steady_mu"] = _ymd.steady_mu_output(car, **dict(context.steady_mu_options))
+    if not out:
+        return out
+    bad = parameter_violation(car) >= 0
+    return {name: jnp.where(bad, jnp.nan, value) for name, value in out.items()}
+
+
+def sweep_outputs(theta: Mapping, context: SweepContext) -> dict:
+    """Every output of `context.outputs` for one case, name -> value in the unit of `OUTPUTS` ("lap_time" with
+    the sector times after it when the context counts sectors, see `lap_times`); inf (lap) or NaN (the others)
+    where the case failed."""
+    car = apply(theta, context.lap)
+    out = {"lap_time": _lap_times(car, context.lap)} if "lap_time" in context.outputs else {}
+    return out | _ymd_values(car, context)
+
+
+def sweep_context(
+    car: Car,
+    track: Track | None,
+    outputs=("lap_time",),
+    *,
+    sectors: bool = False,
+    setters=(),
+    ymd_speed: float = _ymd.DIAGRAM_SPEED,
+    ymd_options: Mapping | None = None,
+    steady_mu_options: Mapping | None = None,
+    **lap_options,
+) -> SweepContext:
+    """The checked `SweepContext` of `sweep` (arguments as there; the track is dropped without "lap_time").
+
+    Raises:
+      ValueError: unknown or no outputs, a missing track, sectors without the lap time, YMD outputs of a car
+        without tyre models, unknown options.
+    """
+    outputs = tuple(dict.fromkeys([outputs] if isinstance(outputs, str) else outputs))
+    unknown = [name for name in outputs if name not in OUTPUTS]
+    if unknown or not outputs:
+        raise ValueError(f"unknown sweep output(s) {unknown or outputs}; choose from {list(OUTPUTS)}")
+    with_lap = "lap_time" in outputs
+    if with_lap and track is None:
+        raise ValueError("the sweep output 'lap_time' needs a track")
+    if sectors and not with_lap:
+        raise ValueError("sectors=True needs the output 'lap_time'")
+    ymd_outputs = [name for name in outputs if name != "lap_time"]
+    if ymd_outputs and not car.has_tyre_models:
+        raise ValueError(
+            f"sweep outputs {ymd_outputs} need the four-wheel model, but car {car.name!r} has no tyre models "
+            "(workbook rows 'Front Tyre File' and 'Rear Tyre File')"
+        )
+    lap = (
+        lap_context(car, track, sectors=sectors, setters=setters, **lap_options)
+        if with_lap
+        else LapContext(car, None, 0, tuple(setters), _lap_options(lap_options))
+    )
+    return SweepContext(
+        lap,
+        outputs,
+        float(ymd_speed),
+        _static(_ymd.filled_options(_ymd.yaw_moment_diagram, ymd_options or {}, skip=2)),
+        _static(_ymd.filled_options(_ymd.steady_mu, steady_mu_options or {}, skip=1)),
+    )
 
 
 def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float | None, str]:
@@ -134,43 +248,49 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
 
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
-    """Lap times over a sweep.
+    """Lap times and yaw moment diagram outputs over a sweep.
 
     Attributes:
       axes: Axis name -> values (in the order given).
       units: Axis name -> unit.
       grid: True for every combination (arrays shaped like the grid, first axis first), False for zipped axes.
-      lap_time: Lap time per case, s (inf where the car failed).
-      ok: True where the lap completed.
+      lap_time: Lap time per case, s (inf where the car failed), or None without the output "lap_time".
+      ok: True where every output of the case is finite (the lap completed, the fixed points converged).
       sector_times: Sector times per case (case shape + (n_sectors,)), s, or None.
-      baseline_lap_time: Lap time of the unchanged car, s.
+      baseline_lap_time: Lap time of the unchanged car, s, or None.
       baseline_sector_times: Its sector times, s, or None.
       baseline: Axis name -> the unchanged car's value (None where unknown or a vector).
+      outputs: Output name -> values per case (lap_time included when asked; NaN where a YMD output failed).
+      output_units: Output name -> unit (see `OUTPUTS`).
+      baseline_outputs: Output name -> the unchanged car's value.
     """
 
     axes: dict
     units: dict
     grid: bool
-    lap_time: np.ndarray
+    lap_time: np.ndarray | None
     ok: np.ndarray
     sector_times: np.ndarray | None
-    baseline_lap_time: float
+    baseline_lap_time: float | None
     baseline_sector_times: np.ndarray | None
     baseline: dict
+    outputs: dict
+    output_units: dict
+    baseline_outputs: dict
 
     @property
     def shape(self) -> tuple[int, ...]:
         """Shape of the case arrays."""
-        return self.lap_time.shape
+        return self.ok.shape
 
     @property
-    def percent_of_baseline(self) -> np.ndarray:
-        """Lap time as a percentage of the baseline lap (100 = unchanged, < 100 = faster)."""
-        return 100.0 * self.lap_time / self.baseline_lap_time
+    def percent_of_baseline(self) -> np.ndarray | None:
+        """Lap time as a percentage of the baseline lap (100 = unchanged, < 100 = faster), or None."""
+        return None if self.lap_time is None else 100.0 * self.lap_time / self.baseline_lap_time
 
     def columns(self) -> dict[str, np.ndarray]:
-        """One row per case: the axis values (a vector axis one column per element), lap time, percent, ok,
-        sector times."""
+        """One row per case: the axis values (a vector axis one column per element), each output with its unit
+        (the lap time followed by its percentage of the baseline), ok, sector times."""
         batch, _ = sensitivity.cases(self.axes, grid=self.grid)
         cols = {}
         for name, values in batch.items():
@@ -180,8 +300,10 @@ class SweepResult:
                 cols[name + suffix] = values
             else:
                 cols |= {f"{name}[{i}]{suffix}": values[:, i] for i in range(values.shape[1])}
-        cols["lap_time [s]"] = self.lap_time.reshape(-1)
-        cols["percent_of_baseline [%]"] = self.percent_of_baseline.reshape(-1)
+        for name, values in self.outputs.items():
+            cols[f"{name} [{self.output_units[name]}]"] = values.reshape(-1)
+            if name == "lap_time":
+                cols["percent_of_baseline [%]"] = self.percent_of_baseline.reshape(-1)
         cols["ok"] = self.ok.reshape(-1).astype(int)
         if self.sector_times is not None:
             flat = self.sector_times.reshape(-1, self.sector_times.shape[-1])
@@ -199,11 +321,17 @@ class SweepResult:
         return path
 
     def write_npz(self, path) -> Path:
-        """Write the grid arrays (axes as `axis_<name>`, lap time, percent of baseline, ok, sector times)."""
+        """Write the grid arrays: axes as `axis_<name>`, each output under its name with `baseline_<name>` and
+        `unit_<name>` (a string), percent of baseline (with the lap time), ok, sector times."""
         path = Path(path)
         arrays = {f"axis_{k}": v for k, v in self.axes.items()}
-        arrays |= {"lap_time": self.lap_time, "percent_of_baseline": self.percent_of_baseline, "ok": self.ok}
-        arrays |= {"baseline_lap_time": np.asarray(self.baseline_lap_time), "grid": np.asarray(self.grid)}
+        for name, values in self.outputs.items():
+            arrays[name] = values
+            arrays[f"baseline_{name}"] = np.asarray(self.baseline_outputs[name])
+            arrays[f"unit_{name}"] = np.asarray(self.output_units[name])
+        if self.lap_time is not None:
+            arrays["percent_of_baseline"] = self.percent_of_baseline
+        arrays |= {"ok": self.ok, "grid": np.asarray(self.grid)}
         if self.sector_times is not None:
             arrays["sector_times"] = self.sector_times
         np.savez(path, **arrays)
@@ -212,28 +340,42 @@ class SweepResult:
 
 def sweep(
     car: Car,
-    track: Track,
+    track: Track | None,
     axes: Mapping[str, object],
     *,
+    outputs: Sequence[str] = ("lap_time",),
     grid: bool = True,
     sectors: bool = False,
+    ymd_speed: float = _ymd.DIAGRAM_SPEED,
+    ymd_options: Mapping | None = None,
+    steady_mu_options: Mapping | None = None,
     chunk_size: int = sensitivity.DEFAULT_CHUNK,
     progress: bool | None = None,
     devices=None,
     **lap_options,
 ) -> SweepResult:
-    """Lap times of `car` on `track` over a sweep of parameters, in one vectorised, sharded, chunked computation.
+    """Lap times and yaw moment diagram outputs of `car` over a sweep of parameters, in one vectorised, sharded,
+    chunked computation (every output of a case from one compiled function).
 
     Args:
       car: The baseline car.
-      track: The meshed track.
+      track: The meshed track (None when "lap_time" is not among the outputs; ignored then).
       axes: Name -> values. A name is a canonical parameter (SI units; a vector parameter takes an array of
         shape (n, k)), a derived axis (`aero_efficiency`: |CL/CD| by changing CD at fixed CL; `cl_area`:
         |CL| x area in m^2 by changing CL), or any name with `(values, setter)` or `(values, setter, getter)`
         where `setter(car, value) -> car` uses the public API (e.g. `jaxlap.with_params`) and `getter(car)`
         gives today's value for the baseline mark. Parameters are set first, then the others in order.
+      outputs: Names from `OUTPUTS`: "lap_time" (s), "max_lat_acc" (the yaw moment diagram's largest converged
+        lateral acceleration, m/s^2), "trim_dN_dbeta" (its yaw stability derivative dN/dbeta at zero steer and
+        body slip, N*m/rad), "steady_mu" (the speed-weighted steady-state mu of `jaxlap.steady_mu`, -). The
+        last three need a car with tyre models.
       grid: Every combination (True) or the values zipped (False, equal lengths).
-      sectors: Also return the sector times.
+      sectors: Also return the sector times (with "lap_time").
+      ymd_speed: Speed of the yaw moment diagram, m/s (>= 5).
+      ymd_options: Keyword options of `jaxlap.yaw_moment_diagram` (steer_max_deg, slip_max_deg, resolution,
+        ...), its defaults otherwise.
+      steady_mu_options: Keyword options of `jaxlap.steady_mu` (speeds, weighting_speed, steer_max_deg, ...),
+        its defaults otherwise.
       chunk_size: Cases per compiled call (bounds memory).
       progress: tqdm progress bar; default for sweeps of more than one chunk.
       devices: Devices to shard over; default all (`jax.devices()`: every process under `jax.distributed`;
@@ -241,25 +383,52 @@ def sweep(
       lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
 
     Returns:
-      A `SweepResult`; a combination where the car fails is inf and flagged in `.ok`, never an error.
+      A `SweepResult`; a combination where the car fails (the lap is not completed, a fixed point does not
+      converge, a value is out of range) is inf (lap) or NaN and flagged in `.ok`, never an error.
+
+    Raises:
+      ValueError: an unknown axis, output or option; YMD outputs of a car without tyre models; "lap_time"
+        without a track.
     """
     specs = {name: _axis(name, spec, car) for name, spec in axes.items()}
     values = {name: s[0] for name, s in specs.items()}
     setters = tuple((name, s[1]) for name, s in specs.items() if s[1] is not None)
     batch, shape = sensitivity.cases(values, grid=grid)
-    context = lap_context(car, track, sectors=sectors, setters=setters, **lap_options)
-    out = sensitivity.map_batch(lap_times, batch, context, chunk_size=chunk_size, progress=progress, devices=devices)
-    times = np.asarray(out.values)
-    baseline = _api.solve(car, track, **lap_options).solution
-    lap = times[:, 0] if sectors else times
+    context = sweep_context(
+        car,
+        track,
+        outputs,
+        sectors=sectors,
+        setters=setters,
+        ymd_speed=ymd_speed,
+        ymd_options=ymd_options,
+        steady_mu_options=steady_mu_options,
+        **lap_options,
+    )
+    baseline = {k: float(v) for k, v in _ymd_values(car, context).items()}  # checks the YMD options first
+    lap = None
+    if "lap_time" in context.outputs:
+        lap = _api.solve(car, track, **lap_options).solution
+        baseline["lap_time"] = float(lap.lap_time)
+    out = sensitivity.map_batch(
+        sweep_outputs, batch, context, chunk_size=chunk_size, progress=progress, devices=devices
+    )
+    got = {name: np.asarray(v) for name, v in out.values.items()}
+    times = got.get("lap_time")
+    if sectors:
+        got["lap_time"] = times[:, 0]
+    results = {name: got[name].reshape(shape) for name in context.outputs}
     return SweepResult(
         axes=values,
         units={name: s[3] for name, s in specs.items()},
         grid=grid,
-        lap_time=lap.reshape(shape),
+        lap_time=results.get("lap_time"),
         ok=out.ok.reshape(shape),
         sector_times=times[:, 1:].reshape(*shape, -1) if sectors else None,
-        baseline_lap_time=float(baseline.lap_time),
-        baseline_sector_times=np.asarray(baseline.sector_times) if sectors else None,
+        baseline_lap_time=baseline.get("lap_time"),
+        baseline_sector_times=np.asarray(lap.sector_times) if sectors else None,
         baseline={name: s[2] for name, s in specs.items()},
+        outputs=results,
+        output_units={name: OUTPUTS[name] for name in context.outputs},
+        baseline_outputs={name: baseline[name] for name in context.outputs},
     )

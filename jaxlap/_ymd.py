@@ -7,6 +7,7 @@ counter-clockwise seen from above. Radians inside, degrees in the arguments name
 
 from __future__ import annotations
 
+import inspect
 import json
 import math
 import pathlib
@@ -27,6 +28,7 @@ _SAME_NAME = (
 )  # fmt: skip
 # m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
 DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
+DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
 STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
 STEADY_MU_SLIP_MAX_DEG = 15.0
 STEADY_MU_STEP_DEG = 1.0
@@ -106,18 +108,55 @@ def yaw_moment_diagram(
       A `ymd.Diagram`: ``.steer``, ``.slip`` (rad), ``.lat_acc`` (m/s²), ``.yaw_moment`` (N·m), ``.mu``,
       ``.converged`` (steer × slip), ``.max_lat_acc`` with ``.max_lat_acc_yaw_moment`` and ``.max_lat_acc_mu``,
       ``.limit_steer``/``.limit_slip`` and ``.derivatives["trim"]``/``["limit"]`` (dN_dbeta, dN_ddelta in N·m/rad,
-      dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point).
+      dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point) with ``.trim_converged``.
 
     Raises:
       ValueError: speed below 5 m/s, a car without tyre models, or bad angle inputs.
     """
+    inputs = _diagram_inputs(
+        car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
+    )
+    return _diagram(*inputs)
+
+
+def filled_options(function, given, skip: int) -> dict:
+    """Every option of `function` after its first `skip` arguments, in signature order, `given` over the defaults.
+
+    Raises:
+      ValueError: naming unknown options and the known ones.
+    """
+    defaults = {n: p.default for n, p in list(inspect.signature(function).parameters.items())[skip:]}
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ValueError(f"unknown option(s) {unknown} of jaxlap.{function.__name__}; it takes {list(defaults)}")
+    return defaults | dict(given)
+
+
+def _diagram_inputs(
+    car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
+) -> tuple[ymd.Chassis, Array, Array, Array, ymd.Options]:
+    """The checked (chassis, speed, steer, slip, options) of `yaw_moment_diagram` (angles in rad)."""
     _check_speeds(speed)
     chassis = four_wheel(car)
     dtype = _dtype(car)
     steer = jnp.asarray(_angles("steer", steer_max_deg, resolution, steer_deg), dtype)
     slip = jnp.asarray(_angles("slip", slip_max_deg, resolution, slip_deg), dtype)
     options = (options or ymd.Options())._replace(include_aligning_moment=include_aligning_moment)
-    return _diagram(chassis, jnp.asarray(speed, dtype), steer, slip, options)
+    return chassis, jnp.asarray(speed, dtype), steer, slip, options
+
+
+def diagram_outputs(car, speed: float, **diagram_options) -> dict[str, Array]:
+    """The sweepable numbers of `yaw_moment_diagram(car, speed, **diagram_options)`: ``max_lat_acc`` (m/s²) and
+    ``trim_dN_dbeta`` (the yaw stability derivative dN/dβ at δ = β = 0, N·m/rad), each NaN where its fixed point
+    did not converge (no converged grid point; no steady state at trim).
+
+    Traceable in the car's leaves (jit, vmap); `speed` and the options are concrete and checked as there.
+    """
+    diagram = _diagram(*_diagram_inputs(car, speed, **filled_options(yaw_moment_diagram, diagram_options, skip=2)))
+    return {
+        "max_lat_acc": jnp.where(diagram.converged[diagram.limit_index], diagram.max_lat_acc, jnp.nan),
+        "trim_dN_dbeta": jnp.where(diagram.trim_converged, diagram.derivatives["trim"]["dN_dbeta"], jnp.nan),
+    }
 
 
 def _steady_grids(steer_max_deg: float, slip_max_deg: float, step_deg: float, dtype) -> tuple[Array, Array]:
@@ -143,6 +182,12 @@ def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: boo
         options or ymd.Options(),
         narrow_steer=narrow_steer,
     )
+
+
+def _check_steady_speeds(speeds, weighting_speed) -> None:
+    _check_speeds(speeds)
+    if not (math.isfinite(weighting_speed) and weighting_speed > 0):
+        raise ValueError(f"weighting_speed must be a positive speed in m/s, got {weighting_speed!r}")
 
 
 def steady_mu(
@@ -172,9 +217,7 @@ def steady_mu(
       ValueError: a speed below 5 m/s, a car without tyre models, bad angles, or no zero-yaw-moment state at
         any speed (widen the steer or slip range).
     """
-    _check_speeds(speeds)
-    if not (math.isfinite(weighting_speed) and weighting_speed > 0):
-        raise ValueError(f"weighting_speed must be a positive speed in m/s, got {weighting_speed!r}")
+    _check_steady_speeds(speeds, weighting_speed)
     result = _steady_state_mu(
         car, speeds, weighting_speed, (steer_max_deg, slip_max_deg, step_deg), narrow_steer, options
     )
@@ -207,6 +250,16 @@ def steady_mu_value(
     return _steady_state_mu(
         car, speeds, weighting_speed, (steer_max_deg, slip_max_deg, step_deg), narrow_steer, options
     ).mu
+
+
+def steady_mu_output(car, **steady_mu_options) -> Array:
+    """`steady_mu(car, **steady_mu_options).mu` (-) for sweeps: NaN instead of an error where no speed found a
+    zero-yaw-moment state. Traceable in the car's leaves; the options are concrete and checked as there."""
+    o = filled_options(steady_mu, steady_mu_options, skip=1)
+    _check_steady_speeds(o["speeds"], o["weighting_speed"])
+    angles = (o["steer_max_deg"], o["slip_max_deg"], o["step_deg"])
+    result = _steady_state_mu(car, o["speeds"], o["weighting_speed"], angles, o["narrow_steer"], o["options"])
+    return jnp.where(jnp.any(result.found), result.mu, jnp.nan)
 
 
 def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) -> dict:

@@ -8,6 +8,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__, examples
+from ._ymd import DIAGRAM_SPEED
 from .io.logged_data import FILTER_DT
 from .io.track import MESH_SIZE
 
@@ -459,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     _add_vehicle(p)
-    p.add_argument("--speed", type=float, default=16.0, help="speed, m/s (>= 5; default 16)")
+    p.add_argument("--speed", type=float, default=DIAGRAM_SPEED, help=f"speed, m/s (>= 5; default {DIAGRAM_SPEED:g})")
     p.add_argument("--steer-max", type=float, default=12.0, help="road-wheel steer range +-, deg (default 12)")
     p.add_argument("--slip-max", type=float, default=8.0, help="body slip range +-, deg (default 8)")
     p.add_argument("--resolution", type=int, default=41, help="points per angle (default 41)")

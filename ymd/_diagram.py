@@ -70,14 +70,21 @@ def derivatives(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: Arra
 
     Exact forward-mode derivatives of the steady state (through the implicit fixed point).
     """
+    return _derivatives(chassis, speed, steer, slip, options)[0]
+
+
+def _derivatives(chassis: Chassis, speed, steer, slip, options: Options) -> tuple[dict[str, Array], Array]:
+    """`derivatives` and whether the steady state there converged (one evaluation)."""
 
     def outputs(angles):
         point = steady_state(chassis, speed, angles[0], angles[1], options)
-        return jnp.stack([point.yaw_moment, point.lat_acc])
+        return jnp.stack([point.yaw_moment, point.lat_acc]), point.converged
 
     dtype = jnp.result_type(chassis.mass, speed, steer, slip)
-    jac = jax.jacfwd(outputs)(jnp.stack([jnp.asarray(steer, dtype=dtype), jnp.asarray(slip, dtype=dtype)]))
-    return {"dN_dbeta": jac[0, 1], "dN_ddelta": jac[0, 0], "dAy_dbeta": jac[1, 1], "dAy_ddelta": jac[1, 0]}
+    angles = jnp.stack([jnp.asarray(steer, dtype=dtype), jnp.asarray(slip, dtype=dtype)])
+    jac, converged = jax.jacfwd(outputs, has_aux=True)(angles)
+    names = {"dN_dbeta": jac[0, 1], "dN_ddelta": jac[0, 0], "dAy_dbeta": jac[1, 1], "dAy_ddelta": jac[1, 0]}
+    return names, converged
 
 
 class Diagram(eqx.Module):
@@ -91,6 +98,8 @@ class Diagram(eqx.Module):
       max_lat_acc, max_lat_acc_yaw_moment, max_lat_acc_mu: Ay, N and μ there.
       derivatives: ``{"trim": {...}, "limit": {...}}`` at δ = β = 0 and at the limit point, each with
         ``dN_dbeta``, ``dN_ddelta`` (N·m/rad), ``dAy_dbeta``, ``dAy_ddelta`` (m/s² per rad).
+      trim_converged: Whether the steady state at δ = β = 0 converged (else the trim derivatives are those of
+        the least-error point).
     """
 
     speed: Array
@@ -106,6 +115,7 @@ class Diagram(eqx.Module):
     max_lat_acc_yaw_moment: Array
     max_lat_acc_mu: Array
     derivatives: dict[str, dict[str, Array]]
+    trim_converged: Array
 
     @property
     def limit_steer(self) -> Array:
@@ -125,8 +135,8 @@ def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLik
     flat = jnp.argmax(jnp.where(points.converged, points.lat_acc, -jnp.inf))
     i, j = jnp.unravel_index(flat, points.lat_acc.shape)
     zero = jnp.zeros_like(steer[0])
-    at = jax.vmap(derivatives, (None, None, 0, 0, None))  # trim and limit in one trace
-    both = at(chassis, speed, jnp.stack([zero, steer[i]]), jnp.stack([zero, slip[j]]), options)
+    at = jax.vmap(_derivatives, (None, None, 0, 0, None))  # trim and limit in one trace
+    both, converged = at(chassis, speed, jnp.stack([zero, steer[i]]), jnp.stack([zero, slip[j]]), options)
     return Diagram(
         speed=jnp.asarray(speed, dtype=steer.dtype),
         steer=steer,
@@ -141,4 +151,5 @@ def diagram(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLik
         max_lat_acc_yaw_moment=points.yaw_moment[i, j],
         max_lat_acc_mu=points.mu[i, j],
         derivatives={where: {k: v[n] for k, v in both.items()} for n, where in enumerate(("trim", "limit"))},
+        trim_converged=converged[0],
     )

@@ -1,6 +1,8 @@
-"""Sweep figures: lap time as a percentage of the baseline, as lines (1-D) or contour and surface (2-D)."""
+"""Sweep figures of each output: the lap time as a percentage of the baseline, the yaw moment diagram outputs in
+their units; as lines (1-D) or contour and surface (2-D)."""
 
 import pathlib
+from typing import NamedTuple
 
 import matplotlib
 
@@ -11,6 +13,29 @@ import numpy as np  # noqa: E402
 
 _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
+
+
+class _Quantity(NamedTuple):
+    """What a figure shows: values per case (NaN where failed), label, baseline value, title, colour map, file
+    name prefix."""
+
+    values: np.ndarray
+    label: str
+    baseline: float
+    title: str
+    cmap: str
+    prefix: str
+
+
+def _quantity(result, name: str) -> _Quantity:
+    if name == "lap_time":
+        values = np.where(result.ok, result.percent_of_baseline, np.nan)
+        title = f"Lap time, % of baseline ({result.baseline_lap_time:.3f} s)"
+        return _Quantity(values, "lap time [% of baseline]", 100.0, title, "viridis_r", "sweep")
+    unit, base = result.output_units[name], result.baseline_outputs[name]
+    values = np.where(np.isfinite(result.outputs[name]), result.outputs[name], np.nan)
+    title = f"{name} (baseline {base:.4g} {unit})"
+    return _Quantity(values, f"{name} [{unit}]", base, title, "viridis", f"sweep_{name}")
 
 
 def _axis_label(result, name: str) -> str:
@@ -28,34 +53,32 @@ def _fixed(result) -> str:
     return f", {', '.join(fixed)}" if fixed else ""
 
 
-def _line(result, path: pathlib.Path) -> None:
+def _line(result, q: _Quantity, path: pathlib.Path) -> None:
     (name,) = _varied(result) if result.grid else list(result.axes)[:1]
     x = result.axes[name]
-    ok, percent = result.ok.reshape(-1), result.percent_of_baseline.reshape(-1)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
-    ax.plot(x, np.where(ok, percent, np.nan), color="k", linewidth=1.8, label="lap")
-    if result.sector_times is not None:
+    ax.plot(x, q.values.reshape(-1), color="k", linewidth=1.8, label=q.label.split(" [")[0])
+    if q.prefix == "sweep" and result.sector_times is not None:
         sectors = 100.0 * result.sector_times.reshape(len(x), -1) / result.baseline_sector_times
         for j in range(sectors.shape[-1]):
-            ax.plot(x, np.where(ok, sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
+            ax.plot(x, np.where(result.ok.reshape(-1), sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
     base = result.baseline[name]
     if base is not None:
         ax.axvline(base, color="tab:red", linestyle=":", linewidth=1.0)
-        ax.plot([base], [100.0], "o", color="tab:red", label="baseline")
+        ax.plot([base], [q.baseline], "o", color="tab:red", label="baseline")
     ax.set_xlabel(_axis_label(result, name))
-    ax.set_ylabel("time [% of baseline]")
-    ax.set_title(f"Sweep of {name}{_fixed(result)} (baseline lap {result.baseline_lap_time:.3f} s)")
+    ax.set_ylabel("time [% of baseline]" if q.prefix == "sweep" else q.label)
+    ax.set_title(f"Sweep of {name}{_fixed(result)}: {q.title}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
 
-def _grid_2d(result):
+def _grid_2d(result, q: _Quantity):
     nx, ny = _varied(result)
     x, y = np.meshgrid(result.axes[nx], result.axes[ny], indexing="ij")
-    z = np.where(result.ok, result.percent_of_baseline, np.nan).reshape(x.shape)
-    return nx, ny, x, y, z
+    return nx, ny, x, y, q.values.reshape(x.shape)
 
 
 def _mark_baseline(ax, result, nx: str, ny: str, *z: float) -> None:
@@ -66,47 +89,52 @@ def _mark_baseline(ax, result, nx: str, ny: str, *z: float) -> None:
         ax.legend(fontsize=8)
 
 
-def _contour(result, path: pathlib.Path) -> None:
-    nx, ny, x, y, z = _grid_2d(result)
+def _contour(result, q: _Quantity, path: pathlib.Path) -> None:
+    nx, ny, x, y, z = _grid_2d(result, q)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
-    filled = ax.contourf(x, y, z, levels=20, cmap="viridis_r")
+    filled = ax.contourf(x, y, z, levels=20, cmap=q.cmap)
     lines = ax.contour(x, y, z, levels=10, colors="k", linewidths=0.5)
-    ax.clabel(lines, fontsize=7, fmt="%.2f")
-    fig.colorbar(filled, ax=ax, label="lap time [% of baseline]")
+    ax.clabel(lines, fontsize=7, fmt="%.4g")
+    fig.colorbar(filled, ax=ax, label=q.label)
     _mark_baseline(ax, result, nx, ny)
     ax.set_xlabel(_axis_label(result, nx))
     ax.set_ylabel(_axis_label(result, ny))
-    ax.set_title(f"Lap time, % of baseline ({result.baseline_lap_time:.3f} s){_fixed(result)}")
+    ax.set_title(f"{q.title}{_fixed(result)}")
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
 
-def _surface(result, path: pathlib.Path) -> None:
-    nx, ny, x, y, z = _grid_2d(result)
+def _surface(result, q: _Quantity, path: pathlib.Path) -> None:
+    nx, ny, x, y, z = _grid_2d(result, q)
     fig = plt.figure(figsize=_FIGSIZE, constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
-    ax.plot_surface(x, y, z, cmap="viridis_r", linewidth=0, antialiased=True)
-    _mark_baseline(ax, result, nx, ny, 100.0)
+    ax.plot_surface(x, y, z, cmap=q.cmap, linewidth=0, antialiased=True)
+    _mark_baseline(ax, result, nx, ny, q.baseline)
     ax.set_xlabel(_axis_label(result, nx))
     ax.set_ylabel(_axis_label(result, ny))
-    ax.set_zlabel("lap time [% of baseline]")
+    ax.set_zlabel(q.label)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
 
 def plot_sweep(result, out_dir) -> list[pathlib.Path]:
-    """Write a sweep's figures: sweep_line.png for one varied axis (with the sectors when swept), sweep_contour.png
-    and sweep_surface.png for two (single-value axes of a grid only fix a parameter); none for more varied axes or
-    a zipped sweep of several axes."""
+    """Write a sweep's figures for each output (lap time: sweep_<kind>.png; another output: sweep_<output>_<kind>
+    .png): a line for one varied axis (the lap time with the sectors when swept), contour and surface for two
+    (single-value axes of a grid only fix a parameter); none for more varied axes or a zipped sweep of several
+    axes."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     varied = len(_varied(result)) if result.grid else len(result.axes)
     if varied == 1:
-        figures = {"sweep_line.png": _line}
+        figures = {"line": _line}
     elif varied == 2 and result.grid:
-        figures = {"sweep_contour.png": _contour, "sweep_surface.png": _surface}
+        figures = {"contour": _contour, "surface": _surface}
     else:
         figures = {}
-    for name, draw in figures.items():
-        draw(result, out / name)
-    return [out / name for name in figures]
+    paths = []
+    for name in result.outputs:
+        q = _quantity(result, name)
+        for kind, draw in figures.items():
+            paths.append(out / f"{q.prefix}_{kind}.png")
+            draw(result, q, paths[-1])
+    return paths
