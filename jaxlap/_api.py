@@ -191,15 +191,7 @@ def solve(car: Car, track: Track, *, openlap_compat: bool = False, friction: Fri
     `friction` as in `simulate`.
     """
     friction_model(car, friction)  # a clear error for a bad mode before tracing
-    return _compiled_lap(_numbers(car), track.mesh, _n_sectors(track), openlap_compat, friction)
-
-
-def _n_sectors(track: Track) -> int:
-    """The track's number of sectors, or 1 for a traced track (whose sector numbers are not known here)."""
-    try:
-        return track.n_sectors
-    except jax.errors.ConcretizationTypeError:
-        return 1
+    return _compiled_lap(_numbers(car), track.mesh, track.n_sectors, openlap_compat, friction)
 
 
 def _failure_message(lap: Lap, car: Car, track: Track) -> str:

@@ -66,7 +66,7 @@ class LapContext(eqx.Module):
     Attributes:
       car: The car the values are applied to.
       track: The meshed track.
-      n_sectors: Number of sectors reported (0: the lap time only).
+      sectors: Also report the sector times (static).
       setters: (name, setter) for the entries of `theta` that are not parameters, applied in order after the
         parameters (static).
       options: Keyword options of `jaxlap.lap_time` (e.g. openlap_compat, friction) as (name, value) pairs
@@ -75,7 +75,7 @@ class LapContext(eqx.Module):
 
     car: Car
     track: Track
-    n_sectors: int = eqx.field(static=True)
+    sectors: bool = eqx.field(static=True)
     setters: tuple[tuple[str, Setter], ...] = eqx.field(static=True, default=())
     options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
 
@@ -92,7 +92,7 @@ def _lap_options(given: Mapping) -> tuple[tuple[str, object], ...]:
 def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_options) -> LapContext:
     """The `LapContext` of a car on a track (sector times included when `sectors`); `lap_options` are keyword
     options of `jaxlap.lap_time`."""
-    return LapContext(car, track, track.n_sectors if sectors else 0, tuple(setters), _lap_options(lap_options))
+    return LapContext(car, track, sectors, tuple(setters), _lap_options(lap_options))
 
 
 def apply(theta: Mapping, context: LapContext) -> Car:
@@ -105,7 +105,7 @@ def apply(theta: Mapping, context: LapContext) -> Car:
 
 
 def lap_times(theta: Mapping, context: LapContext):
-    """The lap time, s (scalar), or with `n_sectors` the lap time followed by the sector times, shape (1 + n,).
+    """The lap time, s (scalar), or with `sectors` the lap time followed by the sector times, shape (1 + n,).
 
     inf everywhere when the car cannot complete the lap or a value is out of range.
     """
@@ -115,10 +115,9 @@ def lap_times(theta: Mapping, context: LapContext):
 def _lap_times(car: Car, context: LapContext):
     """`lap_times` of a car with the values already applied."""
     options = dict(context.options)
-    if not context.n_sectors:
+    if not context.sectors:
         return _api.lap_time(car, context.track, **options)
-    # The public `solve` cannot count the sectors of a traced track, so the sector count comes from the context.
-    solution = _api._lap(car, context.track.mesh, context.n_sectors, **options).solution
+    solution = _api.solve(car, context.track, **options).solution
     finite = jnp.isfinite(solution.lap_time)
     return jnp.concatenate([solution.lap_time[None], jnp.where(finite, solution.sector_times, jnp.inf)])
 
@@ -176,7 +175,7 @@ def _ymd_values(car: Car, context: SweepContext) -> dict:
 
 def sweep_outputs(theta: Mapping, context: SweepContext) -> dict:
     """Every output of `context.outputs` for one case, name -> value in the unit of `OUTPUTS` ("lap_time" with
-    the sector times after it when the context counts sectors, see `lap_times`); inf (lap) or NaN (the others)
+    the sector times after it with `context.lap.sectors`, see `lap_times`); inf (lap) or NaN (the others)
     where the case failed."""
     car = apply(theta, context.lap)
     out = {"lap_time": _lap_times(car, context.lap)} if "lap_time" in context.outputs else {}
@@ -219,7 +218,7 @@ def sweep_context(
     lap = (
         lap_context(car, track, sectors=sectors, setters=setters, **lap_options)
         if with_lap
-        else LapContext(car, None, 0, tuple(setters), _lap_options(lap_options))
+        else LapContext(car, None, False, tuple(setters), _lap_options(lap_options))
     )
     return SweepContext(
         lap,

@@ -1,6 +1,7 @@
 """The full track: the solver's mesh plus the map and the descriptive information."""
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float, Int
 
@@ -32,6 +33,8 @@ class Track(eqx.Module):
       apex: Indices (0-based) of the geometric apexes (local maxima of |curvature|).
       mesh_size: Nominal mesh spacing, m.
       info: Names and settings from the file.
+      n_sectors: Number of sectors, the largest of `mesh.sector` (static, so it is known under `jax.jit` and
+        `jax.vmap`; counted at construction when not given).
     """
 
     mesh: solver.Track
@@ -40,6 +43,13 @@ class Track(eqx.Module):
     apex: Int[Array, " n_apex"]
     mesh_size: Float[Array, ""]
     info: TrackInfo = TrackInfo()
+    n_sectors: int = eqx.field(static=True, default=None)
+
+    def __post_init__(self):
+        if self.n_sectors is None:
+            if isinstance(self.mesh.sector, jax.core.Tracer):
+                raise ValueError("a jaxlap.Track built from traced arrays needs n_sectors (the number of sectors)")
+            self.n_sectors = int(jnp.max(self.mesh.sector))
 
     @property
     def n_points(self) -> int:
@@ -70,11 +80,6 @@ class Track(eqx.Module):
     def closed(self) -> bool:
         """True for a closed circuit."""
         return self.mesh.closed
-
-    @property
-    def n_sectors(self) -> int:
-        """Number of sectors."""
-        return int(jnp.max(self.mesh.sector))
 
     @property
     def name(self) -> str:
