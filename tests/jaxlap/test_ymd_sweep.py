@@ -113,3 +113,23 @@ def test_sweep_command_writes_the_outputs(result, tmp_path, capsys):
     for name in OUTPUTS:
         assert (tmp_path / f"sweep_{name}_line.png").stat().st_size > 0
     assert not (tmp_path / "sweep_line.png").exists()
+
+
+@pytest.mark.slow  # its own compilation (the lap and the diagram in one function): about 30 s
+def test_lap_time_and_a_ymd_output_in_one_sweep(car, tmp_path):
+    track = jaxlap.load_track(jaxlap.examples.track, mesh_size=MESH)
+    masses = [290.0, 310.0]  # kg
+    r = jaxlap.sweep(car, track, {"mass": masses}, outputs=["lap_time", "max_lat_acc"], ymd_options=YMD,
+                     friction="workbook")  # fmt: skip
+    assert r.ok.all() and r.outputs["lap_time"] is r.lap_time and r.output_units["lap_time"] == "s"
+    for i, mass in enumerate(masses):
+        c = jaxlap.with_params(car, mass=mass)
+        lap = jaxlap.solve(c, track, friction="workbook").solution.lap_time
+        assert r.lap_time[i] == pytest.approx(float(lap), rel=1e-12)
+        assert r.outputs["max_lat_acc"][i] == pytest.approx(_expected(c)["max_lat_acc"], rel=1e-10)
+    baseline = float(jaxlap.lap_time(car, track, friction="workbook"))
+    assert r.baseline_outputs["lap_time"] == r.baseline_lap_time == pytest.approx(baseline, rel=1e-13)
+    assert r.lap_time[1] > r.lap_time[0]
+    with open(r.write_csv(tmp_path / "s.csv")) as fh:
+        header = next(csv.reader(fh))
+    assert header == ["mass [kg]", "lap_time [s]", "percent_of_baseline [%]", "max_lat_acc [m/s^2]", "ok"]
