@@ -133,7 +133,7 @@ class SweepContext(eqx.Module):
     """What `sweep_outputs` needs besides the swept values.
 
     Attributes:
-      lap: The car and the setters (with "lap_time" also the track, sector count and lap options).
+      lap: The car and the setters (with "lap_time" also the track, the sectors flag and the lap options).
       outputs: Names from `OUTPUTS`, in the order asked (static).
       ymd_speed: Speed of the yaw moment diagram, m/s (static).
       ymd_options: Every option of `jaxlap.yaw_moment_diagram` after the speed, as (name, value) pairs (static).
@@ -142,17 +142,19 @@ class SweepContext(eqx.Module):
 
     lap: LapContext
     outputs: tuple[str, ...] = eqx.field(static=True)
-    ymd_speed: float = eqx.field(static=True, default=_ymd.DIAGRAM_SPEED)
-    ymd_options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
-    steady_mu_options: tuple[tuple[str, object], ...] = eqx.field(static=True, default=())
+    ymd_speed: float = eqx.field(static=True)
+    ymd_options: tuple[tuple[str, object], ...] = eqx.field(static=True)
+    steady_mu_options: tuple[tuple[str, object], ...] = eqx.field(static=True)
 
 
 def _static(options: dict) -> tuple[tuple[str, object], ...]:
     """Options as hashable (name, value) pairs: vectors (speeds, angles in deg) become tuples of floats."""
 
     def hashable(value):
-        if value is None or isinstance(value, (bool, int, float, str, tuple)):  # ymd.Options is a tuple
+        if value is None or isinstance(value, (str, tuple)):  # ymd.Options is a tuple
             return value
+        if np.ndim(value) == 0:
+            return np.asarray(value).item()
         return tuple(float(v) for v in np.ravel(value))
 
     return tuple((name, hashable(value)) for name, value in options.items())
@@ -203,7 +205,7 @@ def sweep_context(
     outputs = tuple(dict.fromkeys([outputs] if isinstance(outputs, str) else outputs))
     unknown = [name for name in outputs if name not in OUTPUTS]
     if unknown or not outputs:
-        raise ValueError(f"unknown sweep output(s) {unknown or outputs}; choose from {list(OUTPUTS)}")
+        raise ValueError(f"unknown sweep output(s) {unknown} (at least one is needed); choose from {list(OUTPUTS)}")
     with_lap = "lap_time" in outputs
     if with_lap and track is None:
         raise ValueError("the sweep output 'lap_time' needs a track")
