@@ -34,7 +34,7 @@ def _quantity(result, name: str) -> _Quantity:
         return _Quantity(values, "lap time [% of baseline]", 100.0, title, "viridis_r", "sweep")
     unit, base = result.output_units[name], result.baseline_outputs[name]
     values = np.where(np.isfinite(result.outputs[name]), result.outputs[name], np.nan)
-    title = f"{name} (baseline {base:.4g} {unit})"
+    title = f"{name} (baseline {base:.4g}{'' if unit == '-' else ' ' + unit})"
     return _Quantity(values, f"{name} [{unit}]", base, title, "viridis", f"sweep_{name}")
 
 
