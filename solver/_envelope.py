@@ -95,10 +95,11 @@ def cornering_envelope(
     Where drag takes part of the grip (friction ellipse), OpenLAP lowers the speed step by step to
     sqrt((ay_available - g sin(bank)) / r) - 1 mm/s until the remaining lateral grip suffices. The tractive force
     left after the lateral load therefore holds the speed against drag at the result. The loop runs as a
-    `lax.while_loop` (no gradient) that counts each point's steps; each point's last `DRAG_COMPENSATION_REPLAY`
-    steps are then replayed in a fixed-length loop that carries gradients, so `jax.grad` gives the derivative of
-    the computed speed itself (what finite differences see). A point that took more steps starts its replay from
-    the implicit derivative of the grip balance, a close approximation.
+    `lax.while_loop` (no gradient) that counts each point's steps and keeps the speeds its last
+    `DRAG_COMPENSATION_REPLAY` steps started from. The derivative (`_compensated_speed`, a `custom_jvp`) is that
+    of those last steps, the chain rule through them evaluated at the kept speeds all at once, so `jax.grad` gives
+    the derivative of the computed speed itself (what finite differences see). A point that took more steps
+    starts that chain from the implicit derivative of the grip balance, a close approximation.
 
     OpenLAP's step is a fixed-point iteration that overshoots where the available grip falls steeply with speed
     (drag taking much of the tyres' grip without downforce to help): its first step can land far below the grip
@@ -112,68 +113,130 @@ def cornering_envelope(
     answer. The reference cases have none in the default mode, and no bisection step runs when no point needs
     it.
     """
-    r = track.curvature
-    bank = track.banking
-    f = friction(vehicle, track.grip)
-    m = vehicle.mass
-    factors = drive_factors(vehicle)
-    s = jnp.sign(r)
-    corner = r != 0
-    g_sin_bank = G * jnp.sin(bank)
-
-    def ellipse_terms(v):
-        """Loads, drag deceleration, lateral limit and the ellipse argument 1 - (ax_drag / ax_tyre)^2."""
-        loads = point_loads(vehicle, v, track.inclination, bank)
-        ax_drag = loads.resistance / m
-        ay_max = lateral_limit(f, loads, s, m, include_banking=False)
-        ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, factors), braking_limit(f, loads, m))
-        return loads, ax_drag, ay_max, 1 - safe_div(ax_drag, ax_tyre) ** 2
-
-    def available_ay(v):
-        """Lateral acceleration left after holding speed against drag, m/s^2 (0 where drag exceeds the grip)."""
-        _, _, ay_max, arg = ellipse_terms(v)
-        return ay_max * safe_sqrt(arg)
-
-    def short_of_grip(v, ay, tolerance=BALANCE_TOLERANCE):
-        return corner & (safe_div(ay, v**2 * r + g_sin_bank, 1.0) < 1 - tolerance)
-
-    def lowered(v, ay):
-        """One OpenLAP drag-compensation step: the speed the available grip holds, less 1 mm/s."""
-        return safe_sqrt(safe_div(ay - g_sin_bank, r)) - DRAG_COMPENSATION_STEP
-
+    corner = track.curvature != 0
     v_lateral = _steady_corner_speed(vehicle, track, top_speed)
     if openlap_compat:
-        power_limited = jnp.zeros(r.shape, bool)
+        power_limited = jnp.zeros(corner.shape, bool)
         v0 = v_lateral
     else:
-        r0, r2 = resistance_coefficients(vehicle, track.inclination, bank)
+        r0, r2 = resistance_coefficients(vehicle, track.inclination, track.banking)
         v_reachable = jnp.max(sustained_speed(vehicle, table, r0, r2))
         power_limited = corner & (v_reachable < v_lateral)
         v0 = jnp.where(power_limited, v_reachable, v_lateral)
 
-    def grip_at(v):
-        """Available lateral acceleration (m/s^2) and whether the ellipse is undefined (drag beyond the grip)."""
-        _, _, ay_max, arg = ellipse_terms(v)
-        return ay_max * safe_sqrt(arg), arg < 0
+    fixed, converged = _drag_compensation(*jax.lax.stop_gradient((vehicle, track, v0)), openlap_compat)
+    v = _compensated_speed(vehicle, track, v0, fixed)
+
+    m = vehicle.mass
+    f = friction(vehicle, track.grip)
+    loads, ax_drag, ay_max, _ = _ellipse_terms(vehicle, track, v)
+    ay_needed = _needed_ay(track, v)
+    ellipse = friction_ellipse(ay_needed, ay_max)
+    ax_acc = traction_limit(f, loads, m, drive_factors(vehicle))
+    power = engine_force(vehicle, table, v) / m
+    throttle = jnp.clip(safe_div(jnp.minimum(-ax_drag, ax_acc * ellipse), power, 1.0), 0.0, 1.0)
+    brake = jnp.maximum(jnp.maximum(ax_drag, -braking_limit(f, loads, m) * ellipse) * m, 0.0)
+    uphill_or_flat = ax_drag <= 0
+    throttle = jnp.where(corner, jnp.where(uphill_or_flat, throttle, 0.0), 1.0)
+    brake = jnp.where(corner & ~uphill_or_flat, brake * brake_pressure_per_force(vehicle), 0.0)
+    return Envelope(v, throttle, brake, converged, power_limited, fixed.bisected)
+
+
+def _ellipse_terms(vehicle: Vehicle, track: Track, v):
+    """Loads, drag deceleration (m/s^2), lateral limit (m/s^2) and the ellipse argument 1 - (ax_drag / ax_tyre)^2
+    at speeds `v` (m/s, shape (..., n))."""
+    m = vehicle.mass
+    f = friction(vehicle, track.grip)
+    loads = point_loads(vehicle, v, track.inclination, track.banking)
+    ax_drag = loads.resistance / m
+    ay_max = lateral_limit(f, loads, jnp.sign(track.curvature), m, include_banking=False)
+    ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, drive_factors(vehicle)), braking_limit(f, loads, m))
+    return loads, ax_drag, ay_max, 1 - safe_div(ax_drag, ax_tyre) ** 2
+
+
+def _grip(vehicle: Vehicle, track: Track, v):
+    """Lateral acceleration left after holding speed `v` against drag, m/s^2 (0 where drag exceeds the grip), and
+    whether the ellipse is undefined there (drag beyond the grip)."""
+    _, _, ay_max, arg = _ellipse_terms(vehicle, track, v)
+    return ay_max * safe_sqrt(arg), arg < 0
+
+
+def _needed_ay(track: Track, v):
+    """Lateral acceleration the corner needs at speed `v` less the banking's share, m/s^2."""
+    return v**2 * track.curvature + G * jnp.sin(track.banking)
+
+
+def _short_of_grip(track: Track, v, ay, tolerance=BALANCE_TOLERANCE):
+    """True at corner points where the available `ay` (m/s^2) does not hold speed `v` (m/s)."""
+    return (track.curvature != 0) & (safe_div(ay, _needed_ay(track, v), 1.0) < 1 - tolerance)
+
+
+def _lowered(track: Track, ay):
+    """OpenLAP's drag-compensation step: the speed the available grip `ay` (m/s^2) holds, less 1 mm/s, m/s."""
+    return safe_sqrt(safe_div(ay - G * jnp.sin(track.banking), track.curvature)) - DRAG_COMPENSATION_STEP
+
+
+def _step(vehicle: Vehicle, track: Track, v):
+    """One drag-compensation step from speed `v`, m/s (any shape (..., n))."""
+    return _lowered(track, _grip(vehicle, track, v)[0])
+
+
+def _balance(vehicle: Vehicle, track: Track, v):
+    """Grip balance: available minus needed lateral acceleration at speed `v`, m/s^2."""
+    return _grip(vehicle, track, v)[0] - _needed_ay(track, v)
+
+
+class _Fixed(NamedTuple):
+    """The drag compensation's result and what its derivative needs (no gradients).
+
+    Attributes:
+      speed: The envelope speed, m/s, shape (n,).
+      history: The speeds the point's last `DRAG_COMPENSATION_REPLAY` steps started from (step k at row k, the
+        last step in the last row; rows before `first_step` hold the start speed), m/s, shape (R, n).
+      first_step: First row of `history` that is a step of the point (R: no step).
+      implicit_at: Speed at which the chain starts from the implicit derivative of the grip balance, m/s.
+      implicit: True where it does (more steps than replayed, or bisected).
+      bisected: True where the speed is the bisected grip balance less the slack.
+    """
+
+    speed: jnp.ndarray
+    history: jnp.ndarray
+    first_step: jnp.ndarray
+    implicit_at: jnp.ndarray
+    implicit: jnp.ndarray
+    bisected: jnp.ndarray
+
+
+def _drag_compensation(vehicle: Vehicle, track: Track, v_start, openlap_compat: bool):
+    """OpenLAP's drag-compensation loop from the speeds `v_start` (m/s), with bisection where it overshot, was
+    undefined or did not converge (see `cornering_envelope`). Returns a `_Fixed` and `converged` (n,)."""
+    replay = DRAG_COMPENSATION_REPLAY  # read at trace time
+    corner = track.curvature != 0
+    zero = jnp.zeros_like(v_start)
+
+    # One grip evaluation per iteration: at the current speed, then the step of the points still short of grip.
+    # The last iteration only finds that none is (or it stops after DRAG_COMPENSATION_MAX_ITERATIONS steps).
+    def body(state):
+        i, v, _, count, undefined, history = state
+        ay, beyond = _grip(vehicle, track, v)
+        short = _short_of_grip(track, v, ay)
+        stepping = short & (i < DRAG_COMPENSATION_MAX_ITERATIONS)
+        row = i % replay
+        history = history.at[row].set(jnp.where(stepping, v, history[row]))
+        v = jnp.where(stepping, _lowered(track, ay), v)
+        return i + 1, v, short, count + stepping, undefined | (stepping & beyond), history
 
     def cond(state):
-        i, _, _, short, _, _, _ = state
-        return (i < DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(short)
+        return (state[0] <= DRAG_COMPENSATION_MAX_ITERATIONS) & jnp.any(state[2])
 
-    def body(state):
-        i, v, ay, short, count, beyond, undefined = state
-        undefined = undefined | (short & beyond)
-        v = jnp.where(short, lowered(v, ay), v)
-        ay, beyond = grip_at(v)
-        return i + 1, v, ay, short_of_grip(v, ay), count + short, beyond, undefined
-
-    v_start = jax.lax.stop_gradient(v0)
-    ay_start, beyond = grip_at(v_start)
     count = jnp.zeros(v_start.shape, jnp.int32)
-    start = (0, v_start, ay_start, short_of_grip(v_start, ay_start), count, beyond, jnp.zeros(v_start.shape, bool))
-    _, v_loop, _, short, count, _, undefined = jax.lax.while_loop(cond, body, start)
+    history = jnp.broadcast_to(v_start, (replay, *v_start.shape))
+    start = (0, v_start, corner, count, jnp.zeros(v_start.shape, bool), history)
+    _, v_loop, short, count, undefined, history = jax.lax.while_loop(cond, body, start)
+
     above = v_loop + DRAG_COMPENSATION_SLACK
-    overshot = (count > 0) & ~short & (above < v_start) & ~short_of_grip(above, available_ay(above))
+    ay_above, ay_zero = _grip(vehicle, track, jnp.stack([above, zero]))[0]
+    overshot = (count > 0) & ~short & (above < v_start) & ~_short_of_grip(track, above, ay_above)
     # OpenLAP's behaviour is kept wherever it is defined, overshoot included.
     bisected = short | (undefined if openlap_compat else overshot)
 
@@ -182,57 +245,59 @@ def cornering_envelope(
     def bisect(state):
         i, lo, hi = state
         mid = 0.5 * (lo + hi)
-        mid_short = short_of_grip(mid, available_ay(mid), tolerance=0.0)  # strict: round-off cannot undo it
+        mid_ay = _grip(vehicle, track, mid)[0]
+        mid_short = _short_of_grip(track, mid, mid_ay, tolerance=0.0)  # strict: round-off cannot undo it
         return i + 1, jnp.where(mid_short, lo, mid), jnp.where(mid_short, mid, hi)
 
     def bisecting(state):
         return (state[0] < BISECTION_STEPS) & jnp.any(bisected)
 
-    zero = jnp.zeros_like(v_start)
     lo = jnp.where(overshot & bisected, above, zero)
     _, v_root, _ = jax.lax.while_loop(bisecting, bisect, (0, lo, jnp.where(bisected, v_start, zero)))
-    v_root = jax.lax.stop_gradient(v_root)
-
-    def balance(v):
-        return available_ay(v) - (v**2 * r + g_sin_bank)
-
-    def implicit(v_fixed):
-        """`v_fixed` (no gradient) with the implicit derivative of the grip balance held there."""
-        value, slope = jax.jvp(balance, (v_fixed,), (jnp.ones_like(v_fixed),))
-        slope = jax.lax.stop_gradient(jnp.where(slope != 0, slope, 1.0))
-        return v_fixed - (value - jax.lax.stop_gradient(value)) / slope
-
-    # Replay each point's last DRAG_COMPENSATION_REPLAY steps with gradients, so that the derivative is that of
-    # the loop itself. Points that took more steps are first advanced (without gradient) to where their replay
-    # starts, and that speed is given the implicit derivative of the grip balance, which the iterates approach.
-    count = jax.lax.stop_gradient(jnp.where(bisected, 0, count))
-    skip = jnp.maximum(count - DRAG_COMPENSATION_REPLAY, 0)
-
-    def advance(state):
-        i, v = state
-        return i + 1, jnp.where(i < skip, lowered(v, available_ay(v)), v)
-
-    _, v_skipped = jax.lax.while_loop(lambda st: jnp.any(st[0] < skip), advance, (0, v_start))
-    v_first = jnp.where(skip > 0, implicit(jax.lax.stop_gradient(v_skipped)), v0)
-    first_step = DRAG_COMPENSATION_REPLAY - jnp.minimum(count, DRAG_COMPENSATION_REPLAY)
-
-    def replay(j, v):
-        return jnp.where(j >= first_step, lowered(v, available_ay(v)), v)
-
-    v = jax.lax.fori_loop(0, DRAG_COMPENSATION_REPLAY, replay, v_first)
-    v = jnp.where(bisected, jnp.maximum(implicit(v_root) - DRAG_COMPENSATION_SLACK, 0.0), v)
-
     # The loop's points stopped once the grip sufficed; a bisected point's lower bracket holds it unless the
     # bracket never left 0 and 0 itself is short of grip.
-    converged = ~bisected | (v_root > 0) | ~short_of_grip(zero, available_ay(zero), tolerance=0.0)
-    loads, ax_drag, ay_max, _ = ellipse_terms(v)
-    ay_needed = v**2 * r + g_sin_bank
-    ellipse = friction_ellipse(ay_needed, ay_max)
-    ax_acc = traction_limit(f, loads, m, factors)
-    power = engine_force(vehicle, table, v) / m
-    throttle = jnp.clip(safe_div(jnp.minimum(-ax_drag, ax_acc * ellipse), power, 1.0), 0.0, 1.0)
-    brake = jnp.maximum(jnp.maximum(ax_drag, -braking_limit(f, loads, m) * ellipse) * m, 0.0)
-    uphill_or_flat = ax_drag <= 0
-    throttle = jnp.where(corner, jnp.where(uphill_or_flat, throttle, 0.0), 1.0)
-    brake = jnp.where(corner & ~uphill_or_flat, brake * brake_pressure_per_force(vehicle), 0.0)
-    return Envelope(v, throttle, brake, converged, power_limited, bisected)
+    converged = ~bisected | (v_root > 0) | ~_short_of_grip(track, zero, ay_zero, tolerance=0.0)
+
+    # The speeds the last `replay` steps started from, in step order: step j of a point that took c steps is in
+    # row j % replay (rows are overwritten every `replay` steps), and goes to row j - (c - replay).
+    count = jnp.where(bisected, 0, count)
+    first_step = replay - jnp.minimum(count, replay)
+    rows = jnp.arange(replay)[:, None]
+    kept = jnp.take_along_axis(history, (count - replay + rows) % replay, axis=0)
+    history = jnp.where(rows >= first_step, kept, v_start)
+    speed = jnp.where(bisected, jnp.maximum(v_root - DRAG_COMPENSATION_SLACK, 0.0), v_loop)
+    implicit_at = jnp.where(bisected, v_root, history[0])
+    fixed = _Fixed(speed, history, first_step, implicit_at, bisected | (count > replay), bisected)
+    return fixed, converged
+
+
+@jax.custom_jvp
+def _compensated_speed(vehicle: Vehicle, track: Track, v0, fixed: _Fixed):
+    """`fixed.speed` (m/s), differentiable with respect to the car, the track and the start speeds `v0` (m/s)."""
+    return fixed.speed
+
+
+@_compensated_speed.defjvp
+def _compensated_speed_jvp(primals, tangents):
+    """The chain rule through each point's kept steps v[k+1] = step(v[k], theta): dv[k+1] = a[k] dv[k] + b[k],
+    with a = d step / dv and b = d step / d theta theta_dot evaluated at all kept speeds at once (one `jvp` each).
+
+    The chain starts from dv0 (the point's first step is kept) or from the implicit derivative of the grip
+    balance, -(d balance / d theta theta_dot) / (d balance / dv), at `implicit_at`; a bisected point's speed is
+    that derivative (through the maximum with 0). Linear in the tangents, so reverse mode transposes it.
+    """
+    vehicle, track, v0, fixed = primals
+    d_vehicle, d_track, d_v0, _ = tangents
+    theta, d_theta = (vehicle, track), (d_vehicle, d_track)
+    at = fixed.implicit_at
+    d_balance = jax.jvp(lambda th: _balance(*th, at), (theta,), (d_theta,))[1]
+    slope = jax.jvp(lambda v: _balance(vehicle, track, v), (at,), (jnp.ones_like(at),))[1]
+    d_implicit = -d_balance / jnp.where(slope != 0, slope, 1.0)
+    history = fixed.history
+    b = jax.jvp(lambda th: _step(*th, history), (theta,), (d_theta,))[1]
+    a = jax.jvp(lambda v: _step(vehicle, track, v), (history,), (jnp.ones_like(history),))[1]
+    dv = jnp.where(fixed.implicit, d_implicit, d_v0)
+    for k in range(history.shape[0]):
+        dv = jnp.where(k >= fixed.first_step, a[k] * dv + b[k], dv)
+    d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
+    return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
