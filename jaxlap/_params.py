@@ -151,10 +151,31 @@ def with_params(car: Car, **changes) -> Car:
     return car
 
 
+def _bounds(lengths: tuple[int, ...]):
+    """Per element of the parameters laid end to end (`lengths` values each, in `PARAMETER_NAMES` order): the
+    parameter's index, its lower and upper bounds (+-inf if none) and whether each bound is open (NumPy)."""
+    ranges = [TABLE[n].range for n in PARAMETER_NAMES]
+    owner = np.repeat(np.arange(len(ranges)), lengths)
+
+    def per_element(values):
+        return np.asarray(values)[owner]
+
+    low = per_element([-np.inf if r.low is None else r.low for r in ranges])
+    high = per_element([np.inf if r.high is None else r.high for r in ranges])
+    return owner, low, high, per_element([r.open_low for r in ranges]), per_element([r.open_high for r in ranges])
+
+
 def parameter_violation(car: Car) -> jnp.ndarray:
-    """Index into `PARAMETER_NAMES` of the first parameter outside its range, or -1 (traceable; vmap-able)."""
-    bad = [~jnp.all(TABLE[n].range.contains(jnp.asarray(getattr(car, n)), jnp)) for n in PARAMETER_NAMES]
+    """Index into `PARAMETER_NAMES` of the first parameter outside its range, or -1 (traceable; vmap-able).
+
+    All parameters are checked at once, as one vector (one XLA kernel instead of one per parameter).
+    """
+    values = [jnp.ravel(jnp.asarray(getattr(car, n))) for n in PARAMETER_NAMES]
+    x = jnp.concatenate(values)
+    owner, low, high, open_low, open_high = _bounds(tuple(v.shape[0] for v in values))
+    low, high = jnp.asarray(low, x.dtype), jnp.asarray(high, x.dtype)
+    ok = jnp.isfinite(x) & jnp.where(open_low, x > low, x >= low) & jnp.where(open_high, x < high, x <= high)
+    first = jnp.where(jnp.all(ok), len(PARAMETER_NAMES), jnp.asarray(owner)[jnp.argmin(ok)])
     speed_index = PARAMETER_NAMES.index("engine_speed")
-    bad[speed_index] = bad[speed_index] | jnp.any(jnp.diff(car.engine_speed) <= 0)
-    bad = jnp.stack(bad)
-    return jnp.where(jnp.any(bad), jnp.argmax(bad), -1)
+    first = jnp.where(jnp.any(jnp.diff(car.engine_speed) <= 0), jnp.minimum(first, speed_index), first)
+    return jnp.where(first < len(PARAMETER_NAMES), first, -1)

@@ -21,9 +21,9 @@ class LapStatus(eqx.Enumeration):
 
 def inputs_valid(vehicle: Vehicle, track: Track) -> jnp.ndarray:
     """True when every vehicle leaf is finite and every mesh spacing is > 0 (a boolean scalar, vmap-able)."""
-    finite = [
-        jnp.all(jnp.isfinite(jnp.asarray(getattr(vehicle, f.name))))
+    leaves = [
+        jnp.ravel(jnp.asarray(getattr(vehicle, f.name)))
         for f in dataclasses.fields(vehicle)
         if not f.metadata.get("static", False)
     ]
-    return jnp.all(jnp.stack(finite)) & jnp.all(track.dx > 0)
+    return jnp.all(jnp.isfinite(jnp.concatenate(leaves))) & jnp.all(track.dx > 0)

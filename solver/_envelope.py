@@ -297,7 +297,11 @@ def _compensated_speed_jvp(primals, tangents):
     b = jax.jvp(lambda th: _step(*th, history), (theta,), (d_theta,))[1]
     a = jax.jvp(lambda v: _step(vehicle, track, v), (history,), (jnp.ones_like(history),))[1]
     dv = jnp.where(fixed.implicit, d_implicit, d_v0)
-    for k in range(history.shape[0]):
-        dv = jnp.where(k >= fixed.first_step, a[k] * dv + b[k], dv)
+
+    def chain(dv, row):
+        k, a_k, b_k = row
+        return jnp.where(k >= fixed.first_step, a_k * dv + b_k, dv), None
+
+    dv = jax.lax.scan(chain, dv, (jnp.arange(history.shape[0]), a, b))[0]
     d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
     return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
