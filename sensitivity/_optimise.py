@@ -9,15 +9,17 @@ the box. Parameters may be tied to a free one (a fixed ratio or a fixed sum). Al
 
 import functools
 from collections.abc import Callable, Mapping
-from typing import Literal, NamedTuple
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from ._sweep import map_batch
+
+if TYPE_CHECKING:  # optax is imported where it is used: `import jaxlap` does not pay for it
+    import optax
 
 Method = Literal["adam", "lbfgs"]
 #: Reparametrised starts sit at least this far inside the box (in box widths), where the sigmoid still has slope.
@@ -144,7 +146,9 @@ def _tied(f: Callable) -> Callable:
 
 
 @functools.lru_cache(maxsize=32)
-def _optimizer(method: Method, learning_rate: float, steps: int) -> optax.GradientTransformation:
+def _optimizer(method: Method, learning_rate: float, steps: int) -> "optax.GradientTransformation":
+    import optax
+
     if method == "adam":
         return optax.adam(optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.01))
     if method == "lbfgs":
@@ -164,8 +168,10 @@ def _projected_norm(w, grad, projected: bool):
 
 
 @functools.lru_cache(maxsize=32)
-def _stepper(f: Callable, opt: optax.GradientTransformation, lbfgs: bool, projected: bool) -> Callable:
+def _stepper(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, projected: bool) -> Callable:
     """One compiled optimiser step of every start: (w, state, active, context, box) -> (w, state, value, |g|)."""
+    import optax
+
     g = _tied(f)
 
     def step(w, state, active, context, box):
@@ -192,7 +198,7 @@ def _stepper(f: Callable, opt: optax.GradientTransformation, lbfgs: bool, projec
 
 
 @functools.lru_cache(maxsize=32)
-def _initialiser(opt: optax.GradientTransformation) -> Callable:
+def _initialiser(opt: "optax.GradientTransformation") -> Callable:
     """The optimiser state of every start, strongly typed like the states the step returns (no retrace)."""
 
     def init(w):
