@@ -9,7 +9,7 @@ from ._checks import LapStatus, inputs_valid
 from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
 from ._numerics import G
-from ._passes import PointInputs, StepOutput, combine_passes, run_pass
+from ._passes import PointInputs, combine_passes, run_pass
 from ._powertrain import (
     driveline_efficiency,
     engine_state,
@@ -112,9 +112,16 @@ def _pass_inputs(track: Track, v_max, apex, order, nxt):
     The segment length is that of the point the step starts from, in both directions (OpenLAP's backward pass
     also uses dx(j) to step from j to j-1).
     """
-    rows = jnp.stack([track.dx, track.curvature, track.inclination, track.banking, track.grip, v_max])
-    dx, curvature, grade, bank, grip, v_max_here = rows[:, order]  # one gather (one XLA kernel) for all six
-    return PointInputs(dx, curvature, grade, bank, grip, v_max_here, v_max[nxt], apex[order])
+    return PointInputs(
+        dx=track.dx[order],
+        curvature=track.curvature[order],
+        grade=track.inclination[order],
+        bank=track.banking[order],
+        grip=track.grip[order],
+        v_max=v_max[order],
+        v_max_next=v_max[nxt],
+        apex=apex[order],
+    )
 
 
 def solve_lap(
@@ -180,8 +187,8 @@ def solve_lap(
         flat_apex,
     )
     # Back from pass order to mesh order.
-    fwd = StepOutput(*jnp.stack(fwd)[:, (idx - fwd_start) % n])
-    bwd = StepOutput(*jnp.stack(bwd)[:, (bwd_start - idx) % n])
+    fwd = jax.tree.map(lambda a: a[(idx - fwd_start) % n], fwd)
+    bwd = jax.tree.map(lambda a: a[(bwd_start - idx) % n], bwd)
     from_forward, sol = combine_passes(fwd, bwd)
     v = sol.speed
 
