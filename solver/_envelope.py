@@ -23,7 +23,7 @@ from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # bound of OpenLAP's loop; the reference cars and tracks need at most 11
-DRAG_COMPENSATION_REPLAY = 12  # steps replayed with gradients (exact derivative up to this many)
+DRAG_COMPENSATION_REPLAY = 12  # last steps the derivative goes through (exact for points that took up to this many)
 DRAG_COMPENSATION_SLACK = 1e-2  # m/s; OpenLAP's loop ending further below the grip balance has overshot
 BISECTION_STEPS = 64  # halvings of the grip-balance bracket: below float64 resolution for any speed
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
