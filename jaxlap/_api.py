@@ -164,11 +164,18 @@ def point_mass(car: Car, friction: str) -> solver.Vehicle:
     )
 
 
-def _lap(car: Car, mesh: solver.Track, n_sectors: int, openlap_compat: bool, friction: Friction = "auto") -> Lap:
+def _lap(
+    car: Car,
+    mesh: solver.Track,
+    n_sectors: int,
+    openlap_compat: bool,
+    friction: Friction = "auto",
+    smoothing: float = 0.0,
+) -> Lap:
     """The lap of a (label-free) car: range checks from the parameter table, then the point-mass solver."""
     bad = parameter_violation(car)
     vehicle = point_mass(car, friction_model(car, friction))
-    sol = solver.solve_lap(vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat)
+    sol = solver.solve_lap(vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat, smoothing=smoothing)
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
@@ -179,19 +186,24 @@ _compiled_lap = eqx.filter_jit(_lap)
 
 
 @eqx.filter_jit
-def _compiled_lap_time(car: Car, mesh: solver.Track, openlap_compat: bool, friction: Friction) -> jax.Array:
+def _compiled_lap_time(
+    car: Car, mesh: solver.Track, openlap_compat: bool, friction: Friction, smoothing: float
+) -> jax.Array:
     """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
-    return _lap(car, mesh, 1, openlap_compat, friction).solution.lap_time
+    return _lap(car, mesh, 1, openlap_compat, friction, smoothing).solution.lap_time
 
 
-def solve(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto") -> Lap:
+def solve(
+    car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto", smoothing: float = 0.0
+) -> Lap:
     """The compiled lap (one compilation per array shape, drive type and mode; names do not retrace).
 
     Pure and traceable: works under `jax.jit`, `jax.vmap` and `jax.grad` with respect to the car's leaves.
-    `friction` as in `simulate`.
+    `friction` and `smoothing` as in `simulate`.
     """
     friction_model(car, friction)  # a clear error for a bad mode before tracing
-    return _compiled_lap(_numbers(car), track.mesh, _n_sectors(track), openlap_compat, friction)
+    smoothing = solver.check_smoothing(smoothing)
+    return _compiled_lap(_numbers(car), track.mesh, _n_sectors(track), openlap_compat, friction, smoothing)
 
 
 def _n_sectors(track: Track) -> int:
@@ -219,7 +231,9 @@ def _failure_message(lap: Lap, car: Car, track: Track) -> str:
     return f"{where}: {solver.LapStatus[status]}"
 
 
-def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto") -> LapResult:
+def simulate(
+    car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto", smoothing: float = 0.0
+) -> LapResult:
     """Simulate one lap of `car` on `track` and return every channel, the lap and sector times and the KPIs.
 
     Args:
@@ -231,13 +245,18 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: 
         "workbook": OpenLAP's friction rows (mu, load rating and sensitivity); "tyre": the steady-state mu of
         the four-wheel model with the car's tyre models (`jaxlap.steady_mu`) as mu_y, and that times the tyres'
         mu_x / mu_y as mu_x. OpenLAP's `grip_factor` and the track's grip factors multiply either.
+      smoothing: Road-speed width, m/s (default 0, the exact model), over which the powertrain's corners are
+        rounded for gradient-based optimisation: each torque-curve point in each gear, each gear's rev limiter
+        where the car shifts (a taper over the last `smoothing` m/s) and the gear choice (a soft maximum of the
+        gears' forces at temperature smoothing x peak tractive force / top speed, N). 1.0 blends each of them
+        over about 1 m/s (3.6 km/h) of road speed; the lap time converges to the exact one as smoothing -> 0.
 
     Raises:
       ValueError: a parameter out of range, or a car that cannot complete the track (the message says where).
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        lap = solve(car, track, openlap_compat=openlap_compat, friction=friction)
+        lap = solve(car, track, openlap_compat=openlap_compat, friction=friction, smoothing=smoothing)
         if lap.solution.status != solver.LapStatus.ok:
             raise ValueError(_failure_message(lap, car, track))
         top_speed = float(solver.rev_limited_top_speed(car.vehicle))
@@ -250,6 +269,7 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: 
         "n_points": track.n_points,
         "closed": track.closed,
         "openlap_compat": openlap_compat,
+        "smoothing_mps": float(smoothing),
         "friction_model": FRICTION_MODELS[friction_model(car, friction)],
         "mu_x": float(lap.mu_x),
         "mu_y": float(lap.mu_y),
@@ -269,11 +289,15 @@ def simulate(car: Car, track: Track, *, openlap_compat: bool = False, friction: 
     return dataclasses.replace(result, warnings=tuple(notes))
 
 
-def lap_time(car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto"):
+def lap_time(
+    car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto", smoothing: float = 0.0
+):
     """Lap time (s), compiled and cached; a pure JAX function of the car (jit-, vmap- and grad-friendly).
 
     A car that cannot complete the lap, or has an out-of-range parameter, gets `inf` (so a batched sweep
-    flags it instead of failing); `simulate` says why, `solve` gives the status code.
+    flags it instead of failing); `simulate` says why, `solve` gives the status code. `openlap_compat`,
+    `friction` and `smoothing` (m/s, a static number) as in `simulate`.
     """
     friction_model(car, friction)
-    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat, friction)
+    smoothing = solver.check_smoothing(smoothing)
+    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat, friction, smoothing)

@@ -25,14 +25,16 @@ class Optimised:
     Attributes:
       car: The optimised car.
       params: Name -> optimised value (free and tied parameters), SI units.
-      lap_time: Lap time of `car` on the exact model, s.
-      start_lap_time: Lap time of the car before optimisation, s.
+      lap_time: Lap time of `car` on the exact model (smoothing 0), s.
+      start_lap_time: Lap time of the car before optimisation on the exact model, s.
       bounds: Name -> (low, high) used, SI units.
-      history: `sensitivity.History` (per step and start: lap time, parameters, projected gradient norm).
+      history: `sensitivity.History` (per step and start: lap time on the optimised model, i.e. smoothed when
+        `smoothing` > 0, parameters, projected gradient norm).
       converged: Per start: met a convergence criterion before the step limit.
       best_start: Index of the start that gave `car`.
       steps: Steps taken.
       method: "adam" or "lbfgs".
+      smoothing: The powertrain smoothing optimised on, m/s (0: the exact model).
     """
 
     car: Car
@@ -45,6 +47,7 @@ class Optimised:
     best_start: int
     steps: int
     method: str
+    smoothing: float = 0.0
 
 
 def default_bounds(name: str, value) -> tuple[np.ndarray, np.ndarray]:
@@ -112,10 +115,13 @@ def optimise(
       bound_mode: "project" or "reparametrise" (default: by method).
       candidates: Random candidates screened for the starts (default 16 per start).
       seed: Seed of the candidates.
-      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`). With
+        `smoothing` (m/s) > 0 the optimiser minimises the smoothed lap time, whose powertrain has no corners
+        (see `jaxlap.simulate`), so that it is not trapped by the small local minima of the exact lap time over
+        ratios; the result's lap times are still those of the exact model.
 
     Returns:
-      An `Optimised`; its `lap_time` is that of the optimised car on the exact model.
+      An `Optimised`; its `lap_time` is that of the optimised car on the exact model (smoothing 0).
 
     Raises:
       ValueError: unknown names, bad bounds or ties, or a starting point outside the bounds.
@@ -167,15 +173,17 @@ def optimise(
         bound_mode=bound_mode,
     )
     best = with_params(car, **{k: np.asarray(v) for k, v in found.params.items()})
+    exact = {**lap_options, "smoothing": 0.0}
     return Optimised(
         car=best,
         params={k: np.asarray(v) for k, v in found.params.items()},
-        lap_time=float(lap_time(best, track, **lap_options)),
-        start_lap_time=float(lap_time(car, track, **lap_options)),
+        lap_time=float(lap_time(best, track, **exact)),
+        start_lap_time=float(lap_time(car, track, **exact)),
         bounds={k: tuple(np.asarray(b) for b in box[k]) for k in names},
         history=found.history,
         converged=found.converged,
         best_start=found.start,
         steps=found.steps,
         method=method,
+        smoothing=dict(context.options)["smoothing"],
     )

@@ -10,7 +10,7 @@ from . import cli
 
 def _lap_options(args) -> dict:
     """The lap options of the command line (as `jaxlap lap`)."""
-    return {"openlap_compat": args.openlap_compat, "friction": args.friction}
+    return {"openlap_compat": args.openlap_compat, "friction": args.friction, "smoothing": args.smoothing}
 
 
 def _names(text: str | None) -> list[str] | None:
@@ -207,6 +207,7 @@ def _summary(result, car, track) -> dict:
         "vehicle": car.name,
         "track": track.name,
         "method": result.method,
+        "smoothing_mps": result.smoothing,
         "start_lap_time_s": result.start_lap_time,
         "lap_time_s": result.lap_time,
         "gain_s": result.start_lap_time - result.lap_time,
@@ -238,7 +239,8 @@ def cmd_optimise(args) -> int:
         **_lap_options(args),
     )
     summary = _summary(result, car, track)
-    print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s)")
+    smoothed = f", optimised with smoothing {result.smoothing:g} m/s" if result.smoothing else ""
+    print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s){smoothed}")
     print(
         f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s ({summary['gain_s'] * 1e3:+.1f} ms gain)"
     )
@@ -267,6 +269,7 @@ def _add_common(p) -> None:
     cli._add_track_options(p)
     p.add_argument("--openlap-compat", action="store_true", help="OpenLAP's exact model (see 'jaxlap lap -h')")
     p.add_argument("--friction", choices=["auto", "workbook", "tyre"], default="auto", help="as in 'jaxlap lap'")
+    cli._add_smoothing(p)
 
 
 def add_commands(sub) -> None:

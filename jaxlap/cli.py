@@ -119,7 +119,7 @@ def cmd_lap(args) -> int:
 
     car = _load_car(args)
     track = _load_track(args)
-    result = simulate(car, track, openlap_compat=args.openlap_compat, friction=args.friction)
+    result = simulate(car, track, openlap_compat=args.openlap_compat, friction=args.friction, smoothing=args.smoothing)
     for note in result.warnings:
         print(f"jaxlap: warning: {note}", file=sys.stderr)
     if args.json:
@@ -269,6 +269,16 @@ def _add_vehicle(p, with_set=True):
         )
 
 
+def _add_smoothing(p):
+    p.add_argument(
+        "--smoothing",
+        type=float,
+        default=0.0,
+        help="round the powertrain's corners (gear choice, torque-curve points, rev limiter) over this width of "
+        "road speed, m/s (default 0, the exact model; e.g. 1 for optimising ratios)",
+    )
+
+
 def _add_track_options(p):
     p.add_argument(
         "--mesh-size", type=float, default=MESH_SIZE, help=f"mesh spacing in m (default {MESH_SIZE}; OpenLAP used 1)"
@@ -340,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="friction model: the steady-state mu of the car's tyre models (tyre), OpenLAP's friction rows "
         "(workbook), or tyre when the car has tyre models (auto, the default)",
     )
+    _add_smoothing(p)
     p.set_defaults(func=cmd_lap)
 
     p = sub.add_parser(

@@ -22,9 +22,11 @@ from ._powertrain import SPEED_STEP as SPEED_STEP
 from ._powertrain import GearCurves as GearCurves
 from ._powertrain import TractiveTable as TractiveTable
 from ._powertrain import best_gear as best_gear
+from ._powertrain import check_smoothing as check_smoothing
 from ._powertrain import engine_force as engine_force
 from ._powertrain import engine_state as engine_state
 from ._powertrain import gear_curves as gear_curves
+from ._powertrain import gear_forces as gear_forces
 from ._powertrain import rev_limited_top_speed as rev_limited_top_speed
 from ._powertrain import shift_points as shift_points
 from ._powertrain import speed_grid_points as speed_grid_points

@@ -125,7 +125,13 @@ def _pass_inputs(track: Track, v_max, apex, order, nxt):
 
 
 def solve_lap(
-    vehicle: Vehicle, track: Track, *, n_sectors: int = 1, flat_apex: bool = True, openlap_compat: bool = False
+    vehicle: Vehicle,
+    track: Track,
+    *,
+    n_sectors: int = 1,
+    flat_apex: bool = True,
+    openlap_compat: bool = False,
+    smoothing: float = 0.0,
 ) -> LapSolution:
     """Solve a quasi-steady-state point-mass lap (OpenLAP's model) with two `lax.scan` passes.
 
@@ -137,6 +143,10 @@ def solve_lap(
         apex speed). Default True for compatibility.
       openlap_compat: Keep OpenLAP's corner speeds that ignore power (its quirk 10); False caps the cornering
         envelope at the speed the car can sustain (static).
+      smoothing: Road-speed width (m/s, static) over which the powertrain's corners are rounded: the gear
+        choice, the torque curve's points and the rev limiter (`solver.best_gear`); 0 (default) is the exact
+        model, and the lap converges to it as smoothing -> 0. For optimising over ratios, whose lap time is
+        otherwise full of small local minima.
 
     Returns:
       A `LapSolution`. A lap that fails (see `LapStatus`) gets an infinite lap time; nothing raises, so a
@@ -144,7 +154,7 @@ def solve_lap(
     """
     n = track.n_points
     valid = inputs_valid(vehicle, track)
-    table = tractive_table(vehicle)
+    table = tractive_table(vehicle, smoothing)
     top_speed = rev_limited_top_speed(vehicle)
     env = cornering_envelope(vehicle, track, table, top_speed, openlap_compat=openlap_compat)
     v_max = env.speed

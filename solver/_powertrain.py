@@ -3,8 +3,12 @@
 Everything is written in `jax.numpy` as a function of the vehicle's leaves, so it can be differentiated with
 respect to ratios, efficiencies and the torque curve. The ideal gear choice (maximum force over gears) lives in
 one place, `best_gear`.
+
+`smoothing` (m/s of road speed, static, default 0 = OpenVEHICLE's exact, piecewise model) rounds what makes the
+force curve piecewise, each over that width of speed, for gradient-based optimisation (see `gear_forces`).
 """
 
+import math
 from typing import NamedTuple
 
 import jax
@@ -67,24 +71,113 @@ def rev_limited_top_speed(vehicle: Vehicle) -> Float[Array, ""]:
     return jnp.max(gear_curves(vehicle).speed)
 
 
-def best_gear(curves: GearCurves, speed: Float[Array, "..."]) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
+def check_smoothing(smoothing: float) -> float:
+    """`smoothing` as a float, m/s; ValueError unless it is a finite number >= 0 (static, never traced)."""
+    value = float(smoothing)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"smoothing must be a finite speed >= 0 m/s (0: the exact model), got {smoothing!r}")
+    return value
+
+
+def _rounded_ramp(u, half_width: float):
+    """max(u, 0) averaged over [u - half_width, u + half_width]: the quadratic (u + h)^2 / (4 h) for |u| < h,
+    exact outside (C1; `half_width` > 0)."""
+    h = half_width
+    return jnp.where(u <= -h, 0.0, jnp.where(u >= h, u, (u + h) ** 2 / (4 * h)))
+
+
+def _taper(distance, width: float):
+    """C1 smoothstep 3u^2 - 2u^3 of u = distance / width clipped to [0, 1]: 0 at the end, 1 from `width` in."""
+    u = jnp.clip(distance / width, 0.0, 1.0)
+    return u**2 * (3 - 2 * u)
+
+
+def _smooth_gear_force(speed, knots, force, smoothing: float, taper_low: bool, taper_high: bool):
+    """One gear's force (N) at `speed` (m/s) with its torque-curve corners rounded and its ends tapered.
+
+    The piecewise-linear force through (`knots`, `force`) is written as a line plus one ramp max(v - x_i, 0) per
+    interior knot, each averaged over +-smoothing/2 (`_rounded_ramp`). Outside the gear's speed range the force
+    is 0 as before; with `taper_high` (`taper_low`) it falls to 0 over the last (first) `smoothing` m/s of the
+    range (`_taper`).
+    """
+    slope = jnp.diff(force) / jnp.diff(knots)
+    v = speed[..., None]
+    ramps = jnp.sum(jnp.diff(slope) * _rounded_ramp(v - knots[1:-1], smoothing / 2), axis=-1)
+    curve = force[0] + slope[0] * (speed - knots[0]) + ramps
+    if taper_high:
+        curve = curve * _taper(knots[-1] - speed, smoothing)
+    if taper_low:
+        curve = curve * _taper(speed - knots[0], smoothing)
+    return jnp.where((speed >= knots[0]) & (speed <= knots[-1]), curve, 0.0)
+
+
+def gear_forces(curves: GearCurves, speed: Float[Array, "..."], smoothing: float = 0.0) -> Float[Array, "n_gears ..."]:
+    """Force (N) of every gear at `speed` (m/s), 0 outside each gear's speed range.
+
+    At `smoothing` 0, OpenVEHICLE's linear interpolation of the torque curve in each gear. With `smoothing` s
+    (m/s) > 0, each corner of a gear's curve (a torque-curve point) is averaged over +-s/2 of road speed, and the
+    force of every gear but the top one tapers to 0 over the last s below its rev-limited speed, where the car
+    would shift, that of every gear but the first over the first s above its lowest speed
+    (`_smooth_gear_force`); every point further than that from a corner is exact. The top gear's limit is the
+    top speed, which the speed passes reach as a cap (a minimum that is already differentiable), and first
+    gear's lowest speed is where the table holds the force down to v = 0, so those two ends stay exact.
+    """
+    if smoothing == 0:
+        return jnp.stack([interp_zero_outside(speed, s, f) for s, f in zip(curves.speed, curves.force)])
+    top = curves.speed.shape[0] - 1
+    return jnp.stack(
+        [
+            _smooth_gear_force(speed, s, f, smoothing, taper_low=g > 0, taper_high=g < top)
+            for g, (s, f) in enumerate(zip(curves.speed, curves.force))
+        ]
+    )
+
+
+def _soft_max(per_gear, temperature):
+    """tau log(1 + sum_g (exp(F_g / tau) - 1)) over axis 0, N: a smooth maximum of forces F_g >= 0 that is exact
+    where only one gear pulls (0 where none does) and exceeds the maximum by at most tau ln(n_gears) (tau ln 2
+    where two gears tie). Evaluated relative to the maximum M, so it cannot overflow; its derivative does not
+    depend on M, so the hard maximum inside is harmless."""
+    top = jnp.max(per_gear, axis=0)
+    rest = jnp.sum(jnp.exp((per_gear - top) / temperature), axis=0) - (per_gear.shape[0] - 1) * jnp.exp(
+        -top / temperature
+    )
+    return top + temperature * jnp.log(rest)
+
+
+def shift_temperature(curves: GearCurves, smoothing: float):
+    """Temperature of the smooth gear choice, N: `smoothing` (m/s) times the peak tractive force over the
+    rev-limited top speed (N per m/s), so a shift where the two gears' forces cross at that relative slope is
+    blended over about `smoothing` of road speed."""
+    return smoothing * jnp.max(curves.force) / jnp.max(curves.speed)
+
+
+def best_gear(
+    curves: GearCurves, speed: Float[Array, "..."], smoothing: float = 0.0
+) -> tuple[Float[Array, "..."], Int[Array, "..."]]:
     """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
 
-    Returns the force (N) and the 1-based gear (the lowest gear wins a tie).
+    Returns the force (N) and the 1-based gear (the lowest gear wins a tie). With `smoothing` (m/s) > 0, the
+    smoothed gear forces (`gear_forces`) and a smooth maximum (`_soft_max` at `shift_temperature`); the gear is
+    still the one with the largest (smoothed) force.
     """
-    per_gear = jnp.stack([interp_zero_outside(speed, s, f) for s, f in zip(curves.speed, curves.force)])
-    return jnp.max(per_gear, axis=0), jnp.argmax(per_gear, axis=0) + 1
+    per_gear = gear_forces(curves, speed, smoothing)
+    gear = jnp.argmax(per_gear, axis=0) + 1
+    if smoothing == 0:
+        return jnp.max(per_gear, axis=0), gear
+    return _soft_max(per_gear, shift_temperature(curves, smoothing)), gear
 
 
-def tractive_table(vehicle: Vehicle) -> TractiveTable:
+def tractive_table(vehicle: Vehicle, smoothing: float = 0.0) -> TractiveTable:
     """OpenVEHICLE's tractive-force table: v = 0, then `speed_grid_points` speeds from v_min to v_max.
 
     The grid length is the vehicle's static `speed_grid_points`; its end points follow the leaves, so changing
-    a ratio moves the grid without changing shapes.
+    a ratio moves the grid without changing shapes. `smoothing` (m/s, static): see `best_gear`; 0 is exact.
     """
+    smoothing = check_smoothing(smoothing)
     curves = gear_curves(vehicle)
     grid = jnp.linspace(jnp.min(curves.speed), jnp.max(curves.speed), vehicle.speed_grid_points)
-    force, gear = best_gear(curves, grid)
+    force, gear = best_gear(curves, grid, smoothing)
     zero = jnp.zeros((1,), grid.dtype)
     return TractiveTable(
         jnp.concatenate([zero, grid]), jnp.concatenate([force[:1], force]), jnp.concatenate([gear[:1], gear])
