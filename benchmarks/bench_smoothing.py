@@ -12,7 +12,7 @@ exact sweep's best ("lost" = what optimising the smoothed model costs on the exa
 Cases: the OpenLAP reference cases (FSAE Car @ 2019 Endurance; Formula 1 @ Spa-Francorchamps) from the shared
 data, and the bundled six-gear FSAE example (without tyre models, as in tests/jaxlap/test_optimise.py).
 
-Run by hand: `python benchmarks/bench_smoothing.py [--shared ../shared] [--mesh 1] [--json out.json]`.
+Run by hand: `python benchmarks/bench_smoothing.py [--shared ../shared] [--mesh 1] [--only TEXT] [--json out.json]`.
 """
 
 import argparse
@@ -136,6 +136,7 @@ def main() -> None:
     parser.add_argument("--shared", default=str(ROOT.parent / "shared"))
     parser.add_argument("--mesh", type=float, default=1.0, help="mesh size, m (default 1, OpenLAP's)")
     parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--only", default="", help="run only the cases whose label contains this text")
     args = parser.parse_args()
     machine = {
         "cpu": platform.processor() or platform.machine(),
@@ -148,6 +149,8 @@ def main() -> None:
     print(json.dumps(machine))
     results = []
     for label, car, track, fd_range in cases(Path(args.shared), args.mesh):
+        if args.only not in label:
+            continue
         print(f"{label}: {track.n_points} points, final drive {float(car.final_drive):g}, sweep {fd_range}")
         results.append(run_case(label, car, track, fd_range))
     if args.json:

@@ -79,11 +79,12 @@ def check_smoothing(smoothing: float) -> float:
     return value
 
 
-def _rounded_ramp(u, half_width: float):
-    """max(u, 0) averaged over [u - half_width, u + half_width]: the quadratic (u + h)^2 / (4 h) for |u| < h,
-    exact outside (C1; `half_width` > 0)."""
-    h = half_width
-    return jnp.where(u <= -h, 0.0, jnp.where(u >= h, u, (u + h) ** 2 / (4 * h)))
+def _rounded_ramp(u, half_width):
+    """max(u, 0) averaged over [u - h, u + h], h = `half_width` >= 0: the quadratic (u + h)^2 / (4 h) for
+    |u| < h, exact outside (C1 in u and h; finite gradients at h = 0)."""
+    inside = jnp.abs(u) < half_width
+    h = jnp.where(inside, half_width, 1.0)
+    return jnp.where(inside, (u + h) ** 2 / (4 * h), jnp.maximum(u, 0.0))
 
 
 def _taper(distance, width: float):
@@ -133,22 +134,22 @@ def gear_forces(curves: GearCurves, speed: Float[Array, "..."], smoothing: float
     )
 
 
-def _soft_max(per_gear, temperature):
-    """tau log(1 + sum_g (exp(F_g / tau) - 1)) over axis 0, N: a smooth maximum of forces F_g >= 0 that is exact
-    where only one gear pulls (0 where none does) and exceeds the maximum by at most tau ln(n_gears) (tau ln 2
-    where two gears tie). Evaluated relative to the maximum M, so it cannot overflow; its derivative does not
-    depend on M, so the hard maximum inside is harmless."""
-    top = jnp.max(per_gear, axis=0)
-    rest = jnp.sum(jnp.exp((per_gear - top) / temperature), axis=0) - (per_gear.shape[0] - 1) * jnp.exp(
-        -top / temperature
-    )
-    return top + temperature * jnp.log(rest)
+def _soft_max(per_gear, width):
+    """Smooth maximum over axis 0 of the gears' forces (>= 0), N: with M1 >= M2 the two largest,
+    M2 + max(M1 - M2, 0) with the ramp rounded over +-w, w = width M2 / (M2 + width) (`_rounded_ramp`; w -> 0
+    where the second gear does not pull). Exact wherever the best gear leads the next by w or more, so where only
+    one gear pulls; at most width / 4 above the maximum (at a tie); C1 except where a third gear comes within w
+    of the best two at once."""
+    if per_gear.shape[0] == 1:
+        return per_gear[0]
+    second, first = jnp.sort(per_gear, axis=0)[-2:]
+    return second + _rounded_ramp(first - second, width * second / (second + width))
 
 
 def shift_temperature(curves: GearCurves, smoothing: float):
-    """Temperature of the smooth gear choice, N: `smoothing` (m/s) times the peak tractive force over the
+    """Force width of the smooth gear choice, N: `smoothing` (m/s) times the peak tractive force over the
     rev-limited top speed (N per m/s), so a shift where the two gears' forces cross at that relative slope is
-    blended over about `smoothing` of road speed."""
+    blended over +-`smoothing` of road speed."""
     return smoothing * jnp.max(curves.force) / jnp.max(curves.speed)
 
 

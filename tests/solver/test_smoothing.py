@@ -42,7 +42,8 @@ def test_bad_smoothing_is_a_value_error(bad):
 
 def test_force_converges_to_the_exact_one():
     """The mean difference from the exact force falls monotonically, and in proportion, as smoothing -> 0;
-    points further than the smoothing from every corner are exact up to the soft maximum's exp(-dF / tau)."""
+    points further than the smoothing from every corner, where one gear leads by more than the soft maximum's
+    width, are exact."""
     exact = np.asarray(exact_force(SPEEDS))
     errors = []
     for s in (1.0, 0.3, 0.1, 0.03, 0.01):
@@ -55,7 +56,7 @@ def test_force_converges_to_the_exact_one():
     corners = np.asarray(CURVES.speed).ravel()
     far = np.min(np.abs(np.asarray(SPEEDS)[:, None] - corners[None, :]), axis=1) > s
     per_gear = np.sort(np.asarray(solver.gear_forces(CURVES, SPEEDS)), axis=0)
-    clear = (per_gear[-1] - per_gear[-2]) > 40 * float(shift_temperature(CURVES, s))
+    clear = (per_gear[-1] - per_gear[-2]) > float(shift_temperature(CURVES, s))
     np.testing.assert_allclose(np.asarray(smooth_force(SPEEDS, s))[far & clear], exact[far & clear], rtol=1e-12)
 
 
@@ -83,14 +84,22 @@ def test_smoothed_force_is_c1_in_speed():
 
 
 def test_soft_max_bounds():
-    """Exact where one gear pulls (0 where none does), never below the maximum, at most tau ln(n) above."""
-    tau = 10.0
-    forces = jnp.asarray([[0.0, 500.0, 300.0, 200.0], [0.0, 0.0, 300.0, 210.0], [0.0, 0.0, 0.0, 205.0]])
-    soft = np.asarray(_soft_max(forces, tau))
+    """Exact where one gear pulls (0 where none does) or leads by the blend width or more, never below the
+    maximum, at most width / 4 above it (at a tie)."""
+    width = 10.0  # N
+    forces = jnp.asarray([[0.0, 500.0, 300.0, 200.0, 96.0, 50.0], [0.0, 0.0, 300.0, 195.0, 100.0, 60.0]])
+    forces = jnp.concatenate([forces, jnp.asarray([[0.0, 0.0, 0.0, 205.0, 0.0, 0.0]])])
+    soft = np.asarray(_soft_max(forces, width))
     top = np.asarray(jnp.max(forces, axis=0))
-    assert soft[0] == 0.0 and soft[1] == pytest.approx(500.0, rel=1e-14)
-    assert np.all(soft >= top - 1e-12) and np.all(soft <= top + tau * math.log(3) + 1e-12)
-    assert soft[2] == pytest.approx(300.0 + tau * math.log(2), rel=1e-12)  # a tie
+    assert soft[0] == 0.0 and soft[1] == 500.0 and soft[5] == 60.0
+    assert np.all(soft >= top) and np.all(soft <= top + width / 4)
+
+    def blend(second, lead):
+        w = width * second / (second + width)
+        return second + (lead + w) ** 2 / (4 * w)
+
+    np.testing.assert_allclose(soft[2:5], [blend(300.0, 0.0), blend(200.0, 5.0), blend(96.0, 4.0)], rtol=1e-14)
+    assert np.all(np.isfinite(np.asarray(jax.jacfwd(lambda f: _soft_max(f, width))(forces))))
 
 
 @pytest.mark.parametrize("s", [0.01, 0.3, 1.0])
