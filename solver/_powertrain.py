@@ -41,11 +41,14 @@ class TractiveTable(NamedTuple):
       speed: Speed grid, m/s, shape (m,).
       force: Best-gear tractive force without `power_factor`, N.
       gear: Best gear (1-based) at each speed.
+      rounding: None for OpenVEHICLE's linear interpolation; with smoothing, the half-width (m/s) over which
+        `table_interp` rounds the interpolant's corner at each table speed.
     """
 
     speed: Float[Array, " m"]
     force: Float[Array, " m"]
     gear: Int[Array, " m"]
+    rounding: Float[Array, ""] | None = None
 
 
 def overall_ratios(vehicle: Vehicle) -> Float[Array, " n_gears"]:
@@ -174,14 +177,20 @@ def tractive_table(vehicle: Vehicle, smoothing: float = 0.0) -> TractiveTable:
 
     The grid length is the vehicle's static `speed_grid_points`; its end points follow the leaves, so changing
     a ratio moves the grid without changing shapes. `smoothing` (m/s, static): see `best_gear`; 0 is exact.
+    With smoothing, the table's own corners (its linear pieces meet at every table speed, which move with the
+    ratios) are rounded too, over +-min(smoothing, grid step) / 2 (`table_interp`).
     """
     smoothing = check_smoothing(smoothing)
     curves = gear_curves(vehicle)
     grid = jnp.linspace(jnp.min(curves.speed), jnp.max(curves.speed), vehicle.speed_grid_points)
     force, gear = best_gear(curves, grid, smoothing)
     zero = jnp.zeros((1,), grid.dtype)
+    rounding = None if smoothing == 0 else jnp.minimum(smoothing, grid[1] - grid[0]) / 2
     return TractiveTable(
-        jnp.concatenate([zero, grid]), jnp.concatenate([force[:1], force]), jnp.concatenate([gear[:1], gear])
+        jnp.concatenate([zero, grid]),
+        jnp.concatenate([force[:1], force]),
+        jnp.concatenate([gear[:1], gear]),
+        rounding,
     )
 
 
@@ -189,7 +198,9 @@ def table_interp(table: TractiveTable, values, speed, extrapolate: bool = False)
     """Linear interpolation of `values` (one per table speed) at `speed` (m/s).
 
     Uses the grid's structure (v = 0, then a uniform grid) to find the interval directly instead of searching,
-    which keeps the per-step cost of the speed passes low. Beyond the grid: 0, or linear extrapolation.
+    which keeps the per-step cost of the speed passes low. Beyond the grid: 0, or linear extrapolation. With
+    the table's `rounding` (smoothing), the corner at each table speed between the first and the last is
+    averaged over +-rounding (`_rounded_ramp`, at most half a grid step, so only the nearest one counts): C1.
     """
     n = table.speed.shape[0]
     v_lo, v_hi = table.speed[1], table.speed[-1]
@@ -199,6 +210,14 @@ def table_interp(table: TractiveTable, values, speed, extrapolate: bool = False)
     x0, x1 = table.speed[k], table.speed[k + 1]
     w = (speed - x0) / (x1 - x0)
     y = values[k] + w * (values[k + 1] - values[k])
+    if table.rounding is not None:
+        j = jnp.clip(jnp.where(w < 0.5, k, k + 1), 1, n - 2)  # nearest interior table speed
+        xj = table.speed[j]
+        turn = (values[j + 1] - values[j]) / (table.speed[j + 1] - xj) - (values[j] - values[j - 1]) / (
+            xj - table.speed[j - 1]
+        )
+        d = speed - xj
+        y = y + turn * (_rounded_ramp(d, table.rounding) - jnp.maximum(d, 0.0))
     if extrapolate:
         return y
     return jnp.where((speed < 0) | (speed > v_hi), 0.0, y)
