@@ -247,9 +247,11 @@ def simulate(
         mu_x / mu_y as mu_x. OpenLAP's `grip_factor` and the track's grip factors multiply either.
       smoothing: Road-speed width, m/s (default 0, the exact model), over which the powertrain's corners are
         rounded for gradient-based optimisation: each torque-curve point in each gear, each gear's rev limiter
-        where the car shifts (a taper over the last `smoothing` m/s) and the gear choice (a soft maximum of the
-        gears' forces at temperature smoothing x peak tractive force / top speed, N). 1.0 blends each of them
-        over about 1 m/s (3.6 km/h) of road speed; the lap time converges to the exact one as smoothing -> 0.
+        where the car shifts (a taper over the last `smoothing` m/s), the gear choice (a smooth maximum of the
+        two best gears' forces, blended where they differ by less than smoothing x peak tractive force / top
+        speed, N) and the tractive table's own linear pieces. 1.0 blends each of them over about 1 m/s
+        (3.6 km/h) of road speed; the lap time converges to the exact one as smoothing -> 0. The top speed
+        (the top gear's rev limit) stays a hard cap.
 
     Raises:
       ValueError: a parameter out of range, or a car that cannot complete the track (the message says where).

@@ -144,9 +144,9 @@ def solve_lap(
       openlap_compat: Keep OpenLAP's corner speeds that ignore power (its quirk 10); False caps the cornering
         envelope at the speed the car can sustain (static).
       smoothing: Road-speed width (m/s, static) over which the powertrain's corners are rounded: the gear
-        choice, the torque curve's points and the rev limiter (`solver.best_gear`); 0 (default) is the exact
-        model, and the lap converges to it as smoothing -> 0. For optimising over ratios, whose lap time is
-        otherwise full of small local minima.
+        choice, the torque curve's points, the rev limiter where the car shifts (`solver.best_gear`) and the
+        tractive table's linear pieces (`tractive_table`); 0 (default) is the exact model, and the lap
+        converges to it as smoothing -> 0. For optimising over ratios.
 
     Returns:
       A `LapSolution`. A lap that fails (see `LapStatus`) gets an infinite lap time; nothing raises, so a

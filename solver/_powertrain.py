@@ -5,7 +5,8 @@ respect to ratios, efficiencies and the torque curve. The ideal gear choice (max
 one place, `best_gear`.
 
 `smoothing` (m/s of road speed, static, default 0 = OpenVEHICLE's exact, piecewise model) rounds what makes the
-force curve piecewise, each over that width of speed, for gradient-based optimisation (see `gear_forces`).
+force curve piecewise, each over that width of speed, for gradient-based optimisation (`gear_forces`,
+`best_gear`, `tractive_table`).
 """
 
 import math
@@ -162,7 +163,7 @@ def best_gear(
     """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
 
     Returns the force (N) and the 1-based gear (the lowest gear wins a tie). With `smoothing` (m/s) > 0, the
-    smoothed gear forces (`gear_forces`) and a smooth maximum (`_soft_max` at `shift_temperature`); the gear is
+    smoothed gear forces (`gear_forces`) and a smooth maximum of the two best (`_soft_max`, blend width `shift_temperature`); the gear is
     still the one with the largest (smoothed) force.
     """
     per_gear = gear_forces(curves, speed, smoothing)

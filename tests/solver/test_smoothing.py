@@ -132,3 +132,20 @@ def test_table_gradient_matches_central_differences():
     ad = np.asarray(jax.jacfwd(force)(fd))
     fd_diff = (np.asarray(force(fd + h)) - np.asarray(force(fd - h))) / (2 * h)
     np.testing.assert_allclose(ad, fd_diff, rtol=1e-5, atol=1e-4)
+
+
+def test_table_interpolation_is_c1_at_the_table_speeds():
+    """The exact table's slope jumps at its table speeds (its linear pieces move with the ratios); with
+    smoothing each corner is rounded, so the slope is continuous there and at the interval midpoints."""
+    eps = 1e-8  # m/s
+
+    def slope_jump(s):
+        table = solver.tractive_table(VEHICLE, s)
+        nodes = table.speed[2:-1]
+        at = jnp.concatenate([nodes, 0.5 * (nodes[1:] + nodes[:-1])])
+        slope = jax.vmap(jax.grad(lambda v: solver.engine_force(VEHICLE, table, v)))
+        return np.max(np.abs(np.asarray(slope(at + eps) - slope(at - eps))))
+
+    assert slope_jump(0.0) > 100.0  # N/(m/s)
+    for s in (0.01, 1.0):
+        assert slope_jump(s) < 1.0, s
