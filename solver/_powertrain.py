@@ -163,8 +163,8 @@ def best_gear(
     """Ideal gear choice: the maximum force over gears at each speed, 0 outside a gear's speed range.
 
     Returns the force (N) and the 1-based gear (the lowest gear wins a tie). With `smoothing` (m/s) > 0, the
-    smoothed gear forces (`gear_forces`) and a smooth maximum of the two best (`_soft_max`, blend width `shift_temperature`); the gear is
-    still the one with the largest (smoothed) force.
+    smoothed gear forces (`gear_forces`) and a smooth maximum of the two best (`_soft_max`, blend width
+    `shift_temperature`); the gear is still the one with the largest (smoothed) force.
     """
     per_gear = gear_forces(curves, speed, smoothing)
     gear = jnp.argmax(per_gear, axis=0) + 1
