@@ -3,7 +3,8 @@
 For each case, a dense final-drive sweep (200 values, lap time and dT/dfd by `jax.value_and_grad` under
 `jax.vmap`) at every setting, the exact model (smoothing 0) being the reference of the same run. Reported per
 setting: the lap-time bias at the car's own final drive and its mean |bias| over the sweep; the local minima of
-the swept lap time (a point below both neighbours) and the sign changes - to + of dT/dfd between neighbours
+the swept lap time (a point below both neighbours; and the traps: those other than the global one that are
+deeper than 0.1 ms, with the deepest) and the sign changes - to + of dT/dfd between neighbours
 (minima a gradient method can stop in, including ones narrower than the sweep step); the median disagreement of
 the secant slope between neighbours with the mean of their AD slopes (large where the lap time has kinks);
 NaN gradients; and the final drive that minimises the smoothed sweep with the exact lap time there, against the
@@ -37,6 +38,7 @@ import jaxlap  # noqa: E402
 
 SETTINGS = (0.0, 0.1, 0.3, 1.0, 3.0)  # m/s
 N_SWEEP = 200
+DEEP = 1e-4  # s: a local minimum (not the global one) this deep or deeper counts as a trap
 
 
 def cases(shared: Path, mesh: float):
@@ -72,14 +74,32 @@ def cases(shared: Path, mesh: float):
     return out
 
 
+def depth(lap, k: int) -> float:
+    """How far (s) the sweep must climb from its local minimum `k` before it can fall below it, on the easier side
+    (the global minimum's depth is that to the sweep's ends)."""
+    sides = []
+    for step in (-1, 1):
+        j, top = k, lap[k]
+        while 0 <= j + step < lap.size and lap[j + step] >= lap[k]:
+            j += step
+            top = max(top, lap[j])
+        sides.append(top - lap[k])
+    return float(min(sides))
+
+
 def roughness(fd, lap, grad) -> dict:
-    """Local minima, - to + sign changes of the gradient and the secant-vs-AD disagreement of a sweep."""
-    minima = int(np.sum((lap[1:-1] < lap[:-2]) & (lap[1:-1] < lap[2:])))
+    """Local minima (all, and those deeper than `DEEP`, the global one excepted), - to + sign changes of the
+    gradient and the secant-vs-AD disagreement of a sweep."""
+    at = np.nonzero((lap[1:-1] < lap[:-2]) & (lap[1:-1] < lap[2:]))[0] + 1
+    minima = int(at.size)
+    traps = [depth(lap, k) for k in at if k != np.argmin(lap)]
     sign_changes = int(np.sum((grad[:-1] < 0) & (grad[1:] > 0)))
     secant = np.diff(lap) / np.diff(fd)
     mid = 0.5 * (grad[1:] + grad[:-1])
     return {
         "local_minima": minima,
+        "deep_traps": int(sum(d > DEEP for d in traps)),
+        "deepest_trap_ms": max(traps, default=0.0) * 1e3,
         "grad_sign_changes": sign_changes,
         "secant_vs_ad_median": float(np.median(np.abs(secant - mid) / np.maximum(np.abs(mid), 1e-12))),
         "nan_gradients": int(np.count_nonzero(~np.isfinite(grad))),
@@ -116,7 +136,8 @@ def run_case(label, car, track, fd_range) -> dict:
         rows.append(row)
         print(
             f"  s={s:4.2f} m/s  bias {row['bias_at_car_ms']:+8.2f} ms (mean |bias| {row['mean_abs_bias_ms']:7.2f} ms)"
-            f"  minima {row['local_minima']:2d}  dT/dfd -+ {row['grad_sign_changes']:2d}"
+            f"  minima {row['local_minima']:2d} (traps > 0.1 ms {row['deep_traps']}, deepest"
+            f" {row['deepest_trap_ms']:.3f} ms)  dT/dfd -+ {row['grad_sign_changes']:2d}"
             f"  secant-vs-AD {row['secant_vs_ad_median']:.2%}  NaN {row['nan_gradients']}"
             f"  best fd {row['best_fd']:.3f} (exact lap +{row['lost_ms']:.2f} ms)  [{seconds:.0f} s]",
             flush=True,
