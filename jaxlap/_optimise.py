@@ -185,5 +185,5 @@ def optimise(
         best_start=found.start,
         steps=found.steps,
         method=method,
-        smoothing=dict(context.options)["smoothing"],
+        smoothing=float(dict(context.options)["smoothing"]),
     )
