@@ -105,7 +105,7 @@ def sensitivities(
       wrt: Canonical parameter names (vectors such as `gear_ratios` and `engine_torque` included; tyre
         coefficients as `tyre_front.LMUY`); default `default_wrt(car)`.
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (forward for few inputs per output).
-      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`).
 
     Raises:
       ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).

@@ -238,7 +238,7 @@ def sweep(
       progress: tqdm progress bar; default for sweeps of more than one chunk.
       devices: Devices to shard over; default all (`jax.devices()`: every process under `jax.distributed`;
         on a CPU set `XLA_FLAGS=--xla_force_host_platform_device_count=N` before importing JAX).
-      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`).
+      lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`).
 
     Returns:
       A `SweepResult`; a combination where the car fails is inf and flagged in `.ok`, never an error.
