@@ -4,7 +4,7 @@ The same algorithm as `solver.solve_lap(..., openlap_compat=True)`, one point at
 the cornering envelope (steady corner speed and OpenLAP's drag-compensation loop), the apexes, the forward and
 backward passes with the flat apex, and the lap time. Numba is a benchmark-only dependency (the `bench` extra).
 
-`lap_time(vehicle, track)` takes a `solver.Vehicle` and a `solver.Track`; `prepare` does the conversion to plain
+`lap_time(vehicle, track)` takes a `solver.Vehicle` and a `solver.Mesh`; `prepare` does the conversion to plain
 arrays once, so the benchmark can time `lap_time_arrays` alone.
 """
 

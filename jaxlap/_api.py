@@ -159,7 +159,7 @@ def point_mass(car: Car, friction: str) -> solver.Vehicle:
 
 def _lap(
     car: Car,
-    mesh: solver.Track,
+    mesh: solver.Mesh,
     n_sectors: int,
     openlap_compat: bool,
     friction: Friction = "auto",
@@ -180,7 +180,7 @@ _compiled_lap = eqx.filter_jit(_lap)
 
 @eqx.filter_jit
 def _compiled_lap_time(
-    car: Car, mesh: solver.Track, openlap_compat: bool, friction: Friction, smoothing: float
+    car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Friction, smoothing: float
 ) -> jax.Array:
     """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
     return _lap(car, mesh, 1, openlap_compat, friction, smoothing).solution.lap_time

@@ -26,7 +26,7 @@ class Track(eqx.Module):
     """A meshed track ready for the lap solver.
 
     Attributes:
-      mesh: The solver's view (`solver.Track`): distance, dx, curvature, elevation, inclination, banking,
+      mesh: The solver's view (`solver.Mesh`): distance, dx, curvature, elevation, inclination, banking,
         grip factor and sector per mesh point.
       x: Map X coordinate per point, m.
       y: Map Y coordinate per point, m.
@@ -37,7 +37,7 @@ class Track(eqx.Module):
         `jax.vmap`; counted at construction when not given).
     """
 
-    mesh: solver.Track
+    mesh: solver.Mesh
     x: Float[Array, " n"]
     y: Float[Array, " n"]
     apex: Int[Array, " n_apex"]

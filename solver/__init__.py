@@ -1,6 +1,6 @@
 """Point-mass quasi-steady-state lap solver (OpenLAP's model, in JAX).
 
-The solver knows nothing about files: it takes a `Vehicle` and a `Track` (both PyTrees of SI numbers) and
+The solver knows nothing about files: it takes a `Vehicle` and a `Mesh` (both PyTrees of SI numbers) and
 computes the cornering envelope, the forward/backward speed passes and the lap result.
 """
 
@@ -17,6 +17,7 @@ from ._ggv import ggv_speeds as ggv_speeds
 from ._lap import CHANNEL_UNITS as CHANNEL_UNITS
 from ._lap import LapSolution as LapSolution
 from ._lap import solve_lap as solve_lap
+from ._mesh import Mesh as Mesh
 from ._numerics import G as G
 from ._powertrain import SPEED_STEP as SPEED_STEP
 from ._powertrain import GearCurves as GearCurves
@@ -31,7 +32,6 @@ from ._powertrain import rev_limited_top_speed as rev_limited_top_speed
 from ._powertrain import shift_points as shift_points
 from ._powertrain import speed_grid_points as speed_grid_points
 from ._powertrain import tractive_table as tractive_table
-from ._track import Track as Track
 from ._vehicle import VEHICLE_NUMBERS as VEHICLE_NUMBERS
 from ._vehicle import DriveType as DriveType
 from ._vehicle import Vehicle as Vehicle

@@ -5,7 +5,7 @@ import dataclasses
 import equinox as eqx
 import jax.numpy as jnp
 
-from ._track import Track
+from ._mesh import Mesh
 from ._vehicle import Vehicle
 
 
@@ -19,7 +19,7 @@ class LapStatus(eqx.Enumeration):
     parameter_out_of_range = "a parameter is out of its allowed range"
 
 
-def inputs_valid(vehicle: Vehicle, track: Track) -> jnp.ndarray:
+def inputs_valid(vehicle: Vehicle, track: Mesh) -> jnp.ndarray:
     """True when every vehicle leaf is finite and every mesh spacing is > 0 (a boolean scalar, vmap-able)."""
     leaves = [
         jnp.ravel(jnp.asarray(getattr(vehicle, f.name)))

@@ -16,9 +16,9 @@ from ._forces import (
     resistance_coefficients,
     traction_limit,
 )
+from ._mesh import Mesh
 from ._numerics import G, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force, sustained_speed
-from ._track import Track
 from ._vehicle import Vehicle
 
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
@@ -52,7 +52,7 @@ class Envelope(NamedTuple):
     bisected: jnp.ndarray
 
 
-def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
+def _steady_corner_speed(vehicle: Vehicle, track: Mesh, top_speed):
     """Solve the quadratic in v^2 that balances lateral grip (with downforce) and centripetal force, m/s."""
     f = friction(vehicle, track.grip)
     loads = point_loads(vehicle, 0.0, track.inclination, track.banking)
@@ -79,7 +79,7 @@ def _steady_corner_speed(vehicle: Vehicle, track: Track, top_speed):
 
 
 def cornering_envelope(
-    vehicle: Vehicle, track: Track, table: TractiveTable, top_speed, *, openlap_compat: bool = False
+    vehicle: Vehicle, track: Mesh, table: TractiveTable, top_speed, *, openlap_compat: bool = False
 ) -> Envelope:
     """Maximum cornering speed at each mesh point, with OpenLAP's drag-compensation loop.
 
@@ -142,7 +142,7 @@ def cornering_envelope(
     return Envelope(v, throttle, brake, converged, power_limited, fixed.bisected)
 
 
-def _ellipse_terms(vehicle: Vehicle, track: Track, v):
+def _ellipse_terms(vehicle: Vehicle, track: Mesh, v):
     """Loads, drag deceleration (m/s^2), lateral limit (m/s^2) and the ellipse argument 1 - (ax_drag / ax_tyre)^2
     at speeds `v` (m/s, shape (..., n))."""
     m = vehicle.mass
@@ -154,34 +154,34 @@ def _ellipse_terms(vehicle: Vehicle, track: Track, v):
     return loads, ax_drag, ay_max, 1 - safe_div(ax_drag, ax_tyre) ** 2
 
 
-def _grip(vehicle: Vehicle, track: Track, v):
+def _grip(vehicle: Vehicle, track: Mesh, v):
     """Lateral acceleration left after holding speed `v` against drag, m/s^2 (0 where drag exceeds the grip), and
     whether the ellipse is undefined there (drag beyond the grip)."""
     _, _, ay_max, arg = _ellipse_terms(vehicle, track, v)
     return ay_max * safe_sqrt(arg), arg < 0
 
 
-def _needed_ay(track: Track, v):
+def _needed_ay(track: Mesh, v):
     """Lateral acceleration the corner needs at speed `v` less the banking's share, m/s^2."""
     return v**2 * track.curvature + G * jnp.sin(track.banking)
 
 
-def _short_of_grip(track: Track, v, ay, tolerance=BALANCE_TOLERANCE):
+def _short_of_grip(track: Mesh, v, ay, tolerance=BALANCE_TOLERANCE):
     """True at corner points where the available `ay` (m/s^2) does not hold speed `v` (m/s)."""
     return (track.curvature != 0) & (safe_div(ay, _needed_ay(track, v), 1.0) < 1 - tolerance)
 
 
-def _lowered(track: Track, ay):
+def _lowered(track: Mesh, ay):
     """OpenLAP's drag-compensation step: the speed the available grip `ay` (m/s^2) holds, less 1 mm/s, m/s."""
     return safe_sqrt(safe_div(ay - G * jnp.sin(track.banking), track.curvature)) - DRAG_COMPENSATION_STEP
 
 
-def _step(vehicle: Vehicle, track: Track, v):
+def _step(vehicle: Vehicle, track: Mesh, v):
     """One drag-compensation step from speed `v`, m/s (any shape (..., n))."""
     return _lowered(track, _grip(vehicle, track, v)[0])
 
 
-def _balance(vehicle: Vehicle, track: Track, v):
+def _balance(vehicle: Vehicle, track: Mesh, v):
     """Grip balance: available minus needed lateral acceleration at speed `v`, m/s^2."""
     return _grip(vehicle, track, v)[0] - _needed_ay(track, v)
 
@@ -207,7 +207,7 @@ class _Fixed(NamedTuple):
     bisected: jnp.ndarray
 
 
-def _drag_compensation(vehicle: Vehicle, track: Track, v_start, openlap_compat: bool):
+def _drag_compensation(vehicle: Vehicle, track: Mesh, v_start, openlap_compat: bool):
     """OpenLAP's drag-compensation loop from the speeds `v_start` (m/s), with bisection where it overshot, was
     undefined or did not converge (see `cornering_envelope`). Returns a `_Fixed` and `converged` (n,)."""
     replay = DRAG_COMPENSATION_REPLAY  # read at trace time
@@ -272,7 +272,7 @@ def _drag_compensation(vehicle: Vehicle, track: Track, v_start, openlap_compat: 
 
 
 @jax.custom_jvp
-def _compensated_speed(vehicle: Vehicle, track: Track, v0, fixed: _Fixed):
+def _compensated_speed(vehicle: Vehicle, track: Mesh, v0, fixed: _Fixed):
     """`fixed.speed` (m/s), differentiable with respect to the car, the track and the start speeds `v0` (m/s)."""
     return fixed.speed
 

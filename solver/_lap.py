@@ -8,6 +8,7 @@ import jax.numpy as jnp
 from ._checks import LapStatus, inputs_valid
 from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
+from ._mesh import Mesh
 from ._numerics import G
 from ._passes import PointInputs, combine_passes, run_pass
 from ._powertrain import (
@@ -17,7 +18,6 @@ from ._powertrain import (
     table_interp,
     tractive_table,
 )
-from ._track import Track
 from ._vehicle import Vehicle
 
 
@@ -106,7 +106,7 @@ def _strict_minima(v, rtol: float = 1e-12):
     return falls_in & rises & (idx > 0) & (idx < n - 1)
 
 
-def _pass_inputs(track: Track, v_max, apex, order, nxt):
+def _pass_inputs(track: Mesh, v_max, apex, order, nxt):
     """Scan inputs of a pass visiting the points in `order`, whose next points are `nxt`.
 
     The segment length is that of the point the step starts from, in both directions (OpenLAP's backward pass
@@ -126,7 +126,7 @@ def _pass_inputs(track: Track, v_max, apex, order, nxt):
 
 def solve_lap(
     vehicle: Vehicle,
-    track: Track,
+    track: Mesh,
     *,
     n_sectors: int = 1,
     flat_apex: bool = True,

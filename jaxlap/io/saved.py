@@ -1,7 +1,7 @@
 """Save built cars and tracks and load them back without their workbooks (like OpenLAP's .mat files).
 
 Supported objects: `jaxlap.Car` (with its tyre models: `tyre.MagicFormula`, `tyre.CoefficientGrid`),
-`jaxlap.Track`, `jaxlap.TrackInfo` (and the `solver.Track` inside it).
+`jaxlap.Track`, `jaxlap.TrackInfo` (and the `solver.Mesh` inside it).
 
 Format, version 1. Every array leaf is stored under its dotted field path from the saved object
 (``vehicle.mass``, ``mesh.curvature``, ``x``), with its dtype and shape. A JSON description, stored as entry
@@ -50,11 +50,12 @@ _CLASSES: dict[str, type[eqx.Module]] = {
     "jaxlap.Car": Car,
     "jaxlap.Track": Track,
     "jaxlap.TrackInfo": TrackInfo,
-    "solver.Track": solver.Track,
+    "solver.Mesh": solver.Mesh,
     "tyre.MagicFormula": tyre.MagicFormula,
     "tyre.CoefficientGrid": tyre.CoefficientGrid,
 }
 _NAMES = {cls: name for name, cls in _CLASSES.items()}
+_RENAMED = {"solver.Track": "solver.Mesh"}  # class names written by earlier versions
 _NOT_SAVED = {"tyre.MagicFormula": ("source",)}
 
 
@@ -88,7 +89,8 @@ def _tuples(value):
 
 def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module:
     """Rebuild the module described by `node`."""
-    if node["class"] not in _CLASSES:
+    class_name = _RENAMED.get(node["class"], node["class"])
+    if class_name not in _CLASSES:
         raise ValueError(f"unknown class {node['class']!r} in saved file")
     kwargs = {name: jnp.asarray(arrays[prefix + name]) for name in node["arrays"]}
     kwargs |= {name: _tuples(value) for name, value in node["static"].items()}
@@ -100,7 +102,7 @@ def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module
         name: None if child is None else _build(child, f"{prefix}{name}.", arrays)
         for name, child in node["children"].items()
     }
-    return _CLASSES[node["class"]](**kwargs)
+    return _CLASSES[class_name](**kwargs)
 
 
 def save(obj: Car | Track | TrackInfo, path) -> Path:

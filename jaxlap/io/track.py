@@ -218,7 +218,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     if closed:
         frac = x / length
         px, py, z, bank = (a - frac * (a[-1] - a[0]) for a in (px, py, z, bank))
-    mesh = solver.Track(
+    mesh = solver.Mesh(
         distance=jnp.asarray(x),
         dx=jnp.asarray(dx),
         curvature=jnp.asarray(r),

@@ -21,7 +21,7 @@ def statics(module):
     out = {}
     for field in dataclasses.fields(module):
         value = getattr(module, field.name)
-        if isinstance(value, (Car, Track, TrackInfo, solver.Track, tyre.MagicFormula)):
+        if isinstance(value, (Car, Track, TrackInfo, solver.Mesh, tyre.MagicFormula)):
             out |= {f"{field.name}.{k}": v for k, v in statics(value).items()}
         elif field.metadata.get("static", False):
             out[field.name] = value
@@ -43,7 +43,7 @@ def assert_identical(a, b):
 
 def small_track() -> Track:
     n = 5
-    mesh = solver.Track(
+    mesh = solver.Mesh(
         distance=jnp.arange(n, dtype=float),
         dx=jnp.ones(n),
         curvature=jnp.asarray([0, 0.1, 1 / 3, 0.1, 0]),
@@ -124,6 +124,14 @@ def test_old_format_is_refused(tmp_path):
     (tmp_path / "old.json").write_text(json.dumps({"format": "jaxlap.saved", "version": 1, "root": {}}))
     with pytest.raises(ValueError, match="older jaxlap; load the car or track from its workbook and save it again"):
         load(tmp_path / "old.json")
+
+
+def test_track_saved_before_the_mesh_rename_loads(tmp_path):
+    """Files written when the solver's mesh class was called `solver.Track` still load."""
+    path = save(small_track(), tmp_path / "track.json")
+    path.write_text(path.read_text().replace('"solver.Mesh"', '"solver.Track"'))
+    assert '"solver.Track"' in path.read_text()
+    np.testing.assert_array_equal(load(path).mesh.curvature, small_track().mesh.curvature)
 
 
 def test_bad_files(tmp_path):

@@ -78,10 +78,10 @@ def vehicle_from_reference(shared: Path, case: str) -> solver.Vehicle:
     )
 
 
-def track_from_reference(shared: Path, case: str) -> solver.Track:
+def track_from_reference(shared: Path, case: str) -> solver.Mesh:
     """The reference case's 1 m mesh from track_mesh.csv (grade = -OpenLAP inclination)."""
     m = read_csv(case_dir(shared, case) / "track_mesh.csv")
-    return solver.Track(
+    return solver.Mesh(
         distance=jnp.asarray(m["distance_m"]),
         dx=jnp.asarray(m["dx_m"]),
         curvature=jnp.asarray(m["curvature_1pm"]),

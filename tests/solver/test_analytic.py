@@ -48,9 +48,9 @@ def simple_vehicle(**changes) -> solver.Vehicle:
     return reference.simple_vehicle(**values)
 
 
-def uniform_track(curvature, n=400, dx=0.5, closed=True, grade=0.0) -> solver.Track:
+def uniform_track(curvature, n=400, dx=0.5, closed=True, grade=0.0) -> solver.Mesh:
     curvature = jnp.broadcast_to(jnp.asarray(curvature, float), (n,))
-    return solver.Track(
+    return solver.Mesh(
         distance=jnp.arange(n) * dx,
         dx=jnp.full((n,), dx),
         curvature=curvature,

@@ -12,14 +12,14 @@ from . import reference
 CHANNELS = ("speed", "long_acc", "lat_acc", "throttle", "brake_pressure")
 
 
-def hilly_track(closed: bool, n: int = 240) -> solver.Track:
+def hilly_track(closed: bool, n: int = 240) -> solver.Mesh:
     """Straights, left and right corners of several radii, a hill and some banking (1 m mesh)."""
     s = np.arange(n, dtype=float)
     curvature = np.zeros(n)
     for start, length, radius in [(20, 25, 9.0), (70, 15, -6.0), (110, 40, 25.0), (170, 20, -12.0), (205, 10, 7.0)]:
         curvature[start : start + length] = 1 / radius
     grade = 0.04 * np.sin(2 * np.pi * s / n)
-    return solver.Track(
+    return solver.Mesh(
         distance=jnp.asarray(s),
         dx=jnp.ones(n),
         curvature=jnp.asarray(curvature),

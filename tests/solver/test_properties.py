@@ -23,7 +23,7 @@ MASS_STEP = 1.05  # the heavier car of each pair, x mass
 N_GEARS = 6  # gear-ratio vector length of the random cars (fixed: one compiled function)
 
 
-def resample(track: solver.Track, n: int) -> solver.Track:
+def resample(track: solver.Mesh, n: int) -> solver.Mesh:
     """The closed track on `n` equal segments (linear interpolation of every channel), one sector."""
     length = float(track.distance[-1] + track.dx[-1])
     x = np.arange(n) * length / n
@@ -32,7 +32,7 @@ def resample(track: solver.Track, n: int) -> solver.Track:
     def at(channel):
         return jnp.asarray(np.interp(x, distance, np.asarray(channel)))
 
-    return solver.Track(
+    return solver.Mesh(
         distance=jnp.asarray(x),
         dx=jnp.full((n,), length / n),
         curvature=at(track.curvature),

@@ -4,7 +4,7 @@ import equinox as eqx
 from jaxtyping import Array, Float, Int
 
 
-class Track(eqx.Module):
+class Mesh(eqx.Module):
     """A track mesh: one value per mesh point (n points), SI units and radians.
 
     Every array is a leaf (including the spacing), so a track of another length but the same number of points
@@ -48,10 +48,10 @@ class Track(eqx.Module):
             )
         }
         if len(set(shapes.values())) != 1:
-            raise ValueError(f"Track arrays must all have the same shape (n,), got {shapes}")
+            raise ValueError(f"Mesh arrays must all have the same shape (n,), got {shapes}")
         shape = shapes["distance"]
         if shape is None or len(shape) != 1 or shape[0] < 2:
-            raise ValueError(f"Track needs at least 2 mesh points in 1-D arrays, got shape {shape}")
+            raise ValueError(f"Mesh needs at least 2 mesh points in 1-D arrays, got shape {shape}")
 
     @property
     def n_points(self) -> int:
