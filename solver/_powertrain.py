@@ -150,7 +150,7 @@ def _soft_max(per_gear, width):
     return second + _rounded_ramp(first - second, width * second / (second + width))
 
 
-def shift_temperature(curves: GearCurves, smoothing: float):
+def shift_blend_width(curves: GearCurves, smoothing: float):
     """Force width of the smooth gear choice, N: `smoothing` (m/s) times the peak tractive force over the
     rev-limited top speed (N per m/s), so a shift where the two gears' forces cross at that relative slope is
     blended over +-`smoothing` of road speed."""
@@ -164,13 +164,13 @@ def best_gear(
 
     Returns the force (N) and the 1-based gear (the lowest gear wins a tie). With `smoothing` (m/s) > 0, the
     smoothed gear forces (`gear_forces`) and a smooth maximum of the two best (`_soft_max`, blend width
-    `shift_temperature`); the gear is still the one with the largest (smoothed) force.
+    `shift_blend_width`); the gear is still the one with the largest (smoothed) force.
     """
     per_gear = gear_forces(curves, speed, smoothing)
     gear = jnp.argmax(per_gear, axis=0) + 1
     if smoothing == 0:
         return jnp.max(per_gear, axis=0), gear
-    return _soft_max(per_gear, shift_temperature(curves, smoothing)), gear
+    return _soft_max(per_gear, shift_blend_width(curves, smoothing)), gear
 
 
 def tractive_table(vehicle: Vehicle, smoothing: float = 0.0) -> TractiveTable:

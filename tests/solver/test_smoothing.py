@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import solver
-from solver._powertrain import _soft_max, shift_temperature
+from solver._powertrain import _soft_max, shift_blend_width
 from tests.solver.reference import simple_vehicle
 
 # Three gears, torque-curve points at 100, 400, 800 and 1200 rad/s; first gear's limit (12.5 m/s) is a shift at
@@ -56,7 +56,7 @@ def test_force_converges_to_the_exact_one():
     corners = np.asarray(CURVES.speed).ravel()
     far = np.min(np.abs(np.asarray(SPEEDS)[:, None] - corners[None, :]), axis=1) > s
     per_gear = np.sort(np.asarray(solver.gear_forces(CURVES, SPEEDS)), axis=0)
-    clear = (per_gear[-1] - per_gear[-2]) > float(shift_temperature(CURVES, s))
+    clear = (per_gear[-1] - per_gear[-2]) > float(shift_blend_width(CURVES, s))
     np.testing.assert_allclose(np.asarray(smooth_force(SPEEDS, s))[far & clear], exact[far & clear], rtol=1e-12)
 
 
