@@ -1,13 +1,20 @@
-"""The passes' linear-recurrence derivative rule equals plain AD through the `lax.scan` to round-off."""
+"""The passes' linear-recurrence derivative rule equals plain AD through the `lax.scan` to round-off.
+
+Marked slow: the default suite runs this file in a process of its own (`test_passes_jvp_own_process.py`), since
+compiling plain AD through the scans once crashed a long pytest process inside jaxlib.
+"""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import solver
 import solver._passes as passes
 
 from . import reference
+
+pytestmark = pytest.mark.slow
 
 CHANNELS = ("speed", "long_acc", "lat_acc", "throttle", "brake_pressure")
 
