@@ -1,5 +1,6 @@
 """Test configuration: float64 everywhere, and the location of the shared reference data."""
 
+import gc
 import os
 from pathlib import Path
 
@@ -17,6 +18,19 @@ else:
     os.environ["JAXLAP_CACHE_DIR"] = ""
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(autouse=True, scope="module")
+def release_compiled_code():
+    """Drop every compiled function after each test module (modules share theirs through fixtures).
+
+    Each compiled XLA:CPU executable holds hundreds to thousands of memory mappings (a lap-time gradient about
+    2,000), and a process may have 65,530 (`vm.max_map_count`): a whole suite in one process that kept them all
+    ran out and crashed inside jaxlib, wherever it happened to be compiling.
+    """
+    yield
+    jax.clear_caches()
+    gc.collect()
 
 
 def shared_dir() -> Path | None:
