@@ -8,9 +8,9 @@ import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
-# JAX's persistent compilation cache only on request (`JAXLAP_TEST_CACHE=/folder`): reloading cached CPU
-# executables has crashed a CI run inside jaxlib, so by default each test process compiles what it uses.
-# The CLI commands that tests run in this process keep to that choice (they turn the cache on otherwise).
+# JAX's persistent compilation cache only on request (`JAXLAP_TEST_CACHE=/folder`), so that a run leaves no
+# files behind and each test process compiles what it uses. The CLI commands that tests run in this process keep
+# to that choice (they turn the cache on otherwise).
 if os.environ.get("JAXLAP_TEST_CACHE"):
     jax.config.update("jax_compilation_cache_dir", os.environ["JAXLAP_TEST_CACHE"])
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)

@@ -1,7 +1,7 @@
 """The passes' linear-recurrence derivative rule equals plain AD through the `lax.scan` to round-off.
 
-Marked slow: the default suite runs this file in a process of its own (`test_passes_jvp_own_process.py`), since
-compiling plain AD through the scans once crashed a long pytest process inside jaxlib.
+Marked slow: the default suite runs this file in a process of its own (`test_passes_jvp_own_process.py`), so
+that its plain-AD compilations, the suite's largest, do not add to the memory mappings of the main process.
 """
 
 import jax

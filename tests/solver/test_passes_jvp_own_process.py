@@ -1,7 +1,7 @@
 """Runs `test_passes_jvp.py` (the derivative rule against plain AD through the scans) in a fresh process.
 
-Its plain-AD compilations are the largest of the suite, and a long pytest process once crashed inside jaxlib
-while compiling them; in a process of their own they pass reliably.
+Its plain-AD compilations are the largest of the suite; in a process of their own they do not add to the main
+process's memory mappings (see `release_compiled_code` in `tests/conftest.py`).
 """
 
 import os
