@@ -8,7 +8,6 @@ lap: a pure function of a dict of parameter values (`theta`) and the car and tra
 
 import csv
 import dataclasses
-import inspect
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -82,11 +81,7 @@ class LapContext(eqx.Module):
 
 def _lap_options(given: Mapping) -> tuple[tuple[str, object], ...]:
     """Every keyword option of `jaxlap.lap_time`, defaults filled in (so equal settings compile once)."""
-    known = {n: p.default for n, p in inspect.signature(_api.lap_time).parameters.items() if p.kind is p.KEYWORD_ONLY}
-    unknown = sorted(set(given) - set(known))
-    if unknown:
-        raise ValueError(f"unknown lap option(s) {unknown}; jaxlap.lap_time takes {sorted(known)}")
-    return tuple(sorted({**known, **given}.items()))
+    return tuple(_ymd.filled_options(_api.lap_time, given, skip=2).items())
 
 
 def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_options) -> LapContext:
