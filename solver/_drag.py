@@ -14,6 +14,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
 from ._forces import (
+    FLAT,
     braking_limit,
     drive_factors,
     friction,
@@ -98,7 +99,7 @@ def held_gear_force(vehicle: Vehicle, speed, gear):
 
 def _flat_accelerations(vehicle: Vehicle, speed):
     """Traction limit, braking limit and drag + rolling resistance on a flat road at `speed`, m/s^2."""
-    loads = point_loads(vehicle, speed, 0.0, 0.0)
+    loads = point_loads(vehicle, speed, FLAT)
     f = friction(vehicle, 1.0)
     m = vehicle.mass
     return (
@@ -117,9 +118,9 @@ def drag_limited_top_speed(vehicle: Vehicle, table: TractiveTable | None = None)
     cannot move off.
     """
     table = tractive_table(vehicle) if table is None else table
-    r0, r2 = resistance_coefficients(vehicle, 0.0, 0.0)
+    r0, r2 = resistance_coefficients(vehicle, FLAT)
     engine = sustained_speed(vehicle, table, r0, r2)
-    tyres = traction_limited_speed(vehicle, friction(vehicle, 1.0), 0.0, 0.0, drive_factors(vehicle))
+    tyres = traction_limited_speed(vehicle, friction(vehicle, 1.0), FLAT, drive_factors(vehicle))
     return jnp.minimum(engine, tyres)
 
 

@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 
 from ._forces import (
+    FLAT,
     brake_pressure_per_force,
     braking_limit,
     drive_factors,
@@ -55,10 +56,10 @@ class Envelope(NamedTuple):
 def _steady_corner_speed(vehicle: Vehicle, track: Mesh, top_speed):
     """Solve the quadratic in v^2 that balances lateral grip (with downforce) and centripetal force, m/s."""
     f = friction(vehicle, track.grip)
-    loads = point_loads(vehicle, 0.0, track.inclination, track.banking)
+    loads = point_loads(vehicle, 0.0, track.road)
     r = track.curvature
     s = jnp.sign(r)
-    d = -point_loads(vehicle, 1.0, 0.0, 0.0).downforce  # N per (m/s)^2 of downforce, > 0 for downforce
+    d = -point_loads(vehicle, 1.0, FLAT).downforce  # N per (m/s)^2 of downforce, > 0 for downforce
     wz = loads.wz
     k = f.dmy / 4
     a = -s * k * d**2
@@ -119,7 +120,7 @@ def cornering_envelope(
         power_limited = jnp.zeros(corner.shape, bool)
         v0 = v_lateral
     else:
-        r0, r2 = resistance_coefficients(vehicle, track.inclination, track.banking)
+        r0, r2 = resistance_coefficients(vehicle, track.road)
         v_reachable = jnp.max(sustained_speed(vehicle, table, r0, r2))
         power_limited = corner & (v_reachable < v_lateral)
         v0 = jnp.where(power_limited, v_reachable, v_lateral)
@@ -147,7 +148,7 @@ def _ellipse_terms(vehicle: Vehicle, track: Mesh, v):
     at speeds `v` (m/s, shape (..., n))."""
     m = vehicle.mass
     f = friction(vehicle, track.grip)
-    loads = point_loads(vehicle, v, track.inclination, track.banking)
+    loads = point_loads(vehicle, v, track.road)
     ax_drag = loads.resistance / m
     ay_max = lateral_limit(f, loads, jnp.sign(track.curvature), m, include_banking=False)
     ax_tyre = jnp.where(ax_drag <= 0, traction_limit(f, loads, m, drive_factors(vehicle)), braking_limit(f, loads, m))
@@ -163,7 +164,7 @@ def _grip(vehicle: Vehicle, track: Mesh, v):
 
 def _needed_ay(track: Mesh, v):
     """Lateral acceleration the corner needs at speed `v` less the banking's share, m/s^2."""
-    return v**2 * track.curvature + G * jnp.sin(track.banking)
+    return v**2 * track.curvature + G * track.road.sin_bank
 
 
 def _short_of_grip(track: Mesh, v, ay, tolerance=BALANCE_TOLERANCE):
@@ -173,7 +174,7 @@ def _short_of_grip(track: Mesh, v, ay, tolerance=BALANCE_TOLERANCE):
 
 def _lowered(track: Mesh, ay):
     """OpenLAP's drag-compensation step: the speed the available grip `ay` (m/s^2) holds, less 1 mm/s, m/s."""
-    return safe_sqrt(safe_div(ay - G * jnp.sin(track.banking), track.curvature)) - DRAG_COMPENSATION_STEP
+    return safe_sqrt(safe_div(ay - G * track.road.sin_bank, track.curvature)) - DRAG_COMPENSATION_STEP
 
 
 def _step(vehicle: Vehicle, track: Mesh, v):

@@ -42,6 +42,26 @@ class PointLoads(NamedTuple):
         return self.drag + self.rolling + self.wx
 
 
+class Road(NamedTuple):
+    """The road's grade and bank at mesh points (any broadcastable shape) as their cosines and sines, -.
+
+    Built once per point (`road`, `Mesh.road`) so that the solver's loops evaluate no trigonometry per step.
+    """
+
+    cos_grade: jnp.ndarray
+    sin_grade: jnp.ndarray
+    cos_bank: jnp.ndarray
+    sin_bank: jnp.ndarray
+
+
+def road(grade, bank) -> Road:
+    """`Road` of a `grade` (rad, uphill positive) and a `bank` (rad)."""
+    return Road(jnp.cos(grade), jnp.sin(grade), jnp.cos(bank), jnp.sin(bank))
+
+
+FLAT = Road(1.0, 0.0, 1.0, 0.0)  # a level road without banking
+
+
 class Friction(NamedTuple):
     """Load-sensitive friction at a mesh point: mu(Fz) = mu + sensitivity * (rating - Fz) per tyre."""
 
@@ -59,16 +79,16 @@ def aero_coefficients(vehicle: Vehicle):
     return q * vehicle.cl_scale * vehicle.cl, q * vehicle.cd_scale * vehicle.cd
 
 
-def point_loads(vehicle: Vehicle, speed, grade, bank) -> PointLoads:
-    """Forces at `speed` (m/s) on a road with `grade` (rad, uphill positive) and `bank` (rad)."""
+def point_loads(vehicle: Vehicle, speed, road: Road) -> PointLoads:
+    """Forces at `speed` (m/s) on a `road` (its grade and bank)."""
     m = vehicle.mass
     cl_half, cd_half = aero_coefficients(vehicle)
-    wz = m * G * jnp.cos(bank) * jnp.cos(grade)
+    wz = m * G * road.cos_bank * road.cos_grade
     downforce = cl_half * speed**2
     return PointLoads(
         wz=wz,
-        wy=-m * G * jnp.sin(bank),
-        wx=-m * G * jnp.sin(grade),
+        wy=-m * G * road.sin_bank,
+        wx=-m * G * road.sin_grade,
         downforce=downforce,
         drag=cd_half * speed**2,
         rolling=vehicle.rolling_resistance * (wz - downforce),
@@ -111,23 +131,25 @@ def traction_limit(f: Friction, loads: PointLoads, mass, factors):
     return (f.mux + f.dmx * (f.nx - wd)) * wd * wheels / mass
 
 
-def resistance_coefficients(vehicle: Vehicle, grade, bank):
-    """Resistance (drag + rolling + weight component) as r0 + r2 v^2: r0 in N (per point), r2 in N s^2/m^2."""
+def resistance_coefficients(vehicle: Vehicle, road: Road):
+    """Resistance (drag + rolling + weight component) on a `road` as r0 + r2 v^2: r0 in N (per point), r2 in
+    N s^2/m^2."""
     cl_half, cd_half = aero_coefficients(vehicle)
-    return point_loads(vehicle, 0.0, grade, bank).resistance, cd_half - vehicle.rolling_resistance * cl_half
+    return point_loads(vehicle, 0.0, road).resistance, cd_half - vehicle.rolling_resistance * cl_half
 
 
-def traction_limited_speed(vehicle: Vehicle, f: Friction, grade, bank, factors):
-    """The lowest speed (m/s) at which the driven tyres can no longer transmit the resistance; inf if never.
+def traction_limited_speed(vehicle: Vehicle, f: Friction, road: Road, factors):
+    """The lowest speed (m/s) at which the driven tyres can no longer transmit the resistance on a `road`; inf if
+    never.
 
     With u = v^2, the driven-wheel load is linear in u, so traction + resistance is a quadratic in u; this is its
     smallest non-negative root (0 if the tyres cannot even hold the car at rest).
     """
     f_drive, f_aero, wheels = factors
-    rest, unit = point_loads(vehicle, 0.0, grade, bank), point_loads(vehicle, 1.0, grade, bank)
+    rest, unit = point_loads(vehicle, 0.0, road), point_loads(vehicle, 1.0, road)
     wd0 = f_drive * rest.wz / wheels
     wd1 = -f_aero * unit.downforce / wheels
-    r0, r2 = resistance_coefficients(vehicle, grade, bank)
+    r0, r2 = resistance_coefficients(vehicle, road)
     k = f.mux + f.dmx * f.nx
     alpha = -wheels * f.dmx * wd1**2
     beta = wheels * (k * wd1 - 2 * f.dmx * wd0 * wd1) + r2

@@ -12,6 +12,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._forces import (
+    FLAT,
     braking_limit,
     drive_factors,
     friction,
@@ -71,7 +72,7 @@ def ggv(vehicle: Vehicle, speeds=None, n_points: int = 45, openlap_order: bool =
     table = tractive_table(vehicle)
     f = friction(vehicle, 1.0)
     m = vehicle.mass
-    loads = point_loads(vehicle, speed, 0.0, 0.0)
+    loads = point_loads(vehicle, speed, FLAT)
     ay_max = lateral_limit(f, loads, 1.0, m, include_banking=False)[:, None]
     traction = traction_limit(f, loads, m, drive_factors(vehicle))[:, None]
     braking = braking_limit(f, loads, m)[:, None]

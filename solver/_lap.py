@@ -93,34 +93,49 @@ def _strict_minima(v, rtol: float = 1e-12):
     n = v.shape[0]
     tol = rtol * jnp.abs(v)
     falls_in = jnp.concatenate([jnp.zeros((1,), bool), v[1:] < v[:-1] - tol[1:]])
-
-    # For each point, does the next *different* value lie above it? (a reverse scan over plateaus)
-    def body(rises_after, pair):
-        here, nxt, t = pair
-        rises = jnp.where(jnp.abs(nxt - here) > t, nxt > here, rises_after)
-        return rises, rises
-
-    _, rises = jax.lax.scan(body, False, (v[:-1], v[1:], tol[:-1]), reverse=True)
-    rises = jnp.concatenate([rises, jnp.zeros((1,), bool)])
+    # Does the next *different* value lie above each point? Each change from point k to k + 1 gets the key
+    # 2 k + (it rises); a reverse running minimum of the keys finds the first change at or after every point
+    # (vectorised, where a scan over the plateaus steps point by point), and its parity says whether it rises.
+    changes = jnp.abs(v[1:] - v[:-1]) > tol[:-1]
+    key = jnp.where(changes, 2 * jnp.arange(n - 1) + (v[1:] > v[:-1]), 2 * n)
+    rises = jnp.concatenate([jax.lax.cummin(key, reverse=True) % 2 == 1, jnp.zeros((1,), bool)])
     idx = jnp.arange(n)
     return falls_in & rises & (idx > 0) & (idx < n - 1)
 
 
-def _pass_inputs(track: Mesh, v_max, apex, order, nxt):
-    """Scan inputs of a pass visiting the points in `order`, whose next points are `nxt`.
+def _pass_order(a, start, backward: bool):
+    """`a` (mesh order) in the order a pass from point `start` visits the points: onwards (wrapping round a
+    closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather: under `vmap`, where each car
+    starts at its own point, it costs less than half as much."""
+    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, -start)
+
+
+def _mesh_order(a, start, backward: bool):
+    """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order."""
+    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, start)
+
+
+def _pass_inputs(track: Mesh, v_max, apex, start, backward: bool):
+    """Scan inputs of a pass from point `start`, in pass order.
 
     The segment length is that of the point the step starts from, in both directions (OpenLAP's backward pass
-    also uses dx(j) to step from j to j-1).
+    also uses dx(j) to step from j to j-1). The point after the last is the first again on a closed track, and
+    the last itself on an open one.
     """
+
+    def order(a):
+        return _pass_order(a, start, backward)
+
+    v = order(v_max)
+    v_next = jnp.roll(v, -1) if track.closed else jnp.concatenate([v[1:], v[-1:]])
     return PointInputs(
-        dx=track.dx[order],
-        curvature=track.curvature[order],
-        grade=track.inclination[order],
-        bank=track.banking[order],
-        grip=track.grip[order],
-        v_max=v_max[order],
-        v_max_next=v_max[nxt],
-        apex=apex[order],
+        dx=order(track.dx),
+        curvature=order(track.curvature),
+        road=jax.tree.map(order, track.road),
+        grip=order(track.grip),
+        v_max=v,
+        v_max_next=v_next,
+        apex=order(apex),
     )
 
 
@@ -159,46 +174,21 @@ def solve_lap(
     env = cornering_envelope(vehicle, track, table, top_speed, openlap_compat=openlap_compat)
     v_max = env.speed
     apex = _strict_minima(v_max)
-    idx = jnp.arange(n)
-
     if track.closed:
         # Both passes start at the slowest envelope point, whose speed is the envelope speed; indices wrap.
         fwd_start = bwd_start = jnp.argmin(v_max)
         v_fwd_start = v_max[fwd_start]
-
-        def neighbour(i):
-            return i % n
     else:
         # Standing start at the first point; the braking pass starts from the envelope at the last point.
         fwd_start, bwd_start = 0, n - 1
         v_fwd_start = jnp.zeros((), v_max.dtype)
 
-        def neighbour(i):
-            return jnp.clip(i, 0, n - 1)
-
-    fwd_order = (fwd_start + idx) % n
-    bwd_order = (bwd_start - idx) % n
-    fwd = run_pass(
-        vehicle,
-        table,
-        top_speed,
-        _pass_inputs(track, v_max, apex, fwd_order, neighbour(fwd_order + 1)),
-        v_fwd_start,
-        1,
-        flat_apex,
-    )
-    bwd = run_pass(
-        vehicle,
-        table,
-        top_speed,
-        _pass_inputs(track, v_max, apex, bwd_order, neighbour(bwd_order - 1)),
-        v_max[bwd_start],
-        -1,
-        flat_apex,
-    )
-    # Back from pass order to mesh order.
-    fwd = jax.tree.map(lambda a: a[(idx - fwd_start) % n], fwd)
-    bwd = jax.tree.map(lambda a: a[(bwd_start - idx) % n], bwd)
+    passes = []
+    for start, v_start, mode in ((fwd_start, v_fwd_start, 1), (bwd_start, v_max[bwd_start], -1)):
+        inputs = _pass_inputs(track, v_max, apex, start, mode == -1)
+        out = run_pass(vehicle, table, top_speed, inputs, v_start, mode, flat_apex)
+        passes.append(jax.tree.map(lambda a, start=start, mode=mode: _mesh_order(a, start, mode == -1), out))
+    fwd, bwd = passes
     from_forward, sol = combine_passes(fwd, bwd)
     v = sol.speed
 
@@ -248,7 +238,7 @@ def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure,
     """OpenLAP's post-processing: forces, engine state, steering, yaw rate and fuel along the lap."""
     m = vehicle.mass
     cl_half, cd_half = aero_coefficients(vehicle)
-    weight_normal = -m * G * jnp.cos(track.banking) * jnp.cos(track.inclination)
+    weight_normal = -m * G * track.road.cos_bank * track.road.cos_grade
     lift = cl_half * v**2
     drag = cd_half * v**2
     rolling = vehicle.rolling_resistance * jnp.abs(weight_normal + lift)
@@ -260,7 +250,7 @@ def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure,
     b = -vehicle.front_mass_fraction * vehicle.wheelbase
     cf, cr = vehicle.front_cornering_stiffness, vehicle.rear_cornering_stiffness
     c11, c12, c21, c22 = 2 * cf, 2 * (cf + cr), 2 * cf * a, 2 * (cf * a + cr * b)
-    rhs = m * v**2 * track.curvature + m * G * jnp.sin(track.banking)
+    rhs = m * v**2 * track.curvature + m * G * track.road.sin_bank
     det = c11 * c22 - c12 * c21
     delta_slip = c22 * rhs / det
     body_slip = -c21 * rhs / det

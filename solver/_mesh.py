@@ -3,6 +3,8 @@
 import equinox as eqx
 from jaxtyping import Array, Float, Int
 
+from ._forces import Road, road
+
 
 class Mesh(eqx.Module):
     """A track mesh: one value per mesh point (n points), SI units and radians.
@@ -52,6 +54,11 @@ class Mesh(eqx.Module):
         shape = shapes["distance"]
         if shape is None or len(shape) != 1 or shape[0] < 2:
             raise ValueError(f"Mesh needs at least 2 mesh points in 1-D arrays, got shape {shape}")
+
+    @property
+    def road(self) -> Road:
+        """The grade and bank of every point as cosines and sines (`Road`)."""
+        return road(self.inclination, self.banking)
 
     @property
     def n_points(self) -> int:

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 
 from ._forces import (
+    Road,
     brake_pressure_per_force,
     braking_limit,
     drive_factors,
@@ -33,8 +34,7 @@ class PointInputs(NamedTuple):
 
     dx: jnp.ndarray
     curvature: jnp.ndarray
-    grade: jnp.ndarray
-    bank: jnp.ndarray
+    road: Road
     grip: jnp.ndarray
     v_max: jnp.ndarray
     v_max_next: jnp.ndarray
@@ -60,12 +60,12 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     """
     m = vehicle.mass
     f = friction(vehicle, p.grip)
-    loads = point_loads(vehicle, v, p.grade, p.bank)
+    loads = point_loads(vehicle, v, p.road)
     factors = drive_factors(vehicle) if mode == 1 else (1.0, 1.0, 4.0)
     ax_max = mode * (p.v_max_next**2 - v**2) / (2 * p.dx)
     ax_drag = loads.resistance / m
     ax_needed = ax_max - ax_drag
-    ay = v**2 * p.curvature + G * jnp.sin(p.bank)
+    ay = v**2 * p.curvature + G * p.road.sin_bank
     ay_max = lateral_limit(f, loads, jnp.sign(ay), m, include_banking=True)
     ellipse = friction_ellipse(ay, ay_max)
     # Throttle branch.

@@ -40,7 +40,7 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     v_end = _plot_top_speed(car, _TRACTIVE_MARGIN)
     # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
     speed = np.linspace(0.0, v_end, 400)
-    loads = solver._forces.point_loads(veh, speed, 0.0, 0.0)
+    loads = solver._forces.point_loads(veh, speed, solver._forces.FLAT)
     drag, rolling = -np.asarray(loads.drag), -np.asarray(loads.rolling)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):

@@ -65,7 +65,7 @@ def test_rev_limit_ends_acceleration_then_braking_to_rest():
     assert float(r.top_speed) == pytest.approx(v_rev, abs=8.0 * 1e-3)
     brake = float(
         solver._forces.braking_limit(
-            solver._forces.friction(veh, 1.0), solver._forces.point_loads(veh, 0.0, 0.0, 0.0), 400.0
+            solver._forces.friction(veh, 1.0), solver._forces.point_loads(veh, 0.0, solver._forces.FLAT), 400.0
         )
     )
     assert float(r.braking_distance) == pytest.approx(float(r.top_speed) ** 2 / (-2 * brake), rel=1e-3)
@@ -135,7 +135,7 @@ def test_reference_f1_is_traction_limited_up_to_100_kph(shared):
     assert 2.0 < float(r.time_0_100_kph) < 3.0
     assert 2.5 < float(r.time_75m) < 4.5
     k = int(np.argmax(np.asarray(r.speed) >= 20.0))  # above 7000 rpm in first gear, where the torque rises
-    loads = solver._forces.point_loads(veh, r.speed[k], 0.0, 0.0)
+    loads = solver._forces.point_loads(veh, r.speed[k], solver._forces.FLAT)
     traction = solver._forces.traction_limit(
         solver._forces.friction(veh, 1.0), loads, veh.mass, solver._forces.drive_factors(veh)
     )
@@ -166,7 +166,7 @@ def test_drag_limited_below_rev_limit_when_drag_is_large(shared):
     assert v_drag < float(drag_limited_top_speed(veh)) < v_rev
     # At the crossing, engine force balances drag + rolling resistance.
     table = solver.tractive_table(draggy)
-    loads = solver._forces.point_loads(draggy, v_drag, 0.0, 0.0)
+    loads = solver._forces.point_loads(draggy, v_drag, solver._forces.FLAT)
     assert float(solver.engine_force(draggy, table, v_drag)) == pytest.approx(
         -float(loads.drag + loads.rolling), rel=1e-4
     )

@@ -11,10 +11,12 @@ import pytest
 
 import solver
 from solver._forces import (
+    FLAT,
     drive_factors,
     friction,
     point_loads,
     resistance_coefficients,
+    road,
     traction_limit,
     traction_limited_speed,
 )
@@ -156,7 +158,7 @@ def test_sustained_speed_matches_dense_scan():
     veh = simple_vehicle(cd=-1.5, power_factor=0.2)
     table = solver.tractive_table(veh)
     grade = jnp.asarray([-0.2, -0.05, 0.0, 0.05, 0.15, 0.6])
-    r0, r2 = resistance_coefficients(veh, grade, 0.0)
+    r0, r2 = resistance_coefficients(veh, road(grade, 0.0))
     got = np.asarray(sustained_speed(veh, table, r0, r2))
     v = np.linspace(0.0, float(table.speed[-1]), 400001)
     force = np.asarray(engine_force(veh, table, jnp.asarray(v)))
@@ -173,15 +175,15 @@ def test_traction_limited_speed_matches_dense_scan():
     veh = simple_vehicle(mu_x=0.5, cd=-2.5, cl=-0.5, mu_x_sensitivity=5e-4)
     f = friction(veh, 1.0)
     grade = jnp.asarray([0.0, 0.03, 0.6])
-    got = np.asarray(traction_limited_speed(veh, f, grade, 0.0, drive_factors(veh)))
+    got = np.asarray(traction_limited_speed(veh, f, road(grade, 0.0), drive_factors(veh)))
     v = np.linspace(0.0, 200.0, 400001)
     for k in range(grade.size):
-        loads = point_loads(veh, jnp.asarray(v), grade[k], 0.0)
+        loads = point_loads(veh, jnp.asarray(v), road(grade[k], 0.0))
         net = np.asarray(traction_limit(f, loads, veh.mass, drive_factors(veh)) + loads.resistance / veh.mass)
         assert got[k] == pytest.approx(first_crossing(v, net), abs=1e-6), k
     assert got[2] == 0.0 and 0 < got[1] < got[0] < 200
     lossless = simple_vehicle(cd=0.0, rolling_resistance=0.0, mu_x_sensitivity=0.0)
-    assert np.isinf(float(traction_limited_speed(lossless, friction(lossless, 1.0), 0.0, 0.0, (0.55, 0.5, 2.0))))
+    assert np.isinf(float(traction_limited_speed(lossless, friction(lossless, 1.0), FLAT, (0.55, 0.5, 2.0))))
 
 
 NAMES = ("cd", "cl", "mass", "mu_x", "final_drive", "engine_torque")

@@ -8,6 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import solver
 from solver._lap import _strict_minima
@@ -86,6 +88,32 @@ def test_reference_apexes(case):
     ref = read_csv(folder / "solver_apexes.csv")
     apex = np.nonzero(np.asarray(_strict_minima(sol.channels["speed_envelope"])))[0]
     assert sorted(apex + 1) == sorted(ref["i"].astype(int))
+
+
+def _apexes_by_loop(v, rtol=1e-12):
+    """Strict local minima by walking: a point below its predecessor whose next different value is higher."""
+    tol = rtol * np.abs(v)
+    found = []
+    for i in range(1, len(v) - 1):
+        if not v[i] < v[i - 1] - tol[i]:
+            continue
+        k = i
+        while k < len(v) - 1 and abs(v[k + 1] - v[k]) <= tol[k]:
+            k += 1
+        if k < len(v) - 1 and v[k + 1] > v[k]:
+            found.append(i)
+    return found
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=24, max_size=24))
+def test_apexes_equal_a_walking_loop(levels):
+    """The vectorised apex finder equals a point-by-point walk over plateaus (values drawn from 4 levels)."""
+    v = 10.0 + np.asarray(levels, float)
+    assert np.nonzero(np.asarray(_apexes_jit(jnp.asarray(v))))[0].tolist() == _apexes_by_loop(v)
+
+
+_apexes_jit = jax.jit(_strict_minima)
 
 
 def test_scan_equals_numpy_loop(case):

@@ -37,6 +37,6 @@ def test_figures_end_at_reachable_top_speed(shared, drawn):
     assert labels[-1] == f"{v_drag * 3.6:.0f} km/h"
     # The force axis fits the forces up to there (not the drag at the rev limit).
     y_top = figures["vehicle_tractive_force.png"].get_ylim()[1]
-    resistance = -solver._forces.point_loads(car.vehicle, v_rev, 0.0, 0.0).drag
+    resistance = -solver._forces.point_loads(car.vehicle, v_rev, solver._forces.FLAT).drag
     assert y_top < 0.5 * float(resistance)
     assert np.isfinite(y_top)
