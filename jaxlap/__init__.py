@@ -24,6 +24,7 @@ from ._api import simulate as simulate
 from ._api import solve as solve
 from ._car import Car as Car
 from ._optimise import Optimised as Optimised
+from ._optimise import Polish as Polish
 from ._optimise import optimise as optimise
 from ._parameters import PARAMETER_NAMES as PARAMETER_NAMES
 from ._parameters import Parameter as Parameter

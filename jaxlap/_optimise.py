@@ -2,6 +2,7 @@
 
 import dataclasses
 from collections.abc import Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -16,6 +17,29 @@ from ._track import Track
 
 #: A parameter without explicit bounds may move this many typical steps either way (within its allowed range).
 DEFAULT_BOUND_STEPS = 10.0
+#: Step limit of the exact-model polish after a smoothed optimisation, unless `polish_steps` is given.
+POLISH_STEPS = 50
+
+
+@dataclasses.dataclass(frozen=True)
+class Polish:
+    """The exact-model polish after a smoothed optimisation (`optimise` with `smoothing` > 0).
+
+    Attributes:
+      history: `sensitivity.History` of the polish: per step and start, the lap time on the exact model (s), the
+        parameters and the projected gradient norm; start i continues from the smoothed run's best point of start i.
+      smoothed_lap_time: Lap time of the smoothed optimum on the exact model (before the polish), s.
+      kept: The polished point is the result (False: the smoothed optimum was at least as fast on the exact model,
+        and it is the result).
+      steps: Polish steps taken.
+      converged: Per start: met a convergence criterion before the polish's step limit.
+    """
+
+    history: sensitivity.History
+    smoothed_lap_time: float
+    kept: bool
+    steps: int
+    converged: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,12 +53,13 @@ class Optimised:
       start_lap_time: Lap time of the car before optimisation on the exact model, s.
       bounds: Name -> (low, high) used, SI units.
       history: `sensitivity.History` (per step and start: lap time on the optimised model, i.e. smoothed when
-        `smoothing` > 0, parameters, projected gradient norm).
-      converged: Per start: met a convergence criterion before the step limit.
-      best_start: Index of the start that gave `car`.
-      steps: Steps taken.
+        `smoothing` > 0, parameters, projected gradient norm); the polish has its own, `polish.history`.
+      converged: Per start: met a convergence criterion before the step limit (the smoothed run when smoothing).
+      best_start: Index of the start that gave `car` (in the polish when `polish.kept`).
+      steps: Steps taken (the smoothed run when smoothing; the polish's are `polish.steps`).
       method: "adam" or "lbfgs".
       smoothing: The powertrain smoothing optimised on, m/s (0: the exact model).
+      polish: The exact-model polish, or None (smoothing 0, or `polish_steps=0`).
     """
 
     car: Car
@@ -48,6 +73,7 @@ class Optimised:
     steps: int
     method: str
     smoothing: float = 0.0
+    polish: Polish | None = None
 
 
 def default_bounds(name: str, value) -> tuple[np.ndarray, np.ndarray]:
@@ -92,6 +118,7 @@ def optimise(
     bound_mode: sensitivity.BoundMode | None = None,
     candidates: int | None = None,
     seed: int = 0,
+    polish_steps: int | None = None,
     **lap_options,
 ) -> Optimised:
     """Minimise the lap time of `car` on `track` over the parameters `wrt`, within box bounds.
@@ -115,16 +142,22 @@ def optimise(
       bound_mode: "project" or "reparametrise" (default: by method).
       candidates: Random candidates screened for the starts (default 16 per start).
       seed: Seed of the candidates.
+      polish_steps: Step limit of the exact-model polish (smoothing 0) that follows a smoothed optimisation: the
+        same method, learning rate, bounds and ties, each start continuing from its smoothed best point; the
+        result is whichever of the smoothed optimum and the polished point has the lower exact lap time (never
+        worse than the smoothed optimum). Default `POLISH_STEPS` (50) when `smoothing` > 0; 0 turns it off; it
+        must be 0 or left out at smoothing 0.
       lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`). With
         `smoothing` (m/s) > 0 the optimiser minimises the smoothed lap time, whose powertrain has no corners
         (see `jaxlap.simulate`), so that it is not trapped by the small local minima of the exact lap time over
-        ratios; the result's lap times are still those of the exact model.
+        ratios, then polishes on the exact model (`polish_steps`); the result's lap times are those of the exact
+        model.
 
     Returns:
       An `Optimised`; its `lap_time` is that of the optimised car on the exact model (smoothing 0).
 
     Raises:
-      ValueError: unknown names, bad bounds or ties, or a starting point outside the bounds.
+      ValueError: unknown names, bad bounds or ties, a starting point outside the bounds, or bad `polish_steps`.
     """
     names = check_names(wrt)
     theta0 = parameter_values(car, names)
@@ -137,53 +170,80 @@ def optimise(
     all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
     ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
     context = lap_context(car, track, sectors=False, **lap_options)
-    if isinstance(starts, int):
-        if starts < 1:
-            raise ValueError(f"starts must be >= 1, got {starts}")
-        first = {k: np.clip(v, *map(np.asarray, box[k])) for k, v in theta0.items()}
-        points = (
-            sensitivity.screened_starts(
-                lap_times,
-                first,
-                context,
-                box,
-                ties=ties,
-                n_starts=starts,
-                n_candidates=candidates or 16 * starts,
-                seed=seed,
-            )
-            if starts > 1
-            else {k: v[None] for k, v in first.items()}
-        )
-    else:
-        points = {k: np.stack([np.asarray(s[k], float) for s in starts]) for k in names}
-        for k, v in points.items():
-            low, high = map(np.asarray, box[k])
-            if np.any(v < low) or np.any(v > high):
-                raise ValueError(f"a start of {k!r} is outside its bounds [{low}, {high}]")
-    found = sensitivity.minimise(
-        lap_times,
-        points,
-        context,
-        box,
-        ties=ties,
-        method=method,
-        steps=steps,
-        learning_rate=learning_rate,
-        bound_mode=bound_mode,
-    )
-    best = with_params(car, **{k: np.asarray(v) for k, v in found.params.items()})
+    smoothing = float(dict(context.options)["smoothing"])
+    n_polish = _polish_steps(polish_steps, smoothing)
+    points = _starts(starts, theta0, context, box, ties, candidates, seed)
+    run = {"ties": ties, "method": method, "learning_rate": learning_rate, "bound_mode": bound_mode}
+    found = sensitivity.minimise(lap_times, points, context, box, steps=steps, **run)
     exact = {**lap_options, "smoothing": 0.0}
+    best, polish = _point(car, track, found, exact), None
+    if n_polish:
+        polished = sensitivity.minimise(
+            lap_times, found.start_params, lap_context(car, track, sectors=False, **exact), box, steps=n_polish, **run
+        )
+        candidate = _point(car, track, polished, exact)
+        kept = candidate.lap_time < best.lap_time
+        polish = Polish(polished.history, best.lap_time, kept, polished.steps, polished.converged)
+        best = candidate if kept else best
     return Optimised(
-        car=best,
-        params={k: np.asarray(v) for k, v in found.params.items()},
-        lap_time=float(lap_time(best, track, **exact)),
+        car=best.car,
+        params=best.params,
+        lap_time=best.lap_time,
         start_lap_time=float(lap_time(car, track, **exact)),
         bounds={k: tuple(np.asarray(b) for b in box[k]) for k in names},
         history=found.history,
         converged=found.converged,
-        best_start=found.start,
+        best_start=best.start,
         steps=found.steps,
         method=method,
-        smoothing=float(dict(context.options)["smoothing"]),
+        smoothing=smoothing,
+        polish=polish,
     )
+
+
+class _Point(NamedTuple):
+    """A run's best point: the car, its parameters (SI units), its exact lap time (s) and the start that found it."""
+
+    car: Car
+    params: dict
+    lap_time: float
+    start: int
+
+
+def _point(car: Car, track: Track, found: sensitivity.Minimum, exact: dict) -> _Point:
+    params = {k: np.asarray(v) for k, v in found.params.items()}
+    best = with_params(car, **params)
+    return _Point(best, params, float(lap_time(best, track, **exact)), found.start)
+
+
+def _polish_steps(polish_steps: int | None, smoothing: float) -> int:
+    """The polish's step limit: `POLISH_STEPS` by default when smoothing, else 0; a ValueError for a bad one."""
+    if polish_steps is None:
+        return POLISH_STEPS if smoothing > 0 else 0
+    if isinstance(polish_steps, bool) or not isinstance(polish_steps, (int, np.integer)) or polish_steps < 0:
+        raise ValueError(f"polish_steps must be an integer >= 0, got {polish_steps!r}")
+    if polish_steps and smoothing == 0:
+        raise ValueError(
+            f"polish_steps={polish_steps} polishes a smoothed optimum on the exact model: it needs smoothing > 0"
+        )
+    return int(polish_steps)
+
+
+def _starts(starts: int | Sequence[Mapping], theta0: dict, context, box: dict, ties: tuple, candidates, seed) -> dict:
+    """The starting points, name -> (n_starts, ...): the car and screened random points, or the given ones."""
+    if isinstance(starts, int):
+        if starts < 1:
+            raise ValueError(f"starts must be >= 1, got {starts}")
+        first = {k: np.clip(v, *map(np.asarray, box[k])) for k, v in theta0.items()}
+        if starts == 1:
+            return {k: v[None] for k, v in first.items()}
+        n_candidates = candidates or 16 * starts
+        return sensitivity.screened_starts(
+            lap_times, first, context, box, ties=ties, n_starts=starts, n_candidates=n_candidates, seed=seed
+        )
+    points = {k: np.stack([np.asarray(s[k], float) for s in starts]) for k in theta0}
+    for k, v in points.items():
+        low, high = map(np.asarray, box[k])
+        if np.any(v < low) or np.any(v > high):
+            raise ValueError(f"a start of {k!r} is outside its bounds [{low}, {high}]")
+    return points

@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from . import cli
+from ._optimise import POLISH_STEPS
 from ._sweep import OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
 
@@ -250,6 +251,19 @@ def _summary(result, car, track) -> dict:
         "starts": int(result.converged.size),
         "converged": [bool(c) for c in result.converged],
         "best_start": result.best_start,
+        "polish": _polish_summary(result.polish),
+    }
+
+
+def _polish_summary(polish) -> dict | None:
+    """The exact-model polish in the summary (None when there was none)."""
+    if polish is None:
+        return None
+    return {
+        "steps": polish.steps,
+        "smoothed_lap_time_s": polish.smoothed_lap_time,
+        "kept": polish.kept,
+        "converged": [bool(c) for c in polish.converged],
     }
 
 
@@ -268,6 +282,7 @@ def cmd_optimise(args) -> int:
         starts=args.starts,
         learning_rate=args.learning_rate,
         fixed_ratio=_parse_pairs(args.fixed_ratio, "--fixed-ratio", ":"),
+        polish_steps=args.polish_steps,
         **_lap_options(args),
     )
     summary = _summary(result, car, track)
@@ -276,6 +291,12 @@ def cmd_optimise(args) -> int:
     print(
         f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s ({summary['gain_s'] * 1e3:+.1f} ms gain)"
     )
+    if result.polish:
+        kept = "kept" if result.polish.kept else "not kept: the smoothed optimum was faster"
+        print(
+            f"  exact-model polish: {result.polish.steps} steps, smoothed optimum {result.polish.smoothed_lap_time:.4f}"
+            f" s on the exact model ({kept})"
+        )
     for name, value in result.params.items():
         print(f"  {name:24s} {np.asarray(getattr(car, name))} -> {np.round(np.asarray(value), 6)}")
     if args.out:
@@ -379,5 +400,11 @@ def add_commands(sub) -> None:
     p.add_argument("--starts", type=int, default=4, help="number of starts (default 4)")
     p.add_argument("--learning-rate", type=float, default=0.05, help="Adam's first step in box widths (default 0.05)")
     p.add_argument("--fixed-ratio", action="append", metavar="DEP:FREE", help="keep DEP/FREE fixed, e.g. cd:cl")
+    p.add_argument(
+        "--polish-steps",
+        type=int,
+        help="with --smoothing: step limit of the exact-model polish from the smoothed optimum "
+        f"(default {POLISH_STEPS}; 0: none); the faster of the two on the exact model is the result",
+    )
     p.add_argument("--out", help="write optimised_vehicle.xlsx, optimise_convergence.png and optimise_summary.json")
     p.set_defaults(func=cmd_optimise)

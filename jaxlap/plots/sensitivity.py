@@ -67,18 +67,30 @@ def plot_sectors(sens, path) -> pathlib.Path:
 
 
 def plot_convergence(result, path) -> pathlib.Path:
-    """Lap time and projected gradient norm against step for every start (the best start bold)."""
+    """Lap time and projected gradient norm against step for every start (the best start bold); an exact-model
+    polish after a smoothed run continues each start dashed, after a dotted line."""
     h = result.history
     fig, (top, bottom) = plt.subplots(2, 1, figsize=_FIGSIZE, sharex=True, constrained_layout=True)
     steps = np.arange(h.value.shape[0])
+    polish = result.polish
     for i in range(h.value.shape[1]):
         best = i == result.best_start
         style = dict(linewidth=2.0 if best else 0.8, alpha=1.0 if best else 0.6, label=f"start {i + 1}")
-        top.plot(steps, h.value[:, i], **style)
+        (line,) = top.plot(steps, h.value[:, i], **style)
         bottom.semilogy(steps, np.maximum(h.grad_norm[:, i], 1e-12), **style)
+        if polish is not None:
+            more = steps[-1] + 1 + np.arange(polish.history.value.shape[0])
+            dashed = {**style, "color": line.get_color(), "linestyle": "--", "label": None}
+            top.plot(more, polish.history.value[:, i], **dashed)
+            bottom.semilogy(more, np.maximum(polish.history.grad_norm[:, i], 1e-12), **dashed)
+    if polish is not None:
+        for ax in (top, bottom):
+            ax.axvline(steps[-1] + 0.5, color="0.5", linestyle=":", linewidth=1.0)
+        top.text(steps[-1] + 1, result.start_lap_time, " exact-model polish", fontsize=7, va="bottom")
     top.axhline(result.start_lap_time, color="k", linestyle=":", linewidth=1.0, label="starting car")
+    smoothed = f" on smoothing {result.smoothing:g} m/s" if result.smoothing else ""
     top.set_ylabel("lap time [s]")
-    top.set_title(f"{result.method}: {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s")
+    top.set_title(f"{result.method}{smoothed}: {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s (exact)")
     top.legend(fontsize=7)
     top.grid(alpha=0.3)
     bottom.set_ylabel("projected gradient [s per box width]")

@@ -1,6 +1,6 @@
 """The `smoothing` lap option (m/s) on the bundled six-gear FSAE example: exact at 0, the lap time converges to
-the exact one as it shrinks, finite gradients equal to central differences of the smoothed lap, `optimise`
-on the smoothed model reporting the exact lap time, and the command-line option."""
+the exact one as it shrinks, finite gradients equal to central differences of the smoothed lap, and the
+command-line option (`optimise` on the smoothed model: tests/jaxlap/test_optimise.py)."""
 
 import dataclasses
 
@@ -73,19 +73,11 @@ def test_gradients_finite_and_equal_to_central_differences(car_track, gradients,
         assert grad == pytest.approx(central, rel=2e-3, abs=1e-5), fd
 
 
-def test_optimise_on_the_smoothed_model_reports_the_exact_lap(car_track):
-    car, track = car_track
-    found = jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (2.5, 4.5)}, steps=10, smoothing=1.0)
-    assert found.smoothing == 1.0
-    assert found.lap_time == float(jaxlap.lap_time(found.car, track))
-    assert found.start_lap_time == float(jaxlap.lap_time(car, track))
-    smoothed = float(jaxlap.lap_time(found.car, track, smoothing=1.0))
-    assert smoothed != found.lap_time
-
-
 def test_command_line_option():
     parser = build_parser()
     for command in (["lap"], ["sensitivity"], ["sweep", "--param", "mass=200:300:3"], ["optimise", "--wrt", "mass"]):
         args = parser.parse_args([*command, "--smoothing", "0.5"])
         assert args.smoothing == 0.5
     assert _lap_options(parser.parse_args(["optimise", "--wrt", "mass"]))["smoothing"] == 0.0
+    assert parser.parse_args(["optimise", "--wrt", "mass"]).polish_steps is None  # optimise's default
+    assert parser.parse_args(["optimise", "--wrt", "mass", "--smoothing", "1", "--polish-steps", "7"]).polish_steps == 7
