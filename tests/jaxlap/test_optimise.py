@@ -1,5 +1,5 @@
-"""`jaxlap.optimise` against answers computed independently (dense sweeps of the exact model); bounds, flat
-starts, ties; the `jaxlap optimise` command."""
+"""`jaxlap.optimise` against answers computed independently (dense sweeps of the exact model): Adam, L-BFGS, a
+smoothed run polished on the exact model; bounds, flat starts, ties; the `jaxlap optimise` command."""
 
 import dataclasses
 import json
@@ -14,6 +14,7 @@ from jaxlap.cli import main
 MESH = 5.0  # m
 FD_BOUNDS = (2.5, 4.5)
 STEPS = 100
+SMOOTHING = 1.0  # m/s
 
 
 @pytest.fixture(scope="module")
@@ -64,6 +65,60 @@ def test_best_final_drive_within_the_dense_sweeps_resolution(car_track, final_dr
     assert_inside(found.history.params, {"final_drive": FD_BOUNDS})
 
 
+def starts_of(found) -> list[dict]:
+    """The starting points of a run (its history's first row)."""
+    return [{"final_drive": fd} for fd in found.history.params["final_drive"][0]]
+
+
+def test_smoothed_optimum_polished_on_the_exact_model(car_track, final_drive):
+    """Optimising the smoothed lap (1 m/s) from the exact run's starts ends a few ms of exact lap time from the best
+    (the smoothed optimum sits at a taller final drive); the exact-model polish closes the gap to the dense sweep's
+    resolution and is never worse than the unpolished optimum (`polish_steps=0`). (`polish_steps=STEPS` with four
+    starts reuses the compiled exact-model step of the fixture's run.)"""
+    car, track = car_track
+    dense, exact_run = final_drive
+    best, hidden = resolution(dense.lap_time)
+    options = dict(bounds={"final_drive": FD_BOUNDS}, starts=starts_of(exact_run), steps=STEPS, smoothing=SMOOTHING)
+    unpolished = jaxlap.optimise(car, track, ["final_drive"], polish_steps=0, **options)
+    found = jaxlap.optimise(car, track, ["final_drive"], polish_steps=STEPS, **options)
+    assert unpolished.polish is None and unpolished.smoothing == found.smoothing == SMOOTHING
+    assert unpolished.lap_time == float(jaxlap.lap_time(unpolished.car, track))  # the exact model
+    assert unpolished.lap_time != float(jaxlap.lap_time(unpolished.car, track, smoothing=SMOOTHING))
+    assert unpolished.start_lap_time == found.start_lap_time == float(jaxlap.lap_time(car, track))
+    h, polish = found.history, found.polish
+    assert polish.smoothed_lap_time == unpolished.lap_time > best + hidden  # what the polish is for
+    assert found.lap_time <= unpolished.lap_time and polish.kept
+    assert found.lap_time <= best + hidden
+    assert found.lap_time == pytest.approx(float(jaxlap.lap_time(found.car, track)), rel=1e-15)
+    assert 0 < polish.steps <= STEPS
+    assert polish.history.value.shape == (polish.steps + 1, 4) and np.all(np.isfinite(polish.history.value))
+    each_best = h.params["final_drive"][np.argmin(h.value, axis=0), np.arange(4)]  # each start's smoothed best
+    np.testing.assert_allclose(polish.history.params["final_drive"][0], each_best, rtol=1e-15)
+    assert_inside(polish.history.params, {"final_drive": FD_BOUNDS})
+
+
+def test_lbfgs_finds_the_best_final_drive(car_track, final_drive):
+    """optax's L-BFGS (zoom line search, box by a sigmoid) on the exact, piecewise-smooth lap from the Adam run's
+    starts: within the dense sweep's resolution of the best, bounds never violated."""
+    car, track = car_track
+    dense, adam = final_drive
+    best, hidden = resolution(dense.lap_time)
+    found = jaxlap.optimise(
+        car,
+        track,
+        ["final_drive"],
+        bounds={"final_drive": FD_BOUNDS},
+        starts=starts_of(adam),
+        steps=STEPS,
+        method="lbfgs",
+    )
+    assert found.method == "lbfgs" and found.polish is None
+    assert found.lap_time <= best + hidden
+    assert found.lap_time == pytest.approx(float(jaxlap.lap_time(found.car, track)), rel=1e-15)
+    assert not np.any(np.isnan(found.history.value))
+    assert_inside(found.history.params, {"final_drive": FD_BOUNDS})
+
+
 def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
     """CD follows CL (|CL/CD| = 1 fixed), so downforce costs drag and the best CL is inside the box; mass goes to
     its lower bound. The answer: a dense grid of the exact model."""
@@ -106,6 +161,10 @@ def test_bad_requests_are_value_errors(car_track):
         jaxlap.optimise(car, track, ["cl", "cd"], fixed_ratio={"cd": "cl"})
     with pytest.raises(ValueError, match="outside its bounds"):
         jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": FD_BOUNDS}, starts=[{"final_drive": 5.0}])
+    with pytest.raises(ValueError, match="needs smoothing > 0"):
+        jaxlap.optimise(car, track, ["final_drive"], polish_steps=10)
+    with pytest.raises(ValueError, match="polish_steps must be an integer >= 0"):
+        jaxlap.optimise(car, track, ["final_drive"], polish_steps=-1, smoothing=SMOOTHING)
 
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
@@ -116,6 +175,7 @@ def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, fin
     assert "lap time" in capsys.readouterr().out
     summary = json.loads((tmp_path / "optimise_summary.json").read_text())
     assert summary["lap_time_s"] == pytest.approx(found.lap_time, rel=1e-12)
+    assert summary["polish"] is None  # the exact model: nothing to polish
     written = jaxlap.load_vehicle(tmp_path / "optimised_vehicle.xlsx")
     assert float(written.final_drive) == pytest.approx(float(found.params["final_drive"]), rel=1e-9)
     assert (tmp_path / "optimise_convergence.png").stat().st_size > 0
