@@ -90,13 +90,20 @@ def test_envelope_derivative_through_drag_compensation(replay, monkeypatch):
     np.testing.assert_allclose(tangent[corner], fd[corner], rtol=1e-6 if exact else 3e-3, atol=1e-8)
 
 
-@pytest.mark.parametrize("name", ["cl", "cd", "mass", "mu_y", "final_drive"])
-def test_formula_1_at_spa_gradient_matches_central_differences(shared, name):
-    """A car and track of another scale (up to 9 drag-compensation steps per corner point)."""
+F1_PARAMETERS = ["cl", "cd", "mass", "mu_y", "final_drive"]
+
+
+@pytest.fixture(scope="module")
+def f1_setup(shared):
+    """Formula 1 @ Spa at 1 m: a car and track of another scale (up to 9 drag-compensation steps per corner
+    point). One compiled lap and one gradient serve every parameter."""
     car = jaxlap.load_vehicle(shared / "data/openlap/Formula 1.xlsx")
     track = jaxlap.load_track(shared / "data/openlap/Spa-Francorchamps.xlsx", mesh_size=1.0)
-    lap = jax.jit(lambda x: jaxlap.lap_time(jaxlap.with_params(car, **{name: x}), track))
-    x = jnp.asarray(float(jaxlap.params(car)[name]))
-    h = 1e-6 * abs(float(x))
-    fd = float(lap(x + h) - lap(x - h)) / (2 * h)
-    assert float(jax.grad(lap)(x)) == pytest.approx(fd, rel=1e-5, abs=1e-13 * float(lap(x)) / h)
+    lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track))
+    params = {k: jnp.asarray(jaxlap.params(car)[k], jnp.float64) for k in F1_PARAMETERS}
+    return lap, params, jax.grad(lap)(params)
+
+
+@pytest.mark.parametrize("name", F1_PARAMETERS)
+def test_formula_1_at_spa_gradient_matches_central_differences(f1_setup, name):
+    check_central_differences(*f1_setup, name)
