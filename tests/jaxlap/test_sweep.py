@@ -138,7 +138,8 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     np.testing.assert_allclose(saved["percent_of_baseline"], grid.percent_of_baseline, rtol=1e-12)
     for name in ("sweep_contour.png", "sweep_surface.png"):
         assert (tmp_path / name).stat().st_size > 0
-    one = ["sweep", "--mesh-size", str(MESH), "--param", "cl=-3.5:-1.5:6", "--param", "aero_efficiency=2.5"]
+    one = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:6"]
+    one += ["--param", "aero_efficiency=2.5"]
     assert main([*one, "--sectors", "--out", str(tmp_path)]) == 0  # a single-value axis: a line plot
     assert (tmp_path / "sweep_line.png").stat().st_size > 0
     assert main(["sweep", "--param", "cl=1:2"]) == 2
