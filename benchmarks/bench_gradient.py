@@ -81,27 +81,33 @@ def main():
     x_all, unravel = ravel_pytree(params)
     x_five = jnp.stack([params[n] for n in FIVE])
 
-    def lap_five(x):
+    # The car and the track are arguments of every compiled function, as in `jaxlap.lap_time(car, track)`: closed
+    # over, they would be constants that XLA folds (the tractive table, the road, every unswept number), which
+    # makes a lap about 20 % faster than any user's call.
+    def lap_five(x, car, track):
         return jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(FIVE, x))), track)
 
-    def lap_all(x):
+    def lap_all(x, car, track):
         return jaxlap.lap_time(jaxlap.with_params(car, **unravel(x)), track)
 
-    def lap_openlap(x):
+    def lap_openlap(x, car, track):
         return jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(FIVE, x))), track, openlap_compat=True)
 
-    def envelope(x):
+    def envelope(x, car, track):
         vehicle = jaxlap.with_params(car, **dict(zip(FIVE, x))).vehicle
         table = solver.tractive_table(vehicle)
         return solver.cornering_envelope(vehicle, track.mesh, table, solver.rev_limited_top_speed(vehicle)).speed
 
-    def envelope_sum(x):
-        return jnp.sum(track.mesh.dx / envelope(x))
+    def envelope_sum(x, car, track):
+        return jnp.sum(track.mesh.dx / envelope(x, car, track))
+
+    def differences(lap):
+        return lambda x, car, track: central_differences(lambda y: lap(y, car, track), x)
 
     rows = {}  # name -> (function, argument, trace s, compile s)
 
     def add(name, fn, x):
-        exe, t_trace, t_compile = compiled(fn, x)
+        exe, t_trace, t_compile = compiled(fn, x, car, track)
         rows[name] = (exe, x, t_trace, t_compile)
         print(f"compiled {name:34s} trace {t_trace:6.2f} s  compile {t_compile:6.2f} s", flush=True)
 
@@ -111,8 +117,8 @@ def main():
     add("lap, openlap_compat", lap_openlap, x_five)
     add("jacfwd, 5 parameters", jax.jacfwd(lap_five), x_five)
     add("grad, every parameter", jax.grad(lap_all), x_all)
-    add("central differences, 5 parameters", lambda x: central_differences(lap_five, x), x_five)
-    add("central differences, every parameter", lambda x: central_differences(lap_all, x), x_all)
+    add("central differences, 5 parameters", differences(lap_five), x_five)
+    add("central differences, every parameter", differences(lap_all), x_all)
     add("envelope", envelope, x_five)
     add("envelope, vjp (5 parameters)", jax.grad(envelope_sum), x_five)
     if not args.no_plain:
@@ -135,13 +141,13 @@ def main():
     numba_compile = time.perf_counter() - t0  # includes loading Numba's on-disk cache when present
 
     # Checks: the gradients agree with each other and with central differences; Numba equals the JAX lap.
-    grad5 = np.asarray(rows["grad, 5 parameters"][0](x_five))
-    fd5 = np.asarray(rows["central differences, 5 parameters"][0](x_five))
-    fwd5 = np.asarray(rows["jacfwd, 5 parameters"][0](x_five))
-    grad_all = np.asarray(rows["grad, every parameter"][0](x_all))
-    fd_all = np.asarray(rows["central differences, every parameter"][0](x_all))
-    jax_openlap = float(rows["lap, openlap_compat"][0](x_five))
-    scale = float(rows["lap"][0](x_five)) / np.maximum(np.abs(np.asarray(x_all)), 1e-3)
+    grad5 = np.asarray(rows["grad, 5 parameters"][0](x_five, car, track))
+    fd5 = np.asarray(rows["central differences, 5 parameters"][0](x_five, car, track))
+    fwd5 = np.asarray(rows["jacfwd, 5 parameters"][0](x_five, car, track))
+    grad_all = np.asarray(rows["grad, every parameter"][0](x_all, car, track))
+    fd_all = np.asarray(rows["central differences, every parameter"][0](x_all, car, track))
+    jax_openlap = float(rows["lap, openlap_compat"][0](x_five, car, track))
+    scale = float(rows["lap"][0](x_five, car, track)) / np.maximum(np.abs(np.asarray(x_all)), 1e-3)
     finite = np.isfinite(fd_all)
     checks = {
         "grad vs jacfwd, max rel": float(np.max(np.abs(grad5 - fwd5) / np.abs(fwd5))),
@@ -153,12 +159,12 @@ def main():
         "Numba vs JAX lap time (openlap_compat), rel": abs(numba_value / jax_openlap - 1),
     }
     if not args.no_plain:
-        plain5 = np.asarray(rows["plain AD: grad, 5 parameters"][0](x_five))
-        plain_all = np.asarray(rows["plain AD: grad, every parameter"][0](x_all))
+        plain5 = np.asarray(rows["plain AD: grad, 5 parameters"][0](x_five, car, track))
+        plain_all = np.asarray(rows["plain AD: grad, every parameter"][0](x_all, car, track))
         checks["rule vs plain AD (5), max rel"] = float(np.max(np.abs(grad5 - plain5) / np.abs(plain5)))
         checks["rule vs plain AD (every), max |diff| / (T/|x|)"] = float(np.max(np.abs(grad_all - plain_all) / scale))
 
-    calls = {name: (lambda exe=exe, x=x: exe(x)) for name, (exe, x, _, _) in rows.items()}
+    calls = {name: (lambda exe=exe, x=x: exe(x, car, track)) for name, (exe, x, _, _) in rows.items()}
     numba_name = "Numba loop (openlap_compat algorithm)"
     calls[numba_name] = numba_call
     times = best_times(calls, args.rounds, repeats=10)

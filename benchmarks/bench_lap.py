@@ -45,11 +45,13 @@ def main():
     vehicle, mesh = car.vehicle, track.mesh
     results = {"case": f"{car.name} @ {track.name}", "n_points": track.n_points}
 
-    lap = jax.jit(lambda v: solver.solve_lap(v, mesh).lap_time)
+    # The car and the mesh are arguments of every compiled function (closed over, XLA would fold them as constants,
+    # which no user's call gets).
+    lap = jax.jit(lambda v, mesh: solver.solve_lap(v, mesh).lap_time)
     t0 = time.perf_counter()
-    compiled = lap.lower(vehicle).compile()
+    compiled = lap.lower(vehicle, mesh).compile()
     results["compile_s"] = time.perf_counter() - t0
-    results["lap_ms"] = best_of(lambda: compiled(vehicle), 50) * 1e3
+    results["lap_ms"] = best_of(lambda: compiled(vehicle, mesh), 50) * 1e3
 
     # NumPy loop of the same passes (envelope and table precomputed, as they are vectorised work in both).
     table = solver.tractive_table(vehicle)
@@ -59,19 +61,23 @@ def main():
     results["numpy_loop_ms"] = best_of(lambda: numpy_lap(*args_np), 5) * 1e3
 
     masses = {b: jnp.linspace(230.0, 270.0, b) for b in (1, 64, 1024)}
-    batched = jax.jit(jax.vmap(lambda m: solver.solve_lap(jaxlap.with_params(car, mass=m).vehicle, mesh).lap_time))
+    batched = jax.jit(
+        jax.vmap(
+            lambda m, c, mesh: solver.solve_lap(jaxlap.with_params(c, mass=m).vehicle, mesh).lap_time, (0, None, None)
+        )
+    )
     for b, m in masses.items():
-        batched(m).block_until_ready()
-        results[f"vmap_{b}_laps_per_s"] = b / best_of(lambda: batched(m), 5 if b < 1024 else 3)
+        batched(m, car, mesh).block_until_ready()
+        results[f"vmap_{b}_laps_per_s"] = b / best_of(lambda: batched(m, car, mesh), 5 if b < 1024 else 3)
 
-    grad = jax.jit(jax.grad(lambda c: jaxlap.lap_time(c, track)))
-    jax.block_until_ready(grad(car))
-    results["grad_all_params_ms"] = best_of(lambda: grad(car), 10) * 1e3
+    grad = jax.jit(jax.grad(lambda c, t: jaxlap.lap_time(c, t)))
+    jax.block_until_ready(grad(car, track))
+    results["grad_all_params_ms"] = best_of(lambda: grad(car, track), 10) * 1e3
     names = ("cl", "mass", "final_drive")
-    fwd = jax.jit(jax.jacfwd(lambda x: jaxlap.lap_time(jaxlap.with_params(car, **dict(zip(names, x))), track)))
+    fwd = jax.jit(jax.jacfwd(lambda x, c, t: jaxlap.lap_time(jaxlap.with_params(c, **dict(zip(names, x))), t)))
     x0 = jnp.array([float(jaxlap.params(car)[n]) for n in names])
-    fwd(x0).block_until_ready()
-    results["jacfwd_3_params_ms"] = best_of(lambda: fwd(x0), 10) * 1e3
+    fwd(x0, car, track).block_until_ready()
+    results["jacfwd_3_params_ms"] = best_of(lambda: fwd(x0, car, track), 10) * 1e3
 
     results["machine"] = {
         "cpu": platform.processor() or platform.machine(),
