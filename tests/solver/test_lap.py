@@ -105,15 +105,15 @@ def _apexes_by_loop(v, rtol=1e-12):
     return found
 
 
+_apexes_jit = jax.jit(_strict_minima)
+
+
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.integers(0, 3), min_size=24, max_size=24))
 def test_apexes_equal_a_walking_loop(levels):
     """The vectorised apex finder equals a point-by-point walk over plateaus (values drawn from 4 levels)."""
     v = 10.0 + np.asarray(levels, float)
     assert np.nonzero(np.asarray(_apexes_jit(jnp.asarray(v))))[0].tolist() == _apexes_by_loop(v)
-
-
-_apexes_jit = jax.jit(_strict_minima)
 
 
 def test_scan_equals_numpy_loop(case):
