@@ -19,6 +19,7 @@ import sensitivity
 
 from . import _api, _ymd
 from ._car import Car
+from ._options import filled_options
 from ._params import parameter_info, parameter_violation, params, with_params
 from ._track import Track
 
@@ -81,7 +82,7 @@ class LapContext(eqx.Module):
 
 def _lap_options(given: Mapping) -> tuple[tuple[str, object], ...]:
     """Every keyword option of `jaxlap.lap_time`, defaults filled in (so equal settings compile once)."""
-    return tuple(_ymd.filled_options(_api.lap_time, given, skip=2).items())
+    return tuple(filled_options(_api.lap_time, given, skip=2).items())
 
 
 def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_options) -> LapContext:
@@ -221,8 +222,8 @@ def sweep_context(
         lap,
         outputs,
         float(ymd_speed),
-        _static(_ymd.filled_options(_ymd.yaw_moment_diagram, ymd_options or {}, skip=2)),
-        _static(_ymd.filled_options(_ymd.steady_mu, steady_mu_options or {}, skip=1)),
+        _static(filled_options(_ymd.yaw_moment_diagram, ymd_options or {}, skip=2)),
+        _static(filled_options(_ymd.steady_mu, steady_mu_options or {}, skip=1)),
     )
 
 

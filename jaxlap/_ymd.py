@@ -7,7 +7,6 @@ counter-clockwise seen from above. Radians inside, degrees in the arguments name
 
 from __future__ import annotations
 
-import inspect
 import json
 import math
 import pathlib
@@ -18,6 +17,8 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 import ymd
+
+from ._options import filled_options
 
 # Chassis numbers read from the car under the same names (`cl` is folded with `cl_scale`).
 _SAME_NAME = (
@@ -117,19 +118,6 @@ def yaw_moment_diagram(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
     return _diagram(*inputs)
-
-
-def filled_options(function, given, skip: int) -> dict:
-    """Every option of `function` after its first `skip` arguments, in signature order, `given` over the defaults.
-
-    Raises:
-      ValueError: naming unknown options and the known ones.
-    """
-    defaults = {n: p.default for n, p in list(inspect.signature(function).parameters.items())[skip:]}
-    unknown = sorted(set(given) - set(defaults))
-    if unknown:
-        raise ValueError(f"unknown option(s) {unknown} of jaxlap.{function.__name__}; it takes {list(defaults)}")
-    return defaults | dict(given)
 
 
 def _diagram_inputs(

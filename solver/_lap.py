@@ -111,8 +111,9 @@ def _pass_order(a, start, backward: bool):
 
 
 def _mesh_order(a, start, backward: bool):
-    """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order."""
-    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, start)
+    """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order (the backward order is its own
+    inverse)."""
+    return _pass_order(a, start, backward) if backward else jnp.roll(a, start)
 
 
 def _pass_inputs(track: Mesh, v_max, apex, start, backward: bool):

@@ -17,7 +17,7 @@ _DPI = 200
 
 class _Quantity(NamedTuple):
     """What a figure shows: values per case (NaN where failed), label, baseline value, title, colour map, file
-    name prefix."""
+    name prefix, and whether it is the lap time (in % of the baseline, with the sector times beside it)."""
 
     values: np.ndarray
     label: str
@@ -25,13 +25,14 @@ class _Quantity(NamedTuple):
     title: str
     cmap: str
     prefix: str
+    lap: bool = False
 
 
 def _quantity(result, name: str) -> _Quantity:
     if name == "lap_time":
         values = np.where(result.ok, result.percent_of_baseline, np.nan)
         title = f"Lap time, % of baseline ({result.baseline_lap_time:.3f} s)"
-        return _Quantity(values, "lap time [% of baseline]", 100.0, title, "viridis_r", "sweep")
+        return _Quantity(values, "lap time [% of baseline]", 100.0, title, "viridis_r", "sweep", lap=True)
     unit, base = result.output_units[name], result.baseline_outputs[name]
     values = np.where(np.isfinite(result.outputs[name]), result.outputs[name], np.nan)
     title = f"{name} (baseline {base:.4g}{'' if unit == '-' else ' ' + unit})"
@@ -58,7 +59,7 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
     x = result.axes[name]
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     ax.plot(x, q.values.reshape(-1), color="k", linewidth=1.8, label=q.label.split(" [")[0])
-    if q.prefix == "sweep" and result.sector_times is not None:
+    if q.lap and result.sector_times is not None:
         sectors = 100.0 * result.sector_times.reshape(len(x), -1) / result.baseline_sector_times
         for j in range(sectors.shape[-1]):
             ax.plot(x, np.where(result.ok.reshape(-1), sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
@@ -67,7 +68,7 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
         ax.axvline(base, color="tab:red", linestyle=":", linewidth=1.0)
         ax.plot([base], [q.baseline], "o", color="tab:red", label="baseline")
     ax.set_xlabel(_axis_label(result, name))
-    ax.set_ylabel("time [% of baseline]" if q.prefix == "sweep" else q.label)
+    ax.set_ylabel("time [% of baseline]" if q.lap else q.label)
     ax.set_title(f"Sweep of {name}{_fixed(result)}: {q.title}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
