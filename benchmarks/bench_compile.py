@@ -10,7 +10,8 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
   * first gradient: `jax.grad` w.r.t. 5 parameters (mass, cl, cd, mu_y, final_drive), compiled and run once;
   * `jaxlap lap` on the bundled example, wall time of the whole command, with an empty persistent compilation
     cache and then with the cache it left (older checkouts have no cache: both runs are cold), with the car's
-    default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`.
+    default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`;
+  * `jaxlap ymd` on the bundled example (a yaw moment diagram and the steady-state mu), the same two ways.
 """
 
 import argparse
@@ -51,17 +52,18 @@ print(t1 - t0, t2 - t1)
 
 def run_python(code: str, repo: Path) -> list[float]:
     env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR="")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], env=env, cwd=repo, capture_output=True, text=True, check=True)
     return [float(x) for x in out.stdout.split()]
 
 
-def run_cli(repo: Path, cache: str, *options: str) -> float:
+def run_cli(repo: Path, cache: str, *argv: str) -> float:
     env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR=cache, MPLBACKEND="Agg")
     t0 = time.perf_counter()
-    argv = ["lap", *options]
+    argv = list(argv)
     subprocess.run(
         [sys.executable, "-c", f"import sys; from jaxlap.cli import main; sys.exit(main({argv!r}))"],
         env=env,
+        cwd=repo,  # `python -c` puts the working folder first on sys.path, before PYTHONPATH
         capture_output=True,
         check=True,
     )
@@ -82,10 +84,12 @@ def main():
     first_lap, lap = run_python(setup + _FIRST_LAP, repo)
     first_grad, grad = run_python(setup + _FIRST_GRADIENT, repo)
     with tempfile.TemporaryDirectory() as cache:
-        cold, warm = run_cli(repo, cache), run_cli(repo, cache)
+        cold, warm = run_cli(repo, cache, "lap"), run_cli(repo, cache, "lap")
     workbook = ("--friction", "workbook") if "--friction" in (repo / "jaxlap/cli.py").read_text() else ()
     with tempfile.TemporaryDirectory() as cache:
-        cold_workbook, warm_workbook = run_cli(repo, cache, *workbook), run_cli(repo, cache, *workbook)
+        cold_workbook, warm_workbook = run_cli(repo, cache, "lap", *workbook), run_cli(repo, cache, "lap", *workbook)
+    with tempfile.TemporaryDirectory() as cache:
+        cold_ymd, warm_ymd = run_cli(repo, cache, "ymd"), run_cli(repo, cache, "ymd")
     results = {
         "repo": str(repo),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -97,6 +101,8 @@ def main():
         "cli_lap_warm_cache_s": warm,
         "cli_lap_workbook_friction_cold_s": cold_workbook,
         "cli_lap_workbook_friction_warm_cache_s": warm_workbook,
+        "cli_ymd_cold_s": cold_ymd,
+        "cli_ymd_warm_cache_s": warm_ymd,
     }
     for key, value in results.items():
         print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")

@@ -13,6 +13,7 @@ import numpy as np
 import solver
 import tyre
 
+from . import _traced
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
@@ -196,7 +197,11 @@ def solve(
     """
     friction_model(car, friction)  # a clear error for a bad mode before tracing
     smoothing = solver.check_smoothing(smoothing)
-    return _compiled_lap(_numbers(car), track.mesh, track.n_sectors, openlap_compat, friction, smoothing)
+    options = (track.n_sectors, openlap_compat, friction, smoothing)
+    return _traced.call(
+        "lap", lambda c, m: _lap(c, m, *options), (_numbers(car), track.mesh), options,
+        lambda c, m: _compiled_lap(c, m, *options),
+    )  # fmt: skip
 
 
 def _failure_message(lap: Lap, car: Car, track: Track) -> str:

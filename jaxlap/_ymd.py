@@ -7,6 +7,7 @@ counter-clockwise seen from above. Radians inside, degrees in the arguments name
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import pathlib
@@ -18,6 +19,7 @@ from jaxtyping import Array, ArrayLike
 
 import ymd
 
+from . import _traced
 from ._options import filled_options
 
 # Chassis numbers read from the car under the same names (`cl` is folded with `cl_scale`).
@@ -117,7 +119,7 @@ def yaw_moment_diagram(
     inputs = _diagram_inputs(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
-    return _diagram(*inputs)
+    return _traced.call("ymd", ymd.diagram, inputs, (), _diagram)
 
 
 def _diagram_inputs(
@@ -161,15 +163,11 @@ def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: boo
     """The one evaluation behind `steady_mu` and `steady_mu_value`; `angles_deg` = (steer max, slip max, step)."""
     dtype = _dtype(car)
     steer, slip = _steady_grids(*angles_deg, dtype)
-    return _steady_mu(
-        four_wheel(car),
-        jnp.asarray(speeds, dtype),
-        jnp.asarray(weighting_speed, dtype),
-        steer,
-        slip,
-        options or ymd.Options(),
-        narrow_steer=narrow_steer,
-    )
+    args = (four_wheel(car), jnp.asarray(speeds, dtype), jnp.asarray(weighting_speed, dtype), steer, slip)
+    args += (options or ymd.Options(),)
+    traced = functools.partial(ymd.steady_mu, narrow_steer=narrow_steer)
+    compiled = functools.partial(_steady_mu, narrow_steer=narrow_steer)
+    return _traced.call("steady_mu", traced, args, (narrow_steer,), compiled)
 
 
 def _check_steady_speeds(speeds, weighting_speed) -> None:

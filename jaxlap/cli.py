@@ -45,7 +45,8 @@ def _host_key() -> str:
 
 
 def _enable_x64() -> None:
-    """float64 for every command, and the persistent compilation cache (a second run skips compiling)."""
+    """float64 for every command, and the persistent caches: JAX's of compiled code and `_traced`'s of traced
+    laps (a second run skips compiling and tracing)."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
@@ -54,6 +55,9 @@ def _enable_x64() -> None:
         jax.config.update("jax_compilation_cache_dir", str(folder))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+        from . import _traced
+
+        _traced.set_folder(folder / "traced")
 
 
 def _parse_set(items: list[str]) -> dict:

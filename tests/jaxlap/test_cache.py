@@ -1,7 +1,14 @@
-"""Where the CLI keeps JAX's persistent compilation cache."""
+"""The CLI's caches: where JAX's persistent compilation cache lives, and the saved traces of `jaxlap._traced`."""
 
+import pickle
 from pathlib import Path
 
+import jax
+import numpy as np
+import pytest
+
+import jaxlap
+from jaxlap import _traced
 from jaxlap.cli import cache_dir
 
 
@@ -16,3 +23,78 @@ def test_cache_dir_follows_the_environment(monkeypatch, tmp_path):
     assert cache_dir().name.startswith("jaxlib-")  # one subfolder per jaxlib version and host CPU
     monkeypatch.setenv("JAXLAP_CACHE_DIR", "")
     assert cache_dir() is None  # an empty value turns the cache off
+
+
+# --- Saved traces (`jaxlap._traced`): a new process loads the lowered lap instead of tracing it ---
+
+
+@pytest.fixture(scope="module")
+def car_and_track():
+    return jaxlap.load_vehicle(jaxlap.examples.vehicle), jaxlap.load_track(jaxlap.examples.track, mesh_size=5.0)
+
+
+@pytest.fixture
+def trace_folder(tmp_path, monkeypatch):
+    """A fresh folder of saved traces, and an empty in-process table (as in a new process)."""
+    monkeypatch.setattr(_traced, "_loaded", {})
+    _traced.set_folder(tmp_path)
+    yield tmp_path
+    _traced.set_folder(None)
+
+
+def _assert_same_lap(a, b):
+    assert a.solution.status == b.solution.status
+    for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b), strict=True):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_a_saved_lap_loads_without_tracing_and_equals_the_compiled_one(car_and_track, trace_folder, monkeypatch):
+    car, track = car_and_track
+    _traced.set_folder(None)
+    compiled = jaxlap.solve(car, track, friction="workbook")
+    _traced.set_folder(trace_folder)
+    first = jaxlap.solve(car, track, friction="workbook")  # traces, saves and runs the saved lap
+    (entry,) = trace_folder.glob("lap-*.pkl")
+    _assert_same_lap(first, compiled)
+
+    def no_tracing(*args):
+        raise AssertionError("the saved lap was traced again")
+
+    monkeypatch.setattr(_traced, "_loaded", {})
+    monkeypatch.setattr(_traced, "_export", no_tracing)
+    _assert_same_lap(jaxlap.solve(car, track, friction="workbook"), compiled)
+
+
+def test_saved_traces_are_keyed_by_options_shapes_and_static_leaves():
+    x, y = np.zeros(3), np.zeros(4)
+    base = _traced._key("f", (1,), [x], None)
+    assert base == _traced._key("f", (1,), [np.ones(3)], None)  # values do not enter the key
+    assert len({base, _traced._key("f", (2,), [x], None), _traced._key("f", (1,), [y], None),
+                _traced._key("f", (1,), [x], "RWD"), _traced._key("g", (1,), [x], None)}) == 5  # fmt: skip
+
+
+def test_an_unreadable_saved_trace_is_traced_again_and_rewritten(trace_folder, monkeypatch):
+    def double(x):
+        return {"twice": x * 2}
+
+    assert float(_traced.call("double", double, (np.float64(3.0),), (), None)["twice"]) == 6.0
+    (entry,) = trace_folder.glob("double-*.pkl")
+    entry.write_bytes(b"not a saved trace")
+    monkeypatch.setattr(_traced, "_loaded", {})
+    assert float(_traced.call("double", double, (np.float64(4.0),), (), None)["twice"]) == 8.0
+    assert pickle.loads(entry.read_bytes())["exported"]
+    stale = trace_folder / "double-0123456789ab-0123.pkl"  # saved by another version of the code
+    stale.write_bytes(b"")
+    _traced.call("triple", lambda x: x * 3, (np.float64(1.0),), (), None)
+    assert not stale.exists() and entry.exists()
+
+
+def test_traced_inputs_use_the_compiled_function(trace_folder):
+    calls = []
+
+    def compiled(x):
+        calls.append("compiled")
+        return x * 2
+
+    out = jax.jit(lambda x: _traced.call("double", lambda x: x * 2, (x,), (), compiled))(3.0)
+    assert float(out) == 6.0 and calls == ["compiled"] and not list(trace_folder.iterdir())

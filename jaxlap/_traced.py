@@ -1,0 +1,137 @@
+"""Traced functions saved to disk with `jax.export`, so that a new process skips Python tracing.
+
+JAX's persistent compilation cache saves the compiled code, but every process still traces and lowers the
+function first: for the four-wheel model's nested fixed points that takes seconds (benchmarks/README.md). With a
+folder set (the CLI sets one beside the compilation cache), `call` saves the lowered function on its first use
+and later processes load it instead of tracing. An entry is keyed by the function's name and options, the
+inputs' tree structure, static leaves, shapes and dtypes, the backend and float64 mode, the versions of jax,
+jaxlib and equinox, and a hash of jaxlap's own source, so a change of any of them traces afresh. A missing,
+stale or unreadable entry falls back to tracing (and is rewritten).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import pickle
+import tempfile
+from collections.abc import Callable
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+
+import equinox as eqx
+import jax
+
+_PACKAGES = ("jaxlap", "solver", "tyre", "ymd", "sensitivity")
+_folder: Path | None = None
+_loaded: dict[str, Callable | None] = {}  # key -> the callable (None: not exportable); each loaded once
+
+
+def set_folder(folder: Path | None) -> None:
+    """Where saved traces go (None: off, the default outside the CLI)."""
+    global _folder
+    _folder = None if folder is None else Path(folder)
+
+
+@functools.cache
+def _source_hash() -> str:
+    """sha256 of jaxlap's and its engines' Python sources."""
+    digest = hashlib.sha256()
+    root = Path(__file__).resolve().parent.parent
+    for package in _PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _key(name: str, options: tuple, leaves: list, static: Any) -> str:
+    parts = [
+        name,
+        repr(options),
+        repr(jax.tree.structure(static)),
+        repr(jax.tree.leaves(static)),
+        repr([(x.shape, str(x.dtype)) for x in leaves]),
+        jax.default_backend(),
+        f"x64={jax.config.jax_enable_x64}",
+        *(version(p) for p in ("jax", "jaxlib", "equinox")),
+        _source_hash(),
+    ]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+
+def _export(fn: Callable, leaves: list, in_tree, static) -> tuple[bytes, Any]:
+    """The serialised lowering of `fn` over the array leaves, and its output's tree structure."""
+    out_tree = None
+
+    def flat(*xs):
+        nonlocal out_tree
+        out, out_tree = jax.tree.flatten(fn(*eqx.combine(jax.tree.unflatten(in_tree, xs), static)))
+        return out
+
+    specs = [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves]
+    return jax.export.export(jax.jit(flat))(*specs).serialize(), out_tree
+
+
+def _callable(serialised: bytes, out_tree) -> Callable:
+    call = jax.jit(jax.export.deserialize(bytearray(serialised)).call)
+    return lambda leaves: jax.tree.unflatten(out_tree, call(*leaves))
+
+
+def _write(path: Path, entry: dict) -> None:
+    """Write atomically (another process may be reading the same entry), and delete the entries of other
+    versions of the code (their file names carry another source hash)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "wb") as fh:
+        pickle.dump(entry, fh)
+    os.replace(tmp, path)
+    for old in path.parent.glob("*.pkl"):
+        if old.name.split("-")[1:2] != [_source_hash()[:12]]:
+            old.unlink(missing_ok=True)
+
+
+def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callable):
+    """`fn(*args)` from a saved trace when a folder is set and `args` are concrete; else `compiled(*args)`.
+
+    Args:
+      name: The function's name in the key.
+      fn: A pure function of `args` whose output is a pytree of arrays.
+      args: Its inputs: pytrees whose array leaves are the traced inputs and whose other leaves are static.
+      options: The static settings that `fn` closes over (part of the key).
+      compiled: The in-process compiled equivalent of `fn`, used when no folder is set or under a transform.
+    """
+    dynamic, static = eqx.partition(args, eqx.is_array)
+    leaves, in_tree = jax.tree.flatten(dynamic)
+    if _folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return compiled(*args)
+    key = _key(name, options, leaves, static)
+    if key not in _loaded:
+        path = _folder / f"{name}-{_source_hash()[:12]}-{key[:32]}.pkl"
+        try:
+            with open(path, "rb") as fh:
+                entry = pickle.load(fh)
+            _loaded[key] = _callable(entry["exported"], jax.tree.structure(entry["output"]))
+        except Exception:  # missing, stale or unreadable: trace and save afresh
+            _loaded[key] = _saved(path, fn, leaves, in_tree, static)
+    saved = _loaded[key]
+    return compiled(*args) if saved is None else saved(leaves)
+
+
+def _saved(path: Path, fn: Callable, leaves: list, in_tree, static) -> Callable | None:
+    """Export `fn`, save it at `path` and return its callable; None when it cannot be exported (the compiled
+    path then runs, and raises any error of the inputs itself)."""
+    try:
+        serialised, out_tree = _export(fn, leaves, in_tree, static)
+    except Exception:
+        return None
+    try:
+        # The output's structure as an instance with leaf numbers for leaves: a pickled tree structure of
+        # equinox modules does not load again, a pickled module does.
+        output = jax.tree.unflatten(out_tree, range(out_tree.num_leaves))
+        _write(path, {"exported": serialised, "output": output})
+    except OSError:  # a read-only cache folder still runs, it only does not save
+        pass
+    return _callable(serialised, out_tree)
