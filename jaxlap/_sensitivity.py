@@ -1,12 +1,14 @@
 """Lap-time sensitivities: dT/dp of the lap and of every sector for any parameters, in one compiled call."""
 
 import dataclasses
+import functools
 from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
 
 import sensitivity
 
+from . import _traced
 from ._api import simulate
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
@@ -113,7 +115,14 @@ def sensitivities(
     names = check_names(default_wrt(car) if wrt is None else wrt)
     theta = parameter_values(car, names)
     context = lap_context(car, track, sectors=True, **lap_options)
-    y, jac, used = sensitivity.value_and_jacobian(lap_times, theta, context, mode=mode)
+    used = sensitivity.resolve_mode(mode, theta, n_outputs=1 + track.n_sectors)
+    y, jac = _traced.call(
+        "sensitivities",
+        functools.partial(sensitivity.jacobian_with_value, lap_times, mode=used),
+        (theta, context),
+        (used,),
+        lambda th, ctx: sensitivity.value_and_jacobian(lap_times, th, ctx, mode=used)[:2],
+    )
     y = np.asarray(y)
     if not np.isfinite(y[0]):
         simulate(car, track, **lap_options)  # raises the diagnostic ValueError

@@ -47,7 +47,9 @@ def _source_hash() -> str:
     return digest.hexdigest()
 
 
-def _key(name: str, options: tuple, leaves: list, static: Any) -> str:
+def _key(name: str, options: tuple, leaves: list, static: Any) -> str | None:
+    """The entry's key, or None when a static part prints as an object address (a function, say), which
+    would differ in every process."""
     parts = [
         name,
         repr(options),
@@ -59,7 +61,8 @@ def _key(name: str, options: tuple, leaves: list, static: Any) -> str:
         *(version(p) for p in ("jax", "jaxlib", "equinox")),
         _source_hash(),
     ]
-    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+    text = "\n".join(parts)
+    return None if " at 0x" in text else hashlib.sha256(text.encode()).hexdigest()
 
 
 def _export(fn: Callable, leaves: list, in_tree, static) -> tuple[bytes, Any]:
@@ -94,7 +97,8 @@ def _write(path: Path, entry: dict) -> None:
 
 
 def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callable):
-    """`fn(*args)` from a saved trace when a folder is set and `args` are concrete; else `compiled(*args)`.
+    """`fn(*args)` from a saved trace when a folder is set, `args` are concrete and there is one device; else
+    `compiled(*args)`.
 
     Args:
       name: The function's name in the key.
@@ -105,9 +109,11 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
     """
     dynamic, static = eqx.partition(args, eqx.is_array)
     leaves, in_tree = jax.tree.flatten(dynamic)
-    if _folder is None or any(isinstance(x, jax.core.Tracer) for x in leaves):
-        return compiled(*args)
+    if _folder is None or jax.device_count() > 1 or any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return compiled(*args)  # an export is lowered for one device
     key = _key(name, options, leaves, static)
+    if key is None:
+        return compiled(*args)
     if key not in _loaded:
         path = _folder / f"{name}-{_source_hash()[:12]}-{key[:32]}.pkl"
         try:

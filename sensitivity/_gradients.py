@@ -34,7 +34,9 @@ def choose_mode(n_inputs: int, n_outputs: int) -> Literal["forward", "reverse"]:
     return "forward" if n_inputs <= FORWARD_INPUTS_PER_OUTPUT * max(n_outputs, 1) else "reverse"
 
 
-def _value_and_jacobian(f: Callable, theta: Theta, context, mode: str):
+def jacobian_with_value(f: Callable, theta: Theta, context, mode: Literal["forward", "reverse"]):
+    """(y, jacobian) of `f(theta, context)`, traceable and not compiled (`value_and_jacobian` compiles it)."""
+
     def with_value(th):
         y = f(th, context)
         return y, y
@@ -44,10 +46,19 @@ def _value_and_jacobian(f: Callable, theta: Theta, context, mode: str):
     return y, jac
 
 
-_compiled_value_and_jacobian = eqx.filter_jit(_value_and_jacobian)
+_compiled_jacobian_with_value = eqx.filter_jit(jacobian_with_value)
 
 
-def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = "auto"):
+def resolve_mode(mode: Mode, theta: Theta, n_outputs: int) -> Literal["forward", "reverse"]:
+    """ "forward" or "reverse": `mode` itself, or for "auto" `choose_mode` by input and output sizes."""
+    if mode == "auto":
+        return choose_mode(input_size(theta), n_outputs)
+    if mode not in ("forward", "reverse"):
+        raise ValueError(f"mode must be 'auto', 'forward' or 'reverse', got {mode!r}")
+    return mode
+
+
+def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = "auto", n_outputs: int | None = None):
     """The value of `f(theta, context)` and its Jacobian with respect to every entry of `theta`, in one compiled call.
 
     Args:
@@ -55,16 +66,15 @@ def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = 
       theta: Name -> array (float64 recommended for reports).
       context: Passed to `f` unchanged and not differentiated.
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (`choose_mode` by input and output sizes).
+      n_outputs: The size of `f`'s output, for "auto"; when None, found by tracing `f` once more.
 
     Returns:
       (y, jacobian, mode): `jacobian[name]` has shape `y.shape + theta[name].shape`.
     """
-    if mode == "auto":
-        out = jax.eval_shape(lambda th: f(th, context), dict(theta))
-        mode = choose_mode(input_size(theta), int(np.prod(out.shape)))
-    if mode not in ("forward", "reverse"):
-        raise ValueError(f"mode must be 'auto', 'forward' or 'reverse', got {mode!r}")
-    y, jac = _compiled_value_and_jacobian(f, dict(theta), context, mode)
+    if mode == "auto" and n_outputs is None:
+        n_outputs = int(np.prod(jax.eval_shape(lambda th: f(th, context), dict(theta)).shape))
+    mode = resolve_mode(mode, theta, n_outputs)
+    y, jac = _compiled_jacobian_with_value(f, dict(theta), context, mode)
     return y, jac, mode
 
 

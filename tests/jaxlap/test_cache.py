@@ -71,6 +71,8 @@ def test_saved_traces_are_keyed_by_options_shapes_and_static_leaves():
     assert base == _traced._key("f", (1,), [np.ones(3)], None)  # values do not enter the key
     assert len({base, _traced._key("f", (2,), [x], None), _traced._key("f", (1,), [y], None),
                 _traced._key("f", (1,), [x], "RWD"), _traced._key("g", (1,), [x], None)}) == 5  # fmt: skip
+    assert _traced._key("f", (1,), [x], (np.sin,)) is not None  # a ufunc prints without its address
+    assert _traced._key("f", (1,), [x], (lambda car: car,)) is None  # a function's address: never saved
 
 
 def test_an_unreadable_saved_trace_is_traced_again_and_rewritten(trace_folder, monkeypatch):
