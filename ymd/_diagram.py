@@ -59,10 +59,19 @@ def steady_state(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: Arr
     return Point(root.value, out.yaw_moment, out.mu, converged, root.residual)
 
 
+def points(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options) -> Point:
+    """`steady_state` at every point of the broadcast speed (m/s), steer and slip (rad) arrays, by one `vmap`
+    over the flattened points (nested vmaps batch the fixed point's `custom_root` once per level, which took
+    most of the tracing time); fields have the broadcast shape."""
+    shape = jnp.broadcast_shapes(jnp.shape(speed), jnp.shape(steer), jnp.shape(slip))
+    flat = (jnp.ravel(jnp.broadcast_to(x, shape)) for x in (speed, steer, slip))
+    out = jax.vmap(steady_state, (None, 0, 0, 0, None))(chassis, *flat, options)
+    return jax.tree.map(lambda x: x.reshape(shape), out)
+
+
 def grid(chassis: Chassis, speed: ArrayLike, steer: Array, slip: Array, options: Options) -> Point:
     """`steady_state` over every (δ, β) of two vectors: fields of shape (len(steer), len(slip))."""
-    over_slip = jax.vmap(steady_state, (None, None, None, 0, None))
-    return jax.vmap(over_slip, (None, None, 0, None, None))(chassis, speed, steer, slip, options)
+    return points(chassis, speed, steer[:, None], slip[None, :], options)
 
 
 def derivatives(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: ArrayLike, options: Options):

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
 from ._chassis import Chassis
-from ._diagram import MIN_SPEED, grid
+from ._diagram import MIN_SPEED, points
 from ._model import evaluate
 from ._numerics import safe_div
 from ._solve import Options, trim_root
@@ -52,24 +52,29 @@ def speed_weights(speeds: ArrayLike, weighting_speed: ArrayLike) -> Array:
     return weighting_speed / jnp.maximum(jnp.abs(jnp.asarray(speeds) - weighting_speed), 1.0)
 
 
-def _column_states(chassis: Chassis, speed, steer: Array, slip: Array, options: Options):
-    """Per steer column: the zero-yaw-moment body slip (an exact root), μ and Ay there, and whether one exists.
+def _column_states(chassis: Chassis, speeds: Array, steer: Array, slip: Array, options: Options):
+    """Per speed and steer column: the zero-yaw-moment body slip (an exact root), μ and Ay there, and whether
+    one exists; each of shape (len(speeds), len(steer)).
 
     Of a column's sign changes of N along β (between converged points), the one where N rises most steeply is
     used (N rising with β is a stable trim). The fixed point and N = 0 are then solved together for (Ay, β).
+    Every point and every column is one flat `vmap` (see `points`).
     """
-    points = jax.lax.stop_gradient(grid(chassis, speed, steer, slip, options))
-    n, ok, a = points.yaw_moment, points.converged, points.lat_acc
-    change = (n[:, :-1] * n[:, 1:] <= 0) & ok[:, :-1] & ok[:, 1:]
-    k = jnp.argmax(jnp.where(change, n[:, 1:] - n[:, :-1], -jnp.inf), axis=1)
-    rows = jnp.arange(steer.shape[0])
-    n_lo, n_hi = n[rows, k], n[rows, k + 1]
+    states = jax.lax.stop_gradient(points(chassis, speeds[:, None, None], steer[:, None], slip, options))
+    n, ok, a = states.yaw_moment, states.converged, states.lat_acc
+    change = (n[..., :-1] * n[..., 1:] <= 0) & ok[..., :-1] & ok[..., 1:]
+    k = jnp.argmax(jnp.where(change, n[..., 1:] - n[..., :-1], -jnp.inf), axis=-1)
+
+    def at(x, offset):  # x[speed, column, k + offset]
+        return jnp.take_along_axis(x, (k + offset)[..., None], axis=-1)[..., 0]
+
+    n_lo, n_hi = at(n, 0), at(n, 1)
     t = safe_div(n_lo, n_lo - n_hi, 0.5)  # secant position of N = 0 in the interval
     beta0 = slip[k] + t * (slip[k + 1] - slip[k])
-    a0 = a[rows, k] + t * (a[rows, k + 1] - a[rows, k])
+    a0 = at(a, 0) + t * (at(a, 1) - at(a, 0))
     scale = chassis.mass * chassis.wheelbase  # N·m per m/s²: puts N on the scale of the Ay residual
 
-    def column(delta, z0, lo, hi, has):
+    def column(speed, delta, z0, lo, hi, has):
         def model(z):
             return evaluate(chassis, speed, delta, z[1], z[0], include_aligning_moment=options.include_aligning_moment)
 
@@ -80,7 +85,11 @@ def _column_states(chassis: Chassis, speed, steer: Array, slip: Array, options: 
         root = trim_root(residual, z0, lo, hi, has & (speed >= MIN_SPEED), options)
         return root.value[1], model(root.value).mu, root.value[0], root.converged
 
-    return jax.vmap(column)(steer, jnp.stack([a0, beta0], axis=1), slip[k], slip[k + 1], jnp.any(change, axis=1))
+    shape = k.shape
+    columns = (jnp.broadcast_to(speeds[:, None], shape), jnp.broadcast_to(steer, shape), jnp.stack([a0, beta0], -1))
+    columns += (slip[k], slip[k + 1], jnp.any(change, axis=-1))
+    flat = jax.vmap(column)(*(x.reshape(-1, *x.shape[2:]) for x in columns))
+    return tuple(x.reshape(shape) for x in flat)
 
 
 def _window_choice(mu: Array, found: Array, speeds: Array, narrow: bool) -> tuple[Array, Array]:
@@ -130,8 +139,7 @@ def steady_mu(
         column at every speed.
     """
     speeds, steer, slip = jnp.atleast_1d(jnp.asarray(speeds)), jnp.asarray(steer), jnp.asarray(slip)
-    per_speed = jax.vmap(_column_states, (None, 0, None, None, None))
-    beta, mu, lat_acc, found = per_speed(chassis, speeds, steer, slip, options)
+    beta, mu, lat_acc, found = _column_states(chassis, speeds, steer, slip, options)
     j, any_found = _window_choice(jax.lax.stop_gradient(mu), found, speeds, narrow_steer)
     rows = jnp.arange(speeds.shape[0])
     mu_best = jnp.where(any_found, mu[rows, j], 0.0)
