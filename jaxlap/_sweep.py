@@ -17,7 +17,7 @@ import numpy as np
 
 import sensitivity
 
-from . import _api, _ymd
+from . import _api, _traced, _ymd
 from ._car import Car
 from ._options import filled_options
 from ._params import parameter_info, parameter_violation, params, with_params
@@ -178,6 +178,15 @@ def sweep_outputs(theta: Mapping, context: SweepContext) -> dict:
     car = apply(theta, context.lap)
     out = {"lap_time": _lap_times(car, context.lap)} if "lap_time" in context.outputs else {}
     return out | _ymd_values(car, context)
+
+
+_batched_outputs = sensitivity.batched(sweep_outputs)
+_compiled_outputs = eqx.filter_jit(_batched_outputs)
+
+
+def _chunk_outputs(chunk: Mapping, context: SweepContext) -> dict:
+    """`sweep_outputs` of every case of a chunk (from a saved trace in the CLI, see `_traced`)."""
+    return _traced.call("sweep", _batched_outputs, (chunk, context), (), _compiled_outputs)
 
 
 def sweep_context(
@@ -408,8 +417,9 @@ def sweep(
         lap = _api.solve(car, track, **lap_options).solution
         baseline["lap_time"] = float(lap.lap_time)
     out = sensitivity.map_batch(
-        sweep_outputs, batch, context, chunk_size=chunk_size, progress=progress, devices=devices
-    )
+        sweep_outputs, batch, context, chunk_size=chunk_size, progress=progress, devices=devices,
+        vectorised=_chunk_outputs,
+    )  # fmt: skip
     got = {name: np.asarray(v) for name, v in out.values.items()}
     times = got.get("lap_time")
     if sectors:

@@ -29,5 +29,6 @@ from ._optimise import screened_starts as screened_starts
 from ._optimise import tie as tie
 from ._sweep import DEFAULT_CHUNK as DEFAULT_CHUNK
 from ._sweep import SweepOutput as SweepOutput
+from ._sweep import batched as batched
 from ._sweep import cases as cases
 from ._sweep import map_batch as map_batch

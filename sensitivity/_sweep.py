@@ -57,10 +57,15 @@ def cases(axes: Mapping[str, object], *, grid: bool = True) -> tuple[dict[str, n
     return values, (lengths[0],)
 
 
+def batched(f: Callable) -> Callable:
+    """`f(theta, context)` mapped over a leading case axis of `theta`, not compiled."""
+    return eqx.filter_vmap(f, in_axes=(0, None))
+
+
 @functools.lru_cache(maxsize=64)
 def _vectorised(f: Callable) -> Callable:
-    """`f` mapped over a leading case axis of its first argument, compiled (cached per function)."""
-    return eqx.filter_jit(eqx.filter_vmap(f, in_axes=(0, None)))
+    """`batched(f)`, compiled (cached per function)."""
+    return eqx.filter_jit(batched(f))
 
 
 def _chunk_size(n_cases: int, chunk_size: int, n_devices: int) -> int:
@@ -113,6 +118,7 @@ def map_batch(
     chunk_size: int = DEFAULT_CHUNK,
     devices=None,
     progress: bool | None = None,
+    vectorised: Callable | None = None,
 ) -> SweepOutput:
     """Evaluate `f(theta, context)` for every case of `batch`, vectorised, chunked and sharded.
 
@@ -125,6 +131,8 @@ def map_batch(
       devices: Devices to shard over; default every device of every process (`jax.devices()`).
       progress: Show a tqdm progress bar (if tqdm is installed); default when there is more than one chunk
         (process 0 only).
+      vectorised: What evaluates one chunk, `(chunk, context) -> outputs` with a leading case axis; default
+        `batched(f)` compiled (jaxlap's CLI passes one that loads a saved trace).
 
     Returns:
       A `SweepOutput`: the outputs with a leading case axis, and `ok` (every output finite). A failed case
@@ -142,7 +150,7 @@ def map_batch(
     size = _chunk_size(n, chunk_size, len(devices))
     starts = range(0, n, size)
     show = (len(starts) > 1) if progress is None else progress
-    fn = _vectorised(f)
+    fn = _vectorised(f) if vectorised is None else vectorised
     bar = _progress_bar(n) if show and jax.process_index() == 0 else None
     pieces, pending = [], None
     for start in starts:
