@@ -11,7 +11,9 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
   * `jaxlap lap` on the bundled example, wall time of the whole command, with an empty persistent compilation
     cache and then with the cache it left (older checkouts have no cache: both runs are cold), with the car's
     default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`;
-  * `jaxlap ymd` on the bundled example (a yaw moment diagram and the steady-state mu), the same two ways.
+  * `jaxlap ymd` on the bundled example (a yaw moment diagram and the steady-state mu), the same two ways;
+  * `jaxlap sensitivity --wrt mass,cl,cd,final_drive` and `jaxlap sweep --param cl=-3.5:-1.5:9` (tyre-based),
+    the same two ways.
 """
 
 import argparse
@@ -90,6 +92,12 @@ def main():
         cold_workbook, warm_workbook = run_cli(repo, cache, "lap", *workbook), run_cli(repo, cache, "lap", *workbook)
     with tempfile.TemporaryDirectory() as cache:
         cold_ymd, warm_ymd = run_cli(repo, cache, "ymd"), run_cli(repo, cache, "ymd")
+    sensitivity = ("sensitivity", "--wrt", "mass,cl,cd,final_drive")
+    with tempfile.TemporaryDirectory() as cache:
+        cold_sensitivity, warm_sensitivity = run_cli(repo, cache, *sensitivity), run_cli(repo, cache, *sensitivity)
+    with tempfile.TemporaryDirectory() as cache:
+        sweep = ("sweep", "--param", "cl=-3.5:-1.5:9", "--out", str(Path(cache) / "sweep"))
+        cold_sweep, warm_sweep = run_cli(repo, cache, *sweep), run_cli(repo, cache, *sweep)
     results = {
         "repo": str(repo),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -103,6 +111,10 @@ def main():
         "cli_lap_workbook_friction_warm_cache_s": warm_workbook,
         "cli_ymd_cold_s": cold_ymd,
         "cli_ymd_warm_cache_s": warm_ymd,
+        "cli_sensitivity_cold_s": cold_sensitivity,
+        "cli_sensitivity_warm_cache_s": warm_sensitivity,
+        "cli_sweep_cold_s": cold_sweep,
+        "cli_sweep_warm_cache_s": warm_sweep,
     }
     for key, value in results.items():
         print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")
