@@ -179,12 +179,12 @@ def _lap(
 _compiled_lap = eqx.filter_jit(_lap)
 
 
-@eqx.filter_jit
-def _compiled_lap_time(
-    car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Friction, smoothing: float
-) -> jax.Array:
+def _lap_time(car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Friction, smoothing: float) -> jax.Array:
     """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
     return _lap(car, mesh, 1, openlap_compat, friction, smoothing).solution.lap_time
+
+
+_compiled_lap_time = eqx.filter_jit(_lap_time)
 
 
 def solve(
@@ -292,4 +292,8 @@ def lap_time(
     """
     friction_model(car, friction)
     smoothing = solver.check_smoothing(smoothing)
-    return _compiled_lap_time(_numbers(car), track.mesh, openlap_compat, friction, smoothing)
+    options = (openlap_compat, friction, smoothing)
+    return _traced.call(
+        "lap_time", lambda c, m: _lap_time(c, m, *options), (_numbers(car), track.mesh), options,
+        lambda c, m: _compiled_lap_time(c, m, *options),
+    )  # fmt: skip

@@ -8,6 +8,7 @@ import numpy as np
 
 import sensitivity
 
+from . import _traced
 from ._api import lap_time
 from ._car import Car
 from ._params import parameter_info, with_params
@@ -174,6 +175,7 @@ def optimise(
     n_polish = _polish_steps(polish_steps, smoothing)
     points = _starts(starts, theta0, context, box, ties, candidates, seed)
     run = {"ties": ties, "method": method, "learning_rate": learning_rate, "bound_mode": bound_mode}
+    run["wrap"] = _traced.wrap  # saved traces in the CLI
     found = sensitivity.minimise(lap_times, points, context, box, steps=steps, **run)
     exact = {**lap_options, "smoothing": 0.0}
     best, polish = _point(car, track, found, exact), None
@@ -239,8 +241,9 @@ def _starts(starts: int | Sequence[Mapping], theta0: dict, context, box: dict, t
             return {k: v[None] for k, v in first.items()}
         n_candidates = candidates or 16 * starts
         return sensitivity.screened_starts(
-            lap_times, first, context, box, ties=ties, n_starts=starts, n_candidates=n_candidates, seed=seed
-        )
+            lap_times, first, context, box, ties=ties, n_starts=starts, n_candidates=n_candidates, seed=seed,
+            wrap=_traced.wrap,
+        )  # fmt: skip
     points = {k: np.stack([np.asarray(s[k], float) for s in starts]) for k in theta0}
     for k, v in points.items():
         low, high = map(np.asarray, box[k])

@@ -180,15 +180,6 @@ def sweep_outputs(theta: Mapping, context: SweepContext) -> dict:
     return out | _ymd_values(car, context)
 
 
-_batched_outputs = sensitivity.batched(sweep_outputs)
-_compiled_outputs = eqx.filter_jit(_batched_outputs)
-
-
-def _chunk_outputs(chunk: Mapping, context: SweepContext) -> dict:
-    """`sweep_outputs` of every case of a chunk (from a saved trace in the CLI, see `_traced`)."""
-    return _traced.call("sweep", _batched_outputs, (chunk, context), (), _compiled_outputs)
-
-
 def sweep_context(
     car: Car,
     track: Track | None,
@@ -418,7 +409,7 @@ def sweep(
         baseline["lap_time"] = float(lap.lap_time)
     out = sensitivity.map_batch(
         sweep_outputs, batch, context, chunk_size=chunk_size, progress=progress, devices=devices,
-        vectorised=_chunk_outputs,
+        wrap=_traced.wrap,
     )  # fmt: skip
     got = {name: np.asarray(v) for name, v in out.values.items()}
     times = got.get("lap_time")

@@ -107,10 +107,12 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
       options: The static settings that `fn` closes over (part of the key).
       compiled: The in-process compiled equivalent of `fn`, used when no folder is set or under a transform.
     """
+    if _folder is None or jax.device_count() > 1:  # an export is lowered for one device
+        return compiled(*args)
     dynamic, static = eqx.partition(args, eqx.is_array)
     leaves, in_tree = jax.tree.flatten(dynamic)
-    if _folder is None or jax.device_count() > 1 or any(isinstance(x, jax.core.Tracer) for x in leaves):
-        return compiled(*args)  # an export is lowered for one device
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return compiled(*args)
     key = _key(name, options, leaves, static)
     if key is None:
         return compiled(*args)
@@ -141,3 +143,8 @@ def _saved(path: Path, fn: Callable, leaves: list, in_tree, static) -> Callable 
     except OSError:  # a read-only cache folder still runs, it only does not save
         pass
     return _callable(serialised, out_tree)
+
+
+def wrap(name: str, fn: Callable, compiled: Callable, options: tuple) -> Callable:
+    """A `sensitivity.Wrap`: the engine's compiled function called through `call` (saved traces in the CLI)."""
+    return lambda *args: call(name, fn, args, options, compiled)

@@ -29,6 +29,7 @@ from ._optimise import screened_starts as screened_starts
 from ._optimise import tie as tie
 from ._sweep import DEFAULT_CHUNK as DEFAULT_CHUNK
 from ._sweep import SweepOutput as SweepOutput
-from ._sweep import batched as batched
+from ._sweep import Wrap as Wrap
 from ._sweep import cases as cases
 from ._sweep import map_batch as map_batch
+from ._sweep import qualified_name as qualified_name

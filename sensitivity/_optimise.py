@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._sweep import map_batch
+from ._sweep import Wrap, map_batch, qualified_name
 
 if TYPE_CHECKING:  # optax is imported where it is used: `import jaxlap` does not pay for it
     import optax
@@ -170,6 +170,11 @@ def _projected_norm(w, grad, projected: bool):
 @functools.lru_cache(maxsize=32)
 def _stepper(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, projected: bool) -> Callable:
     """One compiled optimiser step of every start: (w, state, active, context, box) -> (w, state, value, |g|)."""
+    return eqx.filter_jit(_step_function(f, opt, lbfgs, projected))
+
+
+def _step_function(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, projected: bool) -> Callable:
+    """`_stepper`'s function, not compiled."""
     import optax
 
     g = _tied(f)
@@ -194,7 +199,7 @@ def _stepper(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, proj
         new_state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new_state, state)
         return new_w, new_state, value, _projected_norm(w, grad, projected)
 
-    return eqx.filter_jit(eqx.filter_vmap(step, in_axes=(0, 0, 0, None, None)))
+    return eqx.filter_vmap(step, in_axes=(0, 0, 0, None, None))
 
 
 @functools.lru_cache(maxsize=32)
@@ -217,11 +222,13 @@ def screened_starts(
     n_starts: int,
     n_candidates: int,
     seed: int = 0,
+    wrap: Wrap | None = None,
 ) -> dict:
     """`theta0` and the best `n_starts - 1` of `n_candidates` random points of the box, name -> (n_starts, ...).
 
     The candidates are drawn uniformly in the box (fixed `seed`) and evaluated in one batched sweep; the best of
-    them start the gradient runs, so several starts land in different basins of a rough objective.
+    them start the gradient runs, so several starts land in different basins of a rough objective. `wrap` as in
+    `minimise`.
     """
     rng = np.random.default_rng(seed)
     n_candidates = max(n_candidates, n_starts - 1)
@@ -229,7 +236,7 @@ def screened_starts(
         k: np.asarray(low) + (np.asarray(high) - np.asarray(low)) * rng.uniform(size=(n_candidates, *np.shape(low)))
         for k, (low, high) in box.items()
     }
-    value = map_batch(f, apply_ties(candidates, ties), context, progress=False).values
+    value = map_batch(f, apply_ties(candidates, ties), context, progress=False, wrap=wrap).values
     order = np.argsort(np.where(np.isfinite(value), value, np.inf), kind="stable")[: n_starts - 1]
     return {k: np.concatenate([np.asarray(theta0[k])[None], candidates[k][order]]) for k in theta0}
 
@@ -248,6 +255,7 @@ def minimise(
     gtol: float = 1e-6,
     ftol: float = 1e-9,
     patience: int = 20,
+    wrap: Wrap | None = None,
 ) -> Minimum:
     """Minimise `f(theta, context)` over the box from every start at once.
 
@@ -265,6 +273,7 @@ def minimise(
         moves `INSET` box widths inside).
       gtol: Converged when no gradient component that can move the point exceeds this (f units per box width).
       ftol: Converged when the best value has not improved by `ftol * |best|` for `patience` steps.
+      wrap: How the compiled step is called (`Wrap`); default the in-process compiled step.
 
     Returns:
       A `Minimum`. Non-finite values and gradients (a point where `f` fails) never propagate: such gradient
@@ -279,6 +288,10 @@ def minimise(
     projected = bound_mode == "project"
     opt = _optimizer(method, float(learning_rate), int(steps))
     step = _stepper(f, opt, method == "lbfgs", projected)
+    if wrap is not None:
+        uncompiled = _step_function(f, opt, method == "lbfgs", projected)
+        options = (qualified_name(f), method, float(learning_rate), int(steps), projected)
+        step = wrap("optimiser_step", uncompiled, step, options)
     w = _to_box({k: jnp.asarray(v) for k, v in starts.items()}, box, projected)
     n_starts = next(iter(w.values())).shape[0]
     state = _initialiser(opt)(w)

@@ -57,15 +57,26 @@ def cases(axes: Mapping[str, object], *, grid: bool = True) -> tuple[dict[str, n
     return values, (lengths[0],)
 
 
-def batched(f: Callable) -> Callable:
+#: How the engine calls a compiled function: `wrap(name, fn, compiled, options)` returns what it calls in place
+#: of `compiled` (the default); `fn` is the uncompiled twin and `options` the static settings `fn` closes over
+#: besides its arguments. jaxlap's CLI passes one that loads saved traces.
+Wrap = Callable[[str, Callable, Callable, tuple], Callable]
+
+
+def qualified_name(f: Callable) -> str:
+    """`module.qualname` of a function (what names it in a `Wrap`'s options)."""
+    return f"{f.__module__}.{f.__qualname__}"
+
+
+def _batched(f: Callable) -> Callable:
     """`f(theta, context)` mapped over a leading case axis of `theta`, not compiled."""
     return eqx.filter_vmap(f, in_axes=(0, None))
 
 
 @functools.lru_cache(maxsize=64)
 def _vectorised(f: Callable) -> Callable:
-    """`batched(f)`, compiled (cached per function)."""
-    return eqx.filter_jit(batched(f))
+    """`_batched(f)`, compiled (cached per function)."""
+    return eqx.filter_jit(_batched(f))
 
 
 def _chunk_size(n_cases: int, chunk_size: int, n_devices: int) -> int:
@@ -118,7 +129,7 @@ def map_batch(
     chunk_size: int = DEFAULT_CHUNK,
     devices=None,
     progress: bool | None = None,
-    vectorised: Callable | None = None,
+    wrap: Wrap | None = None,
 ) -> SweepOutput:
     """Evaluate `f(theta, context)` for every case of `batch`, vectorised, chunked and sharded.
 
@@ -131,8 +142,7 @@ def map_batch(
       devices: Devices to shard over; default every device of every process (`jax.devices()`).
       progress: Show a tqdm progress bar (if tqdm is installed); default when there is more than one chunk
         (process 0 only).
-      vectorised: What evaluates one chunk, `(chunk, context) -> outputs` with a leading case axis; default
-        `batched(f)` compiled (jaxlap's CLI passes one that loads a saved trace).
+      wrap: How the compiled chunk function is called (`Wrap`); default directly.
 
     Returns:
       A `SweepOutput`: the outputs with a leading case axis, and `ok` (every output finite). A failed case
@@ -150,7 +160,9 @@ def map_batch(
     size = _chunk_size(n, chunk_size, len(devices))
     starts = range(0, n, size)
     show = (len(starts) > 1) if progress is None else progress
-    fn = _vectorised(f) if vectorised is None else vectorised
+    fn = _vectorised(f)
+    if wrap is not None:
+        fn = wrap("sweep_chunk", _batched(f), fn, (qualified_name(f),))
     bar = _progress_bar(n) if show and jax.process_index() == 0 else None
     pieces, pending = [], None
     for start in starts:
