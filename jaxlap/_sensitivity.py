@@ -1,7 +1,6 @@
 """Lap-time sensitivities: dT/dp of the lap and of every sector for any parameters, in one compiled call."""
 
 import dataclasses
-import functools
 from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
@@ -115,13 +114,9 @@ def sensitivities(
     names = check_names(default_wrt(car) if wrt is None else wrt)
     theta = parameter_values(car, names)
     context = lap_context(car, track, sectors=True, **lap_options)
-    used = sensitivity.resolve_mode(mode, theta, n_outputs=1 + track.n_sectors)
-    y, jac = _traced.call(
-        "sensitivities",
-        functools.partial(sensitivity.jacobian_with_value, lap_times, mode=used),
-        (theta, context),
-        (used,),
-        lambda th, ctx: sensitivity.value_and_jacobian(lap_times, th, ctx, mode=used)[:2],
+    n_outputs = 1 + track.n_sectors
+    y, jac, used = sensitivity.value_and_jacobian(
+        lap_times, theta, context, mode=mode, n_outputs=n_outputs, wrap=_traced.wrap
     )
     y = np.asarray(y)
     if not np.isfinite(y[0]):

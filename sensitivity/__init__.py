@@ -12,8 +12,6 @@ from ._gradients import choose_mode as choose_mode
 from ._gradients import elasticities as elasticities
 from ._gradients import fd_steps as fd_steps
 from ._gradients import input_size as input_size
-from ._gradients import jacobian_with_value as jacobian_with_value
-from ._gradients import resolve_mode as resolve_mode
 from ._gradients import typical_effects as typical_effects
 from ._gradients import value_and_jacobian as value_and_jacobian
 from ._optimise import INSET as INSET

@@ -5,6 +5,7 @@ is anything else the function needs (a car, a track) and is not differentiated; 
 vector of outputs, e.g. a lap time followed by sector times).
 """
 
+import functools
 from collections.abc import Callable, Mapping
 from typing import Literal
 
@@ -13,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._sweep import map_batch
+from ._sweep import Wrap, map_batch, qualified_name
 
 Theta = Mapping[str, jax.Array]
 Mode = Literal["auto", "forward", "reverse"]
@@ -34,8 +35,8 @@ def choose_mode(n_inputs: int, n_outputs: int) -> Literal["forward", "reverse"]:
     return "forward" if n_inputs <= FORWARD_INPUTS_PER_OUTPUT * max(n_outputs, 1) else "reverse"
 
 
-def jacobian_with_value(f: Callable, theta: Theta, context, mode: Literal["forward", "reverse"]):
-    """(y, jacobian) of `f(theta, context)`, traceable and not compiled (`value_and_jacobian` compiles it)."""
+def _jacobian_with_value(f: Callable, theta: Theta, context, mode: Literal["forward", "reverse"]):
+    """(y, jacobian) of `f(theta, context)`, not compiled."""
 
     def with_value(th):
         y = f(th, context)
@@ -46,10 +47,10 @@ def jacobian_with_value(f: Callable, theta: Theta, context, mode: Literal["forwa
     return y, jac
 
 
-_compiled_jacobian_with_value = eqx.filter_jit(jacobian_with_value)
+_compiled_jacobian_with_value = eqx.filter_jit(_jacobian_with_value)
 
 
-def resolve_mode(mode: Mode, theta: Theta, n_outputs: int) -> Literal["forward", "reverse"]:
+def _resolve_mode(mode: Mode, theta: Theta, n_outputs: int) -> Literal["forward", "reverse"]:
     """ "forward" or "reverse": `mode` itself, or for "auto" `choose_mode` by input and output sizes."""
     if mode == "auto":
         return choose_mode(input_size(theta), n_outputs)
@@ -58,7 +59,15 @@ def resolve_mode(mode: Mode, theta: Theta, n_outputs: int) -> Literal["forward",
     return mode
 
 
-def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = "auto", n_outputs: int | None = None):
+def value_and_jacobian(
+    f: Callable,
+    theta: Theta,
+    context=None,
+    *,
+    mode: Mode = "auto",
+    n_outputs: int | None = None,
+    wrap: Wrap | None = None,
+):
     """The value of `f(theta, context)` and its Jacobian with respect to every entry of `theta`, in one compiled call.
 
     Args:
@@ -67,14 +76,19 @@ def value_and_jacobian(f: Callable, theta: Theta, context=None, *, mode: Mode = 
       context: Passed to `f` unchanged and not differentiated.
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (`choose_mode` by input and output sizes).
       n_outputs: The size of `f`'s output, for "auto"; when None, found by tracing `f` once more.
+      wrap: How the compiled call is made (`Wrap`); default directly.
 
     Returns:
       (y, jacobian, mode): `jacobian[name]` has shape `y.shape + theta[name].shape`.
     """
     if mode == "auto" and n_outputs is None:
         n_outputs = int(np.prod(jax.eval_shape(lambda th: f(th, context), dict(theta)).shape))
-    mode = resolve_mode(mode, theta, n_outputs)
-    y, jac = _compiled_jacobian_with_value(f, dict(theta), context, mode)
+    mode = _resolve_mode(mode, theta, n_outputs)
+    compiled = functools.partial(_compiled_jacobian_with_value, f, mode=mode)
+    if wrap is not None:
+        plain = functools.partial(_jacobian_with_value, f, mode=mode)
+        compiled = wrap("jacobian", plain, compiled, (qualified_name(f), mode))
+    y, jac = compiled(dict(theta), context)
     return y, jac, mode
 
 
