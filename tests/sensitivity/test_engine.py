@@ -126,3 +126,28 @@ def test_bad_boxes_and_ties_are_value_errors():
         sensitivity.check_box({"x": 0.0}, {"x": (1.0, 1.0)})
     with pytest.raises(ValueError, match="ratio is undefined"):
         sensitivity.tie("z", "x", "ratio", {"z": 1.0, "x": 0.0})
+
+
+def test_wrap_replaces_every_compiled_call():
+    """A `Wrap` (jaxlap's CLI passes one that loads saved traces) stands in for each compiled function, and its
+    uncompiled twin gives the same answers."""
+    seen = []
+
+    def wrap(name, fn, compiled, options):
+        seen.append((name, options[0]))
+        return lambda *args: fn(*args)
+
+    y, jac, _ = sensitivity.value_and_jacobian(quadratic, THETA, 2.0, mode="forward", wrap=wrap)
+    y0, jac0, _ = sensitivity.value_and_jacobian(quadratic, THETA, 2.0, mode="forward")
+    np.testing.assert_allclose(y, y0, rtol=1e-15)
+    np.testing.assert_allclose(jac["y"], jac0["y"], rtol=1e-15)
+    batch = {"x": np.linspace(0.0, 1.0, 3), "y": np.zeros((3, 2))}
+    swept = sensitivity.map_batch(quadratic, batch, 2.0, wrap=wrap).values
+    np.testing.assert_allclose(swept, sensitivity.map_batch(quadratic, batch, 2.0).values, rtol=1e-15)
+    box = sensitivity.check_box({"x": 0.0, "y": 0.0}, BOX)
+    run = {"ties": (sensitivity.tie("z", "x", "ratio", {"z": 2.0, "x": 1.0}),), "steps": 5}
+    starts = {"x": np.array([0.0]), "y": np.array([1.0])}
+    found = sensitivity.minimise(bowl, starts, 2.0, box, wrap=wrap, **run)
+    assert found.value == pytest.approx(sensitivity.minimise(bowl, starts, 2.0, box, **run).value, rel=1e-14)
+    name = f"{__name__}.quadratic"
+    assert seen == [("jacobian", name), ("sweep_chunk", name), ("optimiser_step", f"{__name__}.bowl")]
