@@ -79,8 +79,12 @@ def _export(fn: Callable, leaves: list, in_tree, static) -> tuple[bytes, Any]:
 
 
 def _callable(serialised: bytes, out_tree) -> Callable:
-    call = jax.jit(jax.export.deserialize(bytearray(serialised)).call)
-    return lambda leaves: jax.tree.unflatten(out_tree, call(*leaves))
+    """The saved function, compiled once for its input types: a jit would compile again for an input that
+    differs only in being weakly typed (an optimiser's state after its first step, say)."""
+    exported = jax.export.deserialize(bytearray(serialised))
+    specs = [jax.ShapeDtypeStruct(a.shape, a.dtype) for a in exported.in_avals]
+    compiled = jax.jit(exported.call).lower(*specs).compile()
+    return lambda leaves: jax.tree.unflatten(out_tree, compiled(*leaves))
 
 
 def _write(path: Path, entry: dict) -> None:
