@@ -12,8 +12,8 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
     cache and then with the cache it left (older checkouts have no cache: both runs are cold), with the car's
     default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`;
   * `jaxlap ymd` on the bundled example (a yaw moment diagram and the steady-state mu), the same two ways;
-  * `jaxlap sensitivity --wrt mass,cl,cd,final_drive` and `jaxlap sweep --param cl=-3.5:-1.5:9` (tyre-based),
-    the same two ways.
+  * `jaxlap sensitivity --wrt mass,cl,cd,final_drive`, `jaxlap sweep --param cl=-3.5:-1.5:9` and
+    `jaxlap optimise --wrt final_drive --bound final_drive=2.5:4.5` (tyre-based), the same two ways.
 """
 
 import argparse
@@ -98,6 +98,9 @@ def main():
     with tempfile.TemporaryDirectory() as cache:
         sweep = ("sweep", "--param", "cl=-3.5:-1.5:9", "--out", str(Path(cache) / "sweep"))
         cold_sweep, warm_sweep = run_cli(repo, cache, *sweep), run_cli(repo, cache, *sweep)
+    with tempfile.TemporaryDirectory() as cache:
+        best = ("optimise", "--wrt", "final_drive", "--bound", "final_drive=2.5:4.5", "--out", str(Path(cache) / "o"))
+        cold_optimise, warm_optimise = run_cli(repo, cache, *best), run_cli(repo, cache, *best)
     results = {
         "repo": str(repo),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -115,6 +118,8 @@ def main():
         "cli_sensitivity_warm_cache_s": warm_sensitivity,
         "cli_sweep_cold_s": cold_sweep,
         "cli_sweep_warm_cache_s": warm_sweep,
+        "cli_optimise_cold_s": cold_optimise,
+        "cli_optimise_warm_cache_s": warm_optimise,
     }
     for key, value in results.items():
         print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")
