@@ -3,8 +3,10 @@
 Every free parameter lives in a box [low, high]. The optimiser works in box coordinates: u = (p - low) / (high -
 low), either projected onto [0, 1] after each step (and clipped inside the objective, so a line search never
 leaves the box), or reparametrised as u = sigmoid(z) with z unbounded. Either way no evaluated point is outside
-the box. Parameters may be tied to a free one (a fixed ratio or a fixed sum). All starts run together in one
-`vmap`; each stops on its own convergence criteria.
+the box. Parameters may be tied to a free one (a fixed ratio or a fixed sum). All starts run in one compiled
+step: Adam's in a `vmap`, L-BFGS's one after another (`lax.map`), because under `vmap` every start ran every
+branch of the line search until the last start's search stopped (a step of 4 starts cost 23 gradients instead
+of 5; `benchmarks/bench_optimiser_step.py`). Each start stops on its own convergence criteria.
 """
 
 import functools
@@ -199,6 +201,10 @@ def _step_function(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool
         new_state = jax.tree.map(lambda a, b: jnp.where(keep, a, b), new_state, state)
         return new_w, new_state, value, _projected_norm(w, grad, projected)
 
+    if lbfgs:  # one start after another (see the module docstring)
+        return lambda w, state, active, context, box: jax.lax.map(
+            lambda start: step(*start, context, box), (w, state, active)
+        )
     return eqx.filter_vmap(step, in_axes=(0, 0, 0, None, None))
 
 

@@ -1,0 +1,99 @@
+"""Cost of one optimiser step against one gradient: Adam and optax's L-BFGS (zoom line search), starts in a vmap.
+
+Run by hand: `python benchmarks/bench_optimiser_step.py [--shared ../shared] [--starts 4] [--json out.json]`.
+Same case as `bench_gradient.py` (float64), optimising `final_drive`. Measured in one process, in interleaved
+rounds (best of all rounds):
+  * the value and gradient of the lap time of every start (`jax.vmap` of `jax.value_and_grad`);
+  * one step of `sensitivity.minimise`'s compiled step (the same vmap over starts) with Adam and with L-BFGS,
+    after 5 steps so the L-BFGS memory is filled.
+Under `vmap` the line search's `lax.cond`s and `while_loop` run every branch for every start until the last one
+stops, so an L-BFGS step may cost several gradients; the ratio says how many.
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+import equinox as eqx  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+import sensitivity  # noqa: E402
+import sensitivity._optimise as engine  # noqa: E402
+from benchmarks.cases import endurance_case  # noqa: E402
+from jaxlap._sweep import lap_context, lap_times  # noqa: E402
+
+
+def best_time(fn, rounds: int, calls: int) -> float:
+    """Best wall time of one call over `rounds` rounds of `calls` calls, s."""
+    times = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            jax.block_until_ready(fn())
+        times.append((time.perf_counter() - t0) / calls)
+    return min(times)
+
+
+def step_function(method: str, starts: dict, context, box: dict):
+    """A no-argument call of one compiled optimiser step from a state 5 steps in."""
+    projected = method == "adam"
+    opt = engine._optimizer(method, 0.05, 100)
+    step = engine._stepper(lap_times, opt, method == "lbfgs", projected)
+    w = engine._to_box(starts, box, projected)
+    state = engine._initialiser(opt)(w)
+    active = jnp.ones(next(iter(w.values())).shape[0], bool)
+    for _ in range(5):
+        w, state, _, _ = step(w, state, active, ((), context), box)
+    return lambda: step(w, state, active, ((), context), box)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--shared", default=str(ROOT.parent / "shared"))
+    ap.add_argument("--starts", type=int, default=4)
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--json")
+    args = ap.parse_args()
+    car, track = endurance_case(Path(args.shared))
+    context = lap_context(car, track, sectors=False)
+    theta = {"final_drive": np.linspace(2.8, 4.2, args.starts)}
+    box = sensitivity.check_box({"final_drive": 3.0}, {"final_drive": (2.5, 4.5)})
+    gradient = eqx.filter_jit(jax.vmap(jax.value_and_grad(lambda th, ctx: lap_times(th, ctx)), in_axes=(0, None)))
+    calls = {
+        "gradient": lambda: gradient({k: jnp.asarray(v) for k, v in theta.items()}, context),
+        "adam_step": step_function("adam", theta, context, box),
+        "lbfgs_step": step_function("lbfgs", theta, context, box),
+    }
+    for fn in calls.values():
+        jax.block_until_ready(fn())  # compile
+    ms = {name: 0.0 for name in calls}
+    for _ in range(args.rounds):  # interleaved rounds
+        for name, fn in calls.items():
+            t = best_time(fn, 1, 10) * 1e3
+            ms[name] = t if ms[name] == 0.0 else min(ms[name], t)
+    results = {
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
+        "starts": args.starts,
+        "n_points": track.n_points,
+        **{f"{name}_ms": value for name, value in ms.items()},
+        "adam_step_per_gradient": ms["adam_step"] / ms["gradient"],
+        "lbfgs_step_per_gradient": ms["lbfgs_step"] / ms["gradient"],
+    }
+    for key, value in results.items():
+        print(f"{key:26s} {value:.3f}" if isinstance(value, float) else f"{key:26s} {value}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2))
+
+
+if __name__ == "__main__":
+    main()
