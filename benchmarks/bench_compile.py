@@ -72,6 +72,12 @@ def run_cli(repo: Path, cache: str, *argv: str) -> float:
     return time.perf_counter() - t0
 
 
+def cold_and_warm(repo: Path, *argv: str) -> tuple[float, float]:
+    """Wall time of a CLI command with an empty persistent cache, then with the cache it left, s."""
+    with tempfile.TemporaryDirectory() as cache:
+        return run_cli(repo, cache, *argv), run_cli(repo, cache, *argv)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repo", default=str(REPO))
@@ -85,22 +91,17 @@ def main():
     )
     first_lap, lap = run_python(setup + _FIRST_LAP, repo)
     first_grad, grad = run_python(setup + _FIRST_GRADIENT, repo)
-    with tempfile.TemporaryDirectory() as cache:
-        cold, warm = run_cli(repo, cache, "lap"), run_cli(repo, cache, "lap")
     workbook = ("--friction", "workbook") if "--friction" in (repo / "jaxlap/cli.py").read_text() else ()
-    with tempfile.TemporaryDirectory() as cache:
-        cold_workbook, warm_workbook = run_cli(repo, cache, "lap", *workbook), run_cli(repo, cache, "lap", *workbook)
-    with tempfile.TemporaryDirectory() as cache:
-        cold_ymd, warm_ymd = run_cli(repo, cache, "ymd"), run_cli(repo, cache, "ymd")
-    sensitivity = ("sensitivity", "--wrt", "mass,cl,cd,final_drive")
-    with tempfile.TemporaryDirectory() as cache:
-        cold_sensitivity, warm_sensitivity = run_cli(repo, cache, *sensitivity), run_cli(repo, cache, *sensitivity)
-    with tempfile.TemporaryDirectory() as cache:
-        sweep = ("sweep", "--param", "cl=-3.5:-1.5:9", "--out", str(Path(cache) / "sweep"))
-        cold_sweep, warm_sweep = run_cli(repo, cache, *sweep), run_cli(repo, cache, *sweep)
-    with tempfile.TemporaryDirectory() as cache:
-        best = ("optimise", "--wrt", "final_drive", "--bound", "final_drive=2.5:4.5", "--out", str(Path(cache) / "o"))
-        cold_optimise, warm_optimise = run_cli(repo, cache, *best), run_cli(repo, cache, *best)
+    with tempfile.TemporaryDirectory() as out:
+        commands = {
+            "lap": ("lap",),
+            "lap_workbook_friction": ("lap", *workbook),
+            "ymd": ("ymd",),
+            "sensitivity": ("sensitivity", "--wrt", "mass,cl,cd,final_drive"),
+            "sweep": ("sweep", "--param", "cl=-3.5:-1.5:9", "--out", f"{out}/sweep"),
+            "optimise": ("optimise", "--wrt", "final_drive", "--bound", "final_drive=2.5:4.5", "--out", f"{out}/best"),
+        }
+        cli = {name: cold_and_warm(repo, *argv) for name, argv in commands.items()}
     results = {
         "repo": str(repo),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -108,18 +109,7 @@ def main():
         "lap_ms": lap * 1e3,
         "first_gradient_5_s": first_grad,
         "gradient_5_ms": grad * 1e3,
-        "cli_lap_cold_s": cold,
-        "cli_lap_warm_cache_s": warm,
-        "cli_lap_workbook_friction_cold_s": cold_workbook,
-        "cli_lap_workbook_friction_warm_cache_s": warm_workbook,
-        "cli_ymd_cold_s": cold_ymd,
-        "cli_ymd_warm_cache_s": warm_ymd,
-        "cli_sensitivity_cold_s": cold_sensitivity,
-        "cli_sensitivity_warm_cache_s": warm_sensitivity,
-        "cli_sweep_cold_s": cold_sweep,
-        "cli_sweep_warm_cache_s": warm_sweep,
-        "cli_optimise_cold_s": cold_optimise,
-        "cli_optimise_warm_cache_s": warm_optimise,
+        **{f"cli_{name}_{when}": t for name, pair in cli.items() for when, t in zip(("cold_s", "warm_cache_s"), pair)},
     }
     for key, value in results.items():
         print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")

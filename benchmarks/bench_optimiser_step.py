@@ -4,10 +4,9 @@ Run by hand: `python benchmarks/bench_optimiser_step.py [--shared ../shared] [--
 Same case as `bench_gradient.py` (float64), optimising `final_drive`. Measured in one process, in interleaved
 rounds (best of all rounds):
   * the value and gradient of the lap time of every start (`jax.vmap` of `jax.value_and_grad`);
-  * one step of `sensitivity.minimise`'s compiled step (the same vmap over starts) with Adam and with L-BFGS,
-    after 5 steps so the L-BFGS memory is filled.
-Under `vmap` the line search's `lax.cond`s and `while_loop` run every branch for every start until the last one
-stops, so an L-BFGS step may cost several gradients; the ratio says how many.
+  * one step of `sensitivity.minimise`'s compiled step with Adam (starts in a vmap) and with L-BFGS (starts one
+    after another), after 5 steps so the L-BFGS memory is filled.
+An L-BFGS step runs a line search, so it costs several gradients; the ratio says how many.
 """
 
 import argparse
@@ -15,7 +14,6 @@ import json
 import os
 import platform
 import sys
-import time
 from pathlib import Path
 
 import jax
@@ -29,19 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import sensitivity  # noqa: E402
 import sensitivity._optimise as engine  # noqa: E402
+from benchmarks.bench_gradient import best_times  # noqa: E402
 from benchmarks.cases import endurance_case  # noqa: E402
 from jaxlap._sweep import lap_context, lap_times  # noqa: E402
-
-
-def best_time(fn, rounds: int, calls: int) -> float:
-    """Best wall time of one call over `rounds` rounds of `calls` calls, s."""
-    times = []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            jax.block_until_ready(fn())
-        times.append((time.perf_counter() - t0) / calls)
-    return min(times)
 
 
 def step_function(method: str, starts: dict, context, box: dict):
@@ -68,7 +56,7 @@ def main():
     context = lap_context(car, track, sectors=False)
     theta = {"final_drive": np.linspace(2.8, 4.2, args.starts)}
     box = sensitivity.check_box({"final_drive": 3.0}, {"final_drive": (2.5, 4.5)})
-    gradient = eqx.filter_jit(jax.vmap(jax.value_and_grad(lambda th, ctx: lap_times(th, ctx)), in_axes=(0, None)))
+    gradient = eqx.filter_jit(jax.vmap(jax.value_and_grad(lap_times), in_axes=(0, None)))
     calls = {
         "gradient": lambda: gradient({k: jnp.asarray(v) for k, v in theta.items()}, context),
         "adam_step": step_function("adam", theta, context, box),
@@ -76,11 +64,7 @@ def main():
     }
     for fn in calls.values():
         jax.block_until_ready(fn())  # compile
-    ms = {name: 0.0 for name in calls}
-    for _ in range(args.rounds):  # interleaved rounds
-        for name, fn in calls.items():
-            t = best_time(fn, 1, 10) * 1e3
-            ms[name] = t if ms[name] == 0.0 else min(ms[name], t)
+    ms = {name: t * 1e3 for name, t in best_times(calls, rounds=args.rounds, repeats=10).items()}
     results = {
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "starts": args.starts,
