@@ -197,11 +197,15 @@ def solve(
     """
     friction_model(car, friction)  # a clear error for a bad mode before tracing
     smoothing = solver.check_smoothing(smoothing)
-    options = (track.n_sectors, openlap_compat, friction, smoothing)
-    return _traced.call(
-        "lap", lambda c, m: _lap(c, m, *options), (_numbers(car), track.mesh), options,
-        lambda c, m: _compiled_lap(c, m, *options),
-    )  # fmt: skip
+    return _saved_or_compiled(
+        "lap", _lap, _compiled_lap, car, track, (track.n_sectors, openlap_compat, friction, smoothing)
+    )
+
+
+def _saved_or_compiled(name: str, fn, compiled, car: Car, track: Track, options: tuple):
+    """`fn(car, mesh, *options)` of the label-free car: from a saved trace in the CLI, else `compiled`."""
+    args = (_numbers(car), track.mesh)
+    return _traced.call(name, lambda c, m: fn(c, m, *options), args, options, lambda c, m: compiled(c, m, *options))
 
 
 def _failure_message(lap: Lap, car: Car, track: Track) -> str:
@@ -292,8 +296,6 @@ def lap_time(
     """
     friction_model(car, friction)
     smoothing = solver.check_smoothing(smoothing)
-    options = (openlap_compat, friction, smoothing)
-    return _traced.call(
-        "lap_time", lambda c, m: _lap_time(c, m, *options), (_numbers(car), track.mesh), options,
-        lambda c, m: _compiled_lap_time(c, m, *options),
-    )  # fmt: skip
+    return _saved_or_compiled(
+        "lap_time", _lap_time, _compiled_lap_time, car, track, (openlap_compat, friction, smoothing)
+    )

@@ -165,9 +165,9 @@ def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: boo
     steer, slip = _steady_grids(*angles_deg, dtype)
     args = (four_wheel(car), jnp.asarray(speeds, dtype), jnp.asarray(weighting_speed, dtype), steer, slip)
     args += (options or ymd.Options(),)
-    traced = functools.partial(ymd.steady_mu, narrow_steer=narrow_steer)
+    plain = functools.partial(ymd.steady_mu, narrow_steer=narrow_steer)
     compiled = functools.partial(_steady_mu, narrow_steer=narrow_steer)
-    return _traced.call("steady_mu", traced, args, (narrow_steer,), compiled)
+    return _traced.call("steady_mu", plain, args, (narrow_steer,), compiled)
 
 
 def _check_steady_speeds(speeds, weighting_speed) -> None:

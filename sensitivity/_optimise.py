@@ -295,9 +295,9 @@ def minimise(
     opt = _optimizer(method, float(learning_rate), int(steps))
     step = _stepper(f, opt, method == "lbfgs", projected)
     if wrap is not None:
-        uncompiled = _step_function(f, opt, method == "lbfgs", projected)
+        plain = _step_function(f, opt, method == "lbfgs", projected)
         options = (qualified_name(f), method, float(learning_rate), int(steps), projected)
-        step = wrap("optimiser_step", uncompiled, step, options)
+        step = wrap("optimiser_step", plain, step, options)
     w = _to_box({k: jnp.asarray(v) for k, v in starts.items()}, box, projected)
     n_starts = next(iter(w.values())).shape[0]
     state = _initialiser(opt)(w)
