@@ -16,8 +16,9 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-#: Cases per chunk by default: enough to saturate a CPU core or two, small enough to bound memory.
-DEFAULT_CHUNK = 1024
+#: Cases per chunk by default: enough to keep a CPU core or two busy, small enough that a chunk's per-point
+#: arrays stay in cache (the endurance sweep on 2 cores ran 20-25 % faster with 256 than with 1024).
+DEFAULT_CHUNK = 256
 
 
 class SweepOutput(NamedTuple):

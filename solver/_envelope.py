@@ -25,6 +25,7 @@ from ._vehicle import Vehicle
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # bound of OpenLAP's loop; the reference cars and tracks need at most 11
 DRAG_COMPENSATION_REPLAY = 12  # last steps the derivative goes through (exact for points that took up to this many)
+DRAG_COMPENSATION_SLOTS = 3  # kept steps per point the derivative evaluates in its fast path (laps need 0.1-2.1)
 DRAG_COMPENSATION_SLACK = 1e-2  # m/s; OpenLAP's loop ending further below the grip balance has overshot
 BISECTION_STEPS = 64  # halvings of the grip-balance bracket: below float64 resolution for any speed
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
@@ -100,7 +101,8 @@ def cornering_envelope(
     `DRAG_COMPENSATION_REPLAY` steps started from. The derivative (`_compensated_speed`, a `custom_jvp`) is that
     of those last steps, the chain rule through them evaluated at the kept speeds all at once, so `jax.grad` gives
     the derivative of the computed speed itself (what finite differences see). A point that took more steps
-    starts that chain from the implicit derivative of the grip balance, a close approximation.
+    starts that chain from the implicit derivative of the grip balance, a close approximation; so does one whose
+    lap took more steps in all than `DRAG_COMPENSATION_SLOTS` per point (the reference cases take 0.1-2.1).
 
     OpenLAP's step is a fixed-point iteration that overshoots where the available grip falls steeply with speed
     (drag taking much of the tyres' grip without downforce to help): its first step can land far below the grip
@@ -121,7 +123,9 @@ def cornering_envelope(
         v0 = v_lateral
     else:
         r0, r2 = resistance_coefficients(vehicle, track.road)
-        v_reachable = jnp.max(sustained_speed(vehicle, table, r0, r2))
+        # The sustained speed does not fall as the resistance r0 (N, negative when it slows) rises, so the
+        # track's highest one is that of its highest r0: one look-up in the table, not one per point.
+        v_reachable = sustained_speed(vehicle, table, jnp.max(r0), r2)
         power_limited = corner & (v_reachable < v_lateral)
         v0 = jnp.where(power_limited, v_reachable, v_lateral)
 
@@ -194,9 +198,9 @@ class _Fixed(NamedTuple):
       speed: The envelope speed, m/s, shape (n,).
       history: The speeds the point's last `DRAG_COMPENSATION_REPLAY` steps started from (step k at row k, the
         last step in the last row; rows before `first_step` hold the start speed), m/s, shape (R, n).
-      first_step: First row of `history` that is a step of the point (R: no step).
+      first_step: First row of `history` that is a kept step of the point (R: none; `_kept_steps`).
       implicit_at: Speed at which the chain starts from the implicit derivative of the grip balance, m/s.
-      implicit: True where it does (more steps than replayed, or bisected).
+      implicit: True where it does (more steps than kept, or bisected).
       bisected: True where the speed is the bisected grip balance less the slack.
     """
 
@@ -262,13 +266,16 @@ def _drag_compensation(vehicle: Vehicle, track: Mesh, v_start, openlap_compat: b
     # The speeds the last `replay` steps started from, in step order: step j of a point that took c steps is in
     # row j % replay (rows are overwritten every `replay` steps), and goes to row j - (c - replay).
     count = jnp.where(bisected, 0, count)
-    first_step = replay - jnp.minimum(count, replay)
+    steps = _kept_steps(count, replay, _slots(count.shape[-1]))
+    first_step = replay - steps
     rows = jnp.arange(replay)[:, None]
     kept = jnp.take_along_axis(history, (count - replay + rows) % replay, axis=0)
     history = jnp.where(rows >= first_step, kept, v_start)
     speed = jnp.where(bisected, jnp.maximum(v_root - DRAG_COMPENSATION_SLACK, 0.0), v_loop)
-    implicit_at = jnp.where(bisected, v_root, history[0])
-    fixed = _Fixed(speed, history, first_step, implicit_at, bisected | (count > replay), bisected)
+    # The speed the first kept step started from (the loop's result where no step is kept).
+    first_kept = jnp.take_along_axis(history, jnp.minimum(first_step, replay - 1)[None], axis=0)[0]
+    implicit_at = jnp.where(bisected, v_root, jnp.where(steps > 0, first_kept, v_loop))
+    fixed = _Fixed(speed, history, first_step, implicit_at, bisected | (count > steps), bisected)
     return fixed, converged
 
 
@@ -281,11 +288,15 @@ def _compensated_speed(vehicle: Vehicle, track: Mesh, v0, fixed: _Fixed):
 @_compensated_speed.defjvp
 def _compensated_speed_jvp(primals, tangents):
     """The chain rule through each point's kept steps v[k+1] = step(v[k], theta): dv[k+1] = a[k] dv[k] + b[k],
-    with a = d step / dv and b = d step / d theta theta_dot evaluated at all kept speeds at once (one `jvp` each).
+    with a = d step / dv at the kept speeds and b = d step / d theta theta_dot.
 
-    The chain starts from dv0 (the point's first step is kept) or from the implicit derivative of the grip
-    balance, -(d balance / d theta theta_dot) / (d balance / dv), at `implicit_at`; a bisected point's speed is
-    that derivative (through the maximum with 0). Linear in the tangents, so reverse mode transposes it.
+    Unrolled, the result is W_start dv_start + sum_k W[k] b[k], where W[k] is the product of the a's after step
+    k (no tangents: evaluated at all kept speeds at once). The chain starts from dv0 (the point's first step is
+    kept) or from the implicit derivative of the grip balance, -(d balance / d theta theta_dot) / (d balance /
+    dv), at `implicit_at`; a bisected point's speed is that derivative (through the maximum with 0). The b's
+    are the costly part, above all in reverse mode, so they are evaluated at the steps the loop took only
+    (`_step_chain`), not at every row of the history. Linear in the tangents, so reverse mode
+    transposes it.
     """
     vehicle, track, v0, fixed = primals
     d_vehicle, d_track, d_v0, _ = tangents
@@ -294,15 +305,62 @@ def _compensated_speed_jvp(primals, tangents):
     d_balance = jax.jvp(lambda th: _balance(*th, at), (theta,), (d_theta,))[1]
     slope = jax.jvp(lambda v: _balance(vehicle, track, v), (at,), (jnp.ones_like(at),))[1]
     d_implicit = -d_balance / jnp.where(slope != 0, slope, 1.0)
-    history = fixed.history
-    b = jax.jvp(lambda th: _step(*th, history), (theta,), (d_theta,))[1]
-    a = jax.jvp(lambda v: _step(vehicle, track, v), (history,), (jnp.ones_like(history),))[1]
-    dv = jnp.where(fixed.implicit, d_implicit, d_v0)
-
-    def chain(dv, row):
-        k, a_k, b_k = row
-        return jnp.where(k >= fixed.first_step, a_k * dv + b_k, dv), None
-
-    dv = jax.lax.scan(chain, dv, (jnp.arange(history.shape[0]), a, b))[0]
+    dv_start = jnp.where(fixed.implicit, d_implicit, d_v0)
+    start_weight, dv_steps = _step_chain(theta, d_theta, fixed.history, fixed.first_step)
+    dv = start_weight * dv_start + dv_steps
     d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
     return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
+
+
+def _step_chain(theta, d_theta, history, first_step):
+    """The unrolled chain of each point's kept steps: (W_start, sum over steps k of W[k] b[k]), shape (n,) each.
+
+    W[k] is the product of a = d step / dv over the steps after step k, W_start that over all kept steps, and
+    b[k] = d step / d theta theta_dot at the speed step k started from (`history` rows from `first_step` on).
+    A lap's points take about 0-2 steps each on average, so the kept steps are gathered into
+    `DRAG_COMPENSATION_SLOTS` slots per point (point by point, in step order), where the step and its tangent are
+    evaluated: a fraction of the cost of all `DRAG_COMPENSATION_REPLAY` rows, above all in reverse mode
+    (`_kept_steps` keeps the steps within the slots).
+    """
+    rows, n = history.shape
+    slots = _slots(n)
+    steps = rows - first_step
+    end = jnp.cumsum(steps)
+    begin = end - steps
+    # The point that fills each slot: its index at its first slot, carried forward by a running maximum.
+    marks = jnp.full((slots,), -1).at[jnp.where(steps > 0, begin, slots)].max(jnp.arange(n), mode="drop")
+    point = jnp.maximum(jax.lax.cummax(marks), 0)
+    slot = jnp.arange(slots)
+    used = slot < end[-1]
+    speed = history[jnp.clip(first_step[point] + slot - begin[point], 0, rows - 1), point]
+    later = slot[None, :] + jnp.arange(1, rows)[:, None]  # the slots of the (up to rows - 1) later steps
+
+    def step_at_slots(th, v):
+        return _step(th[0], jax.tree.map(lambda x: x[point], th[1]), v)
+
+    a = jax.jvp(lambda v: step_at_slots(theta, v), (speed,), (jnp.ones_like(speed),))[1]
+    a = jnp.where(used, a, 1.0)
+    weight = jnp.prod(jnp.where(later < end[point], a[jnp.minimum(later, slots - 1)], 1.0), axis=0)
+    first = jnp.minimum(begin, slots - 1)
+    start_weight = jnp.where(steps > 0, weight[first] * a[first], 1.0)
+    b = jax.jvp(lambda th: step_at_slots(th, speed), (theta,), (d_theta,))[1]
+    dv = jax.ops.segment_sum(jnp.where(used, weight * b, 0.0), point, num_segments=n, indices_are_sorted=True)
+    return start_weight, dv
+
+
+def _slots(n: int) -> int:
+    """Slots for the kept steps of `n` points (`DRAG_COMPENSATION_SLOTS` per point, read at trace time)."""
+    return max(1, int(DRAG_COMPENSATION_SLOTS * n))
+
+
+def _kept_steps(count, replay: int, capacity: int):
+    """How many of each point's last steps the derivative goes through: all `count` steps up to `replay`, and
+    where the lap's steps would not fit `capacity` slots, at most the largest depth that fits for every point.
+
+    A point with more steps starts its chain from the implicit derivative of the grip balance at its first kept
+    step; the steps before carry weight a^depth (a ~ 0.2-0.3 on the reference cases), so this only approximates
+    the derivative of a lap whose points average more than `DRAG_COMPENSATION_SLOTS` steps.
+    """
+    capped = jnp.minimum(count, replay)
+    totals = jnp.sum(jnp.minimum(capped, jnp.arange(1, replay + 1)[:, None]), axis=1)
+    return jnp.minimum(capped, jnp.sum(totals <= capacity))

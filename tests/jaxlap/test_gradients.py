@@ -65,13 +65,17 @@ def test_tyre_based_lap_gradient_matches_central_differences(tyre_setup, name):
 
 
 REPLAY = solver_envelope.DRAG_COMPENSATION_REPLAY
+SLOTS = solver_envelope.DRAG_COMPENSATION_SLOTS
 
 
-@pytest.mark.parametrize("replay", [REPLAY, 1])
-def test_envelope_derivative_through_drag_compensation(replay, monkeypatch):
-    """Corners where drag takes grip (OpenLAP's drag-compensation loop) get the loop's own derivative; with a
-    replay shorter than the loop (1 step, where the example needs up to 5) the derivative is approximate."""
+@pytest.mark.parametrize("replay, slots", [(REPLAY, SLOTS), (1, SLOTS), (REPLAY, 0.5)])
+def test_envelope_derivative_through_drag_compensation(replay, slots, monkeypatch):
+    """Corners where drag takes grip (OpenLAP's drag-compensation loop) get the loop's own derivative. With a
+    replay shorter than the loop (1 step, where the example needs up to 5), or fewer slots than the lap's steps
+    (0.5 per point, where the example takes 0.64: its points keep at most one step), the derivative is
+    approximate."""
     monkeypatch.setattr(solver_envelope, "DRAG_COMPENSATION_REPLAY", replay)
+    monkeypatch.setattr(solver_envelope, "DRAG_COMPENSATION_SLOTS", slots)
     car = jaxlap.load_vehicle(examples.vehicle)
     mesh = jaxlap.load_track(examples.track).mesh
 
@@ -86,8 +90,11 @@ def test_envelope_derivative_through_drag_compensation(replay, monkeypatch):
     fd = np.asarray(speeds(cl + h) - speeds(cl - h)) / (2 * h)
     corner = np.asarray(mesh.curvature) != 0
     assert corner.sum() > 100
-    exact = replay == REPLAY
-    np.testing.assert_allclose(tangent[corner], fd[corner], rtol=1e-6 if exact else 3e-3, atol=1e-8)
+    error = np.abs(tangent[corner] - fd[corner]) / np.maximum(np.abs(fd[corner]), 1e-2)
+    if (replay, slots) == (REPLAY, SLOTS):
+        np.testing.assert_allclose(tangent[corner], fd[corner], rtol=1e-6, atol=1e-8)
+    else:
+        assert 1e-5 < error.max() < 3e-3
 
 
 F1_PARAMETERS = ["cl", "cd", "mass", "mu_y", "final_drive"]
