@@ -103,41 +103,17 @@ def _strict_minima(v, rtol: float = 1e-12):
     return falls_in & rises & (idx > 0) & (idx < n - 1)
 
 
-def _pass_order(a, start, backward: bool):
-    """`a` (mesh order) in the order a pass from point `start` visits the points: onwards (wrapping round a
-    closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather: under `vmap`, where each car
-    starts at its own point, it costs less than half as much."""
-    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, -start)
-
-
-def _mesh_order(a, start, backward: bool):
-    """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order (the backward order is its own
-    inverse)."""
-    return _pass_order(a, start, backward) if backward else jnp.roll(a, start)
-
-
-def _pass_inputs(track: Mesh, v_max, apex, start, backward: bool):
-    """Scan inputs of a pass from point `start`, in pass order.
-
-    The segment length is that of the point the step starts from, in both directions (OpenLAP's backward pass
-    also uses dx(j) to step from j to j-1). The point after the last is the first again on a closed track, and
-    the last itself on an open one.
+def _mesh_inputs(track: Mesh, v_max, apex, backward: bool) -> PointInputs:
+    """Per-point inputs of a pass, in mesh order: `v_max_next` is the envelope at the point the pass visits next
+    (the next point onwards, or the previous one going `backward`; past the end of an open track, the end point
+    itself). The segment length is that of the point the step starts from, in both directions (OpenLAP's backward
+    pass also uses dx(j) to step from j to j-1).
     """
-
-    def order(a):
-        return _pass_order(a, start, backward)
-
-    v = order(v_max)
-    v_next = jnp.roll(v, -1) if track.closed else jnp.concatenate([v[1:], v[-1:]])
-    return PointInputs(
-        dx=order(track.dx),
-        curvature=order(track.curvature),
-        road=jax.tree.map(order, track.road),
-        grip=order(track.grip),
-        v_max=v,
-        v_max_next=v_next,
-        apex=order(apex),
-    )
+    if track.closed:
+        v_next = jnp.roll(v_max, 1 if backward else -1)
+    else:
+        v_next = jnp.concatenate([v_max[:1], v_max[:-1]] if backward else [v_max[1:], v_max[-1:]])
+    return PointInputs(track.dx, track.curvature, track.road, track.grip, v_max, v_next, apex)
 
 
 def solve_lap(
@@ -184,12 +160,13 @@ def solve_lap(
         fwd_start, bwd_start = 0, n - 1
         v_fwd_start = jnp.zeros((), v_max.dtype)
 
-    passes = []
-    for start, v_start, mode in ((fwd_start, v_fwd_start, 1), (bwd_start, v_max[bwd_start], -1)):
-        inputs = _pass_inputs(track, v_max, apex, start, mode == -1)
-        out = run_pass(vehicle, table, top_speed, inputs, v_start, mode, flat_apex)
-        passes.append(jax.tree.map(lambda a, start=start, mode=mode: _mesh_order(a, start, mode == -1), out))
-    fwd, bwd = passes
+    fwd, bwd = (
+        run_pass(vehicle, table, top_speed, _mesh_inputs(track, v_max, apex, backward), start, v_start, mode, flat_apex)
+        for start, v_start, mode, backward in (
+            (fwd_start, v_fwd_start, 1, False),
+            (bwd_start, v_max[bwd_start], -1, True),
+        )
+    )
     from_forward, sol = combine_passes(fwd, bwd)
     v = sol.speed
 

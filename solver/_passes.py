@@ -30,7 +30,8 @@ from ._vehicle import Vehicle
 
 
 class PointInputs(NamedTuple):
-    """Per-point scan inputs (already ordered in the pass direction)."""
+    """Per-point inputs of a pass: segment length (m), curvature (1/m), road, grip factor, envelope speed here
+    and at the point the pass visits next (m/s), envelope apex."""
 
     dx: jnp.ndarray
     curvature: jnp.ndarray
@@ -86,13 +87,27 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     return v_next, ax, ay, throttle, brake
 
 
+def pass_order(a, start, backward: bool):
+    """`a` (mesh order) in the order a pass from point `start` visits the points: onwards (wrapping round a
+    closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather."""
+    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, -start)
+
+
+def mesh_order(a, start, backward: bool):
+    """Inverse of `pass_order`: a pass's values (pass order) back in mesh order (the backward order is its own
+    inverse)."""
+    return pass_order(a, start, backward) if backward else jnp.roll(a, start)
+
+
 class _PassParams(NamedTuple):
-    """Everything a pass depends on besides its start speed (what its tangent rule differentiates)."""
+    """Everything a pass depends on besides its start speed (what its tangent rule differentiates): the inputs
+    in mesh order and the point the pass starts from."""
 
     vehicle: Vehicle
     table: TractiveTable
     top_speed: jnp.ndarray
     inputs: PointInputs
+    start: jnp.ndarray
 
 
 def _cap(p: PointInputs, flat_apex: bool):
@@ -100,24 +115,34 @@ def _cap(p: PointInputs, flat_apex: bool):
     return jnp.where(p.apex, jnp.minimum(p.v_max_next, p.v_max), p.v_max_next) if flat_apex else p.v_max_next
 
 
+def _ordered(theta: _PassParams, mode: int) -> PointInputs:
+    """The pass's inputs in pass order."""
+    return jax.tree.map(lambda a: pass_order(a, theta.start, mode == -1), theta.inputs)
+
+
 def _steps(theta: _PassParams, v, mode: int):
     """The step from every point at once (the step is element-wise): (uncapped next speed, ax, ay, throttle,
-    brake), given the speeds `v` (m/s) at the points."""
-    return step(theta.vehicle, theta.table, theta.top_speed, theta.inputs, v, mode)
+    brake), given the speeds `v` (m/s, pass order) at the points."""
+    return step(theta.vehicle, theta.table, theta.top_speed, _ordered(theta, mode), v, mode)
 
 
 def _scan_speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
-    """Speed (m/s) at each point of the pass, by a `lax.scan` that records nothing else.
+    """Speed (m/s) at each point of the pass (pass order), by a `lax.scan` that records nothing else.
 
-    One recorded output keeps the loop small enough for XLA:CPU to compile it as a single kernel; the other
-    channels are evaluated afterwards at all points at once.
+    Each step reads its point's inputs from the mesh-order arrays, so no input is rotated into pass order
+    first: under `vmap`, where every car starts at its own point, that rotation copied and transposed ten
+    arrays per car. One recorded output keeps the loop small enough for XLA:CPU to compile it as a single
+    kernel; the other channels are evaluated afterwards at all points at once.
     """
+    n = theta.inputs.dx.shape[0]
 
-    def body(v, p: PointInputs):
+    def body(v, j):
+        point = (theta.start - j if mode == -1 else theta.start + j) % n
+        p = jax.tree.map(lambda a: a[point], theta.inputs)
         v_next = step(theta.vehicle, theta.table, theta.top_speed, p, v, mode)[0]
         return jnp.minimum(v_next, _cap(p, flat_apex)), v
 
-    return jax.lax.scan(body, v_start, theta.inputs)[1]
+    return jax.lax.scan(body, v_start, jnp.arange(n))[1]
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(2, 3))
@@ -140,7 +165,7 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     v = _scan_speeds(theta, v_start, mode, flat_apex)
 
     def next_speed(th: _PassParams, speed):
-        return _steps(th, speed, mode)[0], _cap(th.inputs, flat_apex)
+        return _steps(th, speed, mode)[0], _cap(_ordered(th, mode), flat_apex)
 
     (reached, cap), (d_reached, d_cap) = jax.jvp(lambda th: next_speed(th, v), (theta,), (theta_dot,))
     slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v,), (jnp.ones_like(v),))[1]
@@ -165,8 +190,11 @@ def _recurrence_scan(a, b, x0):
 _PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the scan instead of `_speeds_jvp`
 
 
-def run_pass(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v_start, mode: int, flat_apex):
-    """Run one pass over `inputs` (in pass order) from speed `v_start` at the first point.
+def run_pass(
+    vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, start, v_start, mode: int, flat_apex
+) -> StepOutput:
+    """Run one pass from point `start` at speed `v_start` (m/s) over `inputs` (mesh order); the result is in mesh
+    order.
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a
     pass that would overshoot; capping instead keeps it a fixed-length scan, and the final minimum is the same).
@@ -175,9 +203,9 @@ def run_pass(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInp
     of the pass for any number of tangents); the other channels are functions of the speed at the same point,
     evaluated at all points at once.
     """
-    theta = _PassParams(vehicle, table, top_speed, inputs)
-    v = (_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex)
-    _, ax, ay, throttle, brake = _steps(theta, v, mode)
+    theta = _PassParams(vehicle, table, top_speed, inputs, start)
+    v = mesh_order((_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex), start, mode == -1)
+    _, ax, ay, throttle, brake = step(vehicle, table, top_speed, inputs, v, mode)
     return StepOutput(v, ax, ay, throttle, brake)
 
 
