@@ -18,7 +18,7 @@ from ._forces import (
     traction_limit,
 )
 from ._mesh import Mesh
-from ._numerics import G, safe_div, safe_sqrt
+from ._numerics import G, instantiate, jvp_of_live, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force, sustained_speed
 from ._vehicle import Vehicle
 
@@ -285,7 +285,6 @@ def _compensated_speed(vehicle: Vehicle, track: Mesh, v0, fixed: _Fixed):
     return fixed.speed
 
 
-@_compensated_speed.defjvp
 def _compensated_speed_jvp(primals, tangents):
     """The chain rule through each point's kept steps v[k+1] = step(v[k], theta): dv[k+1] = a[k] dv[k] + b[k],
     with a = d step / dv at the kept speeds and b = d step / d theta theta_dot.
@@ -302,14 +301,17 @@ def _compensated_speed_jvp(primals, tangents):
     d_vehicle, d_track, d_v0, _ = tangents
     theta, d_theta = (vehicle, track), (d_vehicle, d_track)
     at = fixed.implicit_at
-    d_balance = jax.jvp(lambda th: _balance(*th, at), (theta,), (d_theta,))[1]
+    d_balance = jvp_of_live(lambda th: _balance(*th, at), theta, d_theta)[1]
     slope = jax.jvp(lambda v: _balance(vehicle, track, v), (at,), (jnp.ones_like(at),))[1]
     d_implicit = -d_balance / jnp.where(slope != 0, slope, 1.0)
-    dv_start = jnp.where(fixed.implicit, d_implicit, d_v0)
+    dv_start = jnp.where(fixed.implicit, d_implicit, instantiate(d_v0, v0))
     start_weight, dv_steps = _step_chain(theta, d_theta, fixed.history, fixed.first_step)
     dv = start_weight * dv_start + dv_steps
     d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
     return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
+
+
+_compensated_speed.defjvp(_compensated_speed_jvp, symbolic_zeros=True)
 
 
 def _step_chain(theta, d_theta, history, first_step):
@@ -343,7 +345,7 @@ def _step_chain(theta, d_theta, history, first_step):
     weight = jnp.prod(jnp.where(later < end[point], a[jnp.minimum(later, slots - 1)], 1.0), axis=0)
     first = jnp.minimum(begin, slots - 1)
     start_weight = jnp.where(steps > 0, weight[first] * a[first], 1.0)
-    b = jax.jvp(lambda th: step_at_slots(th, speed), (theta,), (d_theta,))[1]
+    b = jvp_of_live(lambda th: step_at_slots(th, speed), theta, d_theta)[1]
     dv = jax.ops.segment_sum(jnp.where(used, weight * b, 0.0), point, num_segments=n, indices_are_sorted=True)
     return start_weight, dv
 

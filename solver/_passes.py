@@ -24,7 +24,7 @@ from ._forces import (
     point_loads,
     traction_limit,
 )
-from ._numerics import G, safe_div, safe_sqrt
+from ._numerics import G, instantiate, jvp_of_live, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force
 from ._vehicle import Vehicle
 
@@ -150,7 +150,6 @@ def _speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
     return _scan_speeds(theta, v_start, mode, flat_apex)
 
 
-@_speeds.defjvp
 def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     """Tangent of the pass speeds as the linear recurrence dv[j+1] = a[j] dv[j] + b[j].
 
@@ -161,13 +160,13 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
     """
     theta, v_start = primals
-    theta_dot, v_start_dot = tangents
+    theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
     v = _scan_speeds(theta, v_start, mode, flat_apex)
 
     def next_speed(th: _PassParams, speed):
         return _steps(th, speed, mode)[0], _cap(_ordered(th, mode), flat_apex)
 
-    (reached, cap), (d_reached, d_cap) = jax.jvp(lambda th: next_speed(th, v), (theta,), (theta_dot,))
+    (reached, cap), (d_reached, d_cap) = jvp_of_live(lambda th: next_speed(th, v), theta, theta_dot)
     slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v,), (jnp.ones_like(v),))[1]
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[1:] < cap[:-1], 0.0, jnp.where(reached[:-1] == cap[:-1], 0.5, 1.0))
@@ -175,6 +174,9 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     b = (1 - capped) * d_reached[:-1] + capped * d_cap[:-1]
     dv = _recurrence_scan(a, b, v_start_dot)
     return v, jnp.concatenate([jnp.broadcast_to(v_start_dot, (1,)).astype(dv.dtype), dv])
+
+
+_speeds.defjvp(_speeds_jvp, symbolic_zeros=True)
 
 
 def _recurrence_scan(a, b, x0):
