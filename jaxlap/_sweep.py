@@ -53,10 +53,24 @@ def cl_area(car: Car) -> float:
     return float(abs(car.cl * car.cl_scale) * car.frontal_area)
 
 
+@dataclasses.dataclass(frozen=True)
+class _NamedSetter:
+    """A built-in axis's setter that prints as its `module.qualname`: the CLI's saved traces key on what the
+    inputs print (`jaxlap/_traced.py`), and a plain function prints its address, different in every process."""
+
+    setter: Setter
+
+    def __call__(self, car: Car, value) -> Car:
+        return self.setter(car, value)
+
+    def __repr__(self) -> str:
+        return sensitivity.qualified_name(self.setter)
+
+
 #: Sweep axes that are not parameters: name -> (setter, getter of today's value, unit).
 DERIVED_AXES: dict[str, tuple[Setter, Callable[[Car], float], str]] = {
-    "aero_efficiency": (set_aero_efficiency, aero_efficiency, "-"),
-    "cl_area": (set_cl_area, cl_area, "m^2"),
+    "aero_efficiency": (_NamedSetter(set_aero_efficiency), aero_efficiency, "-"),
+    "cl_area": (_NamedSetter(set_cl_area), cl_area, "m^2"),
 }
 
 

@@ -3,6 +3,7 @@
 import pickle
 from pathlib import Path
 
+import equinox as eqx
 import jax
 import numpy as np
 import pytest
@@ -73,6 +74,23 @@ def test_saved_traces_are_keyed_by_options_shapes_and_static_leaves():
                 _traced._key("f", (1,), [x], "RWD"), _traced._key("g", (1,), [x], None)}) == 5  # fmt: skip
     assert _traced._key("f", (1,), [x], (np.sin,)) is not None  # a ufunc prints without its address
     assert _traced._key("f", (1,), [x], (lambda car: car,)) is None  # a function's address: never saved
+
+
+def test_a_sweep_over_a_built_in_derived_axis_can_be_saved(car_and_track):
+    """`aero_efficiency` and `cl_area` are applied by setters in the sweep's static context; they print their
+    names, so the CLI's `jaxlap sweep --param aero_efficiency=...` is saved like any other sweep."""
+    car, track = car_and_track
+
+    def key(setter):
+        context = jaxlap._sweep.lap_context(car, track, sectors=False, setters=(("axis", setter),))
+        dynamic, static = eqx.partition((context,), eqx.is_array)
+        return _traced._key("sweep_chunk", (), jax.tree.leaves(dynamic), static)
+
+    for name, (setter, _, _) in jaxlap._sweep.DERIVED_AXES.items():
+        assert key(setter) is not None, name
+        assert key(setter) == key(jaxlap._sweep.DERIVED_AXES[name][0])
+    assert key(jaxlap._sweep.DERIVED_AXES["cl_area"][0]) != key(jaxlap._sweep.DERIVED_AXES["aero_efficiency"][0])
+    assert key(lambda car, value: car) is None  # a user's function: its address, never saved
 
 
 def test_an_unreadable_saved_trace_is_traced_again_and_rewritten(trace_folder, monkeypatch):
