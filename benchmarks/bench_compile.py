@@ -17,7 +17,6 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
 """
 
 import argparse
-import json
 import os
 import platform
 import subprocess
@@ -27,6 +26,8 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+from benchmarks._report import print_and_save  # noqa: E402
 
 _SETUP = """
 import time, jax
@@ -111,10 +112,7 @@ def main():
         "gradient_5_ms": grad * 1e3,
         **{f"cli_{name}_{when}": t for name, pair in cli.items() for when, t in zip(("cold_s", "warm_cache_s"), pair)},
     }
-    for key, value in results.items():
-        print(f"{key:24s} {value:.3f}" if isinstance(value, float) else f"{key:24s} {value}")
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2))
+    print_and_save(results, args.json)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ Endurance reference case at 1 m (1825 points) when the shared data is present, e
 """
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -21,6 +20,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import jaxlap  # noqa: E402
 import solver  # noqa: E402
+from benchmarks._report import print_and_save  # noqa: E402
 from benchmarks.cases import endurance_case  # noqa: E402
 from solver._lap import _strict_minima  # noqa: E402
 from tests.solver.numpy_lap import lap as numpy_lap  # noqa: E402
@@ -86,11 +86,8 @@ def main():
         "jax": jax.__version__,
         "dtype": "float64",
     }
-    for k, v in results.items():
-        print(f"{k:28s} {v:.4g}" if isinstance(v, float) else f"{k:28s} {v}")
-    print(f"{'speed-up vs NumPy loop':28s} {results['numpy_loop_ms'] / results['lap_ms']:.1f}x")
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2))
+    print_and_save(results, args.json, float_format=".4g")
+    print(f"speed-up vs NumPy loop: {results['numpy_loop_ms'] / results['lap_ms']:.1f}x")
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ An L-BFGS step runs a line search, so it costs several gradients; the ratio says
 """
 
 import argparse
-import json
 import os
 import platform
 import sys
@@ -27,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import sensitivity  # noqa: E402
 import sensitivity._optimise as engine  # noqa: E402
+from benchmarks._report import print_and_save  # noqa: E402
 from benchmarks.bench_gradient import best_times  # noqa: E402
 from benchmarks.cases import endurance_case  # noqa: E402
 from jaxlap._sweep import lap_context, lap_times  # noqa: E402
@@ -73,10 +73,7 @@ def main():
         "adam_step_per_gradient": ms["adam_step"] / ms["gradient"],
         "lbfgs_step_per_gradient": ms["lbfgs_step"] / ms["gradient"],
     }
-    for key, value in results.items():
-        print(f"{key:26s} {value:.3f}" if isinstance(value, float) else f"{key:26s} {value}")
-    if args.json:
-        Path(args.json).write_text(json.dumps(results, indent=2))
+    print_and_save(results, args.json)
 
 
 if __name__ == "__main__":
