@@ -196,9 +196,10 @@ class _Fixed(NamedTuple):
 
     Attributes:
       speed: The envelope speed, m/s, shape (n,).
-      history: The speeds the point's last `DRAG_COMPENSATION_REPLAY` steps started from (step k at row k, the
-        last step in the last row; rows before `first_step` hold the start speed), m/s, shape (R, n).
-      first_step: First row of `history` that is a kept step of the point (R: none; `_kept_steps`).
+      history: The speeds the loop's steps started from, step j of a point in row j % R (R =
+        `DRAG_COMPENSATION_REPLAY`; each row is overwritten every R steps), m/s, shape (R, n).
+      first_row: Row of `history` of the point's first kept step; its kept steps follow cyclically.
+      steps: Number of the point's last steps the derivative goes through (`_kept_steps`).
       implicit_at: Speed at which the chain starts from the implicit derivative of the grip balance, m/s.
       implicit: True where it does (more steps than kept, or bisected).
       bisected: True where the speed is the bisected grip balance less the slack.
@@ -206,7 +207,8 @@ class _Fixed(NamedTuple):
 
     speed: jnp.ndarray
     history: jnp.ndarray
-    first_step: jnp.ndarray
+    first_row: jnp.ndarray
+    steps: jnp.ndarray
     implicit_at: jnp.ndarray
     implicit: jnp.ndarray
     bisected: jnp.ndarray
@@ -263,19 +265,16 @@ def _drag_compensation(vehicle: Vehicle, track: Mesh, v_start, openlap_compat: b
     # bracket never left 0 and 0 itself is short of grip.
     converged = ~bisected | (v_root > 0) | ~_short_of_grip(track, zero, ay_zero, tolerance=0.0)
 
-    # The speeds the last `replay` steps started from, in step order: step j of a point that took c steps is in
-    # row j % replay (rows are overwritten every `replay` steps), and goes to row j - (c - replay).
+    # The kept steps are a point's last `steps` of its `count`: the first of them is step count - steps, in row
+    # (count - steps) % replay of the history.
     count = jnp.where(bisected, 0, count)
     steps = _kept_steps(count, replay, _slots(count.shape[-1]))
-    first_step = replay - steps
-    rows = jnp.arange(replay)[:, None]
-    kept = jnp.take_along_axis(history, (count - replay + rows) % replay, axis=0)
-    history = jnp.where(rows >= first_step, kept, v_start)
+    first_row = (count - steps) % replay
     speed = jnp.where(bisected, jnp.maximum(v_root - DRAG_COMPENSATION_SLACK, 0.0), v_loop)
     # The speed the first kept step started from (the loop's result where no step is kept).
-    first_kept = jnp.take_along_axis(history, jnp.minimum(first_step, replay - 1)[None], axis=0)[0]
+    first_kept = jnp.take_along_axis(history, first_row[None], axis=0)[0]
     implicit_at = jnp.where(bisected, v_root, jnp.where(steps > 0, first_kept, v_loop))
-    fixed = _Fixed(speed, history, first_step, implicit_at, bisected | (count > steps), bisected)
+    fixed = _Fixed(speed, history, first_row, steps, implicit_at, bisected | (count > steps), bisected)
     return fixed, converged
 
 
@@ -305,7 +304,7 @@ def _compensated_speed_jvp(primals, tangents):
     slope = jax.jvp(lambda v: _balance(vehicle, track, v), (at,), (jnp.ones_like(at),))[1]
     d_implicit = -d_balance / jnp.where(slope != 0, slope, 1.0)
     dv_start = jnp.where(fixed.implicit, d_implicit, instantiate(d_v0, v0))
-    start_weight, dv_steps = _step_chain(theta, d_theta, fixed.history, fixed.first_step)
+    start_weight, dv_steps = _step_chain(theta, d_theta, fixed.history, fixed.first_row, fixed.steps)
     dv = start_weight * dv_start + dv_steps
     d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
     return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
@@ -314,11 +313,11 @@ def _compensated_speed_jvp(primals, tangents):
 _compensated_speed.defjvp(_compensated_speed_jvp, symbolic_zeros=True)
 
 
-def _step_chain(theta, d_theta, history, first_step):
+def _step_chain(theta, d_theta, history, first_row, steps):
     """The unrolled chain of each point's kept steps: (W_start, sum over steps k of W[k] b[k]), shape (n,) each.
 
     W[k] is the product of a = d step / dv over the steps after step k, W_start that over all kept steps, and
-    b[k] = d step / d theta theta_dot at the speed step k started from (`history` rows from `first_step` on).
+    b[k] = d step / d theta theta_dot at the speed step k started from (`history`, from `first_row` on).
     A lap's points take about 0-2 steps each on average, so the kept steps are gathered into
     `DRAG_COMPENSATION_SLOTS` slots per point (point by point, in step order), where the step and its tangent are
     evaluated: a fraction of the cost of all `DRAG_COMPENSATION_REPLAY` rows, above all in reverse mode
@@ -326,7 +325,6 @@ def _step_chain(theta, d_theta, history, first_step):
     """
     rows, n = history.shape
     slots = _slots(n)
-    steps = rows - first_step
     end = jnp.cumsum(steps)
     begin = end - steps
     # The point that fills each slot: its index at its first slot, carried forward by a running maximum.
@@ -334,7 +332,7 @@ def _step_chain(theta, d_theta, history, first_step):
     point = jnp.maximum(jax.lax.cummax(marks), 0)
     slot = jnp.arange(slots)
     used = slot < end[-1]
-    speed = history[jnp.clip(first_step[point] + slot - begin[point], 0, rows - 1), point]
+    speed = history[(first_row[point] + slot - begin[point]) % rows, point]
     later = slot[None, :] + jnp.arange(1, rows)[:, None]  # the slots of the (up to rows - 1) later steps
 
     def step_at_slots(th, v):
