@@ -8,6 +8,8 @@ Measured on the FSAE Car @ 2019 Endurance reference case at 1 m (1825 points), f
   * first lap: `jaxlap.lap_time` compiled and run once (`jax.jit` around it for checkouts where it is not
     compiled itself);
   * first gradient: `jax.grad` w.r.t. 5 parameters (mass, cl, cd, mu_y, final_drive), compiled and run once;
+  * first sensitivities: `jaxlap.sensitivities` w.r.t. the same 5 (lap and sector times, forward mode), the
+    API's own compiled gradient (where the checkout has it);
   * `jaxlap lap` on the bundled example, wall time of the whole command, with an empty persistent compilation
     cache and then with the cache it left (older checkouts have no cache: both runs are cold), with the car's
     default friction model (the tyre-based one, where the checkout has it) and with `--friction workbook`;
@@ -53,6 +55,14 @@ print(t1 - t0, t2 - t1)
 """
 
 
+_FIRST_SENSITIVITIES = """
+names = ["mass", "cl", "cd", "mu_y", "final_drive"]
+t0 = time.perf_counter(); jaxlap.sensitivities(car, track, wrt=names); t1 = time.perf_counter()
+jaxlap.sensitivities(car, track, wrt=names); t2 = time.perf_counter()
+print(t1 - t0, t2 - t1)
+"""
+
+
 def run_python(code: str, repo: Path) -> list[float]:
     env = dict(os.environ, PYTHONPATH=str(repo), JAXLAP_CACHE_DIR="")
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=repo, capture_output=True, text=True, check=True)
@@ -92,6 +102,9 @@ def main():
     )
     first_lap, lap = run_python(setup + _FIRST_LAP, repo)
     first_grad, grad = run_python(setup + _FIRST_GRADIENT, repo)
+    sensitivities_source = repo / "jaxlap/_sensitivity.py"
+    has_sensitivities = sensitivities_source.exists() and "def sensitivities" in sensitivities_source.read_text()
+    first_sens, sens = run_python(setup + _FIRST_SENSITIVITIES, repo) if has_sensitivities else (None, None)
     workbook = ("--friction", "workbook") if "--friction" in (repo / "jaxlap/cli.py").read_text() else ()
     with tempfile.TemporaryDirectory() as out:
         commands = {
@@ -110,6 +123,8 @@ def main():
         "lap_ms": lap * 1e3,
         "first_gradient_5_s": first_grad,
         "gradient_5_ms": grad * 1e3,
+        "first_sensitivities_5_s": first_sens,
+        "sensitivities_5_ms": None if sens is None else sens * 1e3,
         **{f"cli_{name}_{when}": t for name, pair in cli.items() for when, t in zip(("cold_s", "warm_cache_s"), pair)},
     }
     print_and_save(results, args.json)

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+import sensitivity
 import solver
 import tyre
 
@@ -92,12 +93,15 @@ class Lap(eqx.Module):
       bad_parameter: Index into `PARAMETER_NAMES` of that parameter, or -1.
       mu_x, mu_y: The friction coefficients the lap used at the rated load (the steady-state ones with
         friction "tyre"), before grip factors, -.
+      top_speed: The rev-limited top speed of the top gear, m/s (here, since outside `jit` each of its
+        operations would compile on its own).
     """
 
     solution: solver.LapSolution
     bad_parameter: jax.Array
     mu_x: jax.Array
     mu_y: jax.Array
+    top_speed: jax.Array
 
 
 Friction = Literal["auto", "workbook", "tyre"]
@@ -173,10 +177,11 @@ def _lap(
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
-    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y)
+    top_speed = solver.rev_limited_top_speed(vehicle)
+    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y, top_speed)
 
 
-_compiled_lap = eqx.filter_jit(_lap)
+_compiled_lap = sensitivity.OnePointJit(_lap)
 
 
 def _lap_time(car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Friction, smoothing: float) -> jax.Array:
@@ -184,7 +189,7 @@ def _lap_time(car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Frict
     return _lap(car, mesh, 1, openlap_compat, friction, smoothing).solution.lap_time
 
 
-_compiled_lap_time = eqx.filter_jit(_lap_time)
+_compiled_lap_time = sensitivity.OnePointJit(_lap_time)
 
 
 def solve(
@@ -205,7 +210,14 @@ def solve(
 def _saved_or_compiled(name: str, fn, compiled, car: Car, track: Track, options: tuple):
     """`fn(car, mesh, *options)` of the label-free car: from a saved trace in the CLI, else `compiled`."""
     args = (_numbers(car), track.mesh)
-    return _traced.call(name, lambda c, m: fn(c, m, *options), args, options, lambda c, m: compiled(c, m, *options))
+    return _traced.call(
+        name,
+        lambda c, m: fn(c, m, *options),
+        args,
+        options,
+        lambda c, m: compiled(c, m, *options),
+        sensitivity.one_point_compiler_options(),
+    )
 
 
 def _failure_message(lap: Lap, car: Car, track: Track) -> str:
@@ -255,7 +267,6 @@ def simulate(
         lap = solve(car, track, openlap_compat=openlap_compat, friction=friction, smoothing=smoothing)
         if lap.solution.status != solver.LapStatus.ok:
             raise ValueError(_failure_message(lap, car, track))
-        top_speed = float(solver.rev_limited_top_speed(car.vehicle))
     settings = {
         "vehicle": car.name,
         "vehicle_source": car.source,
@@ -271,7 +282,8 @@ def simulate(
         "mu_y": float(lap.mu_y),
         "solver": "jaxlap two-scan point-mass solver (OpenLAP model)",
     }
-    result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
+    sector = np.asarray(track.mesh.sector)
+    result = from_solution(lap.solution, sector, float(lap.top_speed), car.name, track.name, settings)
     notes = [str(w.message) for w in caught]
     ch = result.channels
     binding = (ch["power_limited_corner"] == 1) & (ch["speed"] >= ch["speed_envelope"] * (1 - 1e-12))

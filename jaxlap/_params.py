@@ -82,8 +82,9 @@ def range_message(name: str, value) -> str:
 
 def as_leaf(value) -> jnp.ndarray:
     """A parameter value as a car leaf: a float array of the default float type, never weakly typed (so a value
-    set by name compiles like the value read from a workbook)."""
-    return jnp.asarray(np.asarray(value, dtype=float))
+    set by name compiles like the value read from a workbook). `device_put`: `jnp.asarray` would compile a
+    copy for every new shape."""
+    return jax.device_put(np.asarray(value, dtype=float))
 
 
 def _check_value(name: str, value):

@@ -78,12 +78,13 @@ def _export(fn: Callable, leaves: list, in_tree, static) -> tuple[bytes, Any]:
     return jax.export.export(jax.jit(flat))(*specs).serialize(), out_tree
 
 
-def _callable(serialised: bytes, out_tree) -> Callable:
-    """The saved function, compiled once for its input types: a jit would compile again for an input that
-    differs only in being weakly typed (an optimiser's state after its first step, say)."""
+def _callable(serialised: bytes, out_tree, compiler_options: dict | None) -> Callable:
+    """The saved function, compiled once for its input types (with `compiler_options`; None: XLA's defaults):
+    a jit would compile again for an input that differs only in being weakly typed (an optimiser's state after
+    its first step, say)."""
     exported = jax.export.deserialize(bytearray(serialised))
     specs = [jax.ShapeDtypeStruct(a.shape, a.dtype) for a in exported.in_avals]
-    compiled = jax.jit(exported.call).lower(*specs).compile()
+    compiled = jax.jit(exported.call).lower(*specs).compile(compiler_options)
     return lambda leaves: jax.tree.unflatten(out_tree, compiled(*leaves))
 
 
@@ -100,7 +101,7 @@ def _write(path: Path, entry: dict) -> None:
             old.unlink(missing_ok=True)
 
 
-def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callable):
+def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callable, compiler_options: dict | None):
     """`fn(*args)` from a saved trace when a folder is set, `args` are concrete and there is one device; else
     `compiled(*args)`.
 
@@ -110,6 +111,7 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
       args: Its inputs: pytrees whose array leaves are the traced inputs and whose other leaves are static.
       options: The static settings that `fn` closes over (part of the key).
       compiled: The in-process compiled equivalent of `fn`, used when no folder is set or under a transform.
+      compiler_options: XLA options for compiling the saved function (None: XLA's defaults), as `compiled` has.
     """
     if _folder is None or jax.device_count() > 1:  # an export is lowered for one device
         return compiled(*args)
@@ -125,14 +127,14 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
         try:
             with open(path, "rb") as fh:
                 entry = pickle.load(fh)
-            _loaded[key] = _callable(entry["exported"], jax.tree.structure(entry["output"]))
+            _loaded[key] = _callable(entry["exported"], jax.tree.structure(entry["output"]), compiler_options)
         except Exception:  # missing, stale or unreadable: trace and save afresh
-            _loaded[key] = _saved(path, fn, leaves, in_tree, static)
+            _loaded[key] = _saved(path, fn, leaves, in_tree, static, compiler_options)
     saved = _loaded[key]
     return compiled(*args) if saved is None else saved(leaves)
 
 
-def _saved(path: Path, fn: Callable, leaves: list, in_tree, static) -> Callable | None:
+def _saved(path: Path, fn: Callable, leaves: list, in_tree, static, compiler_options: dict | None) -> Callable | None:
     """Export `fn`, save it at `path` and return its callable; None when it cannot be exported (the compiled
     path then runs, and raises any error of the inputs itself)."""
     try:
@@ -146,9 +148,9 @@ def _saved(path: Path, fn: Callable, leaves: list, in_tree, static) -> Callable 
         _write(path, {"exported": serialised, "output": output})
     except OSError:  # a read-only cache folder still runs, it only does not save
         pass
-    return _callable(serialised, out_tree)
+    return _callable(serialised, out_tree, compiler_options)
 
 
-def wrap(name: str, fn: Callable, compiled: Callable, options: tuple) -> Callable:
+def wrap(name: str, fn: Callable, compiled: Callable, options: tuple, compiler_options: dict | None) -> Callable:
     """A `sensitivity.Wrap`: the engine's compiled function called through `call` (saved traces in the CLI)."""
-    return lambda *args: call(name, fn, args, options, compiled)
+    return lambda *args: call(name, fn, args, options, compiled, compiler_options)

@@ -2,7 +2,7 @@
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 import solver
@@ -49,7 +49,7 @@ class Track(eqx.Module):
         if self.n_sectors is None:
             if isinstance(self.mesh.sector, jax.core.Tracer):
                 raise ValueError("a jaxlap.Track built from traced arrays needs n_sectors (the number of sectors)")
-            self.n_sectors = int(jnp.max(self.mesh.sector))
+            self.n_sectors = int(np.asarray(self.mesh.sector).max())  # on the host: a jnp reduction compiles
 
     @property
     def n_points(self) -> int:

@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+import sensitivity
 import ymd
 
 from . import _traced
@@ -36,8 +37,8 @@ STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step 
 STEADY_MU_SLIP_MAX_DEG = 15.0
 STEADY_MU_STEP_DEG = 1.0
 
-_diagram = jax.jit(ymd.diagram, static_argnums=4)
-_steady_mu = jax.jit(ymd.steady_mu, static_argnums=5, static_argnames="narrow_steer")
+_diagram = sensitivity.OnePointJit(ymd.diagram)
+_steady_mu = sensitivity.OnePointJit(ymd.steady_mu)
 
 
 def four_wheel(car) -> ymd.Chassis:
@@ -119,7 +120,7 @@ def yaw_moment_diagram(
     inputs = _diagram_inputs(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
-    return _traced.call("ymd", ymd.diagram, inputs, (), _diagram)
+    return _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
 
 
 def _diagram_inputs(
@@ -167,7 +168,7 @@ def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: boo
     args += (options or ymd.Options(),)
     plain = functools.partial(ymd.steady_mu, narrow_steer=narrow_steer)
     compiled = functools.partial(_steady_mu, narrow_steer=narrow_steer)
-    return _traced.call("steady_mu", plain, args, (narrow_steer,), compiled)
+    return _traced.call("steady_mu", plain, args, (narrow_steer,), compiled, sensitivity.one_point_compiler_options())
 
 
 def _check_steady_speeds(speeds, weighting_speed) -> None:

@@ -5,6 +5,9 @@ array, SI units) and a `context` that is passed through unchanged (for jaxlap: t
 import no other jaxlap package. `jaxlap.sensitivities`, `jaxlap.sweep` and `jaxlap.optimise` wire it to the car.
 """
 
+from ._compile import ONE_POINT_COMPILER_OPTIONS as ONE_POINT_COMPILER_OPTIONS
+from ._compile import OnePointJit as OnePointJit
+from ._compile import one_point_compiler_options as one_point_compiler_options
 from ._gradients import FORWARD_INPUTS_PER_OUTPUT as FORWARD_INPUTS_PER_OUTPUT
 from ._gradients import Mode as Mode
 from ._gradients import central_differences as central_differences

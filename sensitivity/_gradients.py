@@ -9,11 +9,11 @@ import functools
 from collections.abc import Callable, Mapping
 from typing import Literal
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compile import OnePointJit, one_point_compiler_options
 from ._sweep import Wrap, map_batch, qualified_name
 
 Theta = Mapping[str, jax.Array]
@@ -47,7 +47,7 @@ def _jacobian_with_value(f: Callable, theta: Theta, context, mode: Literal["forw
     return y, jac
 
 
-_compiled_jacobian_with_value = eqx.filter_jit(_jacobian_with_value)
+_compiled_jacobian_with_value = OnePointJit(_jacobian_with_value)
 
 
 def _resolve_mode(mode: Mode, theta: Theta, n_outputs: int) -> Literal["forward", "reverse"]:
@@ -87,7 +87,7 @@ def value_and_jacobian(
     compiled = functools.partial(_compiled_jacobian_with_value, f, mode=mode)
     if wrap is not None:
         plain = functools.partial(_jacobian_with_value, f, mode=mode)
-        compiled = wrap("jacobian", plain, compiled, (qualified_name(f), mode))
+        compiled = wrap("jacobian", plain, compiled, (qualified_name(f), mode), one_point_compiler_options())
     y, jac = compiled(dict(theta), context)
     return y, jac, mode
 

@@ -297,7 +297,7 @@ def minimise(
     if wrap is not None:
         plain = _step_function(f, opt, method == "lbfgs", projected)
         options = (qualified_name(f), method, float(learning_rate), int(steps), projected)
-        step = wrap("optimiser_step", plain, step, options)
+        step = wrap("optimiser_step", plain, step, options, None)
     w = _to_box({k: jnp.asarray(v) for k, v in starts.items()}, box, projected)
     n_starts = next(iter(w.values())).shape[0]
     state = _initialiser(opt)(w)

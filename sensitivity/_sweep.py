@@ -58,10 +58,11 @@ def cases(axes: Mapping[str, object], *, grid: bool = True) -> tuple[dict[str, n
     return values, (lengths[0],)
 
 
-#: How the engine calls a compiled function: `wrap(name, fn, compiled, options)` returns what it calls in place
-#: of `compiled` (the default); `fn` is the uncompiled twin and `options` the static settings `fn` closes over
-#: besides its arguments. jaxlap's CLI passes one that loads saved traces.
-Wrap = Callable[[str, Callable, Callable, tuple], Callable]
+#: How the engine calls a compiled function: `wrap(name, fn, compiled, options, compiler_options)` returns what
+#: it calls in place of `compiled` (the default); `fn` is the uncompiled twin, `options` the static settings `fn`
+#: closes over besides its arguments and `compiler_options` the XLA options `compiled` has (None: XLA's
+#: defaults). jaxlap's CLI passes one that loads saved traces.
+Wrap = Callable[[str, Callable, Callable, tuple, dict | None], Callable]
 
 
 def qualified_name(f: Callable) -> str:
@@ -163,7 +164,7 @@ def map_batch(
     show = (len(starts) > 1) if progress is None else progress
     fn = _vectorised(f)
     if wrap is not None:
-        fn = wrap("sweep_chunk", _batched(f), fn, (qualified_name(f),))
+        fn = wrap("sweep_chunk", _batched(f), fn, (qualified_name(f),), None)
     bar = _progress_bar(n) if show and jax.process_index() == 0 else None
     pieces, pending = [], None
     for start in starts:

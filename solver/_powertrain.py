@@ -291,6 +291,7 @@ def shift_points(vehicle: Vehicle, table: TractiveTable):
 
 def speed_grid_points(vehicle: Vehicle) -> int:
     """Length of OpenLAP's tractive-force speed grid (without the v = 0 point) for the vehicle's ratios and torque
-    curve: floor((v_max - v_min) / SPEED_STEP) over every gear and torque-curve point (eager)."""
-    speeds = np.asarray(gear_curves(vehicle).speed)
+    curve: floor((v_max - v_min) / SPEED_STEP) over every gear and torque-curve point (eager, in NumPy: a
+    reader calls it, and each JAX operation outside `jit` would compile)."""
+    speeds = gear_curves(jax.tree.map(np.asarray, vehicle)).speed
     return int(np.floor((speeds.max() - speeds.min()) / SPEED_STEP))

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pathlib
 import warnings
 
-import jax.numpy as jnp
+import jax
 
 from ._coefficients import COEFFICIENTS, FITTYP_LABEL, FITTYP_VERSION, MF52_FIXED, REQUIRED
 from ._magic_formula import MagicFormula
@@ -100,7 +100,7 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
     if params["UNLOADED_RADIUS"] <= 0:
         raise ValueError(f"{where}: [DIMENSION] key UNLOADED_RADIUS must be > 0 m (got {params['UNLOADED_RADIUS']})")
-    arrays = {k: jnp.asarray(v) for k, v in params.items()}
+    arrays = {k: jax.device_put(v) for k, v in params.items()}  # jnp.asarray would compile a copy
     side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
     label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
     return MagicFormula(params=arrays, fittyp=fittyp, tyreside=side, name=label, source=tir)

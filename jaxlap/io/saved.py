@@ -35,7 +35,7 @@ import zipfile
 from pathlib import Path
 
 import equinox as eqx
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 import solver
@@ -92,10 +92,10 @@ def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module
     class_name = _RENAMED.get(node["class"], node["class"])
     if class_name not in _CLASSES:
         raise ValueError(f"unknown class {node['class']!r} in saved file")
-    kwargs = {name: jnp.asarray(arrays[prefix + name]) for name in node["arrays"]}
+    kwargs = {name: jax.device_put(arrays[prefix + name]) for name in node["arrays"]}
     kwargs |= {name: _tuples(value) for name, value in node["static"].items()}
     kwargs |= {
-        name: {key: jnp.asarray(arrays[f"{prefix}{name}.{key}"]) for key in keys}
+        name: {key: jax.device_put(arrays[f"{prefix}{name}.{key}"]) for key in keys}
         for name, keys in node.get("dicts", {}).items()
     }
     kwargs |= {

@@ -8,7 +8,7 @@ its end-point rule and 5-point smoothing, and the Direction/Mirror edits.
 import dataclasses
 from pathlib import Path
 
-import jax.numpy as jnp
+import jax
 import numpy as np
 
 import solver
@@ -219,22 +219,22 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
         frac = x / length
         px, py, z, bank = (a - frac * (a[-1] - a[0]) for a in (px, py, z, bank))
     mesh = solver.Mesh(
-        distance=jnp.asarray(x),
-        dx=jnp.asarray(dx),
-        curvature=jnp.asarray(r),
-        elevation=jnp.asarray(z),
-        inclination=jnp.asarray(_grade(z, x, closed)),
-        banking=jnp.asarray(bank),
-        grip=jnp.asarray(grip),
-        sector=jnp.asarray(np.rint(sector).astype(np.int32)),
+        distance=jax.device_put(x),
+        dx=jax.device_put(dx),
+        curvature=jax.device_put(r),
+        elevation=jax.device_put(z),
+        inclination=jax.device_put(_grade(z, x, closed)),
+        banking=jax.device_put(bank),
+        grip=jax.device_put(grip),
+        sector=jax.device_put(np.rint(sector).astype(np.int32)),
         closed=closed,
     )
     return Track(
         mesh=mesh,
-        x=jnp.asarray(px),
-        y=jnp.asarray(py),
-        apex=jnp.asarray(_findpeaks(np.abs(r)).astype(np.int32)),
-        mesh_size=jnp.asarray(np.float64(mesh_size)),
+        x=jax.device_put(px),
+        y=jax.device_put(py),
+        apex=jax.device_put(_findpeaks(np.abs(r)).astype(np.int32)),
+        mesh_size=jax.device_put(np.float64(mesh_size)),
         info=coarse.info,
     )
 

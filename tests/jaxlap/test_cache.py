@@ -97,15 +97,15 @@ def test_an_unreadable_saved_trace_is_traced_again_and_rewritten(trace_folder, m
     def double(x):
         return {"twice": x * 2}
 
-    assert float(_traced.call("double", double, (np.float64(3.0),), (), None)["twice"]) == 6.0
+    assert float(_traced.call("double", double, (np.float64(3.0),), (), None, None)["twice"]) == 6.0
     (entry,) = trace_folder.glob("double-*.pkl")
     entry.write_bytes(b"not a saved trace")
     monkeypatch.setattr(_traced, "_loaded", {})
-    assert float(_traced.call("double", double, (np.float64(4.0),), (), None)["twice"]) == 8.0
+    assert float(_traced.call("double", double, (np.float64(4.0),), (), None, None)["twice"]) == 8.0
     assert pickle.loads(entry.read_bytes())["exported"]
     stale = trace_folder / "double-0123456789ab-0123.pkl"  # saved by another version of the code
     stale.write_bytes(b"")
-    _traced.call("triple", lambda x: x * 3, (np.float64(1.0),), (), None)
+    _traced.call("triple", lambda x: x * 3, (np.float64(1.0),), (), None, None)
     assert not stale.exists() and entry.exists()
 
 
@@ -116,5 +116,5 @@ def test_traced_inputs_use_the_compiled_function(trace_folder):
         calls.append("compiled")
         return x * 2
 
-    out = jax.jit(lambda x: _traced.call("double", lambda x: x * 2, (x,), (), compiled))(3.0)
+    out = jax.jit(lambda x: _traced.call("double", lambda x: x * 2, (x,), (), compiled, None))(3.0)
     assert float(out) == 6.0 and calls == ["compiled"] and not list(trace_folder.iterdir())

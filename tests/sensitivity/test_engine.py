@@ -133,7 +133,7 @@ def test_wrap_replaces_every_compiled_call():
     uncompiled twin gives the same answers."""
     seen = []
 
-    def wrap(name, fn, compiled, options):
+    def wrap(name, fn, compiled, options, compiler_options):
         seen.append((name, options[0]))
         return lambda *args: fn(*args)
 

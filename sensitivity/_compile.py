@@ -1,0 +1,56 @@
+"""How a call at one point is compiled: for a short compilation, where a batch is compiled for speed.
+
+A lap, a gradient, an optimiser step or a yaw moment diagram is evaluated once or a few hundred times, so on a
+CPU its compilation costs more than all its runs. XLA:CPU compiles such a call 2-2.5x faster at LLVM optimisation
+level 0 with XLA's older loop emitters, and runs it about 2.3x slower (benchmarks/README.md, "One-point
+compilation"): a saving until some thousand calls. A batch (a sweep chunk) keeps XLA's defaults, since there the
+run time is what counts.
+"""
+
+import functools
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.extend
+
+#: XLA options of a call at one point on a CPU (XLA `DebugOptions` fields).
+ONE_POINT_COMPILER_OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+
+
+@functools.cache
+def one_point_compiler_options() -> dict:
+    """`ONE_POINT_COMPILER_OPTIONS` on a CPU backend whose XLA knows them, else {} (XLA's defaults)."""
+    if jax.default_backend() != "cpu":
+        return {}
+    try:
+        jax.jit(lambda x: x + 1).lower(0.0).compile(compiler_options=ONE_POINT_COMPILER_OPTIONS)
+    except Exception:  # an XLA without one of the options: its defaults
+        return {}
+    return dict(ONE_POINT_COMPILER_OPTIONS)
+
+
+def at_top_level(args) -> bool:
+    """True when no JAX transformation traces this call (no traced input and no trace in progress), so a jit
+    here is the outermost one: only that one may carry compiler options."""
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(args)):
+        return False
+    return type(jax.extend.core.find_top_trace(())).__name__ == "EvalTrace"
+
+
+class OnePointJit:
+    """`eqx.filter_jit(fn)` that, called outside every transformation, compiles with
+    `one_point_compiler_options()`; inside one (a user's jit, grad or vmap) the outer compilation decides."""
+
+    def __init__(self, fn: Callable):
+        self._fn = fn
+        self._nested = eqx.filter_jit(fn)
+        self._top = None
+        functools.update_wrapper(self, fn)
+
+    def __call__(self, *args, **kwargs):
+        if not at_top_level((args, kwargs)):
+            return self._nested(*args, **kwargs)
+        if self._top is None:
+            self._top = eqx.filter_jit(self._fn, compiler_options=one_point_compiler_options())
+        return self._top(*args, **kwargs)
