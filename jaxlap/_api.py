@@ -169,11 +169,14 @@ def _lap(
     openlap_compat: bool,
     friction: Friction = "auto",
     smoothing: float = 0.0,
+    channels: bool = True,
 ) -> Lap:
     """The lap of a (label-free) car: range checks from the parameter table, then the point-mass solver."""
     bad = parameter_violation(car)
     vehicle = point_mass(car, friction_model(car, friction))
-    sol = solver.solve_lap(vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat, smoothing=smoothing)
+    sol = solver.solve_lap(
+        vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat, smoothing=smoothing, channels=channels
+    )
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
@@ -185,26 +188,32 @@ _compiled_lap = sensitivity.OnePointJit(_lap)
 
 
 def _lap_time(car: Car, mesh: solver.Mesh, openlap_compat: bool, friction: Friction, smoothing: float) -> jax.Array:
-    """Only the lap time (XLA then drops the channels, which most of a full solution's cost is)."""
-    return _lap(car, mesh, 1, openlap_compat, friction, smoothing).solution.lap_time
+    """Only the lap time (no channels: cheaper to trace and differentiate)."""
+    return _lap(car, mesh, 1, openlap_compat, friction, smoothing, channels=False).solution.lap_time
 
 
 _compiled_lap_time = sensitivity.OnePointJit(_lap_time)
 
 
 def solve(
-    car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto", smoothing: float = 0.0
+    car: Car,
+    track: Track,
+    *,
+    openlap_compat: bool = False,
+    friction: Friction = "auto",
+    smoothing: float = 0.0,
+    channels: bool = True,
 ) -> Lap:
     """The compiled lap (one compilation per array shape, drive type and mode; names do not retrace).
 
     Pure and traceable: works under `jax.jit`, `jax.vmap` and `jax.grad` with respect to the car's leaves.
-    `friction` and `smoothing` as in `simulate`.
+    `friction` and `smoothing` as in `simulate`; `channels=False` leaves the solution's channels empty (the
+    lap and sector times trace, differentiate and compile faster).
     """
     friction_model(car, friction)  # a clear error for a bad mode before tracing
     smoothing = solver.check_smoothing(smoothing)
-    return _saved_or_compiled(
-        "lap", _lap, _compiled_lap, car, track, (track.n_sectors, openlap_compat, friction, smoothing)
-    )
+    options = (track.n_sectors, openlap_compat, friction, smoothing, channels)
+    return _saved_or_compiled("lap", _lap, _compiled_lap, car, track, options)
 
 
 def _saved_or_compiled(name: str, fn, compiled, car: Car, track: Track, options: tuple):

@@ -127,7 +127,7 @@ def _lap_times(car: Car, context: LapContext):
     options = dict(context.options)
     if not context.sectors:
         return _api.lap_time(car, context.track, **options)
-    solution = _api.solve(car, context.track, **options).solution
+    solution = _api.solve(car, context.track, channels=False, **options).solution
     finite = jnp.isfinite(solution.lap_time)
     return jnp.concatenate([solution.lap_time[None], jnp.where(finite, solution.sector_times, jnp.inf)])
 

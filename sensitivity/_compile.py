@@ -1,10 +1,11 @@
 """How a call at one point is compiled: for a short compilation, where a batch is compiled for speed.
 
-A lap, a gradient, an optimiser step or a yaw moment diagram is evaluated once or a few hundred times, so on a
-CPU its compilation costs more than all its runs. XLA:CPU compiles such a call 2-2.5x faster at LLVM optimisation
-level 0 with XLA's older loop emitters, and runs it about 2.3x slower (benchmarks/README.md, "One-point
-compilation"): a saving until some thousand calls. A batch (a sweep chunk) keeps XLA's defaults, since there the
-run time is what counts.
+A lap, a gradient or a yaw moment diagram is evaluated once or a few times, so on a CPU its compilation costs
+more than its runs. XLA:CPU compiles such a call about 1.5-1.8x faster at LLVM optimisation level 1 with XLA's
+older loop emitters, and runs it as fast (benchmarks/README.md, "One-point compilation"). Level 0 compiles
+faster still, but with the older emitters it gave NaN tangents on ordinary points of one lap's forward-mode
+gradient that every other setting computes, so it is not used. A batch (a sweep chunk, the optimiser's starts)
+keeps XLA's defaults: the older emitters run a wide batch up to a third slower.
 """
 
 import functools
@@ -15,7 +16,7 @@ import jax
 import jax.extend
 
 #: XLA options of a call at one point on a CPU (XLA `DebugOptions` fields).
-ONE_POINT_COMPILER_OPTIONS = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+ONE_POINT_COMPILER_OPTIONS = {"xla_backend_optimization_level": 1, "xla_cpu_use_fusion_emitters": False}
 
 
 @functools.cache

@@ -10,7 +10,7 @@ from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
 from ._mesh import Mesh
 from ._numerics import G
-from ._passes import PointInputs, combine_passes, run_pass
+from ._passes import PointInputs, pass_channels, run_pass
 from ._powertrain import (
     driveline_efficiency,
     engine_state,
@@ -124,6 +124,7 @@ def solve_lap(
     flat_apex: bool = True,
     openlap_compat: bool = False,
     smoothing: float = 0.0,
+    channels: bool = True,
 ) -> LapSolution:
     """Solve a quasi-steady-state point-mass lap (OpenLAP's model) with two `lax.scan` passes.
 
@@ -139,6 +140,9 @@ def solve_lap(
         choice, the torque curve's points, the rev limiter where the car shifts (`solver.best_gear`) and the
         tractive table's linear pieces (`tractive_table`); 0 (default) is the exact model, and the lap
         converges to it as smoothing -> 0. For optimising over ratios.
+      channels: Evaluate the per-point channels (static). False leaves `channels` empty: the lap and sector
+        times cost the same to run (XLA drops unused channels anyway) but less to trace, differentiate and
+        compile.
 
     Returns:
       A `LapSolution`. A lap that fails (see `LapStatus`) gets an infinite lap time; nothing raises, so a
@@ -160,21 +164,12 @@ def solve_lap(
         fwd_start, bwd_start = 0, n - 1
         v_fwd_start = jnp.zeros((), v_max.dtype)
 
-    fwd, bwd = (
-        run_pass(vehicle, table, top_speed, _mesh_inputs(track, v_max, apex, backward), start, v_start, mode, flat_apex)
-        for start, v_start, mode, backward in (
-            (fwd_start, v_fwd_start, 1, False),
-            (bwd_start, v_max[bwd_start], -1, True),
-        )
-    )
-    from_forward, sol = combine_passes(fwd, bwd)
-    v = sol.speed
-
-    # OpenLAP records no acceleration at an apex, and the envelope's throttle/brake there.
-    at_apex = apex & (v >= v_max)
-    ax = jnp.where(at_apex, 0.0, sol.ax)
-    throttle = jnp.where(at_apex, env.throttle, sol.throttle)
-    brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake_pressure)
+    fwd_inputs = _mesh_inputs(track, v_max, apex, backward=False)
+    bwd_inputs = _mesh_inputs(track, v_max, apex, backward=True)
+    v_fwd = run_pass(vehicle, table, top_speed, fwd_inputs, fwd_start, v_fwd_start, 1, flat_apex)
+    v_bwd = run_pass(vehicle, table, top_speed, bwd_inputs, bwd_start, v_max[bwd_start], -1, flat_apex)
+    from_forward = v_fwd <= v_bwd  # the point-wise minimum; ties go forward
+    v = jnp.where(from_forward, v_fwd, v_bwd)
 
     # Time: rectangle rule on each segment's start speed (OpenLAP); an open track's first point is at rest.
     moving = jnp.isfinite(v) & (v > 0)
@@ -205,11 +200,20 @@ def solve_lap(
     t_max = jax.ops.segment_max(jnp.where(ok, time, big), sector, num_segments=n_sectors)
     t_min = jax.ops.segment_min(jnp.where(ok, time, big), sector, num_segments=n_sectors)
     sector_times_openlap = t_max - t_min
-
-    channels = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
-    channels["from_forward_pass"] = from_forward
-    channels["power_limited_corner"] = env.power_limited
-    return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, channels)
+    per_point = {}
+    if channels:
+        fwd = pass_channels(vehicle, table, top_speed, fwd_inputs, v_fwd, 1)
+        bwd = pass_channels(vehicle, table, top_speed, bwd_inputs, v_bwd, -1)
+        sol = jax.tree.map(lambda a, b: jnp.where(from_forward, a, b), fwd, bwd)
+        # OpenLAP records no acceleration at an apex, and the envelope's throttle/brake there.
+        at_apex = apex & (v >= v_max)
+        ax = jnp.where(at_apex, 0.0, sol.ax)
+        throttle = jnp.where(at_apex, env.throttle, sol.throttle)
+        brake_pressure = jnp.where(at_apex, env.brake_pressure, sol.brake_pressure)
+        per_point = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
+        per_point["from_forward_pass"] = from_forward
+        per_point["power_limited_corner"] = env.power_limited
+    return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, per_point)
 
 
 def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure, time):

@@ -115,17 +115,6 @@ def _cap(p: PointInputs, flat_apex: bool):
     return jnp.where(p.apex, jnp.minimum(p.v_max_next, p.v_max), p.v_max_next) if flat_apex else p.v_max_next
 
 
-def _ordered(theta: _PassParams, mode: int) -> PointInputs:
-    """The pass's inputs in pass order."""
-    return jax.tree.map(lambda a: _pass_order(a, theta.start, mode == -1), theta.inputs)
-
-
-def _steps(theta: _PassParams, v, mode: int):
-    """The step from every point at once (the step is element-wise): (uncapped next speed, ax, ay, throttle,
-    brake), given the speeds `v` (m/s, pass order) at the points."""
-    return step(theta.vehicle, theta.table, theta.top_speed, _ordered(theta, mode), v, mode)
-
-
 def _scan_speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
     """Speed (m/s) at each point of the pass (pass order), by a `lax.scan` that records nothing else.
 
@@ -157,18 +146,26 @@ def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
     v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
     theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. The step is re-evaluated at the primal speeds of
     all points at once: one `jvp` along the speed gives every a[j], one along the parameter tangent every b[j].
-    The minimum is differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrence is
-    `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
+    The step is element-wise, so it runs in mesh order and only its outputs are rotated into pass order (not
+    the ten inputs, in each `jvp`). The minimum is differentiated as `jnp.minimum` is (half of each branch at an
+    exact tie). The recurrence is `_recurrence_scan`; the rule is linear in the tangents, so reverse mode
+    transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
     v = _scan_speeds(theta, v_start, mode, flat_apex)
+    backward = mode == -1
+    v_mesh = _mesh_order(v, theta.start, backward)
 
     def next_speed(th: _PassParams, speed):
-        return _steps(th, speed, mode)[0], _cap(_ordered(th, mode), flat_apex)
+        """(uncapped next speed, cap) from every point at the speeds `speed`, all in mesh order, m/s."""
+        return step(th.vehicle, th.table, th.top_speed, th.inputs, speed, mode)[0], _cap(th.inputs, flat_apex)
 
-    (reached, cap), (d_reached, d_cap) = jvp_of_live(lambda th: next_speed(th, v), theta, theta_dot)
-    slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v,), (jnp.ones_like(v),))[1]
+    mesh = jvp_of_live(lambda th: next_speed(th, v_mesh), theta, theta_dot)
+    mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
+    (reached, cap), (d_reached, d_cap), slope = jax.tree.map(
+        lambda a: _pass_order(a, theta.start, backward), (*mesh, mesh_slope)
+    )
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[1:] < cap[:-1], 0.0, jnp.where(reached[:-1] == cap[:-1], 0.5, 1.0))
     a = (1 - capped) * slope[:-1]
@@ -195,24 +192,24 @@ _PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the sc
 
 def run_pass(
     vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, start, v_start, mode: int, flat_apex
-) -> StepOutput:
-    """Run one pass from point `start` at speed `v_start` (m/s) over `inputs` (mesh order); the result is in mesh
-    order.
+) -> jnp.ndarray:
+    """The speed (m/s, mesh order) of one pass from point `start` at speed `v_start` (m/s) over `inputs` (mesh
+    order).
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a
     pass that would overshoot; capping instead keeps it a fixed-length scan, and the final minimum is the same).
     With `flat_apex`, the point after an envelope apex keeps the apex speed (OpenLAP's flat three-point apex).
     The speeds come from a scan whose derivative is the linear-recurrence rule `_speeds_jvp` (about the cost
-    of the pass for any number of tangents); the other channels are functions of the speed at the same point,
-    evaluated at all points at once.
+    of the pass for any number of tangents).
     """
     theta = _PassParams(vehicle, table, top_speed, inputs, start)
-    v = _mesh_order((_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex), start, mode == -1)
+    return _mesh_order(
+        (_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex), start, mode == -1
+    )
+
+
+def pass_channels(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v, mode: int) -> StepOutput:
+    """A pass's channels at its speeds `v` (m/s, mesh order): functions of the speed at the same point, evaluated
+    at all points at once."""
     _, ax, ay, throttle, brake = step(vehicle, table, top_speed, inputs, v, mode)
     return StepOutput(v, ax, ay, throttle, brake)
-
-
-def combine_passes(forward: StepOutput, backward: StepOutput):
-    """Point-wise minimum of the two passes; channels come from the pass that wins (ties go forward)."""
-    use_forward = forward.speed <= backward.speed
-    return use_forward, jax.tree.map(lambda a, b: jnp.where(use_forward, a, b), forward, backward)
