@@ -2,6 +2,9 @@
 
 import importlib.util
 import math
+import os
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -92,3 +95,12 @@ def test_examples_are_up_to_date(tmp_path, monkeypatch):
         assert ours.sheetnames == bundled.sheetnames
         for sheet in ours.sheetnames:
             assert list(ours[sheet].values) == list(bundled[sheet].values), (name, sheet)
+
+
+def test_reading_the_example_files_compiles_nothing():
+    """The readers put arrays on the device and compute the speed grid on the host: an eager JAX operation would
+    compile (or load from the cache) on its own, each a few tens of milliseconds of every CLI command."""
+    code = "import jaxlap; jaxlap.load_vehicle(jaxlap.examples.vehicle); jaxlap.load_track(jaxlap.examples.track)"
+    env = {**os.environ, "JAX_LOG_COMPILES": "1"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True, cwd=REPO)
+    assert "Compiling" not in out.stderr, out.stderr[:2000]
