@@ -2,8 +2,10 @@
 
 JAX's persistent compilation cache saves the compiled code, but every process still traces and lowers the
 function first: for the four-wheel model's nested fixed points that takes seconds (benchmarks/README.md). With a
-folder set (the CLI sets one beside the compilation cache), `call` saves the lowered function on its first use
-and later processes load it instead of tracing. An entry is keyed by the function's name and options, the
+folder set (the CLI sets one beside the compilation cache), `call` saves the lowered function and its compiled
+executable on its first use, and later processes load the executable: no tracing, lowering or compilation (the
+lowering of the function alone cost a warm `jaxlap lap` about 0.3 s). Where the executable does not load, the
+lowering is compiled (a hit of JAX's compilation cache). An entry is keyed by the function's name and options, the
 inputs' tree structure, static leaves, shapes and dtypes, the backend and float64 mode, the versions of jax,
 jaxlib and equinox, and a hash of jaxlap's own source, so a change of any of them traces afresh. A missing,
 stale or unreadable entry falls back to tracing (and is rewritten).
@@ -23,6 +25,7 @@ from typing import Any
 
 import equinox as eqx
 import jax
+from jax.experimental import serialize_executable
 
 _PACKAGES = ("jaxlap", "solver", "tyre", "ymd", "sensitivity")
 _folder: Path | None = None
@@ -78,14 +81,29 @@ def _export(fn: Callable, leaves: list, in_tree, static) -> tuple[bytes, Any]:
     return jax.export.export(jax.jit(flat))(*specs).serialize(), out_tree
 
 
-def _callable(serialised: bytes, out_tree, compiler_options: dict | None) -> Callable:
-    """The saved function, compiled once for its input types (with `compiler_options`; None: XLA's defaults):
-    a jit would compile again for an input that differs only in being weakly typed (an optimiser's state after
+def _compile(serialised: bytes, compiler_options: dict | None) -> jax.stages.Compiled:
+    """The saved lowering compiled once for its input types (with `compiler_options`; None: XLA's defaults): a
+    jit would compile again for an input that differs only in being weakly typed (an optimiser's state after
     its first step, say)."""
     exported = jax.export.deserialize(bytearray(serialised))
     specs = [jax.ShapeDtypeStruct(a.shape, a.dtype) for a in exported.in_avals]
-    compiled = jax.jit(exported.call).lower(*specs).compile(compiler_options)
+    return jax.jit(exported.call).lower(*specs).compile(compiler_options)
+
+
+def _callable(compiled: jax.stages.Compiled, output) -> Callable:
+    """The compiled flat function as a function of the input leaves, returning the output's structure."""
+    out_tree = jax.tree.structure(output)
     return lambda leaves: jax.tree.unflatten(out_tree, compiled(*leaves))
+
+
+def _load(entry: dict, compiler_options: dict | None) -> Callable:
+    """A saved entry's function: its compiled executable, or where that does not load (an entry without one, or
+    one this jaxlib cannot read) its lowering, compiled (a hit of JAX's compilation cache)."""
+    try:
+        compiled = serialize_executable.deserialize_and_load(*entry["executable"])
+    except Exception:
+        compiled = _compile(entry["exported"], compiler_options)
+    return _callable(compiled, entry["output"])
 
 
 def _write(path: Path, entry: dict) -> None:
@@ -127,7 +145,7 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
         try:
             with open(path, "rb") as fh:
                 entry = pickle.load(fh)
-            _loaded[key] = _callable(entry["exported"], jax.tree.structure(entry["output"]), compiler_options)
+            _loaded[key] = _load(entry, compiler_options)
         except Exception:  # missing, stale or unreadable: trace and save afresh
             _loaded[key] = _saved(path, fn, leaves, in_tree, static, compiler_options)
     saved = _loaded[key]
@@ -141,14 +159,19 @@ def _saved(path: Path, fn: Callable, leaves: list, in_tree, static, compiler_opt
         serialised, out_tree = _export(fn, leaves, in_tree, static)
     except Exception:
         return None
+    compiled = _compile(serialised, compiler_options)
+    # The output's structure as an instance with leaf numbers for leaves: a pickled tree structure of equinox
+    # modules does not load again, a pickled module does.
+    output = jax.tree.unflatten(out_tree, range(out_tree.num_leaves))
     try:
-        # The output's structure as an instance with leaf numbers for leaves: a pickled tree structure of
-        # equinox modules does not load again, a pickled module does.
-        output = jax.tree.unflatten(out_tree, range(out_tree.num_leaves))
-        _write(path, {"exported": serialised, "output": output})
+        executable = serialize_executable.serialize(compiled)
+    except Exception:  # an executable this backend cannot serialise: the entry keeps the lowering only
+        executable = None
+    try:
+        _write(path, {"exported": serialised, "output": output, "executable": executable})
     except OSError:  # a read-only cache folder still runs, it only does not save
         pass
-    return _callable(serialised, out_tree, compiler_options)
+    return _callable(compiled, output)
 
 
 def wrap(name: str, fn: Callable, compiled: Callable, options: tuple, compiler_options: dict | None) -> Callable:

@@ -61,8 +61,18 @@ def test_a_saved_lap_loads_without_tracing_and_equals_the_compiled_one(car_and_t
     def no_tracing(*args):
         raise AssertionError("the saved lap was traced again")
 
+    def no_compiling(*args):
+        raise AssertionError("the saved lap's lowering was compiled again")
+
     monkeypatch.setattr(_traced, "_loaded", {})
     monkeypatch.setattr(_traced, "_export", no_tracing)
+    with monkeypatch.context() as m:  # the saved executable: no tracing, lowering or compiling
+        m.setattr(_traced, "_compile", no_compiling)
+        _assert_same_lap(jaxlap.solve(car, track, friction="workbook"), compiled)
+    # An executable this jaxlib cannot load: the saved lowering is compiled instead, still without tracing.
+    saved = pickle.loads(entry.read_bytes())
+    entry.write_bytes(pickle.dumps({**saved, "executable": (b"not an executable", *saved["executable"][1:])}))
+    monkeypatch.setattr(_traced, "_loaded", {})
     _assert_same_lap(jaxlap.solve(car, track, friction="workbook"), compiled)
 
 
