@@ -1,11 +1,11 @@
 """How a call at one point is compiled: for a short compilation, where a batch is compiled for speed.
 
-A lap, a gradient or a yaw moment diagram is evaluated once or a few times, so on a CPU its compilation costs
-more than its runs. XLA:CPU compiles such a call about 1.5-1.8x faster at LLVM optimisation level 1 with XLA's
-older loop emitters, and runs it as fast (benchmarks/README.md, "One-point compilation"). Level 0 compiles
-faster still, but with the older emitters it gave NaN tangents on ordinary points of one lap's forward-mode
-gradient that every other setting computes, so it is not used. A batch (a sweep chunk, the optimiser's starts)
-keeps XLA's defaults: the older emitters run a wide batch up to a third slower.
+A lap, a gradient, a yaw moment diagram or an optimiser step is evaluated once or some hundred times, so on a
+CPU its compilation costs more than its runs. XLA:CPU compiles such a call about 1.5-1.8x faster at LLVM
+optimisation level 1 with XLA's older loop emitters, and runs it as fast (benchmarks/README.md, "One-point
+compilation"). Level 0 compiles faster still, but with the older emitters it gave NaN tangents on ordinary
+points of one lap's forward-mode gradient that every other setting computes, so it is not used. A batch (a
+sweep chunk) keeps XLA's defaults: the older emitters run a wide batch up to a third slower.
 """
 
 import functools

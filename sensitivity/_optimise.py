@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compile import OnePointJit, one_point_compiler_options
 from ._sweep import Wrap, map_batch, qualified_name
 
 if TYPE_CHECKING:  # optax is imported where it is used: `import jaxlap` does not pay for it
@@ -172,7 +173,7 @@ def _projected_norm(w, grad, projected: bool):
 @functools.lru_cache(maxsize=32)
 def _stepper(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, projected: bool) -> Callable:
     """One compiled optimiser step of every start: (w, state, active, context, box) -> (w, state, value, |g|)."""
-    return eqx.filter_jit(_step_function(f, opt, lbfgs, projected))
+    return OnePointJit(_step_function(f, opt, lbfgs, projected))
 
 
 def _step_function(f: Callable, opt: "optax.GradientTransformation", lbfgs: bool, projected: bool) -> Callable:
@@ -297,7 +298,7 @@ def minimise(
     if wrap is not None:
         plain = _step_function(f, opt, method == "lbfgs", projected)
         options = (qualified_name(f), method, float(learning_rate), int(steps), projected)
-        step = wrap("optimiser_step", plain, step, options, None)
+        step = wrap("optimiser_step", plain, step, options, one_point_compiler_options())
     w = _to_box({k: jnp.asarray(v) for k, v in starts.items()}, box, projected)
     n_starts = next(iter(w.values())).shape[0]
     state = _initialiser(opt)(w)
