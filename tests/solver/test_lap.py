@@ -162,3 +162,19 @@ def test_vmap_equals_loop_and_no_retrace(shared):
     batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(masses)
     np.testing.assert_allclose(batched, looped, rtol=1e-12)
     assert looped[0] < looped[1] < looped[2]
+
+
+def test_without_channels_the_times_and_their_gradient_are_the_same(case):
+    """`channels=False` (lap and sector times only) computes the same times and the same gradient."""
+    vehicle, track, _, sol = case
+    n_sectors = sol.sector_times.shape[0]
+
+    def times(v, channels):
+        s = solver.solve_lap(v, track, n_sectors=n_sectors, openlap_compat=True, channels=channels)
+        return jnp.concatenate([s.lap_time[None], s.sector_times]), s.channels
+
+    lean = jax.jit(lambda v: times(v, False))(vehicle)
+    assert lean[1] == {} and set(sol.channels) >= {"speed", "time", "gear"}
+    np.testing.assert_allclose(lean[0], jnp.concatenate([sol.lap_time[None], sol.sector_times]), rtol=1e-14)
+    grad = jax.jit(jax.grad(lambda m, c: times(eqx.tree_at(lambda v: v.mass, vehicle, m), c)[0][0]), static_argnums=1)
+    assert float(grad(vehicle.mass, False)) == pytest.approx(float(grad(vehicle.mass, True)), rel=1e-13)
