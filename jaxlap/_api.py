@@ -93,15 +93,12 @@ class Lap(eqx.Module):
       bad_parameter: Index into `PARAMETER_NAMES` of that parameter, or -1.
       mu_x, mu_y: The friction coefficients the lap used at the rated load (the steady-state ones with
         friction "tyre"), before grip factors, -.
-      top_speed: The rev-limited top speed of the top gear, m/s (here, since outside `jit` each of its
-        operations would compile on its own).
     """
 
     solution: solver.LapSolution
     bad_parameter: jax.Array
     mu_x: jax.Array
     mu_y: jax.Array
-    top_speed: jax.Array
 
 
 Friction = Literal["auto", "workbook", "tyre"]
@@ -180,8 +177,7 @@ def _lap(
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
-    top_speed = solver.rev_limited_top_speed(vehicle)
-    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y, top_speed)
+    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y)
 
 
 _compiled_lap = sensitivity.OnePointJit(_lap)
@@ -291,8 +287,8 @@ def simulate(
         "mu_y": float(lap.mu_y),
         "solver": "jaxlap two-scan point-mass solver (OpenLAP model)",
     }
-    sector = np.asarray(track.mesh.sector)
-    result = from_solution(lap.solution, sector, float(lap.top_speed), car.name, track.name, settings)
+    top_speed = float(lap.solution.top_speed)  # computed in the compiled lap (eagerly, each operation compiles)
+    result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
     notes = [str(w.message) for w in caught]
     ch = result.channels
     binding = (ch["power_limited_corner"] == 1) & (ch["speed"] >= ch["speed_envelope"] * (1 - 1e-12))

@@ -32,7 +32,8 @@ class LapSolution(NamedTuple):
       status: A `LapStatus`: ok, or why the lap failed.
       failed_at: Mesh index where the speed first drops to zero or a drag-compensation loop did not
         converge; -1 when there is none.
-      channels: Per-point channels, name -> array (see `CHANNEL_UNITS`).
+      channels: Per-point channels, name -> array (see `CHANNEL_UNITS`); empty with `channels=False`.
+      top_speed: The rev-limited top speed of the top gear (the cap of both passes), m/s.
     """
 
     lap_time: jnp.ndarray
@@ -41,6 +42,7 @@ class LapSolution(NamedTuple):
     status: LapStatus
     failed_at: jnp.ndarray
     channels: dict
+    top_speed: jnp.ndarray
 
     @property
     def ok(self) -> jnp.ndarray:
@@ -213,7 +215,7 @@ def solve_lap(
         per_point = _channels(vehicle, track, table, v, v_max, ax, sol.ay, throttle, brake_pressure, time)
         per_point["from_forward_pass"] = from_forward
         per_point["power_limited_corner"] = env.power_limited
-    return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, per_point)
+    return LapSolution(lap_time, sector_times, sector_times_openlap, status, failed_at, per_point, top_speed)
 
 
 def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure, time):
