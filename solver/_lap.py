@@ -10,7 +10,7 @@ from ._envelope import cornering_envelope
 from ._forces import aero_coefficients, brake_pressure_per_force
 from ._mesh import Mesh
 from ._numerics import G
-from ._passes import PointInputs, pass_channels, run_pass
+from ._passes import PointInputs, pass_channels, run_passes
 from ._powertrain import (
     driveline_efficiency,
     engine_state,
@@ -168,8 +168,10 @@ def solve_lap(
 
     fwd_inputs = _mesh_inputs(track, v_max, apex, backward=False)
     bwd_inputs = _mesh_inputs(track, v_max, apex, backward=True)
-    v_fwd = run_pass(vehicle, table, top_speed, fwd_inputs, fwd_start, v_fwd_start, 1, flat_apex)
-    v_bwd = run_pass(vehicle, table, top_speed, bwd_inputs, bwd_start, v_max[bwd_start], -1, flat_apex)
+    both = jax.tree.map(lambda f, b: jnp.stack([f, b]), fwd_inputs, bwd_inputs)
+    v_fwd, v_bwd = run_passes(
+        vehicle, table, top_speed, both, [fwd_start, bwd_start], [v_fwd_start, v_max[bwd_start]], flat_apex
+    )
     from_forward = v_fwd <= v_bwd  # the point-wise minimum; ties go forward
     v = jnp.where(from_forward, v_fwd, v_bwd)
 

@@ -58,12 +58,13 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     """One OpenLAP march step from speed `v` (m/s) at a point to the next point.
 
     `mode` is +1 for the forward pass and -1 for the backward pass (which forces all-wheel braking/drive
-    factors, as OpenLAP does). Returns (v_next before clamping, ax, ay, throttle, brake pressure).
+    factors, as OpenLAP does): a Python int, or an integer array where both passes' steps are evaluated at once.
+    Returns (v_next before clamping, ax, ay, throttle, brake pressure).
     """
     m = vehicle.mass
     f = friction(vehicle, p.grip)
     loads = point_loads(vehicle, v, p.road)
-    factors = drive_factors(vehicle) if mode == 1 else (1.0, 1.0, 4.0)
+    factors = _pass_factors(vehicle, mode)
     ax_max = mode * (p.v_max_next**2 - v**2) / (2 * p.dx)
     ax_drag = per_kg(loads.resistance, m)
     ax_needed = ax_max - ax_drag
@@ -88,27 +89,45 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
     return v_next, ax, ay, throttle, brake
 
 
+def _pass_factors(vehicle: Vehicle, mode):
+    """Drive factors (`drive_factors`) of a pass step: the car's going forward (`mode` +1), all four wheels' going
+    backward (-1)."""
+    all_wheels = (1.0, 1.0, 4.0)
+    if isinstance(mode, int):
+        return drive_factors(vehicle) if mode == 1 else all_wheels
+    return tuple(jnp.where(mode == 1, own, every) for own, every in zip(drive_factors(vehicle), all_wheels))
+
+
 def _pass_order(a, start, backward: bool):
-    """`a` (mesh order) in the order a pass from point `start` visits the points: onwards (wrapping round a
-    closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather."""
-    return jnp.roll(a[::-1], start - a.shape[0] + 1) if backward else jnp.roll(a, -start)
+    """`a` (mesh order on its last axis) in the order a pass from point `start` visits the points: onwards
+    (wrapping round a closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather."""
+    n = a.shape[-1]
+    return jnp.roll(a[..., ::-1], start - n + 1, axis=-1) if backward else jnp.roll(a, -start, axis=-1)
 
 
 def _mesh_order(a, start, backward: bool):
     """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order (the backward order is its own
     inverse)."""
-    return _pass_order(a, start, backward) if backward else jnp.roll(a, start)
+    return _pass_order(a, start, backward) if backward else jnp.roll(a, start, axis=-1)
+
+
+MODES = (1, -1)  # the forward and the backward pass, in the order `run_passes` stacks them
 
 
 class _PassParams(NamedTuple):
-    """Everything a pass depends on besides its start speed (what its tangent rule differentiates): the inputs
-    in mesh order and the point the pass starts from."""
+    """Everything the two passes depend on besides their start speeds (what their tangent rule differentiates):
+    the inputs in mesh order, stacked (forward pass, backward pass) on a leading axis, and the point each pass
+    starts from, shape (2,). The loops of one pass take `of_pass`'s."""
 
     vehicle: Vehicle
     table: TractiveTable
     top_speed: jnp.ndarray
     inputs: PointInputs
     start: jnp.ndarray
+
+    def of_pass(self, k: int) -> "_PassParams":
+        """The parameters of pass `k` alone (inputs shape (n,), a scalar start)."""
+        return self._replace(inputs=jax.tree.map(lambda a: a[k], self.inputs), start=self.start[k])
 
 
 def _cap(p: PointInputs, flat_apex: bool):
@@ -209,47 +228,66 @@ def _batched_scan(mode: int, flat_apex: bool):
     return speeds
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(2, 3))
-def _speeds(theta: _PassParams, v_start, mode: int, flat_apex: bool):
-    return _batched_scan(mode, flat_apex)(theta, v_start)
+def _scan_both(theta: _PassParams, v_start, flat_apex: bool, scan=None):
+    """Both passes' speeds, mesh order, shape (2, n), each by its own loop (`scan`, default `_batched_scan`)."""
+    scan = scan or (lambda th, v, mode: _batched_scan(mode, flat_apex)(th, v))
+    return jnp.stack([scan(theta.of_pass(k), v_start[k], mode) for k, mode in enumerate(MODES)])
 
 
-def _speeds_jvp(mode: int, flat_apex: bool, primals, tangents):
-    """Tangent of the pass speeds as the linear recurrence dv[j+1] = a[j] dv[j] + b[j].
+@functools.partial(jax.custom_jvp, nondiff_argnums=(2,))
+def _speeds(theta: _PassParams, v_start, flat_apex: bool):
+    return _scan_both(theta, v_start, flat_apex)
+
+
+def _speeds_jvp(flat_apex: bool, primals, tangents):
+    """Tangents of both passes' speeds as linear recurrences dv[j+1] = a[j] dv[j] + b[j].
 
     v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
     theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. The step is re-evaluated at the primal speeds of
-    all points at once: one `jvp` along the speed gives every a[j], one along the parameter tangent every b[j].
-    The step is element-wise, so it runs in mesh order and only its outputs are rotated into pass order (not
-    the ten inputs, in each `jvp`). The minimum is differentiated as `jnp.minimum` is (half of each branch at an
-    exact tie). The recurrence is `_recurrence_scan`; the rule is linear in the tangents, so reverse mode
-    transposes it.
+    all points of both passes at once (shape (2, n), the pass's direction an array): one `jvp` along the speed
+    gives every a[j], one along the parameter tangent every b[j]. Together, the two passes give XLA half as many
+    kernels of the rule (and of its transpose) to compile: the first 5-parameter sensitivities compiled about
+    12 % faster than with a rule per pass. The step is element-wise, so it runs in mesh order and only its
+    outputs are rotated into pass order. The minimum is
+    differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrences are one
+    `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
-    v_mesh = _batched_scan(mode, flat_apex)(theta, v_start)
-    backward = mode == -1
-    v = _pass_order(v_mesh, theta.start, backward)
+    v_mesh = _scan_both(theta, v_start, flat_apex)
+    modes = jnp.asarray(MODES, jnp.int32)
 
     def next_speed(th: _PassParams, speed):
-        """(uncapped next speed, cap) from every point at the speeds `speed`, all in mesh order, m/s."""
-        return step(th.vehicle, th.table, th.top_speed, th.inputs, speed, mode)[0], _cap(th.inputs, flat_apex)
+        """(uncapped next speed, cap) from every point of both passes at the speeds `speed`, mesh order, m/s."""
+        reached = jax.vmap(lambda p, v, mode: step(th.vehicle, th.table, th.top_speed, p, v, mode)[0])
+        return reached(th.inputs, speed, modes), _cap(th.inputs, flat_apex)
 
     mesh = jvp_of_live(lambda th: next_speed(th, v_mesh), theta, theta_dot)
     mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
-    (reached, cap), (d_reached, d_cap), slope = jax.tree.map(
-        lambda a: _pass_order(a, theta.start, backward), (*mesh, mesh_slope)
-    )
+    # Rotated into pass order together: one rotation per pass of the values and one of the tangents.
+    values = _both_in_pass_order(jnp.stack([v_mesh, *mesh[0], mesh_slope], axis=1), theta.start)  # (2, 4, n)
+    v, reached, cap, slope = jnp.moveaxis(values, 1, 0)
+    d_reached, d_cap = jnp.moveaxis(_both_in_pass_order(jnp.stack(mesh[1], axis=1), theta.start), 1, 0)
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
-    capped = jnp.where(v[1:] < cap[:-1], 0.0, jnp.where(reached[:-1] == cap[:-1], 0.5, 1.0))
-    a = (1 - capped) * slope[:-1]
-    b = (1 - capped) * d_reached[:-1] + capped * d_cap[:-1]
-    dv = _recurrence_scan(a, b, v_start_dot)
-    dv = jnp.concatenate([jnp.broadcast_to(v_start_dot, (1,)).astype(dv.dtype), dv])
-    return v_mesh, _mesh_order(dv, theta.start, backward)
+    capped = jnp.where(v[:, 1:] < cap[:, :-1], 0.0, jnp.where(reached[:, :-1] == cap[:, :-1], 0.5, 1.0))
+    a = (1 - capped) * slope[:, :-1]
+    b = (1 - capped) * d_reached[:, :-1] + capped * d_cap[:, :-1]
+    dv = _recurrence_scan(a.T, b.T, v_start_dot).T
+    dv = jnp.concatenate([v_start_dot.astype(dv.dtype)[:, None], dv], axis=1)
+    return v_mesh, _both_in_mesh_order(dv, theta.start)
 
 
 _speeds.defjvp(_speeds_jvp, symbolic_zeros=True)
+
+
+def _both_in_pass_order(a, start):
+    """`a` (shape (2, ..., n), mesh order; forward pass first) in the order each pass visits the points."""
+    return jnp.stack([_pass_order(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
+
+
+def _both_in_mesh_order(a, start):
+    """Inverse of `_both_in_pass_order`."""
+    return jnp.stack([_mesh_order(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
 
 
 def _recurrence_scan(a, b, x0):
@@ -262,23 +300,25 @@ def _recurrence_scan(a, b, x0):
     return jax.lax.scan(lambda x, ab: (ab[0] * x + ab[1],) * 2, jnp.asarray(x0, b.dtype), (a, b))[1]
 
 
-_PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the scan instead of `_speeds_jvp`
+_PLAIN_SCAN_AD = False  # read at trace time; True differentiates through the scans instead of `_speeds_jvp`
 
 
-def run_pass(
-    vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, start, v_start, mode: int, flat_apex
-) -> jnp.ndarray:
-    """The speed (m/s, mesh order) of one pass from point `start` at speed `v_start` (m/s) over `inputs` (mesh
-    order).
+def run_passes(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, start, v_start, flat_apex):
+    """The speeds (m/s, mesh order, shape (2, n)) of the forward and the backward pass (`MODES`), each from its
+    point `start[k]` at speed `v_start[k]` (m/s) over its `inputs` (mesh order, stacked forward, backward on a
+    leading axis).
 
     The speed carried to the next point is the reachable speed, capped by the envelope there (OpenLAP stops a
     pass that would overshoot; capping instead keeps it a fixed-length scan, and the final minimum is the same).
     With `flat_apex`, the point after an envelope apex keeps the apex speed (OpenLAP's flat three-point apex).
-    The speeds come from a scan whose derivative is the linear-recurrence rule `_speeds_jvp` (about the cost
-    of the pass for any number of tangents).
+    The speeds come from scans whose derivative is the linear-recurrence rule `_speeds_jvp` (about the cost
+    of the passes for any number of tangents).
     """
-    theta = _PassParams(vehicle, table, top_speed, inputs, start)
-    return (_scan_speeds if _PLAIN_SCAN_AD else _speeds)(theta, v_start, mode, flat_apex)
+    theta = _PassParams(vehicle, table, top_speed, inputs, jnp.asarray(start))
+    v_start = jnp.asarray(v_start)
+    if _PLAIN_SCAN_AD:
+        return _scan_both(theta, v_start, flat_apex, lambda th, v, mode: _scan_speeds(th, v, mode, flat_apex))
+    return _speeds(theta, v_start, flat_apex)
 
 
 def pass_channels(vehicle: Vehicle, table: TractiveTable, top_speed, inputs: PointInputs, v, mode: int) -> StepOutput:

@@ -27,13 +27,17 @@ def setting():
 
 
 def one_pass(setting, mode: int, flat_apex: bool):
-    """The pass's speeds (mesh order) as a function of (mass, start point, start speed)."""
+    """The pass's speeds (mesh order) as a function of (mass, start point, start speed): the row of `mode` of
+    both passes run from that point at that speed."""
     vehicle, track, table, top_speed, v_max = setting
-    inputs = lap._mesh_inputs(track, v_max, lap._strict_minima(v_max), backward=mode == -1)
+    apex = lap._strict_minima(v_max)
+    both = [lap._mesh_inputs(track, v_max, apex, backward=m == -1) for m in passes.MODES]
+    inputs = jax.tree.map(lambda *a: jnp.stack(a), *both)
 
     def run(mass, start, v_start):
         car = eqx.tree_at(lambda v: v.mass, vehicle, mass)
-        return passes.run_pass(car, table, top_speed, inputs, start, v_start, mode, flat_apex)
+        speeds = passes.run_passes(car, table, top_speed, inputs, [start, start], [v_start, v_start], flat_apex)
+        return speeds[passes.MODES.index(mode)]
 
     return run
 
