@@ -90,8 +90,8 @@ def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, m
 
 
 def _pass_factors(vehicle: Vehicle, mode):
-    """Drive factors (`drive_factors`) of a pass step: the car's going forward (`mode` +1), all four wheels' going
-    backward (-1)."""
+    """Drive factors of a pass step: the car's own (`drive_factors`) in the forward pass (`mode` +1), all four
+    wheels' in the backward pass (-1)."""
     all_wheels = (1.0, 1.0, 4.0)
     if isinstance(mode, int):
         return drive_factors(vehicle) if mode == 1 else all_wheels
@@ -248,9 +248,9 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
     gives every a[j], one along the parameter tangent every b[j]. Together, the two passes give XLA half as many
     kernels of the rule (and of its transpose) to compile: the first 5-parameter sensitivities compiled about
     12 % faster than with a rule per pass. The step is element-wise, so it runs in mesh order and only its
-    outputs are rotated into pass order. The minimum is
-    differentiated as `jnp.minimum` is (half of each branch at an exact tie). The recurrences are one
-    `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
+    outputs are rotated into pass order. The minimum is differentiated as `jnp.minimum` is (half of each branch
+    at an exact tie). The recurrences are one `_recurrence_scan`; the rule is linear in the tangents, so
+    reverse mode transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
