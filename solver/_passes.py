@@ -265,29 +265,25 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
     mesh = jvp_of_live(lambda th: next_speed(th, v_mesh), theta, theta_dot)
     mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
     # Rotated into pass order together: one rotation per pass of the values and one of the tangents.
-    values = _both_in_pass_order(jnp.stack([v_mesh, *mesh[0], mesh_slope], axis=1), theta.start)  # (2, 4, n)
+    values = _per_pass(_pass_order, jnp.stack([v_mesh, *mesh[0], mesh_slope], axis=1), theta.start)  # (2, 4, n)
     v, reached, cap, slope = jnp.moveaxis(values, 1, 0)
-    d_reached, d_cap = jnp.moveaxis(_both_in_pass_order(jnp.stack(mesh[1], axis=1), theta.start), 1, 0)
+    d_reached, d_cap = jnp.moveaxis(_per_pass(_pass_order, jnp.stack(mesh[1], axis=1), theta.start), 1, 0)
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[:, 1:] < cap[:, :-1], 0.0, jnp.where(reached[:, :-1] == cap[:, :-1], 0.5, 1.0))
     a = (1 - capped) * slope[:, :-1]
     b = (1 - capped) * d_reached[:, :-1] + capped * d_cap[:, :-1]
     dv = _recurrence_scan(a.T, b.T, v_start_dot).T
     dv = jnp.concatenate([v_start_dot.astype(dv.dtype)[:, None], dv], axis=1)
-    return v_mesh, _both_in_mesh_order(dv, theta.start)
+    return v_mesh, _per_pass(_mesh_order, dv, theta.start)
 
 
 _speeds.defjvp(_speeds_jvp, symbolic_zeros=True)
 
 
-def _both_in_pass_order(a, start):
-    """`a` (shape (2, ..., n), mesh order; forward pass first) in the order each pass visits the points."""
-    return jnp.stack([_pass_order(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
-
-
-def _both_in_mesh_order(a, start):
-    """Inverse of `_both_in_pass_order`."""
-    return jnp.stack([_mesh_order(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
+def _per_pass(reorder, a, start):
+    """`reorder` (`_pass_order` or `_mesh_order`) applied to each pass's row of `a` (shape (2, ..., n), forward
+    pass first), from that pass's `start`."""
+    return jnp.stack([reorder(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
 
 
 def _recurrence_scan(a, b, x0):
