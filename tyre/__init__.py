@@ -13,6 +13,7 @@ from ._conventions import mirror as mirror
 from ._conventions import mirror_channels as mirror_channels
 from ._conventions import sae_to_iso as sae_to_iso
 from ._equations import forces as forces
+from ._equations import lateral_force as lateral_force
 from ._grid import CoefficientGrid as CoefficientGrid
 from ._grid import GridForces as GridForces
 from ._grid import grid_forces as grid_forces

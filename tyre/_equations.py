@@ -8,11 +8,12 @@ Inputs and outputs are ISO-W, SI: N, m, rad, Pa, m/s.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-from jaxtyping import ArrayLike
+from jaxtyping import Array, ArrayLike
 
 from ._magic_formula import Forces, MagicFormula
 from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
@@ -249,6 +250,35 @@ def effective_radius(p, fz, kappa, vx, dpi, iterations: int = 8):
     return jax.lax.fori_loop(0, iterations, step, standing)
 
 
+class _SlipState(NamedTuple):
+    """What every force equation starts from (4.E1-4.E7): the load clamped at 0 (N), Fz0' (N), dfz, dpi,
+    sgn(Vcx), tan α, α*, γ* (rad) and the slip-speed-decayed λμx*, λμy*."""
+
+    fz: Array
+    fz0: Array
+    dfz: Array
+    dpi: Array
+    sgn_vx: Array
+    tan_alpha: Array
+    alpha_s: Array
+    gamma_s: Array
+    lmux_s: Array
+    lmuy_s: Array
+
+
+def _slip_state(p, version, fz, kappa, alpha, gamma, pressure, vx, alpha_star: bool, gamma_star: bool) -> _SlipState:
+    fz = jnp.maximum(fz, 0.0)
+    fz0, dfz, dpi = common(p, fz, pressure, version)
+    sgn_vx = sgn(vx)
+    tan_alpha = jnp.tan(alpha)
+    alpha_s = tan_alpha * sgn_vx if alpha_star else alpha  # 4.E3
+    gamma_s = jnp.sin(gamma) if gamma_star else gamma  # 4.E4
+    # 4.E7: friction decaying with the slip speed Vs (LMUV; 0 in MFeval and most files).
+    slip_speed = safe_hypot(kappa * vx, tan_alpha * vx)  # |Vs|, 4.E5 and Vsy = tan(α)·|Vcx|
+    decay = 1 + p["LMUV"] * slip_speed / p["LONGVL"]
+    return _SlipState(fz, fz0, dfz, dpi, sgn_vx, tan_alpha, alpha_s, gamma_s, p["LMUX"] / decay, p["LMUY"] / decay)
+
+
 def evaluate(
     model: MagicFormula,
     fz,
@@ -267,17 +297,9 @@ def evaluate(
     """The Magic Formula at broadcast inputs (ISO-W, SI); see `tyre.forces` for the arguments."""
     p = model.params
     version = model.version
-    fz = jnp.maximum(fz, 0.0)
-    fz0, dfz, dpi = common(p, fz, pressure, version)
-    sgn_vx = sgn(vx)
-    tan_alpha = jnp.tan(alpha)
-    alpha_s = tan_alpha * sgn_vx if alpha_star else alpha  # 4.E3
-    gamma_s = jnp.sin(gamma) if gamma_star else gamma  # 4.E4
-
-    # 4.E7: friction decaying with the slip speed Vs (LMUV; 0 in MFeval and most files).
-    slip_speed = safe_hypot(kappa * vx, tan_alpha * vx)  # |Vs|, 4.E5 and Vsy = tan(α)·|Vcx|
-    decay = 1 + p["LMUV"] * slip_speed / p["LONGVL"]
-    lmux_s, lmuy_s = p["LMUX"] / decay, p["LMUY"] / decay
+    fz, fz0, dfz, dpi, sgn_vx, tan_alpha, alpha_s, gamma_s, lmux_s, lmuy_s = _slip_state(
+        p, version, fz, kappa, alpha, gamma, pressure, vx, alpha_star, gamma_star
+    )
     lmuy_p = mu_prime(lmuy_s, a_mu)
     lon = pure_longitudinal(p, fz, kappa, gamma, dfz, dpi, version, lmux_s, mu_prime(lmux_s, a_mu), eps)
     lat = _lateral_combined(p, fz, kappa, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, lmuy_p, ey_sign, eps)
@@ -369,6 +391,19 @@ def evaluate(
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
 
 
+def _public_inputs(model: MagicFormula, alpha, gamma, pressure, vx, alpha_star: bool, gamma_star, ey_sign: str):
+    """The arguments of `forces` and `lateral_force` in the right-hand tyre's axes, with the file's defaults:
+    (sign of the mirror, α, γ, pressure, Vx, γ* choice)."""
+    if ey_sign not in ("alpha_y", "alpha"):
+        raise ValueError(f"ey_sign must be 'alpha_y' or 'alpha', got {ey_sign!r}")
+    gamma_star = alpha_star if gamma_star is None else gamma_star
+    p = model.params
+    pressure = p["INFLPRES"] if pressure is None else pressure
+    vx = p["LONGVL"] if vx is None else vx
+    sign = -1.0 if model.mirrored else 1.0
+    return sign, sign * jnp.asarray(alpha), sign * jnp.asarray(gamma), pressure, vx, gamma_star
+
+
 def forces(
     model: MagicFormula,
     fz: ArrayLike,
@@ -407,19 +442,15 @@ def forces(
       A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
       ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
-    if ey_sign not in ("alpha_y", "alpha"):
-        raise ValueError(f"ey_sign must be 'alpha_y' or 'alpha', got {ey_sign!r}")
-    gamma_star = alpha_star if gamma_star is None else gamma_star
-    p = model.params
-    pressure = p["INFLPRES"] if pressure is None else pressure
-    vx = p["LONGVL"] if vx is None else vx
-    sign = -1.0 if model.mirrored else 1.0
+    sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
+        model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
+    )
     out = evaluate(
         model,
         fz,
         kappa,
-        sign * jnp.asarray(alpha),
-        sign * jnp.asarray(gamma),
+        alpha,
+        gamma,
         pressure,
         vx,
         alpha_star=alpha_star,
@@ -433,3 +464,35 @@ def forces(
             lambda f: (f.fy, f.fy0, f.mz, f.mzr, f.mx), out, (-out.fy, -out.fy0, -out.mz, -out.mzr, -out.mx)
         )
     return out
+
+
+def lateral_force(
+    model: MagicFormula,
+    fz: ArrayLike,
+    alpha: ArrayLike,
+    gamma: ArrayLike,
+    pressure: ArrayLike | None = None,
+    vx: ArrayLike | None = None,
+    alpha_star: bool = False,
+    *,
+    gamma_star: bool | None = None,
+    a_mu: float = 1.0,
+    ey_sign: str = "alpha_y",
+    eps: float = EPS,
+) -> Array:
+    """Lateral force Fy (N) of a free-rolling tyre (κ = 0): ``forces(model, fz, 0.0, alpha, ...).fy``.
+
+    At κ = 0 the combined-slip weighting is 1 and its shift 0 (4.E58-67), so Fy is the pure-slip Fy0 (4.E19).
+    Evaluating only that takes about a third of the work of `forces` to trace and compile, which matters inside
+    the yaw moment diagram's nested fixed points. Arguments as for `forces` (broadcast, ISO-W, SI).
+    """
+    sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
+        model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
+    )
+    p, version = model.params, model.version
+    fz, fz0, dfz, dpi, _, _, alpha_s, gamma_s, _, lmuy_s = _slip_state(
+        p, version, fz, 0.0, alpha, gamma, pressure, vx, alpha_star, gamma_star
+    )
+    lat = pure_lateral(p, fz, alpha_s, gamma_s, dfz, dpi, fz0, version, lmuy_s, mu_prime(lmuy_s, a_mu), ey_sign, eps)
+    shape = jnp.broadcast_shapes(*(jnp.shape(x) for x in (fz, alpha, gamma, pressure, vx)))
+    return jnp.broadcast_to(sign * lat["fy0"], shape)

@@ -46,8 +46,10 @@ def _tyre(model, fz, alpha, gamma, pressure, vx, include_mz: bool):
         if include_mz:
             raise ValueError("include_aligning_moment=True needs Magic Formula tyres: a CoefficientGrid has no Mz")
         return tyre.grid_forces(model, fz, 0.0, alpha, gamma, pressure).fy0, jnp.zeros_like(fz)
+    if not include_mz:
+        return tyre.lateral_force(model, fz, alpha, gamma, pressure, vx), jnp.zeros_like(fz)
     out = tyre.forces(model, fz, 0.0, alpha, gamma, pressure, vx)
-    return out.fy, out.mz if include_mz else jnp.zeros_like(fz)
+    return out.fy, out.mz
 
 
 def _tyres(models, fz, alpha, gamma, pressure, vx, include_mz: bool):

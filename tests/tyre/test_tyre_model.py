@@ -304,3 +304,22 @@ def test_epsilon_is_an_option(mf61):
     b = tyre.forces(mf61, 4000.0, 0.02, 0.05, 0.01, eps=1e-4)
     assert float(a.fy) != float(b.fy)
     np.testing.assert_allclose(b.fy, a.fy, atol=1e-2)
+
+
+@pytest.mark.parametrize("name", ["mf61", "mf52", "fsae"])
+def test_lateral_force_equals_free_rolling_forces(request, name):
+    """`tyre.lateral_force` is `forces(...).fy` at κ = 0, with its gradients, mirrored, with friction decay and
+    the book's α*, γ* (over loads from 0 to 2 Fz0, slip angles of both signs and cambers of both signs)."""
+    base = request.getfixturevalue(name)
+    fz = jnp.linspace(0.0, 2 * float(base["FNOMIN"]), 5)[:, None, None]
+    alpha = jnp.deg2rad(jnp.array([-12.0, -3.0, 0.0, 2.0, 9.0]))[None, :, None]
+    gamma = jnp.deg2rad(jnp.array([-3.0, 0.0, 4.0]))
+    for model, kw in [(base, {}), (tyre.mirror(base), {}), (tyre.replace(base, LMUV=0.5), {"vx": 12.0}),
+                      (base, {"alpha_star": True, "ey_sign": "alpha"})]:  # fmt: skip
+        want = tyre.forces(model, fz, 0.0, alpha, gamma, **kw).fy
+        np.testing.assert_allclose(tyre.lateral_force(model, fz, alpha, gamma, **kw), want, rtol=1e-14, atol=1e-9)
+    point = (900.0, 0.07, 0.02)
+    grad = jax.grad(lambda m, a: tyre.lateral_force(m, point[0], a, point[2]), argnums=(0, 1))(base, point[1])
+    want = jax.grad(lambda m, a: tyre.forces(m, point[0], 0.0, a, point[2]).fy, argnums=(0, 1))(base, point[1])
+    for got, ref in zip(jax.tree.leaves(grad), jax.tree.leaves(want), strict=True):
+        np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12)
