@@ -1,7 +1,10 @@
 """Test configuration: float64 everywhere, and the location of the shared reference data."""
 
+import atexit
 import gc
 import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import sensitivity  # starts no JAX backend, so the flags below still apply
@@ -20,14 +23,18 @@ import jax  # noqa: E402
 import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
-# JAX's persistent compilation cache only on request (`JAXLAP_TEST_CACHE=/folder`), so that a run leaves no
-# files behind and each test process compiles what it uses. The CLI commands that tests run in this process keep
-# to that choice (they turn the cache on otherwise).
-if os.environ.get("JAXLAP_TEST_CACHE"):
-    jax.config.update("jax_compilation_cache_dir", os.environ["JAXLAP_TEST_CACHE"])
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-else:
-    os.environ["JAXLAP_CACHE_DIR"] = ""
+# JAX's persistent compilation cache, in a temporary folder that every process of the run shares (pytest-xdist's
+# workers and the tests' own subprocesses inherit `JAXLAP_TEST_CACHE`) and that the process which made it removes
+# at exit; `JAXLAP_TEST_CACHE=/folder` keeps one between runs. `release_compiled_code` below empties JAX's
+# in-memory caches after every module, so without it each module, and each worker, compiled again what another
+# had compiled already. The CLI commands that tests run in this process use this cache and not theirs
+# (`JAXLAP_CACHE_DIR=""` also keeps `jaxlap._traced` from saving traced laps).
+if not os.environ.get("JAXLAP_TEST_CACHE"):
+    os.environ["JAXLAP_TEST_CACHE"] = tempfile.mkdtemp(prefix="jaxlap-test-cache-")
+    atexit.register(shutil.rmtree, os.environ["JAXLAP_TEST_CACHE"], ignore_errors=True)
+jax.config.update("jax_compilation_cache_dir", os.environ["JAXLAP_TEST_CACHE"])
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+os.environ["JAXLAP_CACHE_DIR"] = ""
 
 REPO = Path(__file__).resolve().parents[1]
 

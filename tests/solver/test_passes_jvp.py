@@ -74,7 +74,7 @@ def test_rule_equals_plain_ad_open_track(monkeypatch):
     produce (the closed lap with the flat apex is the reference case below)."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.simple_vehicle())
     track = hilly_track(closed=False)
-    lap_time = float(solver.solve_lap(vehicle, track, flat_apex=False).lap_time)
+    lap_time = float(jax.jit(lambda v: solver.solve_lap(v, track, flat_apex=False).lap_time)(vehicle))
     assert np.isfinite(lap_time)
     grad, tangents = derivatives(vehicle, track, False, False, monkeypatch)
     grad_plain, tangents_plain = derivatives(vehicle, track, False, True, monkeypatch)
@@ -89,7 +89,7 @@ def test_reference_lap_rule_equals_plain_ad(shared, monkeypatch):
     """The FSAE endurance case, closed with the flat apex: drag-compensated corners, apex plateaus, 1825 points."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.vehicle_from_reference(shared, "fsae"))
     track = reference.track_from_reference(shared, "fsae")
-    lap_time = float(solver.solve_lap(vehicle, track).lap_time)
+    lap_time = float(jax.jit(lambda v: solver.solve_lap(v, track).lap_time)(vehicle))
     got = derivatives(vehicle, track, True, False, monkeypatch, channels=False)[0]
     want = derivatives(vehicle, track, True, True, monkeypatch, channels=False)[0]
     assert_same_gradient(vehicle, lap_time, got, want)
