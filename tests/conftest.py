@@ -24,16 +24,18 @@ import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 # JAX's persistent compilation cache, in a temporary folder that every process of the run shares (pytest-xdist's
-# workers and the tests' own subprocesses inherit `JAXLAP_TEST_CACHE`) and that the process which made it removes
-# at exit; `JAXLAP_TEST_CACHE=/folder` keeps one between runs. `release_compiled_code` below empties JAX's
-# in-memory caches after every module, so without it each module, and each worker, compiled again what another
-# had compiled already. The CLI commands that tests run in this process use this cache and not theirs
-# (`JAXLAP_CACHE_DIR=""` also keeps `jaxlap._traced` from saving traced laps).
+# workers and the tests' own subprocesses inherit `JAXLAP_TEST_CACHE`) and that the process which made it removes at
+# exit; `JAXLAP_TEST_CACHE=/folder` keeps one between runs. `release_compiled_code` below empties JAX's in-memory
+# caches after every module, so without it each module, and each worker, compiled again what another had compiled
+# already. Every compilation is kept, however short: loading one is faster than compiling it (on a 2-core AMD EPYC
+# the suite took 275-287 s so, 298-303 s with a threshold of 0.1 s; benchmarks/README.md). The CLI commands that
+# tests run in this process use this cache and not theirs (`JAXLAP_CACHE_DIR=""` also keeps `jaxlap._traced` from
+# saving traced laps).
 if not os.environ.get("JAXLAP_TEST_CACHE"):
     os.environ["JAXLAP_TEST_CACHE"] = tempfile.mkdtemp(prefix="jaxlap-test-cache-")
     atexit.register(shutil.rmtree, os.environ["JAXLAP_TEST_CACHE"], ignore_errors=True)
 jax.config.update("jax_compilation_cache_dir", os.environ["JAXLAP_TEST_CACHE"])
-jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
+jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
 os.environ["JAXLAP_CACHE_DIR"] = ""
 
 REPO = Path(__file__).resolve().parents[1]
