@@ -28,7 +28,7 @@ jax.config.update("jax_enable_x64", True)
 # exit; `JAXLAP_TEST_CACHE=/folder` keeps one between runs. `release_compiled_code` below empties JAX's in-memory
 # caches after every module, so without it each module, and each worker, compiled again what another had compiled
 # already. Every compilation is kept, however short: loading one is faster than compiling it (on a 2-core AMD EPYC
-# the suite took 275-287 s so, 298-303 s with a threshold of 0.1 s; benchmarks/README.md). The CLI commands that
+# the suite took 275-297 s so, 298-303 s with a threshold of 0.1 s; benchmarks/README.md). The CLI commands that
 # tests run in this process use this cache and not theirs (`JAXLAP_CACHE_DIR=""` also keeps `jaxlap._traced` from
 # saving traced laps).
 if not os.environ.get("JAXLAP_TEST_CACHE"):
