@@ -40,7 +40,7 @@ def hilly_track(closed: bool, n: int = 240) -> solver.Mesh:
 
 
 def derivatives(vehicle, track, flat_apex, plain, monkeypatch, channels=True):
-    """Reverse-mode gradient of the lap time w.r.t. every vehicle number and (with `channels`) forward-mode
+    """The lap time (s), its reverse-mode gradient w.r.t. every vehicle number and (with `channels`) forward-mode
     tangents of the channels along one direction of all of them, with the custom rule or with plain AD through
     the scans. One compilation each."""
     monkeypatch.setattr(passes, "_PLAIN_SCAN_AD", plain)
@@ -52,12 +52,13 @@ def derivatives(vehicle, track, flat_apex, plain, monkeypatch, channels=True):
 
     @jax.jit  # a new function per call: the flag is read when it is traced
     def run(v):
-        grad = jax.grad(lambda v: solve(v).lap_time)(v)
+        lap_time, grad = jax.value_and_grad(lambda v: solve(v).lap_time)(v)
         if not channels:
-            return grad, {}
-        return grad, jax.jvp(lambda v: {c: solve(v).channels[c] for c in CHANNELS}, (v,), (direction,))[1]
+            return lap_time, grad, {}
+        return lap_time, grad, jax.jvp(lambda v: {c: solve(v).channels[c] for c in CHANNELS}, (v,), (direction,))[1]
 
-    return run(vehicle)
+    lap_time, grad, tangents = run(vehicle)
+    return float(lap_time), grad, tangents
 
 
 def assert_same_gradient(vehicle, lap_time, got, want):
@@ -74,10 +75,9 @@ def test_rule_equals_plain_ad_open_track(monkeypatch):
     produce (the closed lap with the flat apex is the reference case below)."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.simple_vehicle())
     track = hilly_track(closed=False)
-    lap_time = float(jax.jit(lambda v: solver.solve_lap(v, track, flat_apex=False).lap_time)(vehicle))
+    lap_time, grad, tangents = derivatives(vehicle, track, False, False, monkeypatch)
     assert np.isfinite(lap_time)
-    grad, tangents = derivatives(vehicle, track, False, False, monkeypatch)
-    grad_plain, tangents_plain = derivatives(vehicle, track, False, True, monkeypatch)
+    _, grad_plain, tangents_plain = derivatives(vehicle, track, False, True, monkeypatch)
     assert_same_gradient(vehicle, lap_time, grad, grad_plain)
     for c in CHANNELS:
         want = np.asarray(tangents_plain[c])
@@ -89,7 +89,6 @@ def test_reference_lap_rule_equals_plain_ad(shared, monkeypatch):
     """The FSAE endurance case, closed with the flat apex: drag-compensated corners, apex plateaus, 1825 points."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.vehicle_from_reference(shared, "fsae"))
     track = reference.track_from_reference(shared, "fsae")
-    lap_time = float(jax.jit(lambda v: solver.solve_lap(v, track).lap_time)(vehicle))
-    got = derivatives(vehicle, track, True, False, monkeypatch, channels=False)[0]
-    want = derivatives(vehicle, track, True, True, monkeypatch, channels=False)[0]
+    lap_time, got, _ = derivatives(vehicle, track, True, False, monkeypatch, channels=False)
+    want = derivatives(vehicle, track, True, True, monkeypatch, channels=False)[1]
     assert_same_gradient(vehicle, lap_time, got, want)
