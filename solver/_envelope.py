@@ -182,16 +182,6 @@ def _lowered(track: Mesh, ay):
     return safe_sqrt(safe_div(ay - G * track.road.sin_bank, track.curvature)) - DRAG_COMPENSATION_STEP
 
 
-def _step(vehicle: Vehicle, track: Mesh, v):
-    """One drag-compensation step from speed `v`, m/s (any shape (..., n))."""
-    return _lowered(track, _grip(vehicle, track, v)[0])
-
-
-def _balance(vehicle: Vehicle, track: Mesh, v):
-    """Grip balance: available minus needed lateral acceleration at speed `v`, m/s^2."""
-    return _grip(vehicle, track, v)[0] - _needed_ay(track, v)
-
-
 class _Fixed(NamedTuple):
     """The drag compensation's result and what its derivative needs (no gradients).
 
@@ -294,18 +284,33 @@ def _compensated_speed_jvp(primals, tangents):
     kept) or from the implicit derivative of the grip balance, -(d balance / d theta theta_dot) / (d balance /
     dv), at `implicit_at`; a bisected point's speed is that derivative (through the maximum with 0). The b's
     are the costly part, above all in reverse mode, so they are evaluated at the steps the loop took only
-    (`_step_chain`), not at every row of the history. Linear in the tangents, so reverse mode
-    transposes it.
+    (`_SlotLayout`), not at every row of the history. The balance and the steps share one evaluation of the grip,
+    at the points' `implicit_at` and the slots' speeds together: half as many kernels for XLA to compile and
+    run as two evaluations, and in reverse mode one reduction per parameter instead of two. Linear in the
+    tangents, so reverse mode transposes it.
     """
     vehicle, track, v0, fixed = primals
     d_vehicle, d_track, d_v0, _ = tangents
     theta, d_theta = (vehicle, track), (d_vehicle, d_track)
     at = fixed.implicit_at
-    d_balance = jvp_of_live(lambda th: _balance(*th, at), theta, d_theta)[1]
-    slope = jax.jvp(lambda v: _balance(vehicle, track, v), (at,), (jnp.ones_like(at),))[1]
+    layout = _slot_layout(fixed)
+
+    def balance_and_step(th, v_points, v_slots):
+        """The grip balance (m/s^2) at the speeds `v_points` (m/s, one per point) and the step (m/s) from the
+        speeds `v_slots` (one per slot), from one evaluation of the grip at both."""
+        vehicle, track = th
+        both = jax.tree.map(lambda x: jnp.concatenate([x, x[layout.point]]), track)
+        ay = _grip(vehicle, both, jnp.concatenate([v_points, v_slots]))[0]
+        n = v_points.shape[-1]
+        at_slots = jax.tree.map(lambda x: x[n:], both)
+        return ay[:n] - _needed_ay(track, v_points), _lowered(at_slots, ay[n:])
+
+    d_balance, b = jvp_of_live(lambda th: balance_and_step(th, at, layout.speed), theta, d_theta)[1]
+    ones = (jnp.ones_like(at), jnp.ones_like(layout.speed))
+    slope, a = jax.jvp(lambda *v: balance_and_step(theta, *v), (at, layout.speed), ones)[1]
     d_implicit = -d_balance / jnp.where(slope != 0, slope, 1.0)
     dv_start = jnp.where(fixed.implicit, d_implicit, instantiate(d_v0, v0))
-    start_weight, dv_steps = _step_chain(theta, d_theta, fixed.history, fixed.first_row, fixed.steps)
+    start_weight, dv_steps = _step_chain(layout, a, b)
     dv = start_weight * dv_start + dv_steps
     d_bisected = jax.jvp(lambda x: jnp.maximum(x - DRAG_COMPENSATION_SLACK, 0.0), (at,), (d_implicit,))[1]
     return fixed.speed, jnp.where(fixed.bisected, d_bisected, dv)
@@ -314,39 +319,65 @@ def _compensated_speed_jvp(primals, tangents):
 _compensated_speed.defjvp(_compensated_speed_jvp, symbolic_zeros=True)
 
 
-def _step_chain(theta, d_theta, history, first_row, steps):
-    """The unrolled chain of each point's kept steps: (W_start, sum over steps k of W[k] b[k]), shape (n,) each.
+class _SlotLayout(NamedTuple):
+    """The kept steps of a lap, gathered into `DRAG_COMPENSATION_SLOTS` slots per point (point by point, in step
+    order; a lap's points take about 0-2 steps each on average): a fraction of the cost of evaluating the step at
+    all `DRAG_COMPENSATION_REPLAY` rows of the history, above all in reverse mode (`_kept_steps` keeps the steps
+    within the slots).
 
-    W[k] is the product of a = d step / dv over the steps after step k, W_start that over all kept steps, and
-    b[k] = d step / d theta theta_dot at the speed step k started from (`history`, from `first_row` on).
-    A lap's points take about 0-2 steps each on average, so the kept steps are gathered into
-    `DRAG_COMPENSATION_SLOTS` slots per point (point by point, in step order), where the step and its tangent are
-    evaluated: a fraction of the cost of all `DRAG_COMPENSATION_REPLAY` rows, above all in reverse mode
-    (`_kept_steps` keeps the steps within the slots).
+    Attributes:
+      point: The point whose step each slot holds (0 for the unused slots at the end), shape (slots,).
+      speed: The speed that step started from, m/s.
+      used: True for the slots that hold a step.
+      end_of_point: One past the last slot of the slot's point.
+      first: Each point's first slot (clipped to the slots), shape (n,).
+      has_steps: True for the points with kept steps, shape (n,).
     """
-    rows, n = history.shape
+
+    point: jnp.ndarray
+    speed: jnp.ndarray
+    used: jnp.ndarray
+    end_of_point: jnp.ndarray
+    first: jnp.ndarray
+    has_steps: jnp.ndarray
+
+
+def _slot_layout(fixed: _Fixed) -> _SlotLayout:
+    """Where each point's kept steps (`fixed.steps`, from `fixed.first_row` of `fixed.history` on) lie in the
+    slots."""
+    rows, n = fixed.history.shape
     slots = _slots(n)
-    end = jnp.cumsum(steps)
+    steps = fixed.steps
+    index = steps.dtype
+    end = jnp.cumsum(steps, dtype=index)
     begin = end - steps
     # The point that fills each slot: its index at its first slot, carried forward by a running maximum.
-    marks = jnp.full((slots,), -1).at[jnp.where(steps > 0, begin, slots)].max(jnp.arange(n), mode="drop")
+    first_slots = jnp.where(steps > 0, begin, slots)
+    marks = jnp.full((slots,), -1, index).at[first_slots].max(jnp.arange(n, dtype=index), mode="drop")
     point = jnp.maximum(jax.lax.cummax(marks), 0)
-    slot = jnp.arange(slots)
-    used = slot < end[-1]
-    speed = history[(first_row[point] + slot - begin[point]) % rows, point]
-    later = slot[None, :] + jnp.arange(1, rows)[:, None]  # the slots of the (up to rows - 1) later steps
+    slot = jnp.arange(slots, dtype=index)
+    speed = fixed.history[(fixed.first_row[point] + slot - begin[point]) % rows, point]
+    return _SlotLayout(point, speed, slot < end[-1], end[point], jnp.minimum(begin, slots - 1), steps > 0)
 
-    def step_at_slots(th, v):
-        return _step(th[0], jax.tree.map(lambda x: x[point], th[1]), v)
 
-    a = jax.jvp(lambda v: step_at_slots(theta, v), (speed,), (jnp.ones_like(speed),))[1]
-    a = jnp.where(used, a, 1.0)
-    weight = jnp.prod(jnp.where(later < end[point], a[jnp.minimum(later, slots - 1)], 1.0), axis=0)
-    first = jnp.minimum(begin, slots - 1)
-    start_weight = jnp.where(steps > 0, weight[first] * a[first], 1.0)
-    b = jvp_of_live(lambda th: step_at_slots(th, speed), theta, d_theta)[1]
-    dv = jax.ops.segment_sum(jnp.where(used, weight * b, 0.0), point, num_segments=n, indices_are_sorted=True)
-    return start_weight, dv
+def _step_chain(layout: _SlotLayout, a, b):
+    """The unrolled chain of each point's kept steps: (W_start, sum over steps k of W[k] b[k]), shape (n,) each.
+
+    `a` = d step / dv and `b` = d step / d theta theta_dot at the slots. W[k] is the product of the a's over the
+    steps after step k, W_start that over all kept steps. A point's later steps are in the slots that follow, so
+    W multiplies shifted copies of the a's (no gather).
+    """
+    slots = a.shape[-1]
+    slot = jnp.arange(slots, dtype=layout.end_of_point.dtype)
+    a = jnp.where(layout.used, a, 1.0)
+    later = jnp.concatenate([a, jnp.ones((DRAG_COMPENSATION_REPLAY - 1,), a.dtype)])
+    weight = jnp.ones_like(a)
+    for depth in range(1, DRAG_COMPENSATION_REPLAY):  # the slot `depth` later, while it holds the same point
+        weight = weight * jnp.where(slot + depth < layout.end_of_point, later[depth : depth + slots], 1.0)
+    start_weight = jnp.where(layout.has_steps, weight[layout.first] * a[layout.first], 1.0)
+    n = layout.first.shape[-1]
+    terms = jnp.where(layout.used, weight * b, 0.0)
+    return start_weight, jax.ops.segment_sum(terms, layout.point, num_segments=n, indices_are_sorted=True)
 
 
 def _slots(n: int) -> int:
@@ -363,5 +394,6 @@ def _kept_steps(count, replay: int, capacity: int):
     the derivative of a lap whose points average more than `DRAG_COMPENSATION_SLOTS` steps.
     """
     capped = jnp.minimum(count, replay)
-    totals = jnp.sum(jnp.minimum(capped, jnp.arange(1, replay + 1)[:, None]), axis=1)
-    return jnp.minimum(capped, jnp.sum(totals <= capacity))
+    depths = jnp.arange(1, replay + 1, dtype=count.dtype)[:, None]
+    totals = jnp.sum(jnp.minimum(capped, depths), axis=1, dtype=count.dtype)
+    return jnp.minimum(capped, jnp.sum(totals <= capacity, dtype=count.dtype))
