@@ -300,10 +300,11 @@ def _compensated_speed_jvp(primals, tangents):
         speeds `v_slots` (one per slot), from one evaluation of the grip at both."""
         vehicle, track = th
         both = jax.tree.map(lambda x: jnp.concatenate([x, x[layout.point]]), track)
-        ay = _grip(vehicle, both, jnp.concatenate([v_points, v_slots]))[0]
         n = v_points.shape[-1]
+        # One split (not two slices): reverse mode joins the two cotangents in one concatenation.
+        ay_points, ay_slots = jnp.split(_grip(vehicle, both, jnp.concatenate([v_points, v_slots]))[0], [n])
         at_slots = jax.tree.map(lambda x: x[n:], both)
-        return ay[:n] - _needed_ay(track, v_points), _lowered(at_slots, ay[n:])
+        return ay_points - _needed_ay(track, v_points), _lowered(at_slots, ay_slots)
 
     d_balance, b = jvp_of_live(lambda th: balance_and_step(th, at, layout.speed), theta, d_theta)[1]
     ones = (jnp.ones_like(at), jnp.ones_like(layout.speed))
