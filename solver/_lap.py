@@ -169,8 +169,8 @@ def solve_lap(
     fwd_inputs = _mesh_inputs(track, v_max, apex, backward=False)
     bwd_inputs = _mesh_inputs(track, v_max, apex, backward=True)
     both = jax.tree.map(lambda f, b: jnp.stack([f, b]), fwd_inputs, bwd_inputs)
-    v_fwd, v_bwd = run_passes(
-        vehicle, table, top_speed, both, [fwd_start, bwd_start], [v_fwd_start, v_max[bwd_start]], flat_apex
+    v_fwd, v_bwd = jnp.unstack(
+        run_passes(vehicle, table, top_speed, both, [fwd_start, bwd_start], [v_fwd_start, v_max[bwd_start]], flat_apex)
     )
     from_forward = v_fwd <= v_bwd  # the point-wise minimum; ties go forward
     v = jnp.where(from_forward, v_fwd, v_bwd)

@@ -266,8 +266,8 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
     mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
     # Rotated into pass order together: one rotation per pass of the values and one of the tangents.
     values = _per_pass(_pass_order, jnp.stack([v_mesh, *mesh[0], mesh_slope], axis=1), theta.start)  # (2, 4, n)
-    v, reached, cap, slope = jnp.moveaxis(values, 1, 0)
-    d_reached, d_cap = jnp.moveaxis(_per_pass(_pass_order, jnp.stack(mesh[1], axis=1), theta.start), 1, 0)
+    v, reached, cap, slope = jnp.unstack(values, axis=1)
+    d_reached, d_cap = jnp.unstack(_per_pass(_pass_order, jnp.stack(mesh[1], axis=1), theta.start), axis=1)
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[:, 1:] < cap[:, :-1], 0.0, jnp.where(reached[:, :-1] == cap[:, :-1], 0.5, 1.0))
     a = (1 - capped) * slope[:, :-1]
@@ -283,7 +283,7 @@ _speeds.defjvp(_speeds_jvp, symbolic_zeros=True)
 def _per_pass(reorder, a, start):
     """`reorder` (`_pass_order` or `_mesh_order`) applied to each pass's row of `a` (shape (2, ..., n), forward
     pass first), from that pass's `start`."""
-    return jnp.stack([reorder(a[k], start[k], mode == -1) for k, mode in enumerate(MODES)])
+    return jnp.stack([reorder(a_k, start[k], mode == -1) for k, (a_k, mode) in enumerate(zip(jnp.unstack(a), MODES))])
 
 
 def _recurrence_scan(a, b, x0):

@@ -243,7 +243,8 @@ def sustained_speed(vehicle: Vehicle, table: TractiveTable, resistance_0, resist
     speed = table.speed
     force = vehicle.power_factor * table.force
     net = force + resistance_v2 * speed**2  # N, without resistance_0
-    behind = -jax.lax.cummin(net)  # non-decreasing
+    # Non-decreasing; only the index below depends on it (no gradient: its JVP would be an associative scan).
+    behind = -jax.lax.cummin(jax.lax.stop_gradient(net))
     threshold = -jnp.asarray(resistance_0)
     k = jnp.searchsorted(behind, -threshold, side="left")  # first table speed where net + r0 <= 0
     n = speed.shape[0]
