@@ -26,7 +26,7 @@ from ._vehicle import Vehicle
 DRAG_COMPENSATION_STEP = 1e-3  # m/s, OpenLAP's speed decrement per drag-compensation iteration
 DRAG_COMPENSATION_MAX_ITERATIONS = 200  # bound of OpenLAP's loop; the reference cars and tracks need at most 11
 DRAG_COMPENSATION_REPLAY = 12  # last steps the derivative goes through (exact for points that took up to this many)
-DRAG_COMPENSATION_SLOTS = 3  # kept steps per point the derivative evaluates in its fast path (laps need 0.1-2.1)
+DRAG_COMPENSATION_SLOTS = 2  # kept steps per point the derivative evaluates (the reference laps take 0.6-1.9)
 DRAG_COMPENSATION_SLACK = 1e-2  # m/s; OpenLAP's loop ending further below the grip balance has overshot
 BISECTION_STEPS = 64  # halvings of the grip-balance bracket: below float64 resolution for any speed
 BALANCE_TOLERANCE = 1e-12  # relative; an exact grip balance is not "short of grip" because of round-off
@@ -103,7 +103,8 @@ def cornering_envelope(
     of those last steps, the chain rule through them evaluated at the kept speeds all at once, so `jax.grad` gives
     the derivative of the computed speed itself (what finite differences see). A point that took more steps
     starts that chain from the implicit derivative of the grip balance, a close approximation; so does one whose
-    lap took more steps in all than `DRAG_COMPENSATION_SLOTS` per point (the reference cases take 0.1-2.1).
+    lap took more steps in all than `DRAG_COMPENSATION_SLOTS` per point (the reference laps take 0.6-1.9: the
+    bundled example 0.64, the endurance lap 1.06 and 1.91 with `openlap_compat`, Formula 1 at Spa 1.25).
 
     OpenLAP's step is a fixed-point iteration that overshoots where the available grip falls steeply with speed
     (drag taking much of the tyres' grip without downforce to help): its first step can land far below the grip

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import solver
+import solver._envelope as solver_envelope
 from solver._forces import (
     FLAT,
     drive_factors,
@@ -86,6 +87,34 @@ def test_reference_lap_time_in_default_mode(both_modes, shared):
     case, _, _, laps, _ = both_modes
     ref = json.loads((case_dir(shared, case) / "summary.json").read_text())["results"]
     assert abs(float(laps[False].lap_time) - ref["laptime_s"]) < 5e-5
+
+
+def test_reference_laps_keep_every_drag_compensation_step(both_modes, monkeypatch):
+    """The drag compensation's derivative goes through every step the loop took on both reference laps, in both
+    modes (their steps fit `DRAG_COMPENSATION_SLOTS` per point), so no point starts its chain from the implicit
+    derivative, the approximation for laps with more steps."""
+    _, vehicle, track, _, _ = both_modes
+    original = solver_envelope._drag_compensation
+    kept = {}
+
+    def spy(*args):
+        result = original(*args)
+        kept["fixed"] = result[0]
+        return result
+
+    monkeypatch.setattr(solver_envelope, "_drag_compensation", spy)
+    for compat in (False, True):
+
+        def implicit(vehicle, track):
+            table = solver.tractive_table(vehicle)
+            solver.cornering_envelope(
+                vehicle, track, table, solver.rev_limited_top_speed(vehicle), openlap_compat=compat
+            )
+            return kept["fixed"].implicit, kept["fixed"].steps
+
+        approximate, steps = jax.jit(implicit)(vehicle, track)
+        assert np.sum(steps) > 0.5 * track.n_points  # the laps do step: 0.6-1.9 steps per point
+        assert not np.any(approximate)
 
 
 @pytest.fixture(scope="module")
