@@ -328,7 +328,7 @@ class _SlotLayout(NamedTuple):
     within the slots).
 
     Attributes:
-      point: The point whose step each slot holds (0 for the unused slots at the end), shape (slots,).
+      point: The point whose step each slot holds (any point for the unused slots at the end), shape (slots,).
       speed: The speed that step started from, m/s.
       used: True for the slots that hold a step.
       end_of_point: One past the last slot of the slot's point.
