@@ -67,6 +67,15 @@ def _steady_corner_speed(vehicle: Vehicle, track: Mesh, top_speed):
     a = -s * k * d**2
     b = s * (f.muy * d + f.dmy * f.ny * d - 2 * k * wz * d) - vehicle.mass * r
     c = s * (f.muy * wz + f.dmy * f.ny * wz - k * wz**2) + loads.wy
+    v2 = _speed_squared(a, b, c)
+    # No non-negative root: grip grows faster than the need (downforce), so only the top speed limits.
+    v = jnp.where(v2 >= 0, safe_sqrt(v2), top_speed)
+    return jnp.where(r == 0, top_speed, jnp.minimum(v, top_speed))
+
+
+@jax.custom_jvp
+def _speed_squared(a, b, c):
+    """OpenLAP's root x of a x^2 + b x + c = 0 (the speed squared, m^2/s^2), -1 where it has none."""
     disc = b**2 - 4 * a * c
     sq = safe_sqrt(disc)
     linear = safe_div(-c, b, -1.0)
@@ -75,10 +84,19 @@ def _steady_corner_speed(vehicle: Vehicle, track: Mesh, top_speed):
     root_plus = safe_div(2 * c, -b - sq, -1.0)
     root_minus = safe_div(2 * c, -b + sq, -1.0)
     quadratic = jnp.where(root_plus >= 0, root_plus, root_minus)
-    v2 = jnp.where(a == 0, linear, jnp.where(disc >= 0, quadratic, -1.0))
-    # No non-negative root: grip grows faster than the need (downforce), so only the top speed limits.
-    v = jnp.where(v2 >= 0, safe_sqrt(v2), top_speed)
-    return jnp.where(r == 0, top_speed, jnp.minimum(v, top_speed))
+    return jnp.where(a == 0, linear, jnp.where(disc >= 0, quadratic, -1.0))
+
+
+@_speed_squared.defjvp
+def _speed_squared_jvp(primals, tangents):
+    """The root's implicit derivative, -(da x^2 + db x + dc) / (2 a x + b) (0 where there is none, or at a double
+    root): a few operations where differentiating the root formula (its square root and divisions, each
+    guarded) costs reverse mode about a tenth of a lap's gradient."""
+    a, b, c = primals
+    da, db, dc = tangents
+    x = _speed_squared(a, b, c)
+    dx = -safe_div(da * x**2 + db * x + dc, 2 * a * x + b)
+    return x, jnp.where(x >= 0, dx, 0.0)
 
 
 def cornering_envelope(
