@@ -21,7 +21,7 @@ from ._forces import (
     traction_limit,
 )
 from ._mesh import Mesh
-from ._numerics import G, instantiate, jvp_of_live, safe_div, safe_sqrt
+from ._numerics import G, instantiate, jvp_of_live, minimum, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force, sustained_speed
 from ._vehicle import Vehicle
 
@@ -73,7 +73,7 @@ def _steady_corner_speed(vehicle: Vehicle, track: Mesh, top_speed):
     v2 = _speed_squared(a, b, c)
     # No non-negative root: grip grows faster than the need (downforce), so only the top speed limits.
     v = jnp.where(v2 >= 0, safe_sqrt(v2), top_speed)
-    return jnp.where(r == 0, top_speed, jnp.minimum(v, top_speed))
+    return jnp.where(r == 0, top_speed, minimum(v, top_speed))
 
 
 @jax.custom_jvp

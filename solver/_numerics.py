@@ -46,6 +46,18 @@ def _safe_div_jvp(primals, tangents):
     return quotient, jnp.where(ok, (d_num - quotient * d_den) / jnp.where(ok, den, 1.0), d_fallback)
 
 
+def minimum(x, y):
+    """The smaller of `x` and `y`, differentiated as the one chosen (`x` at a tie): `jnp.minimum` splits a tie
+    half and half, through a comparison, a selection and a division per argument that reverse mode keeps at
+    every point."""
+    return jnp.where(x <= y, x, y)
+
+
+def maximum(x, y):
+    """The larger of `x` and `y`, differentiated as the one chosen (`x` at a tie; see `minimum`)."""
+    return jnp.where(x >= y, x, y)
+
+
 def interp_zero_outside(x, xp, fp):
     """Linear interpolation of (xp, fp) at x, 0 outside [xp[0], xp[-1]] (MATLAB interp1 with 0 extrapolation)."""
     return jnp.interp(x, xp, fp, left=0.0, right=0.0)

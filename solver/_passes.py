@@ -25,7 +25,7 @@ from ._forces import (
     point_loads,
     traction_limit,
 )
-from ._numerics import G, instantiate, jvp_of_live, safe_div, safe_sqrt
+from ._numerics import G, instantiate, jvp_of_live, maximum, minimum, safe_div, safe_sqrt
 from ._powertrain import TractiveTable, engine_force
 from ._vehicle import Vehicle
 
@@ -54,48 +54,82 @@ class StepOutput(NamedTuple):
     brake_pressure: jnp.ndarray
 
 
-def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, mode: int):
-    """One OpenLAP march step from speed `v` (m/s) at a point to the next point.
+class _Limits(NamedTuple):
+    """What bounds a step's longitudinal acceleration, m/s^2: the acceleration `needed` to reach the envelope at
+    the next point (net of `drag`, the resistance's share), the driven wheels' `traction` and the engine's
+    `power` (the throttle branch), and the tyres' `braking` (< 0), each within the friction ellipse left by the
+    lateral acceleration `ay`."""
 
-    `mode` is +1 for the forward pass and -1 for the backward pass (which forces all-wheel braking/drive
-    factors, as OpenLAP does): a Python int, or an integer array where both passes' steps are evaluated at once.
-    Returns (v_next before clamping, ax, ay, throttle, brake pressure).
-    """
+    needed: jnp.ndarray
+    drag: jnp.ndarray
+    ay: jnp.ndarray
+    traction: jnp.ndarray
+    power: jnp.ndarray
+    braking: jnp.ndarray
+
+
+def _limits(vehicle: Vehicle, table: TractiveTable, p: PointInputs, v, mode: int) -> _Limits:
+    """The `_Limits` of a step from speed `v` (m/s) in the forward (`mode` +1) or backward (-1) pass, which
+    forces all-wheel braking/drive factors, as OpenLAP does."""
     m = vehicle.mass
     f = friction(vehicle, p.grip)
     loads = point_loads(vehicle, v, p.road)
-    factors = _pass_factors(vehicle, mode)
+    factors = drive_factors(vehicle) if mode == 1 else (1.0, 1.0, 4.0)
     ax_max = mode * (p.v_max_next**2 - v**2) / (2 * p.dx)
     ax_drag = per_kg(loads.resistance, m)
-    ax_needed = ax_max - ax_drag
     ay = v**2 * p.curvature + G * p.road.sin_bank
-    ay_max = lateral_limit(f, loads, jnp.sign(ay), m, include_banking=True)
-    ellipse = friction_ellipse(ay, ay_max)
+    ellipse = friction_ellipse(ay, lateral_limit(f, loads, jnp.sign(ay), m, include_banking=True))
+    return _Limits(
+        needed=ax_max - ax_drag,
+        drag=ax_drag,
+        ay=ay,
+        traction=traction_limit(f, loads, m, factors) * ellipse,
+        power=per_kg(engine_force(vehicle, table, v), m),
+        braking=braking_limit(f, loads, m) * ellipse,
+    )
+
+
+def _next_speed(p: PointInputs, v, ax, mode: int):
+    """The speed (m/s) at the point after a segment that starts at `v` (m/s) with acceleration `ax` (m/s^2)."""
+    return safe_sqrt(v**2 + 2 * mode * ax * p.dx)
+
+
+def step(vehicle: Vehicle, table: TractiveTable, top_speed, p: PointInputs, v, mode: int):
+    """One OpenLAP march step from speed `v` (m/s) at a point to the next point, in the forward (`mode` +1) or
+    the backward (-1) pass. Returns (v_next before clamping, ax, ay, throttle, brake pressure)."""
+    lim = _limits(vehicle, table, p, v, mode)
     # Throttle branch.
-    ax_traction = traction_limit(f, loads, m, factors) * ellipse
-    ax_power = per_kg(engine_force(vehicle, table, v), m)
-    demand = jnp.minimum(ax_traction, ax_needed)
-    throttle = jnp.where(ax_power > 0, jnp.clip(safe_div(demand, ax_power), 0.0, 1.0), jnp.where(demand > 0, 1.0, 0.0))
-    ax_throttle = throttle * ax_power
+    demand = minimum(lim.traction, lim.needed)
+    share = jnp.clip(safe_div(demand, lim.power), 0.0, 1.0)
+    throttle = jnp.where(lim.power > 0, share, jnp.where(demand > 0, 1.0, 0.0))
+    ax_throttle = jnp.where(demand > 0, minimum(demand, lim.power), 0.0)  # throttle * power, without its division
     # Brake branch: brake only as much as needed.
-    ax_brake = jnp.maximum(braking_limit(f, loads, m) * ellipse, ax_needed)
-    accelerating = ax_needed >= 0
+    ax_brake = maximum(lim.braking, lim.needed)
+    accelerating = lim.needed >= 0
     ax_com = jnp.where(accelerating, ax_throttle, ax_brake)
     throttle = jnp.where(accelerating, throttle, 0.0)
-    brake = jnp.where(accelerating, 0.0, jnp.maximum(-ax_brake * m, 0.0) * brake_pressure_per_force(vehicle))
-    ax = ax_com + ax_drag
-    v_next = safe_sqrt(v**2 + 2 * mode * ax * p.dx)
+    brake = jnp.where(accelerating, 0.0, jnp.maximum(-ax_brake * vehicle.mass, 0.0) * brake_pressure_per_force(vehicle))
+    ax = ax_com + lim.drag
     throttle = jnp.where((throttle > 0) & (v / top_speed >= 0.999), 1.0, throttle)
-    return v_next, ax, ay, throttle, brake
+    return _next_speed(p, v, ax, mode), ax, lim.ay, throttle, brake
 
 
-def _pass_factors(vehicle: Vehicle, mode):
-    """Drive factors of a pass step: the car's own (`drive_factors`) in the forward pass (`mode` +1), all four
-    wheels' in the backward pass (-1)."""
-    all_wheels = (1.0, 1.0, 4.0)
-    if isinstance(mode, int):
-        return drive_factors(vehicle) if mode == 1 else all_wheels
-    return tuple(jnp.where(mode == 1, own, every) for own, every in zip(drive_factors(vehicle), all_wheels))
+def _step_at_limit(vehicle: Vehicle, table: TractiveTable, p: PointInputs, v, mode: int):
+    """`step`'s next speed where the car is at a limit (m/s), and True where the step meets its demand instead.
+
+    A step that meets its demand ends at the envelope speed of the next point, which caps it anyway. The others
+    end below the cap only at a limit of the car: in the forward pass (`mode` +1) driving at the traction or
+    power limit (or rolling where neither pulls), in the backward pass (-1) braking at the tyres' limit. There
+    the next speed equals `step`'s to the bit, with a fraction of its operations to differentiate.
+    """
+    lim = _limits(vehicle, table, p, v, mode)
+    if mode == 1:
+        ax_com = jnp.where(lim.traction > 0, minimum(lim.traction, lim.power), 0.0)
+        meets_demand = (lim.needed < 0) | ((lim.needed <= lim.traction) & (lim.needed <= lim.power))
+    else:
+        ax_com = lim.braking
+        meets_demand = (lim.needed >= 0) | (lim.braking <= lim.needed)
+    return _next_speed(p, v, ax_com + lim.drag, mode), meets_demand
 
 
 def _pass_order(a, start, backward: bool):
@@ -243,33 +277,38 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
     """Tangents of both passes' speeds as linear recurrences dv[j+1] = a[j] dv[j] + b[j].
 
     v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
-    theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. The step is re-evaluated at the primal speeds of
-    all points of both passes at once (shape (2, n), the pass's direction an array): one `jvp` along the speed
-    gives every a[j], one along the parameter tangent every b[j]. Together, the two passes give XLA half as many
-    kernels of the rule (and of its transpose) to compile: the first 5-parameter sensitivities compiled about
-    12 % faster than with a rule per pass. The step is element-wise, so it runs in mesh order and only its
-    outputs are rotated into pass order. The minimum is differentiated as `jnp.minimum` is (half of each branch
-    at an exact tie). The recurrences are one `_recurrence_scan`; the rule is linear in the tangents, so
-    reverse mode transposes it.
+    theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. A step that meets its demand reaches the cap (round-off
+    may leave it a hair below, where the derivative through the demand is that of the cap), so it counts as capped,
+    and g is differentiated only where the car is at a limit (`_step_at_limit`, a fraction of the step's
+    operations: reverse mode through it was about 4 % of a lap's gradient faster). It is re-evaluated at the primal
+    speeds of all points of each pass at once: one `jvp` along the speed gives every a[j], one along the parameter
+    tangent every b[j]. The step is element-wise, so it runs in mesh order and only its outputs are rotated into
+    pass order. At an exact tie of the step and its cap each branch gets half (as `jnp.minimum` is differentiated).
+    The recurrences are one `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
     v_mesh = _scan_both(theta, v_start, flat_apex)
-    modes = jnp.asarray(MODES, jnp.int32)
 
     def next_speed(th: _PassParams, speed):
-        """(uncapped next speed, cap) from every point of both passes at the speeds `speed`, mesh order, m/s."""
-        reached = jax.vmap(lambda p, v, mode: step(th.vehicle, th.table, th.top_speed, p, v, mode)[0])
-        return reached(th.inputs, speed, modes), _cap(th.inputs, flat_apex)
+        """(next speed at the car's limit, whether the step meets its demand, cap) from every point of both
+        passes at the speeds `speed`, mesh order, m/s."""
+        passes = [th.of_pass(k).inputs for k in range(len(MODES))]
+        limited, meets_demand = zip(
+            *(_step_at_limit(th.vehicle, th.table, p, v, mode) for p, v, mode in zip(passes, speed, MODES))
+        )
+        return jnp.stack(limited), jnp.stack(meets_demand), _cap(th.inputs, flat_apex)
 
-    mesh = jvp_of_live(lambda th: next_speed(th, v_mesh), theta, theta_dot)
+    (reached, meets, cap), (d_reached, _, d_cap) = jvp_of_live(lambda th: next_speed(th, v_mesh), theta, theta_dot)
     mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
     # Rotated into pass order together: one rotation per pass of the values and one of the tangents.
-    values = _per_pass(_pass_order, jnp.stack([v_mesh, *mesh[0], mesh_slope], axis=1), theta.start)  # (2, 4, n)
-    v, reached, cap, slope = jnp.unstack(values, axis=1)
-    d_reached, d_cap = jnp.unstack(_per_pass(_pass_order, jnp.stack(mesh[1], axis=1), theta.start), axis=1)
+    stacked = jnp.stack([v_mesh, reached, cap, mesh_slope, meets.astype(v_mesh.dtype)], axis=1)
+    values = _per_pass(_pass_order, stacked, theta.start)  # (2, 5, n)
+    v, reached, cap, slope, meets = jnp.unstack(values, axis=1)
+    d_reached, d_cap = jnp.unstack(_per_pass(_pass_order, jnp.stack([d_reached, d_cap], axis=1), theta.start), axis=1)
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[:, 1:] < cap[:, :-1], 0.0, jnp.where(reached[:, :-1] == cap[:, :-1], 0.5, 1.0))
+    capped = jnp.where(meets[:, :-1] > 0, 1.0, capped)  # at the cap but for round-off
     a = (1 - capped) * slope[:, :-1]
     b = (1 - capped) * d_reached[:, :-1] + capped * d_cap[:, :-1]
     dv = _recurrence_scan(a.T, b.T, v_start_dot).T
