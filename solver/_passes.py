@@ -120,7 +120,7 @@ def _step_at_limit(vehicle: Vehicle, table: TractiveTable, p: PointInputs, v, mo
     A step that meets its demand ends at the envelope speed of the next point, which caps it anyway. The others
     end below the cap only at a limit of the car: in the forward pass (`mode` +1) driving at the traction or
     power limit (or rolling where neither pulls), in the backward pass (-1) braking at the tyres' limit. There
-    the next speed equals `step`'s to the bit, with a fraction of its operations to differentiate.
+    the next speed is `step`'s (the same operations), with a fraction of its operations to differentiate.
     """
     lim = _limits(vehicle, table, p, v, mode)
     if mode == 1:
