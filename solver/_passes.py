@@ -277,14 +277,16 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
     """Tangents of both passes' speeds as linear recurrences dv[j+1] = a[j] dv[j] + b[j].
 
     v[j+1] = min(g(v[j], theta), cap[j](theta)): where the step is not capped, a[j] = dg/dv and b[j] = dg/dtheta
-    theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. A step that meets its demand reaches the cap (round-off
-    may leave it a hair below, where the derivative through the demand is that of the cap), so it counts as capped,
-    and g is differentiated only where the car is at a limit (`_step_at_limit`, a fraction of the step's
-    operations: reverse mode through it was about 4 % of a lap's gradient faster). It is re-evaluated at the primal
-    speeds of all points of each pass at once: one `jvp` along the speed gives every a[j], one along the parameter
-    tangent every b[j]. The step is element-wise, so it runs in mesh order and only its outputs are rotated into
-    pass order. At an exact tie of the step and its cap each branch gets half (as `jnp.minimum` is differentiated).
-    The recurrences are one `_recurrence_scan`; the rule is linear in the tangents, so reverse mode transposes it.
+    theta_dot, and where it is, a[j] = 0 and b[j] = d cap[j]. A step that meets its demand reaches the cap (round-
+    off may leave it a hair below, where the derivative through the demand is that of the cap), so it counts as
+    capped, and g is differentiated only where the car is at a limit (`_step_at_limit`, a fraction of the step's
+    operations: reverse mode through it was about 4 % of a lap's gradient faster). It is re-evaluated at the
+    primal speeds of all points of each pass at once: one `jvp` along the speed gives every a[j], one along the
+    parameter tangent every b[j] (both passes in one evaluation, each computing the other's branch too, ran
+    forward mode about 15 % faster but reverse mode 2-5 % slower). The step is element-wise, so it runs in mesh
+    order and only its outputs are rotated into pass order. At an exact tie of the step and its cap each branch
+    gets half (as `jnp.minimum` is differentiated). The recurrences are one `_recurrence_scan`; the rule is linear
+    in the tangents, so reverse mode transposes it.
     """
     theta, v_start = primals
     theta_dot, v_start_dot = tangents[0], instantiate(tangents[1], v_start)
