@@ -108,13 +108,16 @@ def friction(vehicle: Vehicle, track_grip) -> Friction:
     )
 
 
+ALL_WHEELS = (1.0, 1.0, 4.0)  # `drive_factors` of all four wheels driven (AWD, and OpenLAP's backward pass)
+
+
 def drive_factors(vehicle: Vehicle):
     """(mass fraction, aero fraction, number of wheels) on the driven axle(s)."""
     if vehicle.drive == "RWD":
         return 1.0 - vehicle.front_mass_fraction, 1.0 - vehicle.front_aero_fraction, 2.0
     if vehicle.drive == "FWD":
         return vehicle.front_mass_fraction, vehicle.front_aero_fraction, 2.0
-    return 1.0, 1.0, 4.0
+    return ALL_WHEELS
 
 
 def per_kg(force, mass):

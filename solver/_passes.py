@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 
 from ._forces import (
+    ALL_WHEELS,
     Road,
     brake_pressure_per_force,
     braking_limit,
@@ -74,7 +75,7 @@ def _limits(vehicle: Vehicle, table: TractiveTable, p: PointInputs, v, mode: int
     m = vehicle.mass
     f = friction(vehicle, p.grip)
     loads = point_loads(vehicle, v, p.road)
-    factors = drive_factors(vehicle) if mode == 1 else (1.0, 1.0, 4.0)
+    factors = drive_factors(vehicle) if mode == 1 else ALL_WHEELS
     ax_max = mode * (p.v_max_next**2 - v**2) / (2 * p.dx)
     ax_drag = per_kg(loads.resistance, m)
     ay = v**2 * p.curvature + G * p.road.sin_bank
