@@ -307,14 +307,14 @@ def _speeds_jvp(flat_apex: bool, primals, tangents):
         lambda th: next_speed(at_points(th, points), v_mesh), theta, theta_dot
     )
     mesh_slope = jax.jvp(lambda speed: next_speed(theta, speed)[0], (v_mesh,), (jnp.ones_like(v_mesh),))[1]
-    # Rotated into pass order together: one rotation per pass of the values and one of the tangents.
-    stacked = jnp.stack([v_mesh, reached, cap, mesh_slope, meets.astype(v_mesh.dtype)], axis=1)
-    values = _per_pass(_pass_order, stacked, theta.start)  # (2, 5, n)
-    v, reached, cap, slope, meets = jnp.unstack(values, axis=1)
-    d_reached, d_cap = jnp.unstack(_per_pass(_pass_order, jnp.stack([d_reached, d_cap], axis=1), theta.start), axis=1)
+    # Each rotated into pass order on its own: stacked and rotated together, the step's evaluation was fused into
+    # the stack, and the gradients ran 5-8 % slower on two cores.
+    v, reached, cap, slope, meets, d_reached, d_cap = (
+        _per_pass(_pass_order, x, theta.start) for x in (v_mesh, reached, cap, mesh_slope, meets, d_reached, d_cap)
+    )
     # v[j + 1] is min(reached[j], cap[j]): below the cap it was not capped; at it, capped or (rarely) a tie.
     capped = jnp.where(v[:, 1:] < cap[:, :-1], 0.0, jnp.where(reached[:, :-1] == cap[:, :-1], 0.5, 1.0))
-    capped = jnp.where(meets[:, :-1] > 0, 1.0, capped)  # at the cap but for round-off
+    capped = jnp.where(meets[:, :-1], 1.0, capped)  # at the cap but for round-off
     a = (1 - capped) * slope[:, :-1]
     b = (1 - capped) * d_reached[:, :-1] + capped * d_cap[:, :-1]
     dv = _recurrence_scan(a.T, b.T, v_start_dot).T
