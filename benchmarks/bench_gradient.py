@@ -12,7 +12,10 @@ time (`jaxlap.lap_time`'s derivative in either mode is one reverse-mode gradient
 `jax.jacfwd` of the lap time of `jaxlap.solve` (forward-mode tangents through the solver, as
 `jaxlap.sensitivities` runs them); the same gradients with plain AD through the pass scans (the solver's private
 `_PLAIN_SCAN_AD`, the "before"); central differences of the same parameters as one `vmap` of 2 laps per parameter
-entry; and the cornering envelope alone (value and reverse-mode derivative w.r.t. the 5 parameters).
+entry; the cornering envelope alone (value and reverse-mode derivative w.r.t. the 5 parameters); and the lap and
+both gradients compiled with `sensitivity.one_point_compiler_options()`, as jaxlap's own calls at one point are
+(an eager `lap_time`, an eager `jax.grad` of it, `sensitivities`). Every other row is compiled at XLA's defaults,
+as a user's own `jax.jit` is.
 """
 
 import argparse
@@ -33,6 +36,7 @@ from jax.flatten_util import ravel_pytree  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 import jaxlap  # noqa: E402
+import sensitivity  # noqa: E402
 import solver  # noqa: E402
 import solver._passes as passes  # noqa: E402
 from benchmarks import numba_lap  # noqa: E402
@@ -42,12 +46,13 @@ FIVE = ("mass", "cl", "cd", "mu_y", "final_drive")
 FD_STEP = 1e-6  # relative central-difference step (the tractive table is piecewise linear on a ~1e-3 scale)
 
 
-def compiled(fn, *args):
-    """(compiled function, trace + lower seconds, XLA compile seconds)."""
+def compiled(fn, *args, options=None):
+    """(compiled function, trace + lower seconds, XLA compile seconds), compiled with the XLA `options` (None:
+    XLA's defaults, as in a user's own `jax.jit`)."""
     t0 = time.perf_counter()
     lowered = jax.jit(fn).lower(*args)
     t1 = time.perf_counter()
-    exe = lowered.compile()
+    exe = lowered.compile(compiler_options=options)
     return exe, t1 - t0, time.perf_counter() - t1
 
 
@@ -112,8 +117,8 @@ def main():
 
     rows = {}  # name -> (function, argument, trace s, compile s)
 
-    def add(name, fn, x):
-        exe, t_trace, t_compile = compiled(fn, x, car, track)
+    def add(name, fn, x, options=None):
+        exe, t_trace, t_compile = compiled(fn, x, car, track, options=options)
         rows[name] = (exe, x, t_trace, t_compile)
         print(f"compiled {name:34s} trace {t_trace:6.2f} s  compile {t_compile:6.2f} s", flush=True)
 
@@ -128,6 +133,11 @@ def main():
     add("central differences, every parameter", differences(lap_all), x_all)
     add("envelope", envelope, x_five)
     add("envelope, vjp (5 parameters)", jax.grad(envelope_sum), x_five)
+    # What jaxlap's own calls at one point run (an eager `lap_time`, an eager `jax.grad` of it, `sensitivities`).
+    one_point = sensitivity.one_point_compiler_options()
+    add("one-point options: lap", lap_five, x_five, one_point)
+    add("one-point options: grad, 5 parameters", jax.grad(lap_five), x_five, one_point)
+    add("one-point options: grad, every parameter", jax.grad(lap_all), x_all, one_point)
     if not args.no_plain:
         # The flag is read at trace time; clearing the caches makes jaxlap's inner jit trace the passes again.
         passes._PLAIN_SCAN_AD = True
@@ -183,6 +193,9 @@ def main():
         t_trace, t_compile = rows[name][2:] if name in rows else (np.nan, numba_compile)
         print(f"{name:42s} {t_trace:8.2f} {t_compile:9.2f} {t * 1e3:9.3f} {t / lap:7.2f}")
     print(f"\nlap (openlap_compat) / Numba loop: {times['lap, openlap_compat'] / times[numba_name]:.2f}x")
+    one_point_lap = times["one-point options: lap"]
+    for name in ("grad, 5 parameters", "grad, every parameter"):
+        print(f"one-point options: {name} / one-point lap: {times['one-point options: ' + name] / one_point_lap:.2f}x")
     for name, value in checks.items():
         print(f"{name:60s} {value:.2e}")
 
