@@ -14,8 +14,9 @@ time (`jaxlap.lap_time`'s derivative in either mode is one reverse-mode gradient
 `_PLAIN_SCAN_AD`, the "before"); central differences of the same parameters as one `vmap` of 2 laps per parameter
 entry; the cornering envelope alone (value and reverse-mode derivative w.r.t. the 5 parameters); and the lap and
 both gradients compiled with `sensitivity.one_point_compiler_options()`, as jaxlap's own calls at one point are
-(an eager `lap_time`, an eager `jax.grad` of it, `sensitivities`). Every other row is compiled at XLA's defaults,
-as a user's own `jax.jit` is.
+(an eager `lap_time`, an eager `jax.grad` of it, `sensitivities`; their trace column is not a first trace, JAX
+reuses what it traced for the rows above). Every other row is compiled at XLA's defaults, as a user's own
+`jax.jit` is.
 """
 
 import argparse
