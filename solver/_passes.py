@@ -133,17 +133,26 @@ def _step_at_limit(vehicle: Vehicle, table: TractiveTable, p: PointInputs, v, mo
     return _next_speed(p, v, ax_com + lim.drag, mode), meets_demand
 
 
+def _rotate(a, shift):
+    """`jnp.roll(a, shift, axis=-1)` for a traced `shift`, by the same concatenation and dynamic slice. `jnp.roll`
+    first tries to read the shift as a Python integer, and the failed try formats an error message that walks
+    the whole computation traced so far: about 25 ms a call in a lap's gradient, which rotates 18 times."""
+    n = a.shape[-1]
+    shift = jnp.remainder(jnp.asarray(shift, jnp.int32), n)
+    return jax.lax.dynamic_slice_in_dim(jnp.concatenate([a, a], axis=-1), n - shift, n, axis=-1)
+
+
 def _pass_order(a, start, backward: bool):
     """`a` (mesh order on its last axis) in the order a pass from point `start` visits the points: onwards
-    (wrapping round a closed track) or, `backward`, back from it. A rotation (`jnp.roll`), not a gather."""
+    (wrapping round a closed track) or, `backward`, back from it. A rotation, not a gather."""
     n = a.shape[-1]
-    return jnp.roll(a[..., ::-1], start - n + 1, axis=-1) if backward else jnp.roll(a, -start, axis=-1)
+    return _rotate(a[..., ::-1], start - n + 1) if backward else _rotate(a, -start)
 
 
 def _mesh_order(a, start, backward: bool):
     """Inverse of `_pass_order`: a pass's values (pass order) back in mesh order (the backward order is its own
     inverse)."""
-    return _pass_order(a, start, backward) if backward else jnp.roll(a, start, axis=-1)
+    return _pass_order(a, start, backward) if backward else _rotate(a, start)
 
 
 MODES = (1, -1)  # the forward and the backward pass, in the order `run_passes` stacks them
