@@ -90,9 +90,10 @@ def test_pass_order_is_a_rotation_that_mesh_order_undoes(backward):
     """`_pass_order` with a traced start visits the points as `jnp.roll` (onwards) or backwards from the start
     would, for starts inside and beyond the mesh and negative ones, and `_mesh_order` puts them back."""
     a = jnp.arange(2 * 7.0).reshape(2, 7)
+    last = a.shape[-1] - 1
     for start in (0, 3, 6, 9, -2):
         got = jax.jit(lambda a, s: passes._pass_order(a, s, backward))(a, start)
-        want = np.roll(np.asarray(a)[..., ::-1], start - 6, axis=-1) if backward else np.roll(a, -start, axis=-1)
+        want = np.roll(np.asarray(a)[..., ::-1], start - last, axis=-1) if backward else np.roll(a, -start, axis=-1)
         np.testing.assert_array_equal(got, want)
         back = jax.jit(lambda a, s: passes._mesh_order(a, s, backward))(got, start)
         np.testing.assert_array_equal(back, a)
