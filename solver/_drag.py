@@ -23,6 +23,7 @@ from ._forces import (
     traction_limit,
     traction_limited_speed,
 )
+from ._numerics import interp_zero_outside
 from ._powertrain import (
     TractiveTable,
     driveline_efficiency,
@@ -93,7 +94,7 @@ def held_gear_force(vehicle: Vehicle, speed, gear):
     omega = speed / vehicle.tyre_radius * ratio
     curve_speed = jnp.concatenate([jnp.zeros((1,), vehicle.engine_speed.dtype), vehicle.engine_speed])
     curve_torque = jnp.concatenate([vehicle.engine_torque[:1], vehicle.engine_torque])
-    torque = jnp.interp(omega, curve_speed, curve_torque, left=0.0, right=0.0)
+    torque = interp_zero_outside(omega, curve_speed, curve_torque)
     return vehicle.power_factor * torque * ratio * driveline_efficiency(vehicle) / vehicle.tyre_radius
 
 

@@ -246,7 +246,9 @@ def sustained_speed(vehicle: Vehicle, table: TractiveTable, resistance_0, resist
     # Non-decreasing; only the index below depends on it (no gradient: its JVP would be an associative scan).
     behind = -jax.lax.cummin(jax.lax.stop_gradient(net))
     threshold = -jnp.asarray(resistance_0)
-    k = jnp.searchsorted(behind, -threshold, side="left")  # first table speed where net + r0 <= 0
+    # First table speed where net + r0 <= 0, by comparing with every table speed: one fused kernel, where a binary
+    # search is a loop of several kernels per step.
+    k = jnp.searchsorted(behind, -threshold, side="left", method="compare_all")
     n = speed.shape[0]
     k1 = jnp.clip(k, 1, n - 1)
     v0, v1 = speed[k1 - 1], speed[k1]
