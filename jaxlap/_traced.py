@@ -8,7 +8,8 @@ lowering of the function alone cost a warm `jaxlap lap` about 0.3 s). Where the 
 lowering is compiled (a hit of JAX's compilation cache). An entry is keyed by the function's name and options, the
 inputs' tree structure, static leaves, shapes and dtypes, the backend and float64 mode, the versions of jax,
 jaxlib and equinox, and a hash of jaxlap's own source, so a change of any of them traces afresh. A missing,
-stale or unreadable entry falls back to tracing (and is rewritten).
+stale or unreadable entry, or one whose executable does not run, falls back to tracing (and is rewritten); an
+executable is saved only once its serialised copy has run.
 """
 
 from __future__ import annotations
@@ -147,10 +148,13 @@ def call(name: str, fn: Callable, args: tuple, options: tuple, compiled: Callabl
         path = _folder / f"{name}-{_source_hash()[:12]}-{key[:32]}.pkl"
         try:
             with open(path, "rb") as fh:
-                entry = pickle.load(fh)
-            _loaded[key] = _load(entry, compiler_options)
-        except Exception:  # missing, stale or unreadable: trace and save afresh
+                loaded = _load(pickle.load(fh), compiler_options)
+            out = jax.block_until_ready(loaded(leaves))
+        except Exception:  # missing, stale, unreadable or not running: trace and save afresh
             _loaded[key] = _saved(path, fn, leaves, in_tree, static, compiler_options)
+        else:
+            _loaded[key] = loaded
+            return out
     saved = _loaded[key]
     return compiled(*args) if saved is None else saved(leaves)
 
@@ -166,15 +170,24 @@ def _saved(path: Path, fn: Callable, leaves: list, in_tree, static, compiler_opt
     # The output's structure as an instance with leaf numbers for leaves: a pickled tree structure of equinox
     # modules does not load again, a pickled module does.
     output = jax.tree.unflatten(out_tree, range(out_tree.num_leaves))
-    try:
-        executable = serialize_executable.serialize(compiled)
-    except Exception:  # an executable this backend cannot serialise: the entry keeps the lowering only
-        executable = None
+    executable = _serialised_executable(compiled, leaves)
     try:
         _write(path, {"exported": serialised, "output": output, "executable": executable})
     except OSError:  # a read-only cache folder still runs, it only does not save
         pass
     return _callable(compiled, output)
+
+
+def _serialised_executable(compiled: jax.stages.Compiled, leaves: list):
+    """`compiled` serialised, if its serialised copy runs on `leaves`; else None (the entry then keeps the lowering
+    only). XLA:CPU serialises an executable that JAX loaded from its persistent compilation cache without its
+    kernels' code: the copy loads, and fails on its first call ("Function ... not found")."""
+    try:
+        executable = serialize_executable.serialize(compiled)
+        jax.block_until_ready(serialize_executable.deserialize_and_load(*executable)(*leaves))
+    except Exception:  # an executable this backend cannot serialise, or whose copy does not run
+        return None
+    return executable
 
 
 def wrap(name: str, fn: Callable, compiled: Callable, options: tuple, compiler_options: dict | None) -> Callable:

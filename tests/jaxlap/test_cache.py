@@ -5,8 +5,10 @@ from pathlib import Path
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
+from jax.experimental import serialize_executable
 
 import jaxlap
 from jaxlap import _traced
@@ -128,3 +130,39 @@ def test_traced_inputs_use_the_compiled_function(trace_folder):
 
     out = jax.jit(lambda x: _traced.call("double", lambda x: x * 2, (x,), (), compiled, None))(3.0)
     assert float(out) == 6.0 and calls == ["compiled"] and not list(trace_folder.iterdir())
+
+
+def test_a_trace_saved_after_a_compilation_cache_hit_loads_and_runs(trace_folder, monkeypatch):
+    """XLA:CPU serialises an executable that JAX loaded from its persistent compilation cache (which the tests
+    share, `tests/conftest.py`) without its kernels' code: the copy loads and fails on its first call. Such a copy
+    is not saved, and an entry holding one is traced again."""
+    assert jax.config.jax_compilation_cache_dir  # the suite's cache
+
+    def wave(x):
+        return {"y": jnp.sum(jnp.sin(jnp.arange(64.0) * x) * jnp.cumsum(jnp.arange(64.0)))}
+
+    x = np.float64(0.7)
+    want = float(jax.jit(wave)(x)["y"])
+
+    def call_afresh():
+        """As in a new process: nothing traced or compiled in memory; compilations may hit the persistent cache."""
+        monkeypatch.setattr(_traced, "_loaded", {})
+        jax.clear_caches()
+        return float(_traced.call("wave", wave, (x,), (), None, None)["y"])
+
+    assert call_afresh() == want  # compiled (and written to the compilation cache), saved
+    (entry,) = trace_folder.glob("wave-*.pkl")
+    entry.unlink()
+    assert call_afresh() == want  # traced again, compiled from the compilation cache, saved
+    assert pickle.loads(entry.read_bytes())["executable"] is None  # its serialised copy did not run
+    assert call_afresh() == want  # the saved lowering, compiled
+
+    # An entry saved without that check (as before it): the executable loads but does not run, so it is traced
+    # again and rewritten.
+    entry.unlink()
+    with monkeypatch.context() as m:
+        m.setattr(_traced, "_serialised_executable", lambda compiled, leaves: serialize_executable.serialize(compiled))
+        assert call_afresh() == want
+    assert pickle.loads(entry.read_bytes())["executable"] is not None
+    assert call_afresh() == want
+    assert pickle.loads(entry.read_bytes())["executable"] is None
