@@ -61,6 +61,8 @@ class Optimised:
       method: "adam" or "lbfgs".
       smoothing: The powertrain smoothing optimised on, m/s (0: the exact model).
       polish: The exact-model polish, or None (smoothing 0, or `polish_steps=0`).
+      at_bound: Free parameter name -> -1 where the optimum is at its lower bound, +1 at its upper bound, 0 inside
+        (an array for a vector): at a bound the lap time may fall further beyond it.
     """
 
     car: Car
@@ -75,6 +77,7 @@ class Optimised:
     method: str
     smoothing: float = 0.0
     polish: Polish | None = None
+    at_bound: dict = dataclasses.field(default_factory=dict)
 
 
 def default_bounds(name: str, value) -> tuple[np.ndarray, np.ndarray]:
@@ -168,6 +171,12 @@ def optimise(
         raise ValueError(f"bounds given for {unknown}, which are not in wrt={list(names)}")
     limits = {name: given.get(name) or default_bounds(name, theta0[name]) for name in names}
     box = sensitivity.check_box(theta0, limits)
+    for name, (low, high) in box.items():
+        allowed = parameter_info(name)
+        if not (np.all(allowed.range.contains(np.asarray(low))) and np.all(allowed.range.contains(np.asarray(high)))):
+            raise ValueError(
+                f"bounds of {name!r} {limits[name]!r} leave its allowed range: it must be {allowed.expected()}"
+            )
     all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
     ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
     context = lap_context(car, track, sectors=False, **lap_options)
@@ -200,7 +209,19 @@ def optimise(
         method=method,
         smoothing=smoothing,
         polish=polish,
+        at_bound={k: _at_bound(best.params[k], *box[k]) for k in names},
     )
+
+
+#: Nearer a bound than this share of the box's width counts as at it (L-BFGS's sigmoid only nears a bound).
+AT_BOUND_TOLERANCE = 1e-4
+
+
+def _at_bound(value, low, high) -> np.ndarray:
+    """-1 where `value` is at `low`, +1 at `high`, 0 inside (`AT_BOUND_TOLERANCE`)."""
+    value, low, high = (np.asarray(x, float) for x in (value, low, high))
+    near = AT_BOUND_TOLERANCE * (high - low)
+    return np.where(value <= low + near, -1, np.where(value >= high - near, 1, 0))
 
 
 class _Point(NamedTuple):

@@ -39,12 +39,14 @@ def unit_key(unit) -> str:
 
 @dataclass(frozen=True)
 class Range:
-    """An allowed interval; None is unbounded. `open_low`/`open_high` exclude the end point."""
+    """An allowed interval; None is unbounded. `open_low`/`open_high` exclude the end point; `why` says what the
+    bound stands for, where that is not plain (shown after the range)."""
 
     low: float | None = None
     high: float | None = None
     open_low: bool = False
     open_high: bool = False
+    why: str = ""
 
     def contains(self, x, xp=np):
         """Element-wise test (NumPy or `jax.numpy` as `xp`), finite values only."""
@@ -56,7 +58,10 @@ class Range:
         return ok
 
     def describe(self, unit: str = "") -> str:
-        """E.g. '> 0 kg', 'within 0..1', 'within (0, 1]', 'a finite number'."""
+        """E.g. '> 0 kg', 'within 0..1', 'within (0, 1]', 'a finite number', with `why` in brackets."""
+        return self._interval(unit) + (f" ({self.why})" if self.why else "")
+
+    def _interval(self, unit: str) -> str:
         u = f" {unit}" if unit and unit != "-" else ""
         if self.low is None and self.high is None:
             return "a finite number" + (f" in{u}" if u else "")
@@ -73,6 +78,7 @@ class Range:
 ANY = Range()
 POSITIVE = Range(0.0, open_low=True)
 NON_NEGATIVE = Range(0.0)
+RESISTANCE = Range(high=0.0, why="OpenLAP's signs: a resistance is negative; a positive one drives the car")
 FRACTION = Range(0.0, 1.0)
 EFFICIENCY = Range(0.0, 1.0, open_low=True)
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), or only
@@ -148,7 +154,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        "none", row="Steering Rack Ratio", aliases=("Steering Ratio",)),
     _P("cl", "-", ANY, "Lift coefficient; negative means downforce.", "Aerodynamics", 0.1,
        row="Lift Coefficient CL", aliases=("Lift Coefficient", "CL")),
-    _P("cd", "-", ANY, "Drag coefficient; negative (drag opposes motion).", "Aerodynamics", 0.05,
+    _P("cd", "-", RESISTANCE, "Drag coefficient; negative (drag opposes motion).", "Aerodynamics", 0.05,
        row="Drag Coefficient CD", aliases=("Drag Coefficient", "CD")),
     _P("cl_scale", "-", ANY, "Scales CL; 1 leaves it unchanged.", "Aerodynamics", 0.05,
        row="CL Scale Multiplier", default=1.0),
@@ -180,7 +186,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        row="Grip Factor Multiplier", default=1.0),
     _P("tyre_radius", "m", POSITIVE, "Loaded rolling radius, all four tyres.", "Tyres", 0.005,
        row="Tyre Radius", kind="length", sheet_unit="mm", aliases=("Tire Radius", "Wheel Radius")),
-    _P("rolling_resistance", "-", ANY, "Negative; about -0.01 for racing slicks.", "Tyres", 0.002,
+    _P("rolling_resistance", "-", RESISTANCE, "Negative; about -0.01 for racing slicks.", "Tyres", 0.002,
        row="Rolling Resistance", aliases=("Rolling Resistance Coefficient",)),
     _P("mu_x", "-", POSITIVE, "Peak braking/traction mu at the rated load.", "Tyres", 0.05,
        row="Longitudinal Friction Coefficient"),

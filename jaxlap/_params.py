@@ -74,6 +74,28 @@ def params(car: Car) -> dict:
     return values
 
 
+def param_value(car: Car, name: str):
+    """The value of one parameter of `car` by canonical name (SI units; vectors as arrays). `tyre.NAME` is the
+    coefficient both axles share.
+
+    Raises:
+      ValueError: an unknown name, a tyre coefficient of a car without tyre models or of a model without it, or
+        `tyre.NAME` where the axles' values differ.
+    """
+    parameter_info(name)  # a ValueError listing the valid names
+    split = _split_tyre_name(name)
+    if split is None:
+        return getattr(car, name)
+    axles, key = split
+    values = [_tyre_values(_tyre_model(car, name, axle, key))[key] for axle in axles]
+    if any(not np.array_equal(np.asarray(v), np.asarray(values[0])) for v in values[1:]):
+        shown = ", ".join(f"{a.removeprefix('tyre_')} {float(np.asarray(v)):g}" for a, v in zip(axles, values))
+        raise ValueError(
+            f"parameter {name!r}: the axles' values differ ({shown}); use {AXLES[0]}.{key} and {AXLES[1]}.{key}"
+        )
+    return values[0]
+
+
 def range_message(name: str, value) -> str:
     """The one message for an out-of-range value, used by the reader, `with_params`, `--set` and `simulate`."""
     shown = np.asarray(value, dtype=float).tolist()
@@ -106,15 +128,20 @@ def _check_value(name: str, value):
     return as_leaf(arr)
 
 
-def _replace_tyre(car: Car, axle: str, key: str, value) -> Car:
+def _tyre_model(car: Car, name: str, axle: str, key: str):
+    """The `axle` tyre model of `car`, which must hold the coefficient `key` of parameter `name`."""
     model = getattr(car, axle)
     if model is None:
-        raise ValueError(f"parameter '{axle}.{key}': this car has no tyre models (plain OpenLAP car)")
-    values = _tyre_values(model)
-    if key not in values:
-        raise ValueError(f"parameter '{axle}.{key}': the {axle} model has no coefficient {key!r}")
+        raise ValueError(f"parameter {name!r}: this car has no tyre models (plain OpenLAP car)")
+    if key not in _tyre_values(model):
+        raise ValueError(f"parameter {name!r}: the {axle} model has no coefficient {key!r}")
+    return model
+
+
+def _replace_tyre(car: Car, name: str, axle: str, key: str, value) -> Car:
+    model = _tyre_model(car, name, axle, key)
     field = "params" if isinstance(model, tyre.MagicFormula) else "values"
-    model = dataclasses.replace(model, **{field: {**values, key: value}})
+    model = dataclasses.replace(model, **{field: {**_tyre_values(model), key: value}})
     return dataclasses.replace(car, **{axle: model})
 
 
@@ -138,7 +165,7 @@ def with_params(car: Car, **changes) -> Car:
             plain[name] = value
             continue
         for axle in split[0]:
-            car = _replace_tyre(car, axle, split[1], value)
+            car = _replace_tyre(car, name, axle, split[1], value)
     if plain:
         speed = plain.get("engine_speed", car.engine_speed)
         torque = plain.get("engine_torque", car.engine_torque)

@@ -11,7 +11,7 @@ from . import _traced
 from ._api import simulate
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
-from ._params import parameter_info, params
+from ._params import param_value, parameter_info
 from ._sweep import lap_context, lap_times
 from ._track import Track
 
@@ -83,8 +83,7 @@ def check_names(names: Sequence[str]) -> tuple[str, ...]:
 
 def parameter_values(car: Car, names: Sequence[str]) -> dict:
     """Name -> the car's value as a float array."""
-    values = params(car)
-    return {name: np.asarray(values[name], float) for name in names}
+    return {name: np.asarray(param_value(car, name), float) for name in names}
 
 
 def sensitivities(

@@ -7,6 +7,7 @@ import numpy as np
 
 from . import cli
 from ._optimise import POLISH_STEPS
+from ._params import param_value
 from ._sweep import OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
 
@@ -164,7 +165,11 @@ def _case_label(result, index: tuple[int, ...]) -> str:
 
 def cmd_sweep(args) -> int:
     cli._enable_x64()
-    axes = dict(_parse_axis(item) for item in args.param)
+    axes = {}
+    for name, values in map(_parse_axis, args.param):
+        if name in axes:
+            raise ValueError(f"--param {name} given more than once")
+        axes[name] = values
     outputs = args.output or ["lap_time"]
     car = cli._load_car(args)
     track = cli._load_track(args) if "lap_time" in outputs else None
@@ -220,6 +225,8 @@ def _parse_pairs(items: list[str] | None, option: str, sep: str) -> dict[str, st
         a, s, b = item.partition(sep)
         if not s or not a.strip() or not b.strip():
             raise ValueError(f"{option} expects A{sep}B, got {item!r}")
+        if a.strip() in pairs:
+            raise ValueError(f"{option} {a.strip()} given more than once")
         pairs[a.strip()] = b.strip()
     return pairs
 
@@ -245,14 +252,25 @@ def _summary(result, car, track) -> dict:
         "lap_time_s": result.lap_time,
         "gain_s": result.start_lap_time - result.lap_time,
         "params": {k: _jsonable(v) for k, v in result.params.items()},
-        "start_params": {k: _jsonable(np.asarray(getattr(car, k))) for k in result.params},
+        "start_params": {k: _jsonable(np.asarray(param_value(car, k))) for k in result.params},
         "bounds": {k: [_jsonable(b) for b in v] for k, v in result.bounds.items()},
+        "at_bound": {k: np.asarray(v).tolist() for k, v in result.at_bound.items()},
         "steps": result.steps,
         "starts": int(result.converged.size),
         "converged": [bool(c) for c in result.converged],
         "best_start": result.best_start,
         "polish": _polish_summary(result.polish),
     }
+
+
+def _bound_note(result, name: str) -> str:
+    """' (at its upper bound)' and the like for an optimised parameter ('' for a tied one or one inside)."""
+    side = np.asarray(result.at_bound.get(name, 0))
+    if not np.any(side):
+        return ""
+    if side.ndim == 0:
+        return f" (at its {'lower' if side < 0 else 'upper'} bound)"
+    return f" (elements {', '.join(str(i) for i in np.flatnonzero(side))} at a bound)"
 
 
 def _polish_summary(polish) -> dict | None:
@@ -298,7 +316,10 @@ def cmd_optimise(args) -> int:
             f" s on the exact model ({kept})"
         )
     for name, value in result.params.items():
-        print(f"  {name:24s} {np.asarray(getattr(car, name))} -> {np.round(np.asarray(value), 6)}")
+        start, end = np.asarray(param_value(car, name)), np.round(np.asarray(value), 6)
+        print(f"  {name:24s} {start} -> {end}{_bound_note(result, name)}")
+    if any(np.any(side != 0) for side in result.at_bound.values()):
+        print("  a parameter at a bound may gain more beyond it: widen --bound if its range allows")
     if args.out:
         from .io.templates import write_vehicle_workbook
         from .plots.sensitivity import plot_convergence

@@ -20,7 +20,7 @@ import sensitivity
 from . import _api, _traced, _ymd
 from ._car import Car
 from ._options import filled_options
-from ._params import parameter_info, parameter_violation, params, with_params
+from ._params import param_value, parameter_info, parameter_violation, with_params
 from ._track import Track
 
 Setter = Callable[[Car, object], Car]
@@ -253,8 +253,15 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
         setter, getter, unit = DERIVED_AXES[name]
         return values, setter, getter(car), unit
     info = parameter_info(name)  # a ValueError naming the valid names for an unknown one
-    value = np.asarray(params(car)[name], float)
-    return values, None, (float(value) if value.ndim == 0 else None), info.unit
+    value = np.asarray(param_value(car, name), float)
+    if value.ndim == 0:
+        return values, None, float(value), info.unit
+    if values.ndim == 1 and value.size > 1:
+        raise ValueError(
+            f"sweep axis {name!r}: a vector parameter ({value.size} values on this car) takes a vector per case, "
+            f"values of shape (cases, {value.size}), not one number; or sweep a scalar such as final_drive"
+        )
+    return values, None, None, info.unit
 
 
 @dataclasses.dataclass(frozen=True)

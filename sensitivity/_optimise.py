@@ -292,6 +292,8 @@ def minimise(
         raise ValueError(f"bound_mode must be 'project' or 'reparametrise', got {bound_mode!r}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
+    if not learning_rate > 0:
+        raise ValueError(f"learning_rate must be > 0 (box widths per step), got {learning_rate}")
     projected = bound_mode == "project"
     opt = _optimizer(method, float(learning_rate), int(steps))
     step = _stepper(f, opt, method == "lbfgs", projected)

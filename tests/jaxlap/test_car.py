@@ -14,6 +14,7 @@ import jaxlap
 import solver
 from jaxlap import cli, examples
 from jaxlap._parameters import ANY, PARAMETERS
+from jaxlap._params import param_value
 from jaxlap.io.templates import write_vehicle_workbook
 
 
@@ -150,6 +151,26 @@ def test_tyre_coefficients_by_name(tyre_car):
         jaxlap.with_params(dataclasses.replace(tyre_car, tyre_front=None, tyre_rear=None), **{"tyre.LMUY": 1.0})
     with pytest.raises(ValueError, match="no coefficient 'NOPE'"):
         jaxlap.with_params(tyre_car, **{"tyre_front.NOPE": 1.0})
+
+
+def test_a_tyre_coefficient_of_both_axles_has_the_value_they_share(tyre_car):
+    """`tyre.NAME` is one parameter of sensitivities, sweeps and optimisations only while both axles agree."""
+    both = jaxlap.with_params(tyre_car, **{"tyre.LMUY": 0.8})
+    assert float(param_value(both, "tyre.LMUY")) == 0.8
+    assert float(param_value(both, "tyre_rear.LMUY")) == 0.8
+    split = jaxlap.with_params(both, **{"tyre_rear.LMUY": 0.9})
+    with pytest.raises(ValueError, match=r"'tyre.LMUY': the axles' values differ \(front 0.8, rear 0.9\); use"):
+        param_value(split, "tyre.LMUY")
+    with pytest.raises(ValueError, match="no tyre models"):
+        param_value(dataclasses.replace(tyre_car, tyre_front=None, tyre_rear=None), "tyre.LMUY")
+    assert jaxlap._sweep._axis("tyre.LMUY", [0.7, 0.8], both)[2] == 0.8  # the sweep's baseline
+
+
+def test_drag_and_rolling_resistance_keep_openlaps_negative_sign(car):
+    for name in ("cd", "rolling_resistance"):
+        with pytest.raises(ValueError, match=rf"'{name}' must be <= 0 \(OpenLAP's signs: a resistance is negative"):
+            jaxlap.with_params(car, **{name: 0.5})
+    assert float(jaxlap.with_params(car, cd=0.0).cd) == 0.0
 
 
 def test_unknown_name_lists_the_valid_ones(car):

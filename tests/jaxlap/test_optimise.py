@@ -136,6 +136,7 @@ def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
     )
     assert found.lap_time <= best + hidden
     assert float(found.params["mass"]) == pytest.approx(250.0, abs=0.5)
+    assert found.at_bound == {"cl": 0, "mass": -1}  # flagged: the lap gains beyond the box
     assert float(found.params["cl"]) == pytest.approx(best_cl, abs=2 * np.diff(axes["cl"])[0])
     assert float(found.car.cd) == pytest.approx(float(found.car.cl), rel=1e-12)
     assert_inside(found.history.params, bounds)
@@ -165,6 +166,12 @@ def test_bad_requests_are_value_errors(car_track):
         jaxlap.optimise(car, track, ["final_drive"], polish_steps=10)
     with pytest.raises(ValueError, match="polish_steps must be an integer >= 0"):
         jaxlap.optimise(car, track, ["final_drive"], polish_steps=-1, smoothing=SMOOTHING)
+    with pytest.raises(ValueError, match=r"bounds of 'mass' \(-10, 300\) leave its allowed range: it must be > 0 kg"):
+        jaxlap.optimise(car, track, ["mass"], bounds={"mass": (-10, 300)})
+    with pytest.raises(ValueError, match=r"bounds of 'cd' .* must be <= 0 \(OpenLAP's signs"):
+        jaxlap.optimise(car, track, ["cd"], bounds={"cd": (-2.0, 0.5)})
+    with pytest.raises(ValueError, match="learning_rate must be > 0"):
+        jaxlap.optimise(car, track, ["final_drive"], learning_rate=-1.0)
 
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
@@ -175,6 +182,7 @@ def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, fin
     assert "lap time" in capsys.readouterr().out
     summary = json.loads((tmp_path / "optimise_summary.json").read_text())
     assert summary["lap_time_s"] == pytest.approx(found.lap_time, rel=1e-12)
+    assert summary["at_bound"] == {"final_drive": 0}  # the best final drive is inside the box
     assert summary["polish"] is None  # the exact model: nothing to polish
     written = jaxlap.load_vehicle(tmp_path / "optimised_vehicle.xlsx")
     assert float(written.final_drive) == pytest.approx(float(found.params["final_drive"]), rel=1e-9)

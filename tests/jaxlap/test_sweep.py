@@ -80,6 +80,13 @@ def test_unknown_axis_is_a_value_error(car_track):
         jaxlap.sweep(*car_track, {"downforce": [1.0, 2.0]})
 
 
+def test_a_vector_axis_takes_a_vector_per_case_and_an_axis_is_given_once(car_track, capsys):
+    with pytest.raises(ValueError, match=r"'gear_ratios': a vector parameter \(6 values on this car\) takes a vector"):
+        jaxlap.sweep(*car_track, {"gear_ratios": [2.0, 3.0]})
+    assert main(["sweep", "--param", "mass=250:300:3", "--param", "mass=200:210:2"]) == 2
+    assert "--param mass given more than once" in capsys.readouterr().err
+
+
 def _run(code: str, env: dict) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-c", code],
