@@ -25,6 +25,15 @@ from .io.logged_data import FILTER_DT
 from .io.track import MESH_SIZE
 
 SAVED_SUFFIXES = (".npz", ".json")
+WORKBOOK_SUFFIXES = (".xlsx",)
+
+
+def _input_file(path, what: str) -> Path:
+    """`path` as a Path, or a ValueError saying which input (`what`: 'vehicle', 'track') is missing."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{what} file {path}: {'is a folder' if path.is_dir() else 'not found'}")
+    return path
 
 
 def _load_saved(path: Path, cls):
@@ -43,9 +52,17 @@ def load_vehicle(path) -> Car:
     Raises:
       ValueError: naming the file, sheet, row and parameter of any bad input.
     """
-    path = Path(path)
-    if path.suffix.lower() in SAVED_SUFFIXES:
+    path = _input_file(path, "vehicle")
+    suffix = path.suffix.lower()
+    if suffix in SAVED_SUFFIXES:
         return _load_saved(path, Car)
+    if suffix not in WORKBOOK_SUFFIXES:
+        hint = {".tir": " (a tyre file: name it in the workbook's 'Front Tyre File' and 'Rear Tyre File' rows)"}
+        hint[".csv"] = " (a logged-data track: give the vehicle first, then the track)"
+        raise ValueError(
+            f"{path}: unsupported vehicle file suffix {path.suffix!r}{hint.get(suffix, '')}; expected .xlsx (an "
+            "OpenLAP vehicle workbook), .npz or .json (a saved car)"
+        )
     from .io.vehicle_workbook import load_vehicle as read_workbook
 
     return read_workbook(path)
@@ -61,7 +78,7 @@ def load_track(path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, 
         OpenLAP's spellings "speed & latacc" and "speed & yaw" work too. An error for other tracks.
       filter_dt: Moving-average window of a logged CSV, s.
     """
-    path = Path(path)
+    path = _input_file(path, "track")
     if path.suffix.lower() in SAVED_SUFFIXES:
         if log_mode is not None:
             raise ValueError(f"{path}: log_mode applies to logged-data CSV tracks, not to a saved track")

@@ -84,9 +84,15 @@ def _load_car(args):
 
 
 def _load_track(args):
-    from ._api import load_track
+    from ._api import SAVED_SUFFIXES, load_track
 
-    return load_track(args.track, mesh_size=args.mesh_size, log_mode=args.log_mode, filter_dt=args.filter_dt)
+    meshing = {"--mesh-size": args.mesh_size, "--filter-dt": args.filter_dt}
+    if Path(args.track).suffix.lower() in SAVED_SUFFIXES and any(v is not None for v in meshing.values()):
+        given = " and ".join(k for k, v in meshing.items() if v is not None)
+        raise ValueError(f"{args.track}: a saved track keeps its mesh; {given} applies to a workbook or CSV track")
+    mesh_size = MESH_SIZE if args.mesh_size is None else args.mesh_size
+    filter_dt = FILTER_DT if args.filter_dt is None else args.filter_dt
+    return load_track(args.track, mesh_size=mesh_size, log_mode=args.log_mode, filter_dt=filter_dt)
 
 
 def _format_lap(result, mesh_size: float) -> str:
@@ -96,7 +102,8 @@ def _format_lap(result, mesh_size: float) -> str:
     lines = [
         f"{result.car} @ {result.track}",
         f"  lap time            {result.lap_time:10.3f} s",
-        f"  mesh size           {mesh_size:10.3g} m   (OpenLAP used 1 m: --mesh-size 1 to compare)",
+        f"  mesh size           {mesh_size:10.3g} m"
+        + ("" if mesh_size == 1 else "   (OpenLAP used 1 m: --mesh-size 1 to compare)"),
         f"  friction            {result.settings['friction_model']}: mu_x {result.settings['mu_x']:.3f}, "
         f"mu_y {result.settings['mu_y']:.3f}",
         "  sector   time [s]   OpenLAP-style [s]",
@@ -286,7 +293,9 @@ def _add_smoothing(p):
 
 def _add_track_options(p):
     p.add_argument(
-        "--mesh-size", type=float, default=MESH_SIZE, help=f"mesh spacing in m (default {MESH_SIZE}; OpenLAP used 1)"
+        "--mesh-size",
+        type=float,
+        help=f"mesh spacing in m (default {MESH_SIZE}; OpenLAP used 1); not for a saved track",
     )
     p.add_argument(
         "--log-mode",
@@ -296,7 +305,6 @@ def _add_track_options(p):
     p.add_argument(
         "--filter-dt",
         type=float,
-        default=FILTER_DT,
         help=f"moving-average window of a logged-data CSV track, s (default {FILTER_DT})",
     )
 

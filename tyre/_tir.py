@@ -258,9 +258,12 @@ def read_tir(path: str | pathlib.Path) -> TirFile:
     """Read a .tir file (no unit conversion; see `TirFile.unit_factors`).
 
     Raises:
-      ValueError: naming the file, line number and key for a malformed line, or the file for binary data.
+      ValueError: naming the file, line number and key for a malformed line, or the file where it is missing or
+        holds binary data.
     """
     path = pathlib.Path(path)
+    if not path.is_file():
+        raise ValueError(f"tyre file {path}: {'is a folder' if path.is_dir() else 'not found'}")
     data = path.read_bytes()
     if b"\0" in data:
         raise ValueError(f"{path}: not a readable .tir file (binary data, expected text)")

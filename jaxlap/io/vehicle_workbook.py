@@ -252,6 +252,11 @@ def load_vehicle(path) -> Car:
     path = Path(path)
     workbook = open_workbook(path)
     try:
+        if "Shape" in workbook.sheetnames and "Torque Curve" not in workbook.sheetnames:
+            raise ValueError(
+                f"{path}: a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle: give the vehicle "
+                "first, then the track"
+            )
         values, text, gears, extra = _read_info(_sheet(workbook, "Info", path), path)
         _aero_balance(values, path)
         tyres = _tyres(text, path)

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from jaxlap import examples
 from jaxlap.cli import main
 
 
@@ -38,6 +39,8 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
     capsys.readouterr()
     assert main(["lap", str(tmp_path / "car.npz"), str(tmp_path / "track.npz"), "--json"]) == 0
     saved = json.loads(capsys.readouterr().out)["lap_time_s"]
+    assert main(["lap", str(tmp_path / "car.npz"), str(tmp_path / "track.npz"), "--mesh-size", "2"]) == 2
+    assert "a saved track keeps its mesh; --mesh-size applies to a workbook" in capsys.readouterr().err
     assert main(["lap", "--json"]) == 0
     assert saved == pytest.approx(json.loads(capsys.readouterr().out)["lap_time_s"], rel=1e-12)
     assert main(["new", "vehicle", str(tmp_path / "blank.xlsx")]) == 0
@@ -48,7 +51,14 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, message",
     [
-        (["lap", "missing.xlsx"], "missing.xlsx"),
+        (["lap", "missing.xlsx"], "vehicle file missing.xlsx: not found"),
+        (["lap", str(examples.vehicle), "missing.xlsx"], "track file missing.xlsx: not found"),
+        (["tyre", "plot", "missing.tir"], "tyre file missing.tir: not found"),
+        (["lap", str(examples.track)], "a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle"),
+        (
+            ["lap", str(examples.vehicle.parent / "tyres" / "FSAE_Defaults.tir")],
+            "unsupported vehicle file suffix '.tir' (a tyre",
+        ),
         (["lap", "--set", "mas=3"], "valid names"),
         (["lap", "--set", "mass=-3"], "must be > 0"),
         (["lap", "--mesh-size", "-1"], "mesh"),
