@@ -13,7 +13,7 @@ from ._api import lap_time
 from ._car import Car
 from ._params import parameter_info, with_params
 from ._sensitivity import check_names, parameter_values
-from ._sweep import lap_context, lap_times
+from ._sweep import lap_context, lap_times, warn_without_effect
 from ._track import Track
 
 #: A parameter without explicit bounds may move this many typical steps either way (within its allowed range).
@@ -180,6 +180,7 @@ def optimise(
     all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
     ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
     context = lap_context(car, track, sectors=False, **lap_options)
+    warn_without_effect(context, names)
     smoothing = float(dict(context.options)["smoothing"])
     n_polish = _polish_steps(polish_steps, smoothing)
     points = _starts(starts, theta0, context, box, ties, candidates, seed)

@@ -12,13 +12,14 @@ from ._api import simulate
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
 from ._params import param_value, parameter_info
-from ._sweep import lap_context, lap_times
+from ._sweep import lap_context, lap_effects, lap_times, warn_without_effect
 from ._track import Track
 
 
-def default_wrt(car: Car) -> tuple[str, ...]:
-    """Every parameter that can change this car's lap time (the four-wheel ones only for a car with tyre models)."""
-    effects = ("lap", "tyre model") if car.has_tyre_models else ("lap",)
+def default_wrt(car: Car, friction: str = "auto") -> tuple[str, ...]:
+    """Every parameter that can change this car's lap time with `friction` (the four-wheel ones only where the
+    lap uses the tyre models' steady-state mu)."""
+    effects = lap_effects(car, friction)
     return tuple(name for name in PARAMETER_NAMES if parameter_info(name).effect in effects)
 
 
@@ -103,16 +104,18 @@ def sensitivities(
       car: The car.
       track: The meshed track.
       wrt: Canonical parameter names (vectors such as `gear_ratios` and `engine_torque` included; tyre
-        coefficients as `tyre_front.LMUY`); default `default_wrt(car)`.
+        coefficients as `tyre_front.LMUY`); default `default_wrt(car, friction)`. A parameter that cannot
+        change the lap (`warn_without_effect`) gets a warning.
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (forward for few inputs per output).
       lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`).
 
     Raises:
       ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).
     """
-    names = check_names(default_wrt(car) if wrt is None else wrt)
-    theta = parameter_values(car, names)
     context = lap_context(car, track, sectors=True, **lap_options)
+    names = check_names(default_wrt(car, dict(context.options)["friction"]) if wrt is None else wrt)
+    theta = parameter_values(car, names)
+    warn_without_effect(context, names)
     n_outputs = 1 + track.n_sectors
     y, jac, used = sensitivity.value_and_jacobian(
         lap_times, theta, context, mode=mode, n_outputs=n_outputs, wrap=_traced.wrap

@@ -8,6 +8,7 @@ lap: a pure function of a dict of parameter values (`theta`) and the car and tra
 
 import csv
 import dataclasses
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
@@ -103,6 +104,32 @@ def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_opti
     """The `LapContext` of a car on a track (sector times included when `sectors`); `lap_options` are keyword
     options of `jaxlap.lap_time`."""
     return LapContext(car, track, sectors, tuple(setters), _lap_options(lap_options))
+
+
+def lap_effects(car: Car, friction: str = "auto") -> tuple[str, ...]:
+    """The parameter effects (`jaxlap._parameters.Effect`) that change the lap of `car` with `friction`: the
+    four-wheel ones ("tyre model") only where the lap's friction is the tyre models' steady-state mu."""
+    return ("lap", "tyre model") if _api.friction_model(car, friction) == "tyre" else ("lap",)
+
+
+def warn_without_effect(context: LapContext, names: Sequence[str]) -> None:
+    """A warning naming the parameters of `names` that cannot change the context's lap: their derivatives are
+    exactly 0 and a sweep or an optimisation over them is flat, which says nothing about the real car."""
+    effects = lap_effects(context.car, dict(context.options)["friction"])
+    idle = [name for name in names if parameter_info(name).effect not in effects]
+    if not idle:
+        return
+    reason = {
+        "none": "not part of the lap model (reports only)",
+        "tyre model": "act through the tyre models' steady-state mu, which this lap does not use (a car without "
+        "tyre models, or friction 'workbook')",
+    }
+    why = "; ".join(
+        f"{', '.join(n for n in idle if parameter_info(n).effect == effect)}: {text}"
+        for effect, text in reason.items()
+        if any(parameter_info(n).effect == effect for n in idle)
+    )
+    warnings.warn(f"these parameters cannot change this lap time, so their effect shows as 0: {why}", stacklevel=3)
 
 
 def apply(theta: Mapping, context: LapContext) -> Car:
@@ -423,6 +450,8 @@ def sweep(
         steady_mu_options=steady_mu_options,
         **lap_options,
     )
+    if "lap_time" in context.outputs:
+        warn_without_effect(context.lap, [name for name, s in specs.items() if s[1] is None])
     baseline = {k: float(v) for k, v in _ymd_values(car, context).items()}  # checks the YMD options first
     lap = None
     if "lap_time" in context.outputs:
