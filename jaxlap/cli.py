@@ -504,6 +504,9 @@ def main(argv=None) -> int:
     previous, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         return args.func(args)
+    except BrokenPipeError:  # the output's reader stopped early (`jaxlap lap | head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # Python's flush at exit would fail again
+        return 0
     except (ValueError, OSError, KeyError) as err:
         message = err.args[0] if isinstance(err, KeyError) and err.args else err
         print(f"jaxlap: error: {message}", file=sys.stderr)

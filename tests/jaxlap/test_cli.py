@@ -1,6 +1,8 @@
 """The `jaxlap` command line on the bundled examples."""
 
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -139,3 +141,17 @@ def test_unreadable_files_are_one_line_errors(tmp_path, capsys, suffix):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"jaxlap: error: {path}: not a readable .{suffix}") and "\n" not in err
+
+
+def test_output_to_a_reader_that_stops_early_is_not_an_error():
+    """`jaxlap ... | head`: the pipe closes under a command's printing, which ends quietly with status 0."""
+    code = (
+        "import sys\nimport jaxlap.cli as cli\n"
+        "def cmd_new(args):\n    for _ in range(100_000):\n        print('x' * 60)\n    return 0\n"
+        "cli.cmd_new = cmd_new\nsys.exit(cli.main(['new', 'vehicle', 'unused.xlsx']))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.readline()
+    proc.stdout.close()  # the reader stops
+    assert proc.wait(timeout=120) == 0
+    assert proc.stderr.read() == b""
