@@ -268,6 +268,20 @@ def sweep_context(
     )
 
 
+def _warn_out_of_range(axes: Mapping[str, np.ndarray]) -> None:
+    """A warning for each parameter axis with values outside the parameter's allowed range (their cases fail)."""
+    for name, values in axes.items():
+        info = parameter_info(name)
+        inside = info.range.contains(values).reshape(len(values), -1).all(axis=1)
+        if not inside.all():
+            shown = ", ".join(f"{v:g}" for v in np.asarray(values)[~inside].reshape(-1)[:5])
+            warnings.warn(
+                f"sweep axis {name!r}: {int((~inside).sum())} of {len(values)} values ({shown}"
+                f"{', ...' if (~inside).sum() > 5 else ''}) outside its range, {info.expected()}: those cases fail",
+                stacklevel=3,
+            )
+
+
 def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float | None, str]:
     """(values, setter or None for a parameter, today's value or None, unit) of one sweep axis."""
     if isinstance(spec, tuple):
@@ -450,8 +464,10 @@ def sweep(
         steady_mu_options=steady_mu_options,
         **lap_options,
     )
+    parameters = [name for name, s in specs.items() if s[1] is None]
     if "lap_time" in context.outputs:
-        warn_without_effect(context.lap, [name for name, s in specs.items() if s[1] is None])
+        warn_without_effect(context.lap, parameters)
+    _warn_out_of_range({name: values[name] for name in parameters})
     baseline = {k: float(v) for k, v in _ymd_values(car, context).items()}  # checks the YMD options first
     lap = None
     if "lap_time" in context.outputs:

@@ -67,7 +67,8 @@ def test_zipped_custom_axis_and_failed_cases(car_track):
 
     cl = [-3.0, np.nan, -2.0, -3.0, -2.5]
     kg = [0.0, 10.0, 20.0, 30.0, 40.0]
-    r = jaxlap.sweep(car, track, {"cl": cl, "ballast": (kg, ballast)}, grid=False)
+    with pytest.warns(UserWarning, match=r"sweep axis 'cl': 1 of 5 values \(nan\) outside its range, a finite"):
+        r = jaxlap.sweep(car, track, {"cl": cl, "ballast": (kg, ballast)}, grid=False)
     np.testing.assert_array_equal(r.ok, [True, False, True, True, True])
     assert np.isinf(r.lap_time[1]) and r.baseline["ballast"] is None
     for i in np.flatnonzero(r.ok):
