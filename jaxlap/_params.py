@@ -14,7 +14,7 @@ import numpy as np
 import tyre
 
 from ._car import Car
-from ._parameters import ANY, PARAMETER_NAMES, TABLE, VECTOR_PARAMETERS, Parameter
+from ._parameters import ANY, PARAMETER_NAMES, POSITIVE, TABLE, VECTOR_PARAMETERS, Parameter
 
 AXLES = ("tyre_front", "tyre_rear")
 BOTH_AXLES = "tyre"
@@ -37,8 +37,8 @@ def parameter_info(name: str) -> Parameter:
     """The table entry of a canonical parameter (unit, range, help, category, typical step, effect).
 
     Tyre coefficients (`tyre_front.LMUY`, `tyre.PKY1`) get an entry of their own: SI units as in the `.tir`
-    file after its [UNITS] conversion, any finite value, a typical step of 1 % (absolute 0.01 for a
-    coefficient of 0).
+    file after its [UNITS] conversion, any finite value (> 0 for `tyre.POSITIVE`, such as FNOMIN in N), a
+    typical step of 0.01 in those units (1 % of a scaling factor such as LMUY, which is about 1).
 
     Raises:
       ValueError: an unknown name (the message lists the valid ones).
@@ -52,10 +52,11 @@ def parameter_info(name: str) -> Parameter:
             "as tyre_front.NAME, tyre_rear.NAME or tyre.NAME (both axles)"
         )
     axles, key = split
+    positive = key in tyre.POSITIVE
     return Parameter(
         name=name,
-        unit="SI",
-        range=ANY,
+        unit=tyre.POSITIVE[key][1] if positive else "SI",
+        range=POSITIVE if positive else ANY,
         help=f"Magic Formula coefficient {key} of the {' and '.join(a.removeprefix('tyre_') for a in axles)} tyre",
         category="Tyre model",
         typical_step=0.01,

@@ -73,5 +73,8 @@ COEFFICIENTS: dict[str, tuple[str, float, tuple[int, ...]]] = {
 _CORE = ("FNOMIN", "UNLOADED_RADIUS", "PCX1", "PDX1", "PKX1", "PCY1", "PDY1", "PKY1", "PKY2")
 REQUIRED: dict[int, tuple[str, ...]] = {52: _CORE, 61: _CORE + ("NOMPRES",)}
 
+# Coefficients that must be > 0 (scales of every force and moment), with their .tir section and SI unit.
+POSITIVE: dict[str, tuple[str, str]] = {"FNOMIN": ("VERTICAL", "N"), "UNLOADED_RADIUS": ("DIMENSION", "m")}
+
 # Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
 MF52_FIXED = {"PKY4": 2.0}

@@ -9,7 +9,7 @@ import warnings
 
 import jax
 
-from ._coefficients import COEFFICIENTS, FITTYP_LABEL, FITTYP_VERSION, MF52_FIXED, REQUIRED
+from ._coefficients import COEFFICIENTS, FITTYP_LABEL, FITTYP_VERSION, MF52_FIXED, POSITIVE, REQUIRED
 from ._magic_formula import MagicFormula
 from ._tir import TirFile, format_tir, read_tir, si_factor
 
@@ -96,10 +96,9 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         raise ValueError(
             f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
         )
-    if params["FNOMIN"] <= 0:
-        raise ValueError(f"{where}: [VERTICAL] key FNOMIN must be > 0 N (got {params['FNOMIN']})")
-    if params["UNLOADED_RADIUS"] <= 0:
-        raise ValueError(f"{where}: [DIMENSION] key UNLOADED_RADIUS must be > 0 m (got {params['UNLOADED_RADIUS']})")
+    for key, (section, unit) in POSITIVE.items():
+        if params[key] <= 0:
+            raise ValueError(f"{where}: [{section}] key {key} must be > 0 {unit} (got {params[key]})")
     arrays = {k: jax.device_put(v) for k, v in params.items()}  # jnp.asarray would compile a copy
     side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
     label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")

@@ -151,6 +151,8 @@ def test_tyre_coefficients_by_name(tyre_car):
         jaxlap.with_params(dataclasses.replace(tyre_car, tyre_front=None, tyre_rear=None), **{"tyre.LMUY": 1.0})
     with pytest.raises(ValueError, match="no coefficient 'NOPE'"):
         jaxlap.with_params(tyre_car, **{"tyre_front.NOPE": 1.0})
+    with pytest.raises(ValueError, match=r"parameter 'tyre_front.FNOMIN' must be > 0 N, got -5.0"):
+        jaxlap.with_params(tyre_car, **{"tyre_front.FNOMIN": -5.0})  # as the .tir reader requires
 
 
 def test_a_tyre_coefficient_of_both_axles_has_the_value_they_share(tyre_car):
