@@ -32,6 +32,8 @@ def open_workbook(path: str | Path) -> openpyxl.Workbook:
 
 def finite_number(value, where: str, expected: str = "a number") -> float:
     """A workbook cell as a finite float, or a ValueError saying where and what was expected."""
+    if value is None or (isinstance(value, str) and not value.strip()):
+        raise ValueError(f"{where}: expected {expected}, got a blank cell")
     if isinstance(value, bool):
         raise ValueError(f"{where}: expected {expected}, got {value!r}")
     try:

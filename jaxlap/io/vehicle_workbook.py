@@ -83,8 +83,10 @@ def _read_number(param: Parameter, value, unit, where: str) -> float:
 
 
 def _read_info(sheet, path: Path):
-    """Parse the ``Info`` sheet: SI values by name, text rows, gear ratios and unknown rows."""
+    """Parse the ``Info`` sheet: SI values by name, text rows, gear ratios, unknown rows, and the rows of known
+    parameters left blank (name -> row number)."""
     values: dict[str, float] = {}
+    blank: dict[str, int] = {}
     seen: dict[str, int] = {}
     text: dict[str, tuple[str, int]] = {}
     gears: list[tuple[int, float, int]] = []
@@ -95,6 +97,8 @@ def _read_info(sheet, path: Path):
         if _empty(value) or _empty(description):
             if not _empty(value):
                 extra.append(("", str(value), "" if unit is None else str(unit)))
+            elif not _empty(description) and _key(description) in _LOOKUP:
+                blank[_LOOKUP[_key(description)].name] = row_number
             continue
         key = _key(description)
         where = f"{path}: sheet 'Info', row {row_number}, {str(description).strip()!r}"
@@ -111,7 +115,7 @@ def _read_info(sheet, path: Path):
             values[param.name] = _read_number(param, value, unit, where)
         else:
             extra.append((str(description).strip(), str(value), "" if unit is None else str(unit)))
-    return values, text, gears, extra
+    return values, text, gears, extra, blank
 
 
 def _aero_balance(values: dict, path: Path) -> None:
@@ -257,7 +261,7 @@ def load_vehicle(path) -> Car:
                 f"{path}: a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle: give the vehicle "
                 "first, then the track"
             )
-        values, text, gears, extra = _read_info(_sheet(workbook, "Info", path), path)
+        values, text, gears, extra, blank = _read_info(_sheet(workbook, "Info", path), path)
         _aero_balance(values, path)
         tyres = _tyres(text, path)
         if isinstance(tyres.get("tyre_front"), tyre.MagicFormula) and "tyre_pressure" not in values:
@@ -266,10 +270,9 @@ def load_vehicle(path) -> Car:
             if param.name in values or param.vector:
                 continue
             if param.default is None:
-                raise ValueError(
-                    f"{path}: sheet 'Info': missing required parameter {param.row!r} ({param.name}), expected "
-                    f"{param.range.describe(param.sheet_unit)}"
-                )
+                what = f"required parameter {param.row!r} ({param.name})"
+                where = f", row {blank[param.name]}: {what} is blank" if param.name in blank else f": missing {what}"
+                raise ValueError(f"{path}: sheet 'Info'{where}, expected {param.range.describe(param.sheet_unit)}")
             values[param.name] = param.default
         if "drive" not in text:
             raise ValueError(

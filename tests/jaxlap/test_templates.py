@@ -49,7 +49,7 @@ def test_blank_vehicle_template(tmp_path):
     assert descriptions[first_gear + 10 :] == four_wheel + ["Front Tyre File", "Rear Tyre File", "Tyre Grip Scaling"]
     assert all(row[4] for row in info[1:42]), "every parameter row has a help text"
     assert cells(path, "Torque Curve") == [("Engine Speed [rpm]", "Torque [Nm]")]
-    with pytest.raises(ValueError, match="missing required parameter 'Total Mass'"):
+    with pytest.raises(ValueError, match=r"row 4: required parameter 'Total Mass' \(mass\) is blank"):
         load_vehicle(path)
 
 

@@ -160,6 +160,11 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (without("Air Density"), TORQUE, r"missing required parameter 'Air Density'.*kg/m3"),
         (without("Drive Type"), TORQUE, r"missing required parameter 'Drive Type'"),
         (replace("Total Mass", "heavy"), TORQUE, r"row 4, 'Total Mass' \(mass\): expected a number in kg, got 'heavy'"),
+        (
+            replace("Total Mass", None),
+            TORQUE,
+            r"row 4: required parameter 'Total Mass' \(mass\) is blank, expected > 0",
+        ),
         (replace("Total Mass", 0), TORQUE, r"row 4, 'Total Mass': parameter 'mass' must be > 0 kg, got 0"),
         (replace("Total Mass", -5), TORQUE, r"row 4.*mass"),
         (
@@ -190,6 +195,7 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (ROWS, [(4000, 40.0), (4000, 50.0)], r"'Torque Curve', row 3, engine speed.*strictly increasing"),
         (ROWS, [(4000, 40.0), (3000, 50.0)], r"'Torque Curve', row 3.*strictly increasing"),
         (ROWS, [(4000, 40.0), (8000, -1.0)], r"'Torque Curve', row 3, torque.*>= 0"),
+        (ROWS, [(4000, 40.0), (8000, None), (9000, 30.0)], r"'Torque Curve', row 3, torque.*got a blank cell"),
         (ROWS, [(4000, 40.0), ("fast", 1.0)], r"'Torque Curve', row 3, engine speed"),
         (ROWS, [(4000, 40.0)], r"'Torque Curve': expected at least 2 points"),
     ],
