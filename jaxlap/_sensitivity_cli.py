@@ -362,7 +362,11 @@ def add_commands(sub) -> None:
     _add_common(p)
     p.add_argument("--wrt", help="comma-separated parameter names (default: every parameter that changes the lap)")
     p.add_argument("--fd-check", action="store_true", help="add central finite differences to the table")
-    p.add_argument("--out", help="write sensitivity_report.md with a ranked bar chart and the per-sector breakdown")
+    p.add_argument(
+        "--out",
+        type=cli.output_folder,
+        help="write sensitivity_report.md with a ranked bar chart and the per-sector breakdown",
+    )
     p.add_argument("--json", action="store_true", help="print only lap_time_s, gradients, units and elasticities")
     p.set_defaults(func=cmd_sensitivity)
 
@@ -400,7 +404,11 @@ def add_commands(sub) -> None:
     p.add_argument("--steer-max", type=float, help="YMD road-wheel steer range +-, deg (as 'jaxlap ymd')")
     p.add_argument("--slip-max", type=float, help="YMD body slip range +-, deg (as 'jaxlap ymd')")
     p.add_argument("--resolution", type=int, help="YMD points per angle (as 'jaxlap ymd')")
-    p.add_argument("--out", help="write sweep.csv, sweep.npz and line / contour / surface plots of each output here")
+    p.add_argument(
+        "--out",
+        type=cli.output_folder,
+        help="write sweep.csv, sweep.npz and line / contour / surface plots of each output here",
+    )
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
@@ -427,5 +435,9 @@ def add_commands(sub) -> None:
         help="with --smoothing: step limit of the exact-model polish from the smoothed optimum "
         f"(default {POLISH_STEPS}; 0: none); the faster of the two on the exact model is the result",
     )
-    p.add_argument("--out", help="write optimised_vehicle.xlsx, optimise_convergence.png and optimise_summary.json")
+    p.add_argument(
+        "--out",
+        type=cli.output_folder,
+        help="write optimised_vehicle.xlsx, optimise_convergence.png and optimise_summary.json",
+    )
     p.set_defaults(func=cmd_optimise)

@@ -75,6 +75,14 @@ def _parse_set(items: list[str]) -> dict:
     return changes
 
 
+def output_folder(text: str) -> Path:
+    """An `--out` folder argument: any path but an existing file (checked before the command computes anything)."""
+    path = Path(text)
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file; --out takes a folder (created if missing)")
+    return path
+
+
 def _load_car(args):
     from ._api import load_vehicle
     from ._params import with_params
@@ -205,6 +213,8 @@ def cmd_new(args) -> int:
     from .io.templates import write_track_workbook, write_vehicle_workbook
 
     path = Path(args.path)
+    if path.suffix.lower() != ".xlsx":
+        raise ValueError(f"{path}: a workbook needs the suffix .xlsx (OpenLAP and Excel read it by that)")
     if path.exists() and not args.force:
         raise ValueError(f"{path} exists; use --force to overwrite")
     written = write_vehicle_workbook(path) if args.kind == "vehicle" else write_track_workbook(path)
@@ -349,7 +359,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="OpenTRACK workbook (.xlsx), logged-data CSV (.csv) or saved track (.npz/.json)",
     )
     _add_track_options(p)
-    p.add_argument("--out", help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here")
+    p.add_argument(
+        "--out", type=output_folder, help="write summary.json, channels.csv, export_50Hz.csv and PNG plots here"
+    )
     p.add_argument("--json", action="store_true", help="print only the summary JSON")
     p.add_argument(
         "--openlap-compat",
@@ -389,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     _add_vehicle(p)
-    p.add_argument("--out", help="write PNG plots here")
+    p.add_argument("--out", type=output_folder, help="write PNG plots here")
     p.add_argument("--save", help="save the built car (.npz) for reuse without the workbook")
     p.set_defaults(func=cmd_vehicle)
 
@@ -405,7 +417,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
     _add_track_options(p)
-    p.add_argument("--out", help="write PNG plots here")
+    p.add_argument("--out", type=output_folder, help="write PNG plots here")
     p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")
     p.set_defaults(func=cmd_track)
 
@@ -442,7 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     q.add_argument("file", nargs="?", default=str(examples.tyre), help=".tir file (default: bundled FSAE tyre)")
-    q.add_argument("--out", default=".", help="output folder (default: current folder)")
+    q.add_argument("--out", type=output_folder, default=".", help="output folder (default: current folder)")
     q.add_argument(
         "--fittyp",
         type=int,
@@ -487,7 +499,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steer-max", type=float, default=12.0, help="road-wheel steer range +-, deg (default 12)")
     p.add_argument("--slip-max", type=float, default=8.0, help="body slip range +-, deg (default 8)")
     p.add_argument("--resolution", type=int, default=41, help="points per angle (default 41)")
-    p.add_argument("--out", help="write ymd.png, steady_mu.png, the matrices (CSV) and ymd.json here")
+    p.add_argument(
+        "--out", type=output_folder, help="write ymd.png, steady_mu.png, the matrices (CSV) and ymd.json here"
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=cmd_ymd)
 

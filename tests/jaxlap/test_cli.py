@@ -54,6 +54,7 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
     "argv, message",
     [
         (["lap", "missing.xlsx"], "vehicle file missing.xlsx: not found"),
+        (["new", "vehicle", "car.txt"], "car.txt: a workbook needs the suffix .xlsx"),
         (["lap", str(examples.vehicle), "missing.xlsx"], "track file missing.xlsx: not found"),
         (["tyre", "plot", "missing.tir"], "tyre file missing.tir: not found"),
         (["lap", str(examples.track)], "a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle"),
@@ -155,3 +156,13 @@ def test_output_to_a_reader_that_stops_early_is_not_an_error():
     proc.stdout.close()  # the reader stops
     assert proc.wait(timeout=120) == 0
     assert proc.stderr.read() == b""
+
+
+def test_out_takes_a_folder_not_a_file(tmp_path, capsys):
+    """Checked before anything is computed (the lap's results would be lost at the end)."""
+    taken = tmp_path / "notes.txt"
+    taken.write_text("mine")
+    with pytest.raises(SystemExit) as info:
+        main(["lap", "--out", str(taken)])
+    assert info.value.code == 2 and f"{taken} is a file; --out takes a folder" in capsys.readouterr().err
+    assert taken.read_text() == "mine"
