@@ -172,7 +172,7 @@ def cmd_drag(args) -> int:
     print(f"  top speed reached        {r['top_speed_reached_mps'] * 3.6:8.1f} km/h")
     print(f"  drag-limited top speed   {r['drag_limited_top_speed_mps'] * 3.6:8.1f} km/h")
     print(f"  rev-limited top speed    {r['rev_limited_top_speed_mps'] * 3.6:8.1f} km/h")
-    print(f"  braking to rest          {r['braking_distance_m']:8.1f} m")
+    print(f"  braking to rest          {r['braking_distance_m']:8.1f} m from the top speed reached")
     return 0
 
 

@@ -6,6 +6,7 @@ its end-point rule and 5-point smoothing, and the Direction/Mirror edits.
 """
 
 import dataclasses
+import warnings
 from pathlib import Path
 
 import jax
@@ -123,7 +124,16 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
         keep = points[:, 0] <= length
         return points[keep, 0], points[keep, 1]
 
-    sectors = shape.sectors[shape.sectors[:, 0] < length]
+    inside = shape.sectors[:, 0] < length
+    sectors = shape.sectors[inside]
+    if 0 < sectors.shape[0] < shape.sectors.shape[0]:
+        beyond = ", ".join(f"sector {int(k)} at {x:g} m" for x, k in shape.sectors[~inside])
+        warnings.warn(
+            f"{shape.info.source}, sheet Sectors: starts at or beyond the track's length L = {length:g} m ignored "
+            f"({beyond})",
+            UserWarning,
+            stacklevel=3,
+        )
     if sectors.shape[0] == 0:
         raise ValueError(f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m")
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
