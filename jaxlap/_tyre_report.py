@@ -8,7 +8,7 @@ import numpy as np
 import tyre
 
 LOAD_FRACTIONS = (0.5, 1.0, 1.5)  # of FNOMIN
-_ALPHA = np.deg2rad(np.linspace(-30.0, 30.0, 1201))  # rad, pure-lateral sweep for the peak
+_ALPHA = np.deg2rad(np.linspace(0.0, 30.0, 601))  # rad, pure-lateral sweep for the peak, on the positive side
 _KAPPA = np.linspace(-1.0, 1.0, 2001)  # pure-longitudinal sweep for the peak (locked wheel to 100 % spin)
 
 
@@ -19,9 +19,10 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
       A dict with name, version (52 or 61: the equations), version_label ('5.2', '6.1' or '6.2': what the file
       declares), fnomin_N, unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
       one dict per load (0.5, 1 and 1.5 x FNOMIN) with fz_N, peak_fy_N, peak_fy_alpha_deg (slip angle of the
-      peak, degrees), peak_fx_N (traction), peak_fx_kappa, peak_fy_at_sweep_end / peak_fx_at_sweep_end (True
-      where the force still rises at ±30° or κ = 1), muy, mux (4.E23/4.E13), cornering_stiffness_N_per_rad
-      (|Kyα|), kxk_N, effective_radius_m and rolling_moment_Nm (My at zero slip).
+      peak, degrees, on the positive side: the same side for every tyre), peak_fx_N (traction), peak_fx_kappa,
+      peak_fy_at_sweep_end / peak_fx_at_sweep_end (True where the force still rises at 30° or κ = 1), muy, mux
+      (4.E23/4.E13), cornering_stiffness_N_per_rad (|Kyα|), kxk_N, effective_radius_m and rolling_moment_Nm (My
+      at zero slip).
     """
     fnomin = float(model["FNOMIN"])
     loads = []
@@ -40,7 +41,7 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
                 "peak_fy_alpha_deg": math.degrees(float(_ALPHA[i])),
                 "peak_fx_N": float(fx[k]),
                 "peak_fx_kappa": float(_KAPPA[k]),
-                "peak_fy_at_sweep_end": i in (0, len(_ALPHA) - 1),
+                "peak_fy_at_sweep_end": i == len(_ALPHA) - 1,
                 "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
                 "muy": float(free.muy),
                 "mux": float(free.mux),

@@ -20,6 +20,7 @@ def test_report_figures(model):
         fz = row["fz_N"]
         # FSAE_Defaults has no vertical shift at zero camber, so the peak lateral force is mu_y * Fz.
         assert row["peak_fy_N"] == pytest.approx(row["muy"] * fz, rel=1e-4)
+        assert 0 < row["peak_fy_alpha_deg"] < 30  # on the positive side, for every tyre alike
         out = tyre.forces(model, fz, 0.0, 0.0, 0.0)
         assert row["cornering_stiffness_N_per_rad"] == pytest.approx(abs(float(out.kya)))
         assert 0 < row["effective_radius_m"] < report["unloaded_radius_m"]
