@@ -64,9 +64,11 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
         for j in range(sectors.shape[-1]):
             ax.plot(x, np.where(result.ok.reshape(-1), sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
     base = result.baseline[name]
-    if base is not None:
+    if _within(result, name, base):
         ax.axvline(base, color="tab:red", linestyle=":", linewidth=1.0)
         ax.plot([base], [q.baseline], "o", color="tab:red", label="baseline")
+    elif base is not None:
+        _note_outside(ax, f"{name} = {base:.4g}")
     ax.set_xlabel(_axis_label(result, name))
     ax.set_ylabel("time [% of baseline]" if q.lap else q.label)
     ax.set_title(f"Sweep of {name}{_fixed(result)}: {q.title}")
@@ -82,12 +84,27 @@ def _grid_2d(result, q: _Quantity):
     return nx, ny, x, y, q.values.reshape(x.shape)
 
 
+def _within(result, name: str, value) -> bool:
+    """True where the baseline `value` of axis `name` is known and inside the axis's range (a mark outside
+    would stretch the plot's axes over empty space)."""
+    values = np.asarray(result.axes[name], float)
+    return value is not None and np.nanmin(values) <= value <= np.nanmax(values)
+
+
+def _note_outside(ax, where: str) -> None:
+    """A note in the corner instead of a mark: the baseline lies outside the swept range."""
+    ax.text(0.01, 0.01, f"baseline ({where}) outside the swept range", transform=ax.transAxes, fontsize=7,
+            color="tab:red", va="bottom")  # fmt: skip
+
+
 def _mark_baseline(ax, result, nx: str, ny: str, *z: float) -> None:
-    """A red cross at the baseline (at height `z` on a surface)."""
+    """A red cross at the baseline (at height `z` on a surface), or a note where it is outside the grid."""
     bx, by = result.baseline[nx], result.baseline[ny]
-    if bx is not None and by is not None:
+    if _within(result, nx, bx) and _within(result, ny, by):
         ax.plot([bx], [by], *[[v] for v in z], "x", color="tab:red", markersize=9, label="baseline")
         ax.legend(fontsize=8)
+    elif bx is not None and by is not None and not z:  # a 3-D axes has no corner text at (0, 0)
+        _note_outside(ax, f"{nx} = {bx:.4g}, {ny} = {by:.4g}")
 
 
 def _contour(result, q: _Quantity, path: pathlib.Path) -> None:

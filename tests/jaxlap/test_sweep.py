@@ -152,3 +152,18 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     assert (tmp_path / "sweep_line.png").stat().st_size > 0
     assert main(["sweep", "--param", "cl=1:2"]) == 2
     assert "START:STOP:N" in capsys.readouterr().err
+
+
+def test_a_baseline_outside_the_grid_is_a_note_not_a_mark(grid, tmp_path, monkeypatch):
+    """A mark outside the grid would stretch the contour's axes over empty space."""
+    import matplotlib.figure
+
+    from jaxlap.plots.sweep import plot_sweep
+
+    limits = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda fig, path, **kw: limits.append(fig.axes[0]))
+    far = dataclasses.replace(grid, baseline={**grid.baseline, "cl": 10 * max(abs(v) for v in AXES["cl"])})
+    plot_sweep(far, tmp_path)
+    contour = limits[0]
+    assert contour.get_xlim()[1] <= max(AXES["cl"]) + 1e-9
+    assert any("outside the swept range" in text.get_text() for text in contour.texts)
