@@ -106,6 +106,8 @@ class Parameter:
       vector: True for vector parameters (gears, torque curve).
       openlap_row: True for OpenLAP's own ``Info`` rows (written first, in OpenLAP's order), False for jaxlap's
         four-wheel rows (written after the gear ratios).
+      usual: The span of real race cars, from FSAE to F1 (a closed range), outside which a value is most likely a
+        unit mistake (1800 m of wheelbase): the workbook reader warns; None where no span says so.
     """
 
     name: str
@@ -122,6 +124,7 @@ class Parameter:
     aliases: tuple[str, ...] = ()
     vector: bool = False
     openlap_row: bool = True
+    usual: Range | None = None
 
     @property
     def sheet_factor(self) -> float:
@@ -144,12 +147,12 @@ _P = Parameter
 #: an OpenLAP workbook without them gets their defaults, which matter only when the car has tyre models.
 PARAMETERS: tuple[Parameter, ...] = (
     _P("mass", "kg", POSITIVE, "Car with driver and fluids.", "Inertia", 5.0,
-       row="Total Mass", kind="mass", sheet_unit="kg", aliases=("Mass", "Vehicle Mass")),
+       row="Total Mass", kind="mass", sheet_unit="kg", aliases=("Mass", "Vehicle Mass"), usual=Range(50.0, 3000.0)),
     _P("front_mass_fraction", "-", FRACTION, "Share of the static weight on the front axle.", "Inertia", 0.01,
        row="Front Mass Distribution", kind="percent", sheet_unit="%",
        aliases=("Front Weight Distribution", "Weight Distribution Front")),
     _P("wheelbase", "m", POSITIVE, "Front to rear axle distance (the point mass uses it for steering only).",
-       "Dimensions", 0.02, "tyre model", row="Wheelbase", kind="length", sheet_unit="mm"),
+       "Dimensions", 0.02, "tyre model", row="Wheelbase", kind="length", sheet_unit="mm", usual=Range(0.5, 5.0)),
     _P("steering_rack_ratio", "-", POSITIVE, "Steering-wheel angle per road-wheel angle.", "Steering", 0.5,
        "none", row="Steering Rack Ratio", aliases=("Steering Ratio",)),
     _P("cl", "-", ANY, "Lift coefficient; negative means downforce.", "Aerodynamics", 0.1,
@@ -163,9 +166,9 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("front_aero_fraction", "-", FRACTION, "Share of the downforce on the front axle.", "Aerodynamics", 0.02,
        row="Front Aero Distribution", kind="percent", sheet_unit="%"),
     _P("frontal_area", "m^2", POSITIVE, "Reference area of CL and CD.", "Aerodynamics", 0.05,
-       row="Frontal Area", kind="area", sheet_unit="m2"),
+       row="Frontal Area", kind="area", sheet_unit="m2", usual=Range(0.2, 5.0)),
     _P("air_density", "kg/m^3", POSITIVE, "About 1.225 at sea level and 15 degC.", "Aerodynamics", 0.02,
-       row="Air Density", kind="density", sheet_unit="kg/m3"),
+       row="Air Density", kind="density", sheet_unit="kg/m3", usual=Range(0.5, 1.5)),
     _P("brake_disc_diameter", "m", POSITIVE, "Same on every corner; brake pressure channel only.", "Brakes", 0.01,
        "none", row="Disc Outer Diameter", kind="length", sheet_unit="mm", default=0.25),
     _P("brake_pad_height", "m", POSITIVE, "Radial pad height; brake pressure channel only.", "Brakes", 0.005,
@@ -185,7 +188,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("grip_factor", "-", POSITIVE, "Scales the lap's friction coefficients and sensitivities.", "Tyres", 0.02,
        row="Grip Factor Multiplier", default=1.0),
     _P("tyre_radius", "m", POSITIVE, "Loaded rolling radius, all four tyres.", "Tyres", 0.005,
-       row="Tyre Radius", kind="length", sheet_unit="mm", aliases=("Tire Radius", "Wheel Radius")),
+       row="Tyre Radius", kind="length", sheet_unit="mm", aliases=("Tire Radius", "Wheel Radius"),
+       usual=Range(0.1, 0.6)),
     _P("rolling_resistance", "-", RESISTANCE, "Negative; about -0.01 for racing slicks.", "Tyres", 0.002,
        row="Rolling Resistance", aliases=("Rolling Resistance Coefficient",)),
     _P("mu_x", "-", POSITIVE, "Peak braking/traction mu at the rated load.", "Tyres", 0.05,
@@ -232,13 +236,14 @@ PARAMETERS: tuple[Parameter, ...] = (
     # Four-wheel (chassis and tyre) rows: used by the yaw-moment model and the tyre-based lap.
     _P("cg_height", "m", POSITIVE, "Centre of gravity height above the ground.", "Chassis", 0.01,
        "tyre model", row="CG Height", kind="length", sheet_unit="mm", default=0.3,
-       aliases=("Centre of Gravity Height", "Center of Gravity Height", "CoG Height"), openlap_row=False),
+       aliases=("Centre of Gravity Height", "Center of Gravity Height", "CoG Height"), openlap_row=False,
+       usual=Range(0.05, 1.5)),
     _P("track_front", "m", POSITIVE, "Front track width, tyre centre to tyre centre.", "Chassis", 0.02,
        "tyre model", row="Front Track Width", kind="length", sheet_unit="mm", default=1.2,
-       aliases=("Front Track",), openlap_row=False),
+       aliases=("Front Track",), openlap_row=False, usual=Range(0.5, 2.5)),
     _P("track_rear", "m", POSITIVE, "Rear track width, tyre centre to tyre centre.", "Chassis", 0.02,
        "tyre model", row="Rear Track Width", kind="length", sheet_unit="mm", default=1.2,
-       aliases=("Rear Track",), openlap_row=False),
+       aliases=("Rear Track",), openlap_row=False, usual=Range(0.5, 2.5)),
     _P("roll_stiffness_front", "N*m/rad", POSITIVE, "Front roll stiffness (springs and anti-roll bar).",
        "Chassis", 20 / DEG, "tyre model", row="Front Roll Stiffness", kind="roll stiffness",
        sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False),

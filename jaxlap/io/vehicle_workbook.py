@@ -79,6 +79,13 @@ def _read_number(param: Parameter, value, unit, where: str) -> float:
     si = number * units[key]
     if not param.range.contains(np.asarray(si)):
         raise ValueError(f"{where}: {range_message(param.name, si)} (cell: {value!r} {key})")
+    if param.usual is not None and not param.usual.contains(np.asarray(si)):
+        warnings.warn(
+            f"{where} ({param.name}): {si:g} {param.unit} is outside {param.usual.low:g}..{param.usual.high:g} "
+            f"{param.unit}, the usual span of race cars; check the unit (cell: {value!r} {key})",
+            UserWarning,
+            stacklevel=5,
+        )
     return si
 
 

@@ -292,3 +292,10 @@ def test_reference_vehicles(shared, workbook, case):
         usecols=0,
     )
     assert v.speed_grid_points == grid.shape[0] - 1  # the reference grid has the extra v = 0 point
+
+
+def test_a_value_outside_the_usual_span_of_race_cars_warns(tmp_path):
+    """Most often a unit mistake: 1800 with the unit m instead of mm."""
+    path = write(tmp_path / "car.xlsx", rows=replace("Wheelbase", 1800, "m"))
+    with pytest.warns(UserWarning, match=r"'Wheelbase' \(wheelbase\): 1800 m is outside 0.5..5 m, the usual span"):
+        assert float(load_vehicle(path).wheelbase) == 1800.0
