@@ -129,13 +129,13 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
     if 0 < sectors.shape[0] < shape.sectors.shape[0]:
         beyond = ", ".join(f"sector {int(k)} at {x:g} m" for x, k in shape.sectors[~inside])
         warnings.warn(
-            f"{shape.info.source}, sheet Sectors: starts at or beyond the track's length L = {length:g} m ignored "
+            f"{shape.info.source}: sheet 'Sectors': starts at or beyond the track's length L = {length:g} m ignored "
             f"({beyond})",
             UserWarning,
             stacklevel=3,
         )
     if sectors.shape[0] == 0:
-        raise ValueError(f"{shape.info.source}, sheet Sectors: every sector starts at or beyond L = {length} m")
+        raise ValueError(f"{shape.info.source}: sheet 'Sectors': every sector starts at or beyond L = {length} m")
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
     bank_x, bank = within(shape.banking)
     return _Coarse(

@@ -170,10 +170,10 @@ def read_track_workbook(path: str | Path) -> ShapeData:
                     "not an OpenTRACK shape-data workbook?"
                 )
             sheets[name] = workbook[name]
-        info = _read_info(sheets["Info"], f"{path}, sheet Info", path)
-        segment_type, length, radius = _read_shape(sheets["Shape"], f"{path}, sheet Shape")
+        info = _read_info(sheets["Info"], f"{path}: sheet 'Info'", path)
+        segment_type, length, radius = _read_shape(sheets["Shape"], f"{path}: sheet 'Shape'")
         points = {
-            name: _read_points(sheets[name], f"{path}, sheet {name}", label)
+            name: _read_points(sheets[name], f"{path}: sheet {name!r}", label)
             for name, label in (
                 ("Elevation", "Elevation [m]"),
                 ("Banking", "Banking [deg]"),

@@ -104,7 +104,7 @@ def test_warnings_print_one_jaxlap_line(tmp_path, capsys):
     assert main(["track", str(path)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [
-        f"jaxlap: warning: {path}, sheet Shape, row 3: Straight with Corner Radius 200.0 m (expected 0); "
+        f"jaxlap: warning: {path}: sheet 'Shape', row 3: Straight with Corner Radius 200.0 m (expected 0); "
         "treated as a straight"
     ]
 

@@ -124,30 +124,30 @@ def test_workbook_empty_point_sheets_default(tmp_path):
     [
         (
             {"shape": [("Straight", 10, 0), ("Wiggle", 5, 3)]},
-            r"sheet Shape, row 3, column A \(segment Type\).*'Wiggle'",
+            r"sheet 'Shape', row 3, column A \(segment Type\).*'Wiggle'",
         ),
-        ({"shape": [("Left", 10, 0)]}, r"sheet Shape, row 2, column C \(Corner Radius \[m\]\).*radius > 0"),
-        ({"shape": [("Right", 10, -5)]}, r"sheet Shape, row 2, column C.*radius > 0 m, got -5"),
+        ({"shape": [("Left", 10, 0)]}, r"sheet 'Shape', row 2, column C \(Corner Radius \[m\]\).*radius > 0"),
+        ({"shape": [("Right", 10, -5)]}, r"sheet 'Shape', row 2, column C.*radius > 0 m, got -5"),
         (
             {"shape": [("Straight", 10, 0), ("Straight", 0, 0)]},
-            r"sheet Shape, row 3, column B \(Section Length.*> 0 m",
+            r"sheet 'Shape', row 3, column B \(Section Length.*> 0 m",
         ),
         ({"shape": [("Straight", -3, 0)]}, r"row 2, column B.*got -3"),
-        ({"shape": []}, r"sheet Shape: empty Shape sheet"),
-        ({"shape": [("Straight", "ten", 0)]}, r"sheet Shape, row 2, column B.*expected a number, got 'ten'"),
+        ({"shape": []}, r"sheet 'Shape': empty Shape sheet"),
+        ({"shape": [("Straight", "ten", 0)]}, r"sheet 'Shape', row 2, column B.*expected a number, got 'ten'"),
         (
             {"shape": [("Straight", 10, 0)], "elevation": ((0, 0), ("x", 1))},
-            r"sheet Elevation, row 3, column A",
+            r"sheet 'Elevation', row 3, column A",
         ),
         ({"shape": [("Straight", 10, 0)], "skip_sheet": "Banking"}, r"missing sheet 'Banking'"),
         (
             {"shape": [("Straight", 10, 0)], "info": INFO[:4] + ("Loop", "Forward", "Off")},
-            r"sheet Info, row 5 \(cell B5\), parameter Configuration: "
+            r"sheet 'Info', row 5 \(cell B5\), parameter Configuration: "
             r"got 'Loop', expected one of 'Closed', 'Open'",
         ),
         (
             {"shape": [("Straight", 10, 0)], "info": INFO[:5] + ("Reverse", "Off")},
-            r"sheet Info, row 6 .*parameter Direction.*'Forward', 'Backward'",
+            r"sheet 'Info', row 6 .*parameter Direction.*'Forward', 'Backward'",
         ),
         (
             {"shape": [("Straight", 10, 0)], "info": INFO[:6] + ("Yes",)},
@@ -155,10 +155,10 @@ def test_workbook_empty_point_sheets_default(tmp_path):
         ),
         (
             {"shape": [("Straight", 10, 0)], "elevation": ((5, 0), (5, 1))},
-            r"sheet Elevation, row 3: point 5.0 m",
+            r"sheet 'Elevation', row 3: point 5.0 m",
         ),
-        ({"shape": [("Straight", 10, 0)], "grip": ((0, 0),)}, r"sheet Grip Factors, row 2.*grip factor > 0"),
-        ({"shape": [("Straight", 10, 0)], "sectors": ((0, 1.5),)}, r"sheet Sectors, row 2.*positive integer"),
+        ({"shape": [("Straight", 10, 0)], "grip": ((0, 0),)}, r"sheet 'Grip Factors', row 2.*grip factor > 0"),
+        ({"shape": [("Straight", 10, 0)], "sectors": ((0, 1.5),)}, r"sheet 'Sectors', row 2.*positive integer"),
     ],
 )
 def test_workbook_errors(tmp_path, kwargs, match):
@@ -180,13 +180,13 @@ def test_workbook_errors(tmp_path, kwargs, match):
 def test_blank_shape_cell_is_an_error(tmp_path, row, column):
     """OpenLAP drops such a row, which silently shortens the track (30 m of the endurance track)."""
     path = write_workbook(tmp_path / "blank.xlsx", [("Straight", 100, 0), row, ("Right", 20, 15)])
-    with pytest.raises(ValueError, match=rf"blank\.xlsx, sheet Shape, row 3: blank {column}; fill it in or delete"):
+    with pytest.raises(ValueError, match=rf"blank\.xlsx: sheet 'Shape', row 3: blank {column}; fill it in or delete"):
         load_track(path)
 
 
 def test_blank_point_cell_warns_and_is_dropped(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], elevation=((0, 0), (50, None), (100, 0)))
-    with pytest.warns(UserWarning, match=r"sheet Elevation, row 3: blank column B \(Elevation \[m\]\); row ignored"):
+    with pytest.warns(UserWarning, match=r"sheet 'Elevation', row 3: blank column B \(Elevation \[m\]\); row ignored"):
         data = read_track_workbook(path)
     np.testing.assert_array_equal(data.elevation, [[0, 0], [100, 0]])
 
@@ -249,14 +249,14 @@ def test_log_mode_is_an_error_for_a_workbook(tmp_path):
 
 def test_straight_with_radius_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)])
-    with pytest.warns(UserWarning, match=r"sheet Shape, row 3: Straight with Corner Radius 200.0 m"):
+    with pytest.warns(UserWarning, match=r"sheet 'Shape', row 3: Straight with Corner Radius 200.0 m"):
         track = load_track(path, mesh_size=1.0)
     assert np.all(np.asarray(track.curvature) == 0)
 
 
 def test_a_sector_that_starts_beyond_the_end_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 1), (40, 2), (5000, 3)))
-    with pytest.warns(UserWarning, match=r"sheet Sectors: starts at or beyond the track's length L = 100 m ignored "
+    with pytest.warns(UserWarning, match=r"sheet 'Sectors': starts at or beyond the track's length L = 100 m ignored "
                       r"\(sector 3 at 5000 m\)"):  # fmt: skip
         track = load_track(path, mesh_size=1.0)
     assert track.n_sectors == 2
@@ -451,7 +451,7 @@ def test_shared_vehicle_workbooks_rejected(shared, name):
 
 def test_shared_blank_templates_rejected(shared):
     # The blank shape template has three sample Shape rows, but its Info cells hold the instructions.
-    with pytest.raises(ValueError, match=r"sheet Info, row 5 \(cell B5\), parameter Configuration"):
+    with pytest.raises(ValueError, match=r"sheet 'Info', row 5 \(cell B5\), parameter Configuration"):
         load_track(shared / "data/openlap/OpenTRACK Shape Data tmp.xlsx")
     with pytest.raises(ValueError, match=r"line 6, field 2 \(Config\): got 'Type Here'"):
         load_track(shared / "data/openlap/OpenTRACK Logged Data tmp.csv")
