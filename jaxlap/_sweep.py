@@ -112,24 +112,22 @@ def lap_effects(car: Car, friction: str = "auto") -> tuple[str, ...]:
     return ("lap", "tyre model") if _api.friction_model(car, friction) == "tyre" else ("lap",)
 
 
+#: Why a parameter of each effect (`jaxlap._parameters.Effect`) cannot change a lap (`warn_without_effect`).
+_NO_EFFECT_BECAUSE = {
+    "none": "not in the lap model (reports only)",
+    "tyre model": "only through the tyre models' steady-state mu, which this lap does not use (a car without tyre "
+    "models, or friction 'workbook')",
+}
+
+
 def warn_without_effect(context: LapContext, names: Sequence[str]) -> None:
     """A warning naming the parameters of `names` that cannot change the context's lap: their derivatives are
     exactly 0 and a sweep or an optimisation over them is flat, which says nothing about the real car."""
     effects = lap_effects(context.car, dict(context.options)["friction"])
-    idle = [name for name in names if parameter_info(name).effect not in effects]
-    if not idle:
-        return
-    reason = {
-        "none": "not part of the lap model (reports only)",
-        "tyre model": "act through the tyre models' steady-state mu, which this lap does not use (a car without "
-        "tyre models, or friction 'workbook')",
-    }
-    why = "; ".join(
-        f"{', '.join(n for n in idle if parameter_info(n).effect == effect)}: {text}"
-        for effect, text in reason.items()
-        if any(parameter_info(n).effect == effect for n in idle)
-    )
-    warnings.warn(f"these parameters cannot change this lap time, so their effect shows as 0: {why}", stacklevel=3)
+    idle = {effect: [n for n in names if parameter_info(n).effect == effect] for effect in _NO_EFFECT_BECAUSE}
+    why = "; ".join(f"{', '.join(n)}: {_NO_EFFECT_BECAUSE[e]}" for e, n in idle.items() if n and e not in effects)
+    if why:
+        warnings.warn(f"these parameters cannot change this lap time, so their effect shows as 0: {why}", stacklevel=3)
 
 
 def apply(theta: Mapping, context: LapContext) -> Car:

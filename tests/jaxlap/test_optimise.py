@@ -145,7 +145,7 @@ def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
 def test_flat_start_gives_no_nan(car_track):
     """The steering rack ratio does not change the lap (a flat objective): no step, no NaN."""
     car, track = car_track
-    with pytest.warns(UserWarning, match="cannot change this lap time.*steering_rack_ratio: not part of the lap model"):
+    with pytest.warns(UserWarning, match="cannot change this lap time.*steering_rack_ratio: not in the lap model"):
         found = jaxlap.optimise(car, track, ["steering_rack_ratio"], steps=STEPS)
     assert found.steps == 0 and found.converged.all()
     assert found.lap_time == found.start_lap_time

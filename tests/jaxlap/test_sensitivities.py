@@ -69,9 +69,9 @@ def test_unknown_name_and_failing_car_are_value_errors(case):
 def test_parameters_that_cannot_change_the_lap_are_named_in_a_warning(case):
     car, track, _ = case  # no tyre models: the four-wheel parameters do not enter the lap
     context = lap_context(car, track, sectors=False)
-    with pytest.warns(UserWarning, match=r"cg_height: act through the tyre models' steady-state mu") as caught:
+    with pytest.warns(UserWarning, match=r"cg_height: only through the tyre models' steady-state mu") as caught:
         warn_without_effect(context, ["mass", "cg_height", "brake_pad_mu"])
-    assert "brake_pad_mu: not part of the lap model" in str(caught[0].message) and "mass" not in str(caught[0].message)
+    assert "brake_pad_mu: not in the lap model" in str(caught[0].message) and "mass" not in str(caught[0].message)
     tyre_car = jaxlap.load_vehicle(examples.vehicle)
     assert "cg_height" in default_wrt(tyre_car) and "cg_height" not in default_wrt(tyre_car, "workbook")
 
