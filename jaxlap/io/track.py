@@ -129,8 +129,8 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
     if 0 < sectors.shape[0] < shape.sectors.shape[0]:
         beyond = ", ".join(f"sector {int(k)} at {x:g} m" for x, k in shape.sectors[~inside])
         warnings.warn(
-            f"{shape.info.source}: sheet 'Sectors': starts at or beyond the track's length L = {length:g} m ignored "
-            f"({beyond})",
+            f"{shape.info.source}: sheet 'Sectors': sectors that start at or beyond the track's length L = "
+            f"{length:g} m are ignored ({beyond})",
             UserWarning,
             stacklevel=3,
         )

@@ -256,8 +256,8 @@ def test_straight_with_radius_warns(tmp_path):
 
 def test_a_sector_that_starts_beyond_the_end_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 1), (40, 2), (5000, 3)))
-    with pytest.warns(UserWarning, match=r"sheet 'Sectors': starts at or beyond the track's length L = 100 m ignored "
-                      r"\(sector 3 at 5000 m\)"):  # fmt: skip
+    with pytest.warns(UserWarning, match=r"sheet 'Sectors': sectors that start at or beyond the track's length "
+                      r"L = 100 m are ignored \(sector 3 at 5000 m\)"):  # fmt: skip
         track = load_track(path, mesh_size=1.0)
     assert track.n_sectors == 2
 
