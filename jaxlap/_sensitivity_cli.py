@@ -210,12 +210,11 @@ def cmd_sweep(args) -> int:
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        for path in [
-            result.write_csv(out / "sweep.csv"),
-            result.write_npz(out / "sweep.npz"),
-            *plot_sweep(result, out),
-        ]:
+        figures = plot_sweep(result, out)
+        for path in [result.write_csv(out / "sweep.csv"), result.write_npz(out / "sweep.npz"), *figures]:
             print(f"  wrote {path}")
+        if not figures:
+            print("  no plots: they show one or two varied axes of a grid, or one zipped axis")
     return 0
 
 

@@ -150,6 +150,9 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     one += ["--param", "aero_efficiency=2.5"]
     assert main([*one, "--sectors", "--out", str(tmp_path)]) == 0  # a single-value axis: a line plot
     assert (tmp_path / "sweep_line.png").stat().st_size > 0
+    zipped = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:3", "--zip"]
+    assert main([*zipped, "--param", "aero_efficiency=2:3:3", "--out", str(tmp_path / "zipped")]) == 0
+    assert "no plots: they show one or two varied axes of a grid" in capsys.readouterr().out
     assert main(["sweep", "--param", "cl=1:2"]) == 2
     assert "START:STOP:N" in capsys.readouterr().err
 
