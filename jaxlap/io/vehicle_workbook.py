@@ -75,7 +75,7 @@ def _read_number(param: Parameter, value, unit, where: str) -> float:
     key = unit_key(unit) or next(iter(units))
     if key not in units:
         raise ValueError(f"{where} ({param.name}): unit {unit!r} not understood, expected one of {list(units)}")
-    number = finite_number(value, f"{where} ({param.name})", f"a number in {key}")
+    number = finite_number(value, f"{where} ({param.name})", "a number" if key == "-" else f"a number in {key}")
     si = number * units[key]
     if not param.range.contains(np.asarray(si)):
         raise ValueError(f"{where}: {range_message(param.name, si)} (cell: {value!r} {key})")
@@ -115,7 +115,7 @@ def _read_info(sheet, path: Path):
         if key in _TEXT_ROWS:
             text[_TEXT_ROWS[key]] = (str(value).strip(), row_number)
         elif gear := _GEAR.match(key):
-            ratio = _read_number(TABLE["gear_ratios"], value, "-", f"{where} (gear ratio)")
+            ratio = _read_number(TABLE["gear_ratios"], value, "-", where)
             gears.append((int(gear.group(1) or gear.group(3)), ratio, row_number))
         elif key in _LOOKUP:
             param = _LOOKUP[key]

@@ -180,9 +180,9 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (
             replace("2nd Gear Ratio", -1.9),
             TORQUE,
-            r"row 44, '2nd Gear Ratio' \(gear ratio\).*'gear_ratios' must be > 0",
+            r"row 44, '2nd Gear Ratio': parameter 'gear_ratios' must be > 0",
         ),
-        (replace("2nd Gear Ratio", "x"), TORQUE, r"row 44.*gear ratio"),
+        (replace("2nd Gear Ratio", "x"), TORQUE, r"row 44, '2nd Gear Ratio' \(gear_ratios\): expected a number, got"),
         (without("2nd Gear Ratio"), TORQUE, r"gear 3 given but gear 2 is missing"),
         ([r for r in ROWS if "Gear Ratio" not in r[0]], TORQUE, r"no gear ratios"),
         (
