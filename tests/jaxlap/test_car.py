@@ -100,7 +100,7 @@ def test_range_check_is_the_same_in_the_reader(tyre_car, tyre_workbook, tmp_path
 
 def test_gear_ratio_rows_use_the_same_rule(tmp_path, tyre_workbook):
     bad = _edit_row(tyre_workbook, tmp_path / "gear.xlsx", "2nd Gear Ratio", -2.0)
-    with pytest.raises(ValueError, match=r"'2nd Gear Ratio' \(gear ratio\): parameter 'gear_ratios' must be > 0"):
+    with pytest.raises(ValueError, match=r"'2nd Gear Ratio': parameter 'gear_ratios' must be > 0"):
         jaxlap.load_vehicle(bad)
 
 
