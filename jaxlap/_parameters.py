@@ -131,11 +131,6 @@ class Parameter:
         """Factor from the SI value to the value in `sheet_unit`."""
         return 1.0 / SHEET_UNITS[self.kind][unit_key(self.sheet_unit)]
 
-    @property
-    def affects_lap(self) -> bool:
-        """True when the parameter can change the lap time (always, or through the tyre models)."""
-        return self.effect != "none"
-
     def expected(self) -> str:
         """The allowed range in words, e.g. '> 0 kg'."""
         return self.range.describe(self.unit)
