@@ -21,8 +21,6 @@ from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
 from ._ymd import steady_mu_value
-from .io.logged_data import FILTER_DT
-from .io.track import MESH_SIZE
 
 SAVED_SUFFIXES = (".npz", ".json")
 WORKBOOK_SUFFIXES = (".xlsx",)
@@ -68,20 +66,28 @@ def load_vehicle(path) -> Car:
     return read_workbook(path)
 
 
-def load_track(path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, filter_dt: float = FILTER_DT) -> Track:
+def load_track(
+    path, mesh_size: float | None = None, log_mode: str | None = None, filter_dt: float | None = None
+) -> Track:
     """Read and mesh a track: OpenTRACK shape-data workbook (.xlsx), logged-data CSV (.csv) or saved (.npz/.json).
 
     Args:
       path: The file.
-      mesh_size: Mesh spacing, m (0.5 m default; OpenLAP used 1 m). Ignored for saved tracks.
+      mesh_size: Mesh spacing, m (None: 0.5 m; OpenLAP used 1 m). An error for a saved track, which keeps the mesh
+        it was saved with.
       log_mode: Curvature source of a logged CSV: "latacc" (r = ay / v^2, the default) or "yaw" (r = yaw / v);
         OpenLAP's spellings "speed & latacc" and "speed & yaw" work too. An error for other tracks.
-      filter_dt: Moving-average window of a logged CSV, s.
+      filter_dt: Moving-average window of a logged CSV, s (None: 0.1 s). An error for other tracks.
     """
     path = _input_file(path, "track")
     if path.suffix.lower() in SAVED_SUFFIXES:
-        if log_mode is not None:
-            raise ValueError(f"{path}: log_mode applies to logged-data CSV tracks, not to a saved track")
+        meshing = {"mesh_size": mesh_size, "log_mode": log_mode, "filter_dt": filter_dt}
+        given = [f"{name} (--{name.replace('_', '-')})" for name, value in meshing.items() if value is not None]
+        if given:
+            raise ValueError(
+                f"{path}: a saved track keeps the mesh it was saved with; {' and '.join(given)} applies only when a "
+                "workbook or CSV track is read and meshed"
+            )
         return _load_saved(path, Track)
     from .io.track import load_track as read_track
 

@@ -92,15 +92,9 @@ def _load_car(args):
 
 
 def _load_track(args):
-    from ._api import SAVED_SUFFIXES, load_track
+    from ._api import load_track
 
-    meshing = {"--mesh-size": args.mesh_size, "--filter-dt": args.filter_dt}
-    if Path(args.track).suffix.lower() in SAVED_SUFFIXES and any(v is not None for v in meshing.values()):
-        given = " and ".join(k for k, v in meshing.items() if v is not None)
-        raise ValueError(f"{args.track}: a saved track keeps its mesh; {given} applies to a workbook or CSV track")
-    mesh_size = MESH_SIZE if args.mesh_size is None else args.mesh_size
-    filter_dt = FILTER_DT if args.filter_dt is None else args.filter_dt
-    return load_track(args.track, mesh_size=mesh_size, log_mode=args.log_mode, filter_dt=filter_dt)
+    return load_track(args.track, mesh_size=args.mesh_size, log_mode=args.log_mode, filter_dt=args.filter_dt)
 
 
 def _format_lap(result, mesh_size: float) -> str:

@@ -250,7 +250,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
 
 
 def load_track(
-    path: str | Path, mesh_size: float = MESH_SIZE, log_mode: str | None = None, filter_dt: float = FILTER_DT
+    path: str | Path, mesh_size: float | None = None, log_mode: str | None = None, filter_dt: float | None = None
 ) -> Track:
     """Load and mesh an OpenTRACK track file.
 
@@ -271,29 +271,30 @@ def load_track(
 
     Args:
       path: A `.xlsx` shape-data workbook or a `.csv` logged-data file.
-      mesh_size: Mesh spacing, m (> 0 and at most the track length; OpenLAP's default is 1 m).
+      mesh_size: Mesh spacing, m (> 0 and at most the track length; None: `MESH_SIZE`; OpenLAP's default is 1 m).
       log_mode: Curvature source for logged data: "latacc" (a_y / v^2, the default) or "yaw" (yaw rate / v);
         OpenLAP's "speed & latacc" and "speed & yaw" work too. None means not given; any other value is an error
         for a shape-data workbook.
-      filter_dt: Moving-average window for logged data, s.
+      filter_dt: Moving-average window for logged data, s (None: `FILTER_DT`); an error for a workbook.
 
     Returns:
       The meshed `jaxlap.Track`.
 
     Raises:
-      ValueError: An unsupported suffix, an invalid mesh_size, a log_mode for a workbook, or any reader error
-        (the message names the file, sheet or line, row and parameter).
+      ValueError: An unsupported suffix, an invalid mesh_size, a log_mode or filter_dt for a workbook, or any reader
+        error (the message names the file, sheet or line, row and parameter).
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".xlsx":
-        if log_mode is not None:
-            raise ValueError(
-                f"{path}: log_mode {log_mode!r} applies to logged-data .csv tracks only, not to a shape-data workbook"
-            )
+        for name, value in (("log_mode", log_mode), ("filter_dt", filter_dt)):
+            if value is not None:
+                raise ValueError(
+                    f"{path}: {name} {value!r} applies to logged-data .csv tracks only, not to a shape-data workbook"
+                )
         coarse = _coarse_from_shape(read_track_workbook(path))
     elif suffix == ".csv":
-        log = read_logged_data(path, log_mode=log_mode, filter_dt=filter_dt)
+        log = read_logged_data(path, log_mode=log_mode, filter_dt=FILTER_DT if filter_dt is None else filter_dt)
         coarse = _Coarse(
             info=log.info,
             length=float(log.distance[-1]),
@@ -305,4 +306,4 @@ def load_track(
         )
     else:
         raise ValueError(f"{path}: unsupported track file suffix {path.suffix!r}; expected .xlsx or .csv")
-    return _mesh(coarse, float(mesh_size))
+    return _mesh(coarse, float(MESH_SIZE if mesh_size is None else mesh_size))

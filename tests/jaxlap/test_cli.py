@@ -42,7 +42,7 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
     assert main(["lap", str(tmp_path / "car.npz"), str(tmp_path / "track.npz"), "--json"]) == 0
     saved = json.loads(capsys.readouterr().out)["lap_time_s"]
     assert main(["lap", str(tmp_path / "car.npz"), str(tmp_path / "track.npz"), "--mesh-size", "2"]) == 2
-    assert "a saved track keeps its mesh; --mesh-size applies to a workbook" in capsys.readouterr().err
+    assert "a saved track keeps the mesh it was saved with; mesh_size (--mesh-size) applies" in capsys.readouterr().err
     assert main(["lap", "--json"]) == 0
     assert saved == pytest.approx(json.loads(capsys.readouterr().out)["lap_time_s"], rel=1e-12)
     assert main(["new", "vehicle", str(tmp_path / "blank.xlsx")]) == 0

@@ -8,6 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxlap
 import solver
 import tyre
 from jaxlap import Car, Track, TrackInfo, examples
@@ -98,6 +99,15 @@ def test_loaded_track_round_trip(tmp_path):
     track_io = pytest.importorskip("jaxlap.io.track")
     track = track_io.load_track(examples.track)
     assert_identical(load(save(track, tmp_path / "track.npz")), track)
+
+
+def test_a_saved_track_refuses_meshing_settings(tmp_path):
+    path = save(small_track(), tmp_path / "track.npz")
+    np.testing.assert_array_equal(jaxlap.load_track(path).mesh.curvature, small_track().mesh.curvature)
+    for given in ({"mesh_size": 1.0}, {"log_mode": "yaw"}, {"filter_dt": 0.2}):
+        (name,) = given
+        with pytest.raises(ValueError, match=rf"track\.npz: a saved track keeps the mesh it was saved with; {name}"):
+            jaxlap.load_track(path, **given)
 
 
 def test_npz_layout(tmp_path):

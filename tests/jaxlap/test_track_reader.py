@@ -240,11 +240,13 @@ def test_no_openpyxl_notes_about_saving(tmp_path, recwarn):
     assert load_track(path).n_points == 201 and not recwarn.list
 
 
-def test_log_mode_is_an_error_for_a_workbook(tmp_path):
+def test_log_mode_and_filter_dt_are_errors_for_a_workbook(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)])
     with pytest.raises(ValueError, match=r"t\.xlsx: log_mode 'yaw' applies to logged-data \.csv tracks only"):
         load_track(path, log_mode="yaw")
-    assert load_track(path, log_mode=None).n_points == 201
+    with pytest.raises(ValueError, match=r"t\.xlsx: filter_dt 0\.2 applies to logged-data \.csv tracks only"):
+        load_track(path, filter_dt=0.2)
+    assert load_track(path, log_mode=None, filter_dt=None).n_points == 201
 
 
 def test_straight_with_radius_warns(tmp_path):
