@@ -33,8 +33,8 @@ class Point(NamedTuple):
 
     Attributes:
       lat_acc: Ay, m/s². yaw_moment: N, N·m. mu: m·Ay/ΣFz, -.
-      converged: Whether the fixed point had a root (else the original tool's least-error point) and the speed
-        was at least 5 m/s.
+      converged: Whether the fixed point had a root (else the original tool's least-error point), the car does
+        not roll over there (`Output.rolls_over`) and the speed was at least 5 m/s.
       residual: a_out − a_in at the returned Ay, m/s².
     """
 
@@ -55,7 +55,7 @@ def steady_state(chassis: Chassis, speed: ArrayLike, steer: ArrayLike, slip: Arr
 
     root = fixed_point(lambda a: model(a).lat_acc - a, options, speed)
     out = model(root.value)
-    converged = root.converged & (speed >= MIN_SPEED)  # inside jit a low speed is a flag (see `speed_error`)
+    converged = root.converged & ~out.rolls_over & (speed >= MIN_SPEED)  # inside jit a low speed is a flag
     return Point(root.value, out.yaw_moment, out.mu, converged, root.residual)
 
 

@@ -16,7 +16,7 @@ from jaxtyping import Array, ArrayLike
 
 import tyre
 
-from ._chassis import Chassis, axles, downforce, roll_per_acc
+from ._chassis import Axles, Chassis, axles, downforce, roll_per_acc
 from ._numerics import G
 
 # Corner arrays have shape (2, 2) = (front, rear) × (left, right). Left tyres are the mirror image of the
@@ -33,11 +33,34 @@ class Output(NamedTuple):
       yaw_moment: Yaw moment of the tyre forces about the CG, N·m.
       mu: Lateral friction coefficient the point-mass model needs for it, m·Ay/ΣFz, - (ΣFz = weight +
         downforce: the load-weighted average of the tyres' body-lateral force over their load).
+      rolls_over: True where the input Ay lifts an inner wheel on both axles: the car tips over before the tyres
+        can hold it, so no steady state exists there (see `wheel_loads`).
     """
 
     lat_acc: Array
     yaw_moment: Array
     mu: Array
+    rolls_over: Array
+
+
+def wheel_loads(axle: Axles, lat_acc: ArrayLike) -> tuple[Array, Array]:
+    """Vertical load of each corner (N, shape (2, 2): (front, rear) × (left, right)) at the input lateral
+    acceleration (m/s², > 0 loads the right side), and whether the car rolls over there.
+
+    Each axle transfers `transfer_per_acc` · Ay from its inner to its outer wheel until the inner wheel lifts
+    (carries 0 N, the outer one the whole axle load). A rigid chassis then passes the roll moment that axle can
+    no longer react to the other axle (the transfers times the track widths always add up to m·Ay·h). Where the
+    other axle's inner wheel lifts too, the car rolls over: the loads are those at the tipping point.
+    """
+    cap = 0.5 * axle.static_load
+    transfer = axle.transfer_per_acc * lat_acc
+    held = jnp.clip(transfer, -cap, cap)
+    moved = ((transfer - held) * axle.track)[::-1] / axle.track  # the other axle's unreacted roll moment, N
+    transfer = transfer + moved
+    held = jnp.clip(transfer, -cap, cap)
+    rolls_over = jnp.all(jnp.abs(transfer) > cap)
+    mirror = jnp.asarray(_MIRROR, dtype=held.dtype)
+    return cap[:, None] + mirror * held[:, None], rolls_over
 
 
 def _tyre(model, fz, alpha, gamma, pressure, vx, include_mz: bool):
@@ -97,7 +120,7 @@ def evaluate(
     cos_d, sin_d = jnp.cos(steer), jnp.sin(steer)
     wheel_vx = vx * cos_d + vy * sin_d
     alpha = jnp.arctan2(vy * cos_d - vx * sin_d, wheel_vx)
-    fz = 0.5 * axle.static_load[col] + mirror * axle.transfer_per_acc[col] * lat_acc  # Ay > 0 loads the right
+    fz, rolls_over = wheel_loads(axle, lat_acc)
     gamma = mirror * axle.camber[col] + axle.camber_gain[col] * roll  # ISO-W inclination
     fy, mz = _tyres(
         axle.tyres, fz, mirror * alpha, mirror * gamma, chassis.tyre_pressure, wheel_vx, include_aligning_moment
@@ -106,4 +129,5 @@ def evaluate(
     fy_body, fx_body = fy * cos_d, -fy * sin_d
     yaw_moment = jnp.sum(x * fy_body - y * fx_body) + jnp.sum(mirror * mz * axle.force_factor[col])
     total_load = chassis.mass * G + downforce(chassis, speed)
-    return Output(lat_acc=jnp.sum(fy_body) / chassis.mass, yaw_moment=yaw_moment, mu=jnp.sum(fy_body) / total_load)
+    lat_out, mu = jnp.sum(fy_body) / chassis.mass, jnp.sum(fy_body) / total_load
+    return Output(lat_acc=lat_out, yaw_moment=yaw_moment, mu=mu, rolls_over=rolls_over)

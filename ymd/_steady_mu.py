@@ -83,7 +83,8 @@ def _column_states(chassis: Chassis, speeds: Array, steer: Array, slip: Array, o
             return jnp.stack([out.lat_acc - z[0], out.yaw_moment / scale])
 
         root = trim_root(residual, z0, lo, hi, has & (speed >= MIN_SPEED), options)
-        return root.value[1], model(root.value).mu, root.value[0], root.converged
+        out = model(root.value)
+        return root.value[1], out.mu, root.value[0], root.converged & ~out.rolls_over
 
     shape = k.shape
     columns = (jnp.broadcast_to(speeds[:, None], shape), jnp.broadcast_to(steer, shape), jnp.stack([a0, beta0], -1))

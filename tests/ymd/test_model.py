@@ -9,6 +9,8 @@ import pytest
 import solver._numerics
 import tyre
 import ymd
+import ymd._chassis as ymd_chassis
+import ymd._model as ymd_model
 
 from .cars import BASE, chassis, fsae_tyre
 
@@ -146,3 +148,43 @@ def test_constants_and_labels():
     with pytest.raises(ValueError, match="tyre.MagicFormula"):
         ymd.Chassis(**BASE, tyre_front=None, tyre_rear=None)
     assert "5 m/s" in ymd.speed_error(4.0) and ymd.speed_error(5.0) is None
+
+
+def _wheel_loads(car: ymd.Chassis, lat_acc: float):
+    """Corner loads (N, (front, rear) x (left, right)), whether it rolls over, and the axles, at rest (no aero)."""
+    axle = ymd_chassis.axles(car, 0.0)
+    fz, rolls_over = ymd_model.wheel_loads(axle, lat_acc)
+    return np.asarray(fz), bool(rolls_over), axle
+
+
+def _roll_moment(fz, axle) -> float:
+    """The corner loads' moment about the car's centre line, N m (right side loaded for Ay > 0)."""
+    return float(np.sum((fz[:, 1] - fz[:, 0]) / 2 * np.asarray(axle.track)))
+
+
+@pytest.mark.parametrize(
+    "overrides, lat_acc, lifted",
+    [
+        ({}, 12.0, ()),  # an FSAE car at its grip limit keeps all four wheels down
+        ({"cg_height": 0.9, "roll_stiffness_front": 60000.0, "roll_stiffness_rear": 2000.0}, 5.0, ((0, 0),)),
+        ({"cg_height": 0.9}, -7.0, ((0, 1), (1, 1))),  # a left turn past the tipping point (6.5 m/s^2)
+    ],
+)
+def test_wheel_loads_keep_the_weight_and_the_roll_moment(overrides, lat_acc, lifted):
+    car = chassis(**overrides)
+    fz, rolls_over, axle = _wheel_loads(car, lat_acc)
+    np.testing.assert_allclose(fz.sum(axis=1), np.asarray(axle.static_load), rtol=1e-12)
+    assert (fz >= 0).all() and all(fz[i, j] == 0 for i, j in lifted) and rolls_over == (len(lifted) == 2)
+    if not rolls_over:  # the load transfer reacts m Ay h exactly, however the axles share it
+        np.testing.assert_allclose(_roll_moment(fz, axle), car.mass * lat_acc * car.cg_height, rtol=1e-12)
+
+
+def test_the_car_rolls_over_at_the_static_tipping_acceleration():
+    car = chassis(cg_height=0.9, cl=0.0)
+    w, t_f, t_r, h = BASE["front_mass_fraction"], BASE["track_front"], BASE["track_rear"], 0.9
+    tipping = ymd.G * (w * t_f + (1 - w) * t_r) / (2 * h)  # m Ay h = the weight's moment about the outer wheels
+    assert not _wheel_loads(car, 0.999 * tipping)[1] and _wheel_loads(car, 1.001 * tipping)[1]
+    # The tyres would hold about 15 m/s^2 here; the steady state lies beyond the tipping point, so it is flagged.
+    point = ymd.steady_state(car, SPEED, 0.1, -0.04, OPTIONS)
+    assert float(point.lat_acc) > tipping and not bool(point.converged)
+    assert bool(ymd.steady_state(chassis(cl=0.0), SPEED, 0.1, -0.04, OPTIONS).converged)
