@@ -1,11 +1,12 @@
 """How a call at one point is compiled: for a short compilation, where a batch is compiled for speed.
 
 A lap, a gradient, a yaw moment diagram or an optimiser step is evaluated once or some hundred times, so on a
-CPU its compilation costs more than its runs. XLA:CPU compiles such a call about 1.5-1.8x faster at LLVM
-optimisation level 1 with XLA's older loop emitters, and runs it as fast (benchmarks/README.md, "One-point
-compilation"). Level 0 compiles faster still, but with the older emitters it gave NaN tangents on ordinary
-points of one lap's forward-mode gradient that every other setting computes, so it is not used. A batch (a
-sweep chunk) keeps XLA's defaults: the older emitters run a wide batch up to a third slower. JAX takes compiler
+CPU its compilation costs more than its runs. XLA:CPU compiles such a call faster with its older loop emitters
+and runs it as fast (benchmarks/README.md, "One-point compilation"). LLVM's optimisation levels stay at XLA's
+default: with the older emitters, level 1 (a further 15-20 % off the compile time) miscompiled the forward-mode
+sensitivity of the tyre-based lap and its sectors to one parameter (mass: 0.0207 instead of 0.0244 s/kg, no
+NaN, no error), and level 0 gave NaN tangents in one lap's forward-mode gradient. A batch (a sweep chunk) keeps
+XLA's defaults: the older emitters run a wide batch up to a third slower. JAX takes compiler
 options on the outermost `jit` only, so a derivative of a one-point call would compile at XLA's defaults;
 `OnePointGradient` gives a scalar function a derivative that is itself a one-point call.
 """
@@ -26,7 +27,6 @@ T = TypeVar("T")
 #: a sum over the mesh is one kernel fused with what it sums, not a windowed reduction and a reduction after it:
 #: a lap's gradient has dozens of such sums (one per parameter the step reads), and compiles and runs faster.
 ONE_POINT_COMPILER_OPTIONS = {
-    "xla_backend_optimization_level": 1,
     "xla_cpu_use_fusion_emitters": False,
     "xla_disable_hlo_passes": "tree_reduction_rewriter",
 }

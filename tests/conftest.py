@@ -10,12 +10,10 @@ from pathlib import Path
 import sensitivity  # starts no JAX backend, so the flags below still apply
 
 # Most of the suite's time is XLA compiling small programs once each, so every compilation gets the options of a
-# one-point call (`sensitivity.ONE_POINT_COMPILER_OPTIONS`: XLA:CPU's older loop emitters at LLVM level 1), the
-# fastest to compile of the settings that compute every tangent (benchmarks/README.md, "One-point compilation").
-# On a 2-core AMD EPYC the suite took 757-860 s at level 0 with the new emitters and 662 s with these, every test
-# file faster. Results agree with XLA's defaults to round-off (no fast math either way; vectorised sums may add in
-# another order, the last bit of a gradient moves). Set before JAX starts its CPU backend, after any flags given
-# in the environment.
+# one-point call (`sensitivity.ONE_POINT_COMPILER_OPTIONS`: XLA:CPU's older loop emitters), the fastest to compile
+# of the settings that compute every tangent correctly (benchmarks/README.md, "One-point compilation"). Results
+# agree with XLA's defaults to round-off (no fast math either way; vectorised sums may add in another order, the
+# last bit of a gradient moves). Set before JAX starts its CPU backend, after any flags given in the environment.
 _FLAGS = " ".join(f"--{name}={str(value).lower()}" for name, value in sensitivity.ONE_POINT_COMPILER_OPTIONS.items())
 os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_FLAGS}".strip()
 

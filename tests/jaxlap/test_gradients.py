@@ -147,3 +147,12 @@ def f1_setup(shared):
 @pytest.mark.parametrize("name", F1_PARAMETERS)
 def test_formula_1_at_spa_gradient_matches_central_differences(f1_setup, name):
     check_central_differences(*f1_setup, name)
+
+
+def test_one_parameter_forward_mode_equals_reverse_mode():
+    """`sensitivities` of one name (forward mode, compiled with the one-point options) on the tyre-based lap, with
+    its sectors, equals reverse mode: an XLA:CPU optimisation level that miscompiled this call is not used."""
+    car, track = jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=2.0)
+    forward, reverse = (jaxlap.sensitivities(car, track, wrt=["mass"], mode=mode) for mode in ("forward", "reverse"))
+    np.testing.assert_allclose(forward["mass"], reverse["mass"], rtol=1e-9)
+    np.testing.assert_allclose(forward.sectors["mass"], reverse.sectors["mass"], rtol=1e-9, atol=1e-12)

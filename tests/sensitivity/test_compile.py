@@ -36,7 +36,7 @@ def test_an_option_this_xla_does_not_know_falls_back_to_its_defaults(monkeypatch
         raise jax.errors.JaxRuntimeError("INVALID_ARGUMENT: something else")
 
     with pytest.raises(jax.errors.JaxRuntimeError, match="something else"):
-        sensitivity.compile_or_default(failing, {"xla_backend_optimization_level": 1})
+        sensitivity.compile_or_default(failing, {"xla_cpu_use_fusion_emitters": False})
 
 
 def test_top_level_is_told_apart_from_every_transformation():
