@@ -106,7 +106,8 @@ def format_fit_report(fit: tyre.TyreFit) -> str:
     lines.append("Magic Formula 6.1 fit (stages in order; earlier stages frozen):")
     if not fit.longitudinal:
         lines.append(
-            "  no drive/brake data: the longitudinal and combined-slip coefficients are not fitted (neutral values)"
+            "  no drive/brake data: the longitudinal and combined-slip coefficients are not fitted (neutral values;"
+            " the Fx peak copies the Fy peak's, so mu_x = mu_y)"
         )
     for s in fit.mf.stages:
         stats = ", ".join(f"{o} RMS {s.rms[o]:.2f} R2 {s.r2[o]:.5f}" for o in s.rms)

@@ -429,7 +429,8 @@ def fit_mf61(
 
     Returns:
       A `GlobalFit`; without ``longitudinal`` fits the Fx and combined-slip coefficients keep neutral placeholder
-      values (PCX1 = 1.6, PDX1 = 1, PKX1 = 20, RCX1 = RCY1 = 1, the rest 0). FNOMIN is the middle tested load,
+      values (PCX1 = 1.6, PKX1 = 20, RCX1 = RCY1 = 1, the rest 0) but for the Fx peak, whose coefficients (PDX1-3,
+      PPX3-4) are the fitted Fy peak's, so that a lap reads mu_x = mu_y from it. FNOMIN is the middle tested load,
       NOMPRES = INFLPRES the middle tested pressure, LONGVL the mean belt speed, UNLOADED_RADIUS and
       VERTICAL_STIFFNESS from the loaded radius (when RL was recorded).
     """
@@ -476,4 +477,10 @@ def fit_mf61(
         model = replace(model, **{k: np.float64(v) for k, v in start.items()})
         model, fit = _fit_stage(model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), bins)
         stages.append(dataclasses.replace(fit, name=name))
+    if not pure_x:  # the longitudinal peak follows the lateral one: mu_x = mu_y, as the fit report says
+        model = replace(model, **{x: model[y] for x, y in _LONGITUDINAL_FROM_LATERAL.items()})
     return GlobalFit(model=model, stages=stages)
+
+
+# Without drive/brake data the Fx peak takes the fitted Fy peak's coefficients (load, camber and pressure terms).
+_LONGITUDINAL_FROM_LATERAL = {"PDX1": "PDY1", "PDX2": "PDY2", "PDX3": "PDY3", "PPX3": "PPY3", "PPX4": "PPY4"}

@@ -227,3 +227,5 @@ def test_pressure_dependence_is_fitted(tmp_path):
         ref, got = evaluate(truth, loads, 0.0, ALPHA, 0.0, p), evaluate(fit.model, loads, 0.0, ALPHA, 0.0, p)
         np.testing.assert_allclose(got["fy0"].max(axis=1), ref["fy0"].max(axis=1), rtol=0.01)
         np.testing.assert_allclose(got["kya"][:, 0], ref["kya"][:, 0], rtol=0.02)
+        # No drive/brake data: the Fx peak follows the Fy peak (mu_x = mu_y), what a lap with this tyre reads.
+        np.testing.assert_allclose(got["mux"], got["muy"], rtol=1e-12)
