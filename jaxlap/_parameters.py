@@ -11,6 +11,8 @@ from typing import Literal
 
 import numpy as np
 
+import tyre
+
 # Workbook unit strings (normalised: lower case, no spaces, "^"/"²"/"³"/"·" removed) to SI factors, per kind of
 # quantity. The first unit of each kind is the one written in new workbooks unless a row says otherwise.
 SHEET_UNITS: dict[str, dict[str, float]] = {
@@ -251,7 +253,8 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("roll_centre_rear", "m", ANY, "Rear roll centre height above the ground; 0 = none.", "Chassis", 0.01,
        "tyre model", row="Rear Roll Centre Height", kind="length", sheet_unit="mm", default=0.0,
        aliases=("Rear Roll Center Height",), openlap_row=False),
-    _P("tyre_pressure", "Pa", POSITIVE, "Inflation pressure of all four tyres.", "Tyres", 6894.757,
+    _P("tyre_pressure", "Pa", Range(*tyre.PRESSURE_SPAN, why="10 to 1000 kPa: 83 kPa is 83000"),
+       "Inflation pressure of all four tyres.", "Tyres", 6894.757,
        "tyre model", row="Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
        aliases=("Tire Pressure",), openlap_row=False),
     _P("camber_front", "rad", Range(-0.2, 0.2), "Front static camber; negative = top of the wheel inward.",

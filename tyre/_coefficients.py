@@ -76,5 +76,9 @@ REQUIRED: dict[int, tuple[str, ...]] = {52: _CORE, 61: _CORE + ("NOMPRES",)}
 # Coefficients that must be > 0 (scales of every force and moment), with their .tir section and SI unit.
 POSITIVE: dict[str, tuple[str, str]] = {"FNOMIN": ("VERTICAL", "N"), "UNLOADED_RADIUS": ("DIMENSION", "m")}
 
+# Inflation pressures a tyre runs at, Pa (10 kPa to 1 MPa: FSAE about 80 kPa, a truck about 800 kPa). A value
+# outside was written in another unit (kPa or psi in a file or cell that holds Pa).
+PRESSURE_SPAN = (1e4, 1e6)
+
 # Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
 MF52_FIXED = {"PKY4": 2.0}

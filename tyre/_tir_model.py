@@ -9,7 +9,15 @@ import warnings
 
 import jax
 
-from ._coefficients import COEFFICIENTS, FITTYP_LABEL, FITTYP_VERSION, MF52_FIXED, POSITIVE, REQUIRED
+from ._coefficients import (
+    COEFFICIENTS,
+    FITTYP_LABEL,
+    FITTYP_VERSION,
+    MF52_FIXED,
+    POSITIVE,
+    PRESSURE_SPAN,
+    REQUIRED,
+)
 from ._magic_formula import MagicFormula
 from ._tir import TirFile, format_tir, read_tir, si_factor
 
@@ -96,6 +104,13 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         raise ValueError(
             f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
         )
+    low, high = PRESSURE_SPAN
+    for key in ("NOMPRES", "INFLPRES"):
+        if params[key] != 0 and not low <= params[key] <= high:
+            raise ValueError(
+                f"{where}: [OPERATING_CONDITIONS] key {key} = {params[key]:g} Pa is not a tyre pressure (expected "
+                f"{low / 1e3:g} to {high / 1e3:g} kPa, in the file's [UNITS] PRESSURE): a value in kPa or psi?"
+            )
     for key, (section, unit) in POSITIVE.items():
         if params[key] <= 0:
             raise ValueError(f"{where}: [{section}] key {key} must be > 0 {unit} (got {params[key]})")

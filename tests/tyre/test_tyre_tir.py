@@ -171,6 +171,14 @@ def _core_file(fittyp=61, drop=(), blank=()):
             _core_file().replace("UNLOADED_RADIUS = 0.2", "UNLOADED_RADIUS = -0.2").encode(),
             "UNLOADED_RADIUS must be > 0",
         ),
+        (  # kPa written in a file that holds Pa
+            _core_file().replace("NOMPRES = 83000.0", "NOMPRES = 83").encode(),
+            r"key NOMPRES = 83 Pa is not a tyre pressure \(expected 10 to 1000 kPa.*kPa or psi\?",
+        ),
+        (
+            _core_file().replace("NOMPRES = 83000.0", "NOMPRES = 83000.0\nINFLPRES = 12").encode(),
+            "key INFLPRES = 12 Pa is not a tyre pressure",
+        ),
     ],
 )
 def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
