@@ -290,15 +290,21 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
     values = np.asarray(spec, float)
     if name in DERIVED_AXES:
         setter, getter, unit = DERIVED_AXES[name]
+        if name == "cl_area" and np.any(values < 0):
+            raise ValueError(
+                f"sweep axis 'cl_area': |CL| x cl_scale x frontal area, m^2, is >= 0 (CL keeps its sign: downforce "
+                f"stays downforce), got {values[values < 0][0]:g}"
+            )
         return values, setter, getter(car), unit
     info = parameter_info(name)  # a ValueError naming the valid names for an unknown one
     value = np.asarray(param_value(car, name), float)
     if value.ndim == 0:
         return values, None, float(value), info.unit
-    if values.ndim == 1 and value.size > 1:
+    if values.ndim == 1:
         raise ValueError(
-            f"sweep axis {name!r}: a vector parameter ({value.size} values on this car) takes a vector per case, "
-            f"values of shape (cases, {value.size}), not one number; or sweep a scalar such as final_drive"
+            f"sweep axis {name!r}: a vector parameter ({value.size} value{'s' * (value.size > 1)} on this car) "
+            f"takes a vector per case, values of shape (cases, {value.size}), not one number; or sweep a scalar such "
+            "as final_drive"
         )
     return values, None, None, info.unit
 

@@ -84,6 +84,11 @@ def test_unknown_axis_is_a_value_error(car_track):
 def test_a_vector_axis_takes_a_vector_per_case_and_an_axis_is_given_once(car_track, capsys):
     with pytest.raises(ValueError, match=r"'gear_ratios': a vector parameter \(6 values on this car\) takes a vector"):
         jaxlap.sweep(*car_track, {"gear_ratios": [2.0, 3.0]})
+    one_gear = jaxlap.with_params(car_track[0], gear_ratios=[3.0])
+    with pytest.raises(ValueError, match=r"a vector parameter \(1 value on this car\) .* shape \(cases, 1\)"):
+        jaxlap.sweep(one_gear, car_track[1], {"gear_ratios": [2.0, 3.0]})
+    with pytest.raises(ValueError, match="'cl_area': .* is >= 0 .* got -3"):
+        jaxlap.sweep(*car_track, {"cl_area": [-3.0, 3.0]})
     assert main(["sweep", "--param", "mass=250:300:3", "--param", "mass=200:210:2"]) == 2
     assert "--param mass given more than once" in capsys.readouterr().err
 
