@@ -83,9 +83,9 @@ NON_NEGATIVE = Range(0.0)
 RESISTANCE = Range(high=0.0, why="OpenLAP's signs: a resistance is negative; a positive one drives the car")
 FRACTION = Range(0.0, 1.0)
 EFFICIENCY = Range(0.0, 1.0, open_low=True)
-#: Where a parameter changes the lap time: always, never (reports and the straight-line test only), or only
-#: through the four-wheel model when the car has tyre models.
-Effect = Literal["lap", "none", "tyre model"]
+#: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
+#: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
+Effect = Literal["lap", "none", "tyre model", "workbook friction"]
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ class Parameter:
       help: One line for people.
       category: Group in workbooks and reports.
       typical_step: A typical setup change, in `unit` (what sensitivity reports multiply gradients by).
-      effect: "lap", "none" or "tyre model" (see `Effect`).
+      effect: "lap", "none", "tyre model" or "workbook friction" (see `Effect`).
       row: Description of the vehicle workbook's ``Info`` row, or "" for a parameter not read from it.
       kind: Key of `SHEET_UNITS` for the row's units.
       sheet_unit: Unit written in new workbooks.
@@ -190,17 +190,17 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("rolling_resistance", "-", RESISTANCE, "Negative; about -0.01 for racing slicks.", "Tyres", 0.002,
        row="Rolling Resistance", aliases=("Rolling Resistance Coefficient",)),
     _P("mu_x", "-", POSITIVE, "Peak braking/traction mu at the rated load.", "Tyres", 0.05,
-       row="Longitudinal Friction Coefficient"),
+       "workbook friction", row="Longitudinal Friction Coefficient"),
     _P("mu_x_load_rating", "kg", POSITIVE, "Load per tyre (as a mass) where mu_x holds.", "Tyres", 10.0,
-       row="Longitudinal Friction Load Rating", kind="mass", sheet_unit="kg"),
+       "workbook friction", row="Longitudinal Friction Load Rating", kind="mass", sheet_unit="kg"),
     _P("mu_x_sensitivity", "1/N", ANY, "Drop of mu_x per N above the rated load; positive.", "Tyres", 2e-5,
-       row="Longitudinal Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
+       "workbook friction", row="Longitudinal Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
     _P("mu_y", "-", POSITIVE, "Peak cornering mu at the rated load.", "Tyres", 0.05,
-       row="Lateral Friction Coefficient"),
+       "workbook friction", row="Lateral Friction Coefficient"),
     _P("mu_y_load_rating", "kg", POSITIVE, "Load per tyre (as a mass) where mu_y holds.", "Tyres", 10.0,
-       row="Lateral Friction Load Rating", kind="mass", sheet_unit="kg"),
+       "workbook friction", row="Lateral Friction Load Rating", kind="mass", sheet_unit="kg"),
     _P("mu_y_sensitivity", "1/N", ANY, "Drop of mu_y per N above the rated load; positive.", "Tyres", 2e-5,
-       row="Lateral Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
+       "workbook friction", row="Lateral Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
     _P("front_cornering_stiffness", "N/rad", POSITIVE, "Per tyre; steering channels only.", "Tyres", 50 / DEG,
        "none", row="Front Cornering Stiffness", kind="stiffness", sheet_unit="N/deg", default=900.0 / DEG),
     _P("rear_cornering_stiffness", "N/rad", POSITIVE, "Per tyre; steering channels only.", "Tyres", 50 / DEG,

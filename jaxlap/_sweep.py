@@ -108,8 +108,9 @@ def lap_context(car: Car, track: Track, *, sectors: bool, setters=(), **lap_opti
 
 def lap_effects(car: Car, friction: str = "auto") -> tuple[str, ...]:
     """The parameter effects (`jaxlap._parameters.Effect`) that change the lap of `car` with `friction`: the
-    four-wheel ones ("tyre model") only where the lap's friction is the tyre models' steady-state mu."""
-    return ("lap", "tyre model") if _api.friction_model(car, friction) == "tyre" else ("lap",)
+    four-wheel ones ("tyre model") where the lap's friction is the tyre models' steady-state mu, the workbook's
+    friction rows ("workbook friction") where it is not."""
+    return ("lap", "tyre model") if _api.friction_model(car, friction) == "tyre" else ("lap", "workbook friction")
 
 
 #: Why a parameter of each effect (`jaxlap._parameters.Effect`) cannot change a lap (`warn_without_effect`).
@@ -117,6 +118,8 @@ _NO_EFFECT_BECAUSE = {
     "none": "not in the lap model (reports only)",
     "tyre model": "only through the tyre models' steady-state mu, which this lap does not use (a car without tyre "
     "models, or friction 'workbook')",
+    "workbook friction": "OpenLAP's friction rows, which this lap replaces by the tyre models' steady-state mu "
+    "(friction 'workbook' uses them)",
 }
 
 

@@ -11,7 +11,9 @@ import solver._envelope as solver_envelope
 from jaxlap import examples
 
 # The parameters that enter the OpenLAP lap (the others have an exactly zero gradient: tests/jaxlap/test_car.py).
-LAP_PARAMETERS = [name for name in jaxlap.PARAMETER_NAMES if jaxlap.parameter_info(name).effect == "lap"]
+LAP_PARAMETERS = [
+    name for name in jaxlap.PARAMETER_NAMES if jaxlap.parameter_info(name).effect in ("lap", "workbook friction")
+]
 # The four-wheel parameters, through the steady-state mu of the tyre-based lap.
 TYRE_PARAMETERS = ["cg_height", "roll_stiffness_front", "track_front", "tyre_pressure", "camber_front", "tyre.LMUY"]
 

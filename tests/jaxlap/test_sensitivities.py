@@ -74,6 +74,9 @@ def test_parameters_that_cannot_change_the_lap_are_named_in_a_warning(case):
     assert "brake_pad_mu: not in the lap model" in str(caught[0].message) and "mass" not in str(caught[0].message)
     tyre_car = jaxlap.load_vehicle(examples.vehicle)
     assert "cg_height" in default_wrt(tyre_car) and "cg_height" not in default_wrt(tyre_car, "workbook")
+    assert "mu_y" not in default_wrt(tyre_car) and "mu_y" in default_wrt(tyre_car, "workbook")
+    with pytest.warns(UserWarning, match=r"mu_x, mu_y: OpenLAP's friction rows, which this lap replaces"):
+        warn_without_effect(lap_context(tyre_car, track, sectors=False), ["mass", "mu_x", "mu_y"])
 
 
 @pytest.mark.parametrize(
