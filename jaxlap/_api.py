@@ -15,7 +15,7 @@ import solver
 import tyre
 
 from . import _traced
-from ._car import Car
+from ._car import Car, expect_input
 from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
@@ -92,6 +92,14 @@ def load_track(
     from .io.track import load_track as read_track
 
     return read_track(path, mesh_size=mesh_size, log_mode=log_mode, filter_dt=filter_dt)
+
+
+def check_car_and_track(function: str, car, track) -> None:
+    """A `TypeError` naming `function` unless `car` is a `Car` and `track` a `Track` (in that order)."""
+    if isinstance(car, Track) and isinstance(track, Car):
+        raise TypeError(f"{function}: the car and the track are swapped: the car comes first, then the track")
+    expect_input(function, "car", car, Car, "jaxlap.load_vehicle")
+    expect_input(function, "track", track, Track, "jaxlap.load_track")
 
 
 def _numbers(car: Car) -> Car:
@@ -229,6 +237,7 @@ def solve(
     `friction` and `smoothing` as in `simulate`; `channels=False` leaves the solution's channels empty (the
     lap and sector times trace, differentiate and compile faster).
     """
+    check_car_and_track("jaxlap.solve", car, track)
     friction_model(car, friction)  # a clear error for a bad mode before tracing
     smoothing = solver.check_smoothing(smoothing)
     options = (track.n_sectors, openlap_compat, friction, smoothing, channels)
@@ -290,6 +299,7 @@ def simulate(
     Raises:
       ValueError: a parameter out of range, or a car that cannot complete the track (the message says where).
     """
+    check_car_and_track("jaxlap.simulate", car, track)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         lap = solve(car, track, openlap_compat=openlap_compat, friction=friction, smoothing=smoothing)
@@ -335,6 +345,7 @@ def lap_time(
     `friction` and `smoothing` (m/s, a static number) as in `simulate`. Its derivative in either mode is one
     compiled reverse-mode gradient with respect to the leaves differentiated (`sensitivity.OnePointGradient`).
     """
+    check_car_and_track("jaxlap.lap_time", car, track)
     friction_model(car, friction)
     smoothing = solver.check_smoothing(smoothing)
     return _saved_or_compiled(

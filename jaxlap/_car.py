@@ -6,6 +6,7 @@ functions (`Car.vehicle` for the point-mass lap solver, `jaxlap._ymd.four_wheel`
 gradient with respect to a car leaf sums every path through every engine.
 """
 
+import os
 from typing import Literal
 
 import equinox as eqx
@@ -122,3 +123,16 @@ class Car(eqx.Module):
     def n_gears(self) -> int:
         """Number of gearbox ratios."""
         return self.gear_ratios.shape[0]
+
+
+def expect_input(function: str, what: str, value, kind: type, reader: str) -> None:
+    """A `TypeError` naming `function` unless `value` (the argument `what`) is a `kind`, which `reader` reads
+    from a file: a path or another jaxlap object given in its place says so."""
+    if isinstance(value, kind):
+        return
+    if isinstance(value, (str, os.PathLike)):
+        got = f"the path {str(value)!r}: read it with {reader}(path) first"
+    else:
+        got = f"a {type(value).__module__.split('.')[0]}.{type(value).__name__}"
+        got = got.replace("builtins.", "")
+    raise TypeError(f"{function}: {what} must be a jaxlap.{kind.__name__} ({reader} reads one), got {got}")

@@ -9,7 +9,7 @@ import numpy as np
 import sensitivity
 
 from . import _traced
-from ._api import lap_time
+from ._api import check_car_and_track, lap_time
 from ._car import Car
 from ._params import parameter_info, with_params
 from ._sensitivity import check_names, parameter_values
@@ -163,6 +163,7 @@ def optimise(
     Raises:
       ValueError: unknown names, bad bounds or ties, a starting point outside the bounds, or bad `polish_steps`.
     """
+    check_car_and_track("jaxlap.optimise", car, track)
     names = check_names(wrt)
     theta0 = parameter_values(car, names)
     given = dict(bounds or {})

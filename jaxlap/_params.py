@@ -13,7 +13,7 @@ import numpy as np
 
 import tyre
 
-from ._car import Car
+from ._car import Car, expect_input
 from ._parameters import ANY, PARAMETER_NAMES, POSITIVE, TABLE, VECTOR_PARAMETERS, Parameter
 
 AXLES = ("tyre_front", "tyre_rear")
@@ -158,6 +158,7 @@ def with_params(car: Car, **changes) -> Car:
     Raises:
       ValueError: unknown name (the message lists the valid ones), wrong shape, or an out-of-range value.
     """
+    expect_input("jaxlap.with_params", "car", car, Car, "jaxlap.load_vehicle")
     plain = {}
     for name, value in changes.items():
         value = _check_value(name, value)

@@ -8,7 +8,7 @@ import numpy as np
 import sensitivity
 
 from . import _traced
-from ._api import simulate
+from ._api import check_car_and_track, simulate
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
 from ._params import param_value, parameter_info
@@ -71,6 +71,8 @@ class Sensitivities(Mapping):
 
 def check_names(names: Sequence[str]) -> tuple[str, ...]:
     """The names as a tuple, or a ValueError for an unknown or repeated one."""
+    if isinstance(names, str):
+        raise TypeError(f"give the parameter names as a list, such as [{names!r}], not the string {names!r}")
     names = tuple(names)
     if not names:
         raise ValueError("give at least one parameter name")
@@ -112,6 +114,7 @@ def sensitivities(
     Raises:
       ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).
     """
+    check_car_and_track("jaxlap.sensitivities", car, track)
     context = lap_context(car, track, sectors=True, **lap_options)
     names = check_names(default_wrt(car, dict(context.options)["friction"]) if wrt is None else wrt)
     theta = parameter_values(car, names)

@@ -19,7 +19,7 @@ import numpy as np
 import sensitivity
 
 from . import _api, _traced, _ymd
-from ._car import Car
+from ._car import Car, expect_input
 from ._options import filled_options
 from ._params import param_value, parameter_info, parameter_violation, with_params
 from ._track import Track
@@ -456,6 +456,10 @@ def sweep(
       ValueError: an unknown axis, output or option; YMD outputs of a car without tyre models; "lap_time"
         without a track.
     """
+    if track is None:
+        expect_input("jaxlap.sweep", "car", car, Car, "jaxlap.load_vehicle")
+    else:
+        _api.check_car_and_track("jaxlap.sweep", car, track)
     specs = {name: _axis(name, spec, car) for name, spec in axes.items()}
     values = {name: s[0] for name, s in specs.items()}
     setters = tuple((name, s[1]) for name, s in specs.items() if s[1] is not None)

@@ -66,6 +66,28 @@ def test_unknown_name_and_failing_car_are_value_errors(case):
         jaxlap.sensitivities(jaxlap.with_params(car, power_factor=1e-6), track, WRT)
 
 
+def test_a_wrong_argument_is_named_before_anything_runs(case):
+    car, track, _ = case
+    with pytest.raises(TypeError, match="jaxlap.lap_time: the car and the track are swapped: the car comes first"):
+        jaxlap.lap_time(track, car)
+    with pytest.raises(TypeError, match="jaxlap.sensitivities: the car and the track are swapped"):
+        jaxlap.sensitivities(track, car, ["mass"])
+    path = str(examples.vehicle)
+    read_first = r"car must be a jaxlap.Car \(jaxlap.load_vehicle reads one\), got the path .*read it with"
+    for call in (
+        lambda: jaxlap.simulate(path, track),
+        lambda: jaxlap.with_params(path, mass=280.0),
+        lambda: jaxlap.sweep(path, track, {"mass": [250.0, 300.0]}),
+        lambda: jaxlap.optimise(path, track, ["mass"]),
+    ):
+        with pytest.raises(TypeError, match=read_first):
+            call()
+    with pytest.raises(TypeError, match="track must be a jaxlap.Track .* got a dict"):
+        jaxlap.lap_time(car, {"mass": 280.0})
+    with pytest.raises(TypeError, match=r"as a list, such as \['final_drive'\], not the string"):
+        jaxlap.sensitivities(car, track, wrt="final_drive")
+
+
 def test_parameters_that_cannot_change_the_lap_are_named_in_a_warning(case):
     car, track, _ = case  # no tyre models: the four-wheel parameters do not enter the lap
     context = lap_context(car, track, sectors=False)
