@@ -267,6 +267,13 @@ def _failure_message(lap: Lap, car: Car, track: Track) -> str:
         return range_message(name, getattr(car, name))
     i = int(sol.failed_at)
     at = f"{float(track.distance[i]):.1f} m (mesh point {i})" if i >= 0 else "an unknown point"
+    if not float(lap.mu_y) > 0:  # only the tyre models' steady-state mu can be 0: the workbook's is range-checked
+        tyres = " and ".join(sorted({repr(t.name) for t in (car.tyre_front, car.tyre_rear)}))
+        return (
+            f"{where}: the four-wheel model with the tyre model(s) {tyres} found no steady-state friction coefficient "
+            "(no speed reached a zero-yaw-moment state with grip); check the tyre data (signs, scalings such as "
+            "LMUY) and the chassis (track widths, mass, CG height, roll centres) with `jaxlap ymd`"
+        )
     if status == solver.LapStatus.cannot_complete:
         return f"{where}: cannot complete the lap, its speed drops to zero at {at}; check power, grip and gearing"
     if status == solver.LapStatus.drag_not_converged:

@@ -210,8 +210,9 @@ def steady_mu(
     )
     if not bool(jnp.any(result.found)):
         raise ValueError(
-            f"no zero-yaw-moment state at any speed within steer 0..{steer_max_deg:g} deg and body slip "
-            f"±{slip_max_deg:g} deg: widen steer_max_deg / slip_max_deg"
+            f"no zero-yaw-moment state with grip (mu > 0) at any speed within steer 0..{steer_max_deg:g} deg and "
+            f"body slip ±{slip_max_deg:g} deg: check the tyre data (signs, scalings such as LMUY) and the chassis "
+            "(track widths, mass, CG height, roll centres), or widen steer_max_deg / slip_max_deg"
         )
     return result
 

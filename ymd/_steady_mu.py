@@ -29,7 +29,8 @@ class SteadyMu(NamedTuple):
     Attributes:
       mu: Speed-weighted average of ``mu_per_speed`` over the speeds that found a zero-yaw-moment state, -.
       speeds: m/s, shape (k,).
-      mu_per_speed: Largest zero-yaw-moment μ at each speed, - (0 where none was found).
+      mu_per_speed: Largest zero-yaw-moment μ at each speed, - (0 where none was found, or where the largest is
+        not positive).
       weights: Weight of each speed, - (0 where none was found).
       steer: Road-wheel steer of the best column at each speed, rad.
       slip: Body slip of the zero-yaw-moment state there, rad.
@@ -143,6 +144,7 @@ def steady_mu(
     beta, mu, lat_acc, found = _column_states(chassis, speeds, steer, slip, options)
     j, any_found = _window_choice(jax.lax.stop_gradient(mu), found, speeds, narrow_steer)
     rows = jnp.arange(speeds.shape[0])
+    any_found = any_found & (mu[rows, j] > 0)  # a state without grip to the turn's side is no cornering limit
     mu_best = jnp.where(any_found, mu[rows, j], 0.0)
     weights = jnp.where(any_found, speed_weights(speeds, weighting_speed), 0.0)
     total = jnp.sum(weights)

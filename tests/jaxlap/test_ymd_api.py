@@ -73,6 +73,17 @@ def test_errors(car):
         jaxlap.yaw_moment_diagram(plain, 16.0)
 
 
+def test_a_car_without_steady_grip_is_named_not_averaged(car):
+    settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
+    narrow = jaxlap.with_params(car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
+    assert float(_ymd.steady_mu_value(narrow, **settings)) == 0.0
+    with pytest.raises(ValueError, match=r"no zero-yaw-moment state with grip \(mu > 0\) .* check the tyre data"):
+        jaxlap.steady_mu(narrow, **settings)
+    track = jaxlap.load_track(jaxlap.examples.track, mesh_size=5.0)
+    with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):
+        jaxlap.simulate(narrow, track, friction="tyre")
+
+
 def test_steady_mu_value_is_differentiable_through_the_car(car):
     # A coarse grid keeps the test small: gradients w.r.t. car leaves, through four_wheel, vs central differences.
     settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
