@@ -4,8 +4,8 @@ Stages (each a robust bounded Levenberg–Marquardt fit of a subset of .tir coef
 pure lateral Fy0 (cornering bins), aligning moment Mz0 (cornering bins with MZ), pure longitudinal Fx0
 (drive/brake bins at α ≈ 0), combined slip Fx and Fy (drive/brake bins at α ≠ 0). A coefficient is fitted only
 when the data can determine it (load terms need two or more loads, camber terms two or more inclinations, and so
-on); the rest keep their neutral values (0; PKY4 = 2 with fewer than three loads). Start values come from the
-per-bin fits.
+on); the rest keep their neutral values (0; PKY4 = 2 with fewer than three loads, PKY2 = 2 with one load). Start
+values come from the per-bin fits.
 """
 
 from __future__ import annotations
@@ -28,6 +28,8 @@ from ._tir import parse_tir
 from ._tir_model import model_from_tir
 
 _WIDE = 100.0
+
+PKY2_UNPINNED = 2.0  # the neutral model's PKY2 (peak cornering stiffness at 2 FNOMIN), kept without two loads
 
 
 @dataclasses.dataclass(frozen=True)
@@ -215,7 +217,7 @@ RCX1 = 1.0
 PCY1 = 1.3
 PDY1 = 1.0
 PKY1 = -20.0
-PKY2 = 2.0
+PKY2 = {PKY2_UNPINNED}
 PKY4 = 2.0
 RCY1 = 1.0
 [ALIGNING_COEFFICIENTS]
@@ -236,13 +238,17 @@ def _nominal(values: np.ndarray, tol: float) -> float:
 def _radius(bins: list[Bin]) -> tuple[float, float]:
     """Unloaded radius (m) and vertical stiffness (N/m) from a straight line RL = R0 − Fz/Cz through the bins.
 
-    Without a loaded-radius channel: 0.2 m and 0; a stiffness outside 10⁴–10⁷ N/m (RL not resolved) is 0.
+    Without a loaded-radius channel: 0.2 m (with a warning) and 0; at one tested load the largest loaded radius
+    and 0; a stiffness outside 10⁴–10⁷ N/m (RL not resolved) is 0.
     """
     have = [b for b in bins if "loaded_radius" in b.data]
-    if len(have) < 2:
+    if not have:
+        warnings.warn("no loaded radius (RL) recorded: UNLOADED_RADIUS is a placeholder 0.2 m", stacklevel=3)
         return 0.2, 0.0
     fz = np.array([b.fz for b in have])
     rl = np.array([np.median(b.data["loaded_radius"]) for b in have])
+    if len(levels(fz, TOLERANCE["fz"], 1)) < 2:
+        return float(rl.max()), 0.0
     slope, r0 = np.polyfit(fz, rl, 1)
     stiffness = -1.0 / slope if slope < 0 else math.inf
     return float(r0), float(stiffness) if 1e4 <= stiffness <= 1e7 else 0.0  # 0: not measurable from these data
@@ -282,7 +288,7 @@ def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
         ("PEY1", pey1, (-10.0, 1.0), {}),
         ("PEY3", 0.0, (-2.0, 2.0), {}),
         ("PKY1", pky1, tuple(sorted((sign * 0.1, sign * 1000.0))), {}),
-        ("PKY2", pky2, (0.05, 50.0), {}),
+        ("PKY2", pky2, (0.05, 50.0), {"fz": 2}),  # with PKY1 alone at one load: the two trade off
         ("PKY4", 2.0, (1.0, 4.0), {"fz": 3}),
         ("PHY1", phy1, (-0.2, 0.2), {}),
         ("PVY1", pvy1, (-1.0, 1.0), {}),
@@ -307,9 +313,11 @@ def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
 
 
 def _stiffness_start(fz: np.ndarray, k: np.ndarray, fz0: float) -> tuple[float, float]:
-    """PKY1, PKY2 of K = PKY1·Fz0·sin(2·atan(Fz/(PKY2·Fz0))) by a scan over PKY2 and least squares for PKY1."""
-    best = (math.inf, -20.0, 2.0)
-    for pky2 in np.geomspace(0.2, 20.0, 200):
+    """PKY1, PKY2 of K = PKY1·Fz0·sin(2·atan(Fz/(PKY2·Fz0))) by a scan over PKY2 and least squares for PKY1; one
+    tested load cannot tell them apart, so there PKY2 keeps the neutral model's `PKY2_UNPINNED`."""
+    best = (math.inf, -20.0, PKY2_UNPINNED)
+    one_load = len(np.unique(np.round(fz, 6))) < 2
+    for pky2 in [PKY2_UNPINNED] if one_load else np.geomspace(0.2, 20.0, 200):
         shape = fz0 * np.sin(2 * np.arctan(fz / (pky2 * fz0)))
         pky1 = float(shape @ k / (shape @ shape))
         err = float(np.sum((pky1 * shape - k) ** 2))

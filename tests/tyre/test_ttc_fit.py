@@ -229,3 +229,14 @@ def test_pressure_dependence_is_fitted(tmp_path):
         np.testing.assert_allclose(got["kya"][:, 0], ref["kya"][:, 0], rtol=0.02)
         # No drive/brake data: the Fx peak follows the Fy peak (mu_x = mu_y), what a lap with this tyre reads.
         np.testing.assert_allclose(got["mux"], got["muy"], rtol=1e-12)
+
+
+def test_one_load_keeps_the_load_dependence_neutral(truth, tmp_path):
+    """One tested load cannot separate PKY1 from PKY2: PKY2 stays neutral, so the cornering stiffness keeps its
+    sign (negative, ISO-W) at the loads of a car instead of turning over just above the tested load."""
+    corner = sweep_run(truth, "cornering", (250.0,), gammas=(0.0, 0.035), seed=11)
+    fit = tyre.fit_ttc([write_dat(tmp_path / "B9run1.dat", corner)])
+    assert float(fit.model["PKY2"]) == 2.0 and "PKY2" not in fit.mf.stages[0].coefficients
+    stiffness = evaluate(fit.model, [250.0, 800.0, 1500.0], 0.0, ALPHA, 0.0)["kya"][:, 0]
+    assert (stiffness < 0).all()
+    np.testing.assert_allclose(stiffness[0], evaluate(truth, 250.0, 0.0, ALPHA, 0.0)["kya"][0, 0], rtol=0.03)
