@@ -18,6 +18,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 import sensitivity
+import tyre
 import ymd
 
 from . import _traced
@@ -59,6 +60,30 @@ def four_wheel(car) -> ymd.Chassis:
         tyre_rear=car.tyre_rear,
         grip_scaling=car.grip_scaling,
     )
+
+
+def tested_load_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
+    """Where a static corner load of `car` at `speed` (m/s, weight and downforce) exceeds the largest load its
+    tyre data was tested at (a grid's last load, a .tir's FZMAX where given): the model extrapolates there (a
+    grid holds its last load's coefficients)."""
+    loads = np.asarray(ymd.axles(four_wheel(car), speed).static_load) / 2
+    notes = []
+    for axle, model, load in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads):
+        label = "coefficient grid"
+        if isinstance(model, tyre.CoefficientGrid):
+            tested, how = float(np.max(model.fz)), "the grid holds its last load's coefficients above it"
+        else:
+            label = f"{model.name!r}"
+            fzmax = model.source.get("FZMAX", "VERTICAL_FORCE_RANGE") if model.source is not None else None
+            if not isinstance(fzmax, (int, float)) or isinstance(fzmax, bool):
+                continue
+            tested, how = fzmax, "the Magic Formula extrapolates above it"
+        if load > tested:
+            notes.append(
+                f"the {axle} tyre model ({label}) was tested up to {tested:g} N, but the car's static {axle} "
+                f"corner load at {speed:g} m/s is {load:.0f} N: {how}, so its friction there is a guess"
+            )
+    return notes
 
 
 def _dtype(car):

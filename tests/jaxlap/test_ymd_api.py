@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import jaxlap
+import tyre
 import ymd
 from jaxlap import _ymd
 from jaxlap.cli import main
@@ -111,3 +112,17 @@ def test_cli_ymd_json_and_out(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0, name
     assert main(["ymd", "--speed", "3"]) == 2
     assert "below 5 m/s" in capsys.readouterr().err
+
+
+def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
+    text = jaxlap.examples.tyre.read_text()
+    lines = [("FZMAX = 300" if line.split("=")[0].strip() == "FZMAX" else line) for line in text.splitlines()]
+    (tmp_path / "light.tir").write_text("\n".join(lines))
+    light = tyre.load_tir(tmp_path / "light.tir")
+    assert _ymd.tested_load_warnings(car) == []
+    notes = _ymd.tested_load_warnings(dataclasses.replace(car, tyre_rear=light))
+    assert len(notes) == 1 and "the rear tyre model ('light.tir') was tested up to 300 N" in notes[0]
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 400.0])
+    assert "front tyre model (coefficient grid) was tested up to 400 N" in _ymd.tested_load_warnings(
+        dataclasses.replace(car, tyre_front=grid)
+    )[0]
