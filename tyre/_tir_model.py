@@ -4,6 +4,7 @@ the file text of a model.
 
 from __future__ import annotations
 
+import math
 import pathlib
 import warnings
 
@@ -114,10 +115,24 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
     for key, (section, unit) in POSITIVE.items():
         if params[key] <= 0:
             raise ValueError(f"{where}: [{section}] key {key} must be > 0 {unit} (got {params[key]})")
+    if cornering_stiffness_sign(params) >= 0:
+        warnings.warn(f"{where}: {WRONG_STIFFNESS_SIGN}", stacklevel=3)
     arrays = {k: jax.device_put(v) for k, v in params.items()}  # jnp.asarray would compile a copy
     side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
     label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
     return MagicFormula(params=arrays, fittyp=fittyp, tyreside=side, name=label, source=tir)
+
+
+WRONG_STIFFNESS_SIGN = (
+    "the cornering stiffness at FNOMIN is not negative (PKY1, LKY): in ISO-W, the convention jaxlap reads, a "
+    "positive slip angle gives a negative lateral force; are these data in the SAE convention (FY sign flipped)?"
+)
+
+
+def cornering_stiffness_sign(params) -> float:
+    """The sign of the cornering stiffness Kya at FNOMIN, no camber, nominal pressure (-1 in ISO-W), from the
+    coefficients by name: PKY1 · LKY · sin(PKY4 · atan(1 / PKY2))."""
+    return math.copysign(1.0, params["PKY1"] * params["LKY"] * math.sin(params["PKY4"] * math.atan(1 / params["PKY2"])))
 
 
 def _line_of(tir: TirFile, key: str) -> str:

@@ -240,3 +240,11 @@ def test_one_load_keeps_the_load_dependence_neutral(truth, tmp_path):
     stiffness = evaluate(fit.model, [250.0, 800.0, 1500.0], 0.0, ALPHA, 0.0)["kya"][:, 0]
     assert (stiffness < 0).all()
     np.testing.assert_allclose(stiffness[0], evaluate(truth, 250.0, 0.0, ALPHA, 0.0)["kya"][0, 0], rtol=0.03)
+
+
+def test_lateral_force_of_the_wrong_sign_is_named(truth, tmp_path):
+    """FY already in ISO-W signs in a TTC file (read as SAE, so flipped twice) fits a positive cornering stiffness."""
+    corner = sweep_run(truth, "cornering", (400.0, 800.0), seed=12)
+    corner["FY"] = -corner["FY"]
+    with pytest.warns(UserWarning, match="the fitted tyre: the cornering stiffness at FNOMIN is not negative"):
+        tyre.fit_ttc([write_dat(tmp_path / "B9run2.dat", corner)])

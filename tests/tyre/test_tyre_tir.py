@@ -190,6 +190,13 @@ def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
             tyre.load_tir(path)
 
 
+def test_a_positive_cornering_stiffness_is_named(tmp_path):
+    path = tmp_path / "sae.tir"
+    path.write_text(_core_file().replace("PKY1 = -20.0", "PKY1 = 20.0"))
+    with pytest.warns(UserWarning, match=r"sae\.tir: the cornering stiffness at FNOMIN is not negative.*SAE"):
+        tyre.load_tir(path)
+
+
 def test_core_file_loads_with_neutral_defaults(tmp_path):
     path = tmp_path / "core.tir"
     path.write_text(_core_file())
