@@ -11,7 +11,7 @@ Typical use:
 The engines are importable as `jaxlap.solver` and `jaxlap.tyre`.
 """
 
-import importlib.metadata
+from importlib.metadata import version as _version
 
 import solver as solver
 import tyre as tyre
@@ -43,4 +43,4 @@ from ._ymd import yaw_moment_diagram as yaw_moment_diagram
 from .io.saved import load as load_saved  # noqa: F401  (public name: jaxlap.load_saved)
 from .io.saved import save as save
 
-__version__ = importlib.metadata.version("jaxlap")
+__version__ = _version("jaxlap")

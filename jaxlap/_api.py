@@ -94,6 +94,11 @@ def load_track(
     return read_track(path, mesh_size=mesh_size, log_mode=log_mode, filter_dt=filter_dt)
 
 
+def _check_openlap_compat(value) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"openlap_compat must be True or False, got {value!r}")
+
+
 def check_car_and_track(function: str, car, track) -> None:
     """A `TypeError` naming `function` unless `car` is a `Car` and `track` a `Track` (in that order)."""
     if isinstance(car, Track) and isinstance(track, Car):
@@ -238,6 +243,7 @@ def solve(
     lap and sector times trace, differentiate and compile faster).
     """
     check_car_and_track("jaxlap.solve", car, track)
+    _check_openlap_compat(openlap_compat)
     friction_model(car, friction)  # a clear error for a bad mode before tracing
     smoothing = solver.check_smoothing(smoothing)
     options = (track.n_sectors, openlap_compat, friction, smoothing, channels)
@@ -353,6 +359,7 @@ def lap_time(
     compiled reverse-mode gradient with respect to the leaves differentiated (`sensitivity.OnePointGradient`).
     """
     check_car_and_track("jaxlap.lap_time", car, track)
+    _check_openlap_compat(openlap_compat)
     friction_model(car, friction)
     smoothing = solver.check_smoothing(smoothing)
     return _saved_or_compiled(

@@ -170,6 +170,10 @@ def optimise(
     unknown = sorted(set(given) - set(names))
     if unknown:
         raise ValueError(f"bounds given for {unknown}, which are not in wrt={list(names)}")
+    for name, pair in given.items():
+        if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
+            unit = parameter_info(name).unit
+            raise ValueError(f"bounds of {name!r} must be a pair (low, high) in {unit}, got {pair!r}")
     limits = {name: given.get(name) or default_bounds(name, theta0[name]) for name in names}
     box = sensitivity.check_box(theta0, limits)
     for name, (low, high) in box.items():

@@ -33,6 +33,7 @@ _SAME_NAME = (
 )  # fmt: skip
 # m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
 DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
+MAX_RESOLUTION = 401  # angles per axis of a diagram: 401 x 401 points take minutes on a laptop CPU
 DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
 STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
 STEADY_MU_SLIP_MAX_DEG = 15.0
@@ -91,6 +92,8 @@ def _dtype(car):
 
 
 def _check_speeds(speeds) -> None:
+    if np.size(speeds) == 0:
+        raise ValueError("speeds is empty: give at least one speed in m/s (>= 5)")
     for speed in np.atleast_1d(np.asarray(speeds, dtype=float)):
         reason = ymd.speed_error(float(speed))
         if reason:
@@ -106,14 +109,14 @@ def _angles(name: str, max_deg: float, resolution: int, values_deg, symmetric: b
         return np.deg2rad(values)
     if not (math.isfinite(max_deg) and max_deg > 0):
         raise ValueError(f"{name}_max_deg must be a positive angle in degrees, got {max_deg!r}")
-    if int(resolution) != resolution or resolution < 2:
-        raise ValueError(f"resolution must be an integer >= 2, got {resolution!r}")
+    if int(resolution) != resolution or not 2 <= resolution <= MAX_RESOLUTION:
+        raise ValueError(f"resolution must be an integer within 2..{MAX_RESOLUTION}, got {resolution!r}")
     return np.deg2rad(np.linspace(-max_deg if symmetric else 0.0, max_deg, int(resolution)))
 
 
 def yaw_moment_diagram(
     car,
-    speed: float,
+    speed: float = DIAGRAM_SPEED,
     steer_max_deg: float = 12.0,
     slip_max_deg: float = 8.0,
     resolution: int = 41,

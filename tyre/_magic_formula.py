@@ -8,7 +8,9 @@ from __future__ import annotations
 import dataclasses
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike
 
 from ._coefficients import FITTYP_LABEL, FITTYP_VERSION
@@ -104,11 +106,19 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
 
     Raises:
       KeyError: for a name the model does not have.
+      ValueError: for a concrete value that is not a finite number (traced values are not checked).
     """
     params = dict(model.params)
     for key, value in coefficients.items():
         name = key.upper()
         if name not in params:
             raise KeyError(f"{model.name or 'model'} has no coefficient {key!r}")
+        if not isinstance(value, jax.core.Tracer):
+            try:
+                finite = bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
+            except (TypeError, ValueError):
+                finite = False
+            if not finite:
+                raise ValueError(f"{model.name or 'model'}: coefficient {name} must be a finite number, got {value!r}")
         params[name] = jnp.asarray(value)
     return eqx.tree_at(lambda m: m.params, model, params)

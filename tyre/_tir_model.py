@@ -72,8 +72,15 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         for key, value in sec.entries:
             if sec.name == "MODEL" and key not in _MODEL_NUMBERS:
                 continue
-            if isinstance(value, (int, float)) and key not in params:
-                params[key] = float(value) * si_factor(key, factors)
+            if isinstance(value, (int, float)):
+                if key not in params:
+                    params[key] = float(value) * si_factor(key, factors)
+                elif params[key] != float(value) * si_factor(key, factors):
+                    warnings.warn(
+                        f"{where}: key {key} is given more than once with different values; the first, "
+                        f"{params[key]:g} (SI), is used",
+                        stacklevel=3,
+                    )
     absent = [key for key in REQUIRED[version] if key not in params]
     if absent:
         shown = ", ".join(f"[{COEFFICIENTS[k][0]}] {k}" for k in absent)

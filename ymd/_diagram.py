@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import equinox as eqx
@@ -19,6 +20,8 @@ DERIVATIVE_NAMES = ("dN_dbeta", "dN_ddelta", "dAy_dbeta", "dAy_ddelta")
 
 def speed_error(speed: float) -> str | None:
     """The reason a speed (m/s) is refused, or None."""
+    if not math.isfinite(speed):
+        return f"speed {speed:g} m/s is not a finite speed"
     if not speed >= MIN_SPEED:
         return (
             f"speed {speed:g} m/s is below {MIN_SPEED:g} m/s: the steady-state yaw model sets the yaw rate to Ay/V, "

@@ -86,6 +86,10 @@ def test_a_wrong_argument_is_named_before_anything_runs(case):
         jaxlap.lap_time(car, {"mass": 280.0})
     with pytest.raises(TypeError, match=r"as a list, such as \['final_drive'\], not the string"):
         jaxlap.sensitivities(car, track, wrt="final_drive")
+    with pytest.raises(TypeError, match="openlap_compat must be True or False, got 'no'"):
+        jaxlap.lap_time(car, track, openlap_compat="no")
+    with pytest.raises(ValueError, match=r"bounds of 'final_drive' must be a pair \(low, high\) in -, got 3.0"):
+        jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": 3.0})
 
 
 def test_parameters_that_cannot_change_the_lap_are_named_in_a_warning(case):

@@ -67,6 +67,12 @@ def test_errors(car):
         jaxlap.steady_mu(car, speeds=[3.0, 10.0])
     with pytest.raises(ValueError, match="resolution"):
         jaxlap.yaw_moment_diagram(car, 16.0, resolution=1)
+    with pytest.raises(ValueError, match=r"resolution must be an integer within 2\.\.401, got 100000"):
+        jaxlap.yaw_moment_diagram(car, resolution=100000)
+    with pytest.raises(ValueError, match="speed nan m/s is not a finite speed"):
+        jaxlap.yaw_moment_diagram(car, float("nan"))
+    with pytest.raises(ValueError, match="speeds is empty"):
+        jaxlap.steady_mu(car, speeds=[])
     with pytest.raises(ValueError, match="steer_deg"):
         jaxlap.yaw_moment_diagram(car, 16.0, steer_deg=[1.0])
     plain = dataclasses.replace(car, tyre_front=None, tyre_rear=None)

@@ -190,6 +190,17 @@ def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
             tyre.load_tir(path)
 
 
+def test_a_repeated_key_and_a_bad_replacement_are_named(tmp_path):
+    path = tmp_path / "twice.tir"
+    path.write_text(_core_file().replace("PDY1 = 1.3", "PDY1 = 1.3\nPDY1 = 1.5"))
+    with pytest.warns(UserWarning, match=r"twice\.tir: key PDY1 is given more than once .* the first, 1\.3"):
+        model = tyre.load_tir(path)
+    assert float(model["PDY1"]) == 1.3
+    for bad in ("abc", float("nan")):
+        with pytest.raises(ValueError, match="coefficient PDY1 must be a finite number"):
+            tyre.replace(model, PDY1=bad)
+
+
 def test_a_positive_cornering_stiffness_is_named(tmp_path):
     path = tmp_path / "sae.tir"
     path.write_text(_core_file().replace("PKY1 = -20.0", "PKY1 = 20.0"))
