@@ -67,7 +67,7 @@ def tested_load_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     """Where a static corner load of `car` at `speed` (m/s, weight and downforce) exceeds the largest load its
     tyre data was tested at (a grid's last load, a .tir's FZMAX where given): the model extrapolates there (a
     grid holds its last load's coefficients)."""
-    loads = np.asarray(ymd.axles(four_wheel(car), speed).static_load) / 2
+    loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2  # host: no compiling
     notes = []
     for axle, model, load in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads):
         label = "coefficient grid"

@@ -6,9 +6,8 @@ speed-weighted steady-state friction coefficient (`steady_mu`) that the point-ma
 units, radians. Imports `tyre` only.
 """
 
-from ._chassis import Axles as Axles
 from ._chassis import Chassis as Chassis
-from ._chassis import axles as axles
+from ._chassis import static_loads as static_loads
 from ._diagram import DERIVATIVE_NAMES as DERIVATIVE_NAMES
 from ._diagram import MIN_SPEED as MIN_SPEED
 from ._diagram import Diagram as Diagram

@@ -112,6 +112,15 @@ def downforce(chassis: Chassis, speed: Scalar) -> Scalar:
     return -0.5 * chassis.air_density * chassis.cl * chassis.frontal_area * speed**2
 
 
+def static_loads(chassis: Chassis, speed: Scalar, xp=jnp) -> Array:
+    """Axle loads (front, rear) at zero lateral acceleration, N: weight share plus downforce share at ``speed``
+    (m/s); `xp` is `jax.numpy` or, for a chassis of host arrays, NumPy (nothing to compile)."""
+    c = chassis
+    weight = xp.stack([c.front_mass_fraction, 1 - c.front_mass_fraction])
+    aero = xp.stack([c.front_aero_fraction, 1 - c.front_aero_fraction])
+    return c.mass * G * weight + aero * downforce(c, speed)
+
+
 def roll_per_acc(chassis: Chassis) -> Scalar:
     """Body roll angle per unit lateral acceleration, rad per m/s² (positive: right side down for Ay > 0)."""
     return chassis.mass * _roll_arm(chassis) / (chassis.roll_stiffness_front + chassis.roll_stiffness_rear)
@@ -131,7 +140,6 @@ def axles(chassis: Chassis, speed: Scalar) -> Axles:
     """
     c = chassis
     w = jnp.stack([c.front_mass_fraction, 1 - c.front_mass_fraction])  # weight share per axle
-    aero = jnp.stack([c.front_aero_fraction, 1 - c.front_aero_fraction])
     stiffness = jnp.stack([c.roll_stiffness_front, c.roll_stiffness_rear])
     track = jnp.stack([c.track_front, c.track_rear])
     roll_centre = jnp.stack([c.roll_centre_front, c.roll_centre_rear])
@@ -141,7 +149,7 @@ def axles(chassis: Chassis, speed: Scalar) -> Axles:
     return Axles(
         x=jnp.stack([w[1], -w[0]]) * c.wheelbase,
         track=track,
-        static_load=c.mass * G * w + aero * downforce(c, speed),
+        static_load=static_loads(c, speed),
         transfer_per_acc=c.mass / track * (_roll_arm(c) * stiffness / jnp.sum(stiffness) + w * roll_centre),
         camber=jnp.stack([c.camber_front, c.camber_rear]),
         camber_gain=jnp.stack([c.camber_gain_front, c.camber_gain_rear]),

@@ -129,6 +129,7 @@ def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
     notes = _ymd.tested_load_warnings(dataclasses.replace(car, tyre_rear=light))
     assert len(notes) == 1 and "the rear tyre model ('light.tir') was tested up to 300 N" in notes[0]
     grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 400.0])
-    assert "front tyre model (coefficient grid) was tested up to 400 N" in _ymd.tested_load_warnings(
-        dataclasses.replace(car, tyre_front=grid)
-    )[0]
+    assert (
+        "front tyre model (coefficient grid) was tested up to 400 N"
+        in _ymd.tested_load_warnings(dataclasses.replace(car, tyre_front=grid))[0]
+    )
