@@ -5,6 +5,7 @@ coefficients of the tyre models: `tyre_front.LMUY`, `tyre_rear.PKY1`, and `tyre.
 """
 
 import dataclasses
+import difflib
 
 import equinox as eqx
 import jax
@@ -47,8 +48,10 @@ def parameter_info(name: str) -> Parameter:
         return TABLE[name]
     split = _split_tyre_name(name)
     if split is None:
+        close = difflib.get_close_matches(str(name), PARAMETER_NAMES, n=3)
+        hint = f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
         raise ValueError(
-            f"unknown parameter {name!r}; valid names are: {', '.join(PARAMETER_NAMES)}, and tyre coefficients "
+            f"unknown parameter {name!r}{hint}; valid names are: {', '.join(PARAMETER_NAMES)}, and tyre coefficients "
             "as tyre_front.NAME, tyre_rear.NAME or tyre.NAME (both axles)"
         )
     axles, key = split

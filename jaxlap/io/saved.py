@@ -117,6 +117,13 @@ def save(obj: Car | Track | TrackInfo, path) -> Path:
       The path written.
     """
     path = Path(path)
+    if path.suffix.lower() in (".xlsx", ".xls", ".csv", ".tir"):
+        raise ValueError(
+            f"{path}: save writes jaxlap's own .npz or .json files, not {path.suffix} (a vehicle workbook: "
+            "jaxlap.io.templates.write_vehicle_workbook)"
+        )
+    if not path.parent.is_dir():
+        raise ValueError(f"{path}: the folder {path.parent} does not exist")
     arrays: dict[str, np.ndarray] = {}
     description = {"format": FORMAT, "version": VERSION, "root": _describe(obj, "", arrays)}
     if path.suffix.lower() == ".json":

@@ -176,6 +176,8 @@ def test_drag_and_rolling_resistance_keep_openlaps_negative_sign(car):
 
 
 def test_unknown_name_lists_the_valid_ones(car):
+    with pytest.raises(ValueError, match=r"unknown parameter 'mas' \(did you mean 'mass'"):
+        jaxlap.parameter_info("mas")
     with pytest.raises(ValueError, match="unknown parameter 'weight'.*mass, front_mass_fraction"):
         jaxlap.with_params(car, weight=300.0)
     with pytest.raises(ValueError, match="unknown parameter"):

@@ -144,6 +144,13 @@ def test_track_saved_before_the_mesh_rename_loads(tmp_path):
     np.testing.assert_array_equal(load(path).mesh.curvature, small_track().mesh.curvature)
 
 
+def test_save_refuses_other_formats_and_missing_folders(tmp_path):
+    with pytest.raises(ValueError, match=r"car\.xlsx: save writes jaxlap's own \.npz or \.json files, not \.xlsx"):
+        save(example_car(), tmp_path / "car.xlsx")
+    with pytest.raises(ValueError, match="the folder .*nowhere does not exist"):
+        save(example_car(), tmp_path / "nowhere" / "car.npz")
+
+
 def test_bad_files(tmp_path):
     np.savez(tmp_path / "other.npz", a=np.zeros(2))
     with pytest.raises(ValueError, match="not a jaxlap saved file"):
