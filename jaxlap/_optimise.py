@@ -1,6 +1,7 @@
 """Setup optimisation: the lap time minimised over parameters of the car within bounds (optax Adam or L-BFGS)."""
 
 import dataclasses
+import warnings
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
@@ -264,6 +265,13 @@ def _starts(starts: int | Sequence[Mapping], theta0: dict, context, box: dict, t
         if starts < 1:
             raise ValueError(f"starts must be >= 1, got {starts}")
         first = {k: np.clip(v, *map(np.asarray, box[k])) for k, v in theta0.items()}
+        moved = [k for k in theta0 if not np.array_equal(first[k], np.asarray(theta0[k]))]
+        if moved:
+            warnings.warn(
+                f"the car's own {', '.join(moved)} lie(s) outside the bounds: the first start is the nearest point "
+                "of the box, so the history does not start at start_lap_time",
+                stacklevel=3,
+            )
         if starts == 1:
             return {k: v[None] for k, v in first.items()}
         n_candidates = candidates or 16 * starts

@@ -173,6 +173,8 @@ def test_bad_requests_are_value_errors(car_track):
         jaxlap.optimise(car, track, ["cd"], bounds={"cd": (-2.0, 0.5)})
     with pytest.raises(ValueError, match="learning_rate must be > 0"):
         jaxlap.optimise(car, track, ["final_drive"], learning_rate=-1.0)
+    with pytest.warns(UserWarning, match="the car's own final_drive lie.s. outside the bounds"):
+        jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (5.0, 5.5)}, steps=1)
 
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
