@@ -38,6 +38,8 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
       ValueError: for an unsupported or missing FITTYP, or unknown units; the message names the file and key.
     """
     where = tir.path or "<string>"
+    if not any(sec.entries for sec in tir.sections):
+        raise ValueError(f"{where}: no [SECTION] with KEY = value lines: an empty file, not a .tir")
     if fittyp is None:
         written = tir.get("FITTYP", "MODEL")
         if written is None:

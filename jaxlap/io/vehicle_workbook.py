@@ -148,7 +148,7 @@ def _load_tyre(name: str, row_number: int, path: Path):
     file = (path.parent / name).resolve()
     where = f"{path}: sheet 'Info', row {row_number}, tyre file {name!r}"
     if not file.is_file():
-        raise ValueError(f"{where}: file not found ({file})")
+        raise ValueError(f"{where}: {'a folder, not a file' if file.is_dir() else 'file not found'} ({file})")
     try:
         if file.suffix.lower() == ".tir":
             return tyre.load_tir(file)

@@ -248,3 +248,10 @@ def test_tyre_based_lap(tyre_car):
     assert workbook.settings["mu_y"] == float(tyre_car.mu_y)
     assert np.isfinite(tyre_based.lap_time) and tyre_based.lap_time != workbook.lap_time
     assert float(jaxlap.lap_time(tyre_car, track)) == pytest.approx(tyre_based.lap_time, rel=1e-12)
+
+
+def test_a_tyre_file_row_naming_a_folder_says_so(tyre_workbook, tmp_path):
+    (tmp_path / "tyres").mkdir()
+    bad = _edit_row(tyre_workbook, tmp_path / "folder.xlsx", "Front Tyre File", "tyres")
+    with pytest.raises(ValueError, match=r"tyre file 'tyres': a folder, not a file"):
+        jaxlap.load_vehicle(bad)

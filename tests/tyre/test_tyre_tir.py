@@ -163,6 +163,7 @@ def _core_file(fittyp=61, drop=(), blank=()):
         ("[MODEL]\nTYRESIDE = 'LEFT\n", r"line 2, key TYRESIDE.*unterminated"),
         ("[MODEL]\nFITTYP = 7\n", r"line 2: \[MODEL\] key FITTYP = 7 is not supported"),
         ("[MODEL]\nPROPERTY_FILE_FORMAT = 'USER'\n", "has no FITTYP"),
+        ("\n! only a comment\n", r"bad\.tir: no \[SECTION\] with KEY = value lines: an empty file"),
         ("[UNITS]\nLENGTH = 'furlong'\n[MODEL]\nFITTYP = 61\n", "LENGTH = 'furlong'"),
         (b"PK\x03\x04\x00\x00binary\x00zip", r"bad\.tir: not a readable \.tir file \(binary data"),
         (bytes(range(128, 256)) * 8, r"bad\.tir, line 1: '.{60}\.\.\.' appears before the first \[SECTION\]"),
