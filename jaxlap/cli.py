@@ -258,7 +258,11 @@ def cmd_ymd(args) -> int:
 
     car = _load_car(args)
     diagram = yaw_moment_diagram(car, args.speed, args.steer_max, args.slip_max, args.resolution)
-    steady = steady_mu(car)
+    try:
+        steady = steady_mu(car)
+    except ValueError as error:  # the diagram stands on its own: show it, and say why there is no steady mu
+        steady = None
+        print(f"jaxlap: warning: no steady-state mu: {error}", file=sys.stderr)
     summary = diagram_summary(diagram, steady)
     print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
     if args.out:

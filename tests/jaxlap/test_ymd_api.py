@@ -118,6 +118,11 @@ def test_cli_ymd_json_and_out(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0, name
     assert main(["ymd", "--speed", "3"]) == 2
     assert "below 5 m/s" in capsys.readouterr().err
+    narrow = ["--set", "track_front=0.01", "--set", "track_rear=0.01"]  # no steady mu: the diagram still shows
+    assert main(["ymd", *narrow, "--resolution", str(RESOLUTION), "--json"]) == 0
+    out = capsys.readouterr()
+    assert "jaxlap: warning: no steady-state mu: no zero-yaw-moment state with grip" in out.err
+    assert "steady_mu" not in json.loads(out.out)
 
 
 def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
