@@ -273,7 +273,7 @@ def _failure_message(lap: Lap, car: Car, track: Track) -> str:
         return range_message(name, getattr(car, name))
     i = int(sol.failed_at)
     at = f"{float(track.distance[i]):.1f} m (mesh point {i})" if i >= 0 else "an unknown point"
-    if not float(lap.mu_y) > 0:  # only the tyre models' steady-state mu can be 0: the workbook's is range-checked
+    if car.tyre_front is not None and not float(lap.mu_y) > 0:  # the workbook's mu is range-checked, > 0
         tyres = " and ".join(sorted({repr(t.name) for t in (car.tyre_front, car.tyre_rear)}))
         return (
             f"{where}: the four-wheel model with the tyre model(s) {tyres} found no steady-state friction coefficient "

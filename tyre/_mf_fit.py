@@ -288,7 +288,7 @@ def _lateral_terms(fits: list[BinFit], fz0: float, p0: float):
         ("PEY1", pey1, (-10.0, 1.0), {}),
         ("PEY3", 0.0, (-2.0, 2.0), {}),
         ("PKY1", pky1, tuple(sorted((sign * 0.1, sign * 1000.0))), {}),
-        ("PKY2", pky2, (0.05, 50.0), {"fz": 2}),  # with PKY1 alone at one load: the two trade off
+        ("PKY2", pky2, (0.05, 50.0), {"fz": 2}),  # one load cannot tell it from PKY1
         ("PKY4", 2.0, (1.0, 4.0), {"fz": 3}),
         ("PHY1", phy1, (-0.2, 0.2), {}),
         ("PVY1", pvy1, (-1.0, 1.0), {}),
