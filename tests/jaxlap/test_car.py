@@ -248,6 +248,9 @@ def test_tyre_based_lap(tyre_car):
     assert workbook.settings["mu_y"] == float(tyre_car.mu_y)
     assert np.isfinite(tyre_based.lap_time) and tyre_based.lap_time != workbook.lap_time
     assert float(jaxlap.lap_time(tyre_car, track)) == pytest.approx(tyre_based.lap_time, rel=1e-12)
+    narrow = jaxlap.with_params(tyre_car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
+    with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):
+        jaxlap.simulate(narrow, track)
 
 
 def test_a_tyre_file_row_naming_a_folder_says_so(tyre_workbook, tmp_path):

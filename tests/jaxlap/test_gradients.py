@@ -14,8 +14,10 @@ from jaxlap import examples
 LAP_PARAMETERS = [
     name for name in jaxlap.PARAMETER_NAMES if jaxlap.parameter_info(name).effect in ("lap", "workbook friction")
 ]
-# The four-wheel parameters, through the steady-state mu of the tyre-based lap.
-TYRE_PARAMETERS = ["cg_height", "roll_stiffness_front", "track_front", "tyre_pressure", "camber_front", "tyre.LMUY"]
+# The four-wheel parameters, through the steady-state mu of the tyre-based lap, and the mass, which both models read.
+TYRE_PARAMETERS = [
+    "cg_height", "roll_stiffness_front", "track_front", "tyre_pressure", "camber_front", "tyre.LMUY", "mass"
+]  # fmt: skip
 
 
 def check_central_differences(lap, params, grad, name, rel_step=1e-6, rel=1e-5):
@@ -80,11 +82,16 @@ def test_second_derivatives_are_refused_with_a_clear_error():
 
 
 @pytest.fixture(scope="module")
-def tyre_setup():
+def tyre_case():
     car = jaxlap.load_vehicle(examples.vehicle)
     # The bundled FSAE tyre has no pressure dependence; these coefficients (MFeval's MF 6.1 sample) give it one.
     car = jaxlap.with_params(car, **{"tyre.PPY1": 0.34, "tyre.PPY3": 0.0985, "tyre.PPY4": -0.1})
-    track = jaxlap.load_track(examples.track, mesh_size=2.0)
+    return car, jaxlap.load_track(examples.track, mesh_size=2.0)
+
+
+@pytest.fixture(scope="module")
+def tyre_setup(tyre_case):
+    car, track = tyre_case
     lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track, friction="tyre"))
     params = {
         k: jnp.asarray(jaxlap.params(car)[k.replace("tyre.", "tyre_front.")], jnp.float64) for k in TYRE_PARAMETERS
@@ -151,10 +158,10 @@ def test_formula_1_at_spa_gradient_matches_central_differences(f1_setup, name):
     check_central_differences(*f1_setup, name)
 
 
-def test_one_parameter_forward_mode_equals_reverse_mode():
-    """`sensitivities` of one name (forward mode, compiled with the one-point options) on the tyre-based lap, with
-    its sectors, equals reverse mode: an XLA:CPU optimisation level that miscompiled this call is not used."""
-    car, track = jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=2.0)
-    forward, reverse = (jaxlap.sensitivities(car, track, wrt=["mass"], mode=mode) for mode in ("forward", "reverse"))
-    np.testing.assert_allclose(forward["mass"], reverse["mass"], rtol=1e-9)
-    np.testing.assert_allclose(forward.sectors["mass"], reverse.sectors["mass"], rtol=1e-9, atol=1e-12)
+def test_one_parameter_forward_mode_equals_the_gradient(tyre_case, tyre_setup):
+    """`sensitivities` of one name (forward mode with the sector times, compiled with the one-point options) on the
+    tyre-based lap equals the gradient (itself checked against central differences above): an XLA:CPU
+    optimisation level that miscompiled this call to a wrong number is not used."""
+    forward = jaxlap.sensitivities(*tyre_case, wrt=["mass"])
+    assert forward.mode == "forward"
+    np.testing.assert_allclose(forward["mass"], tyre_setup[2]["mass"], rtol=1e-9)

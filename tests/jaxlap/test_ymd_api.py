@@ -85,10 +85,7 @@ def test_a_car_without_steady_grip_is_named_not_averaged(car):
     narrow = jaxlap.with_params(car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
     assert float(_ymd.steady_mu_value(narrow, **settings)) == 0.0
     with pytest.raises(ValueError, match=r"no zero-yaw-moment state with grip \(mu > 0\) .* check the tyre data"):
-        jaxlap.steady_mu(narrow, **settings)
-    track = jaxlap.load_track(jaxlap.examples.track, mesh_size=5.0)
-    with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):
-        jaxlap.simulate(narrow, track, friction="tyre")
+        jaxlap.steady_mu(narrow, **settings)  # the lap's message: test_car.py::test_tyre_based_lap
 
 
 def test_steady_mu_value_is_differentiable_through_the_car(car):
