@@ -21,17 +21,10 @@ from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
 from ._ymd import steady_mu_value
+from .io._cells import input_file
 
 SAVED_SUFFIXES = (".npz", ".json")
 WORKBOOK_SUFFIXES = (".xlsx",)
-
-
-def _input_file(path, what: str) -> Path:
-    """`path` as a Path, or a ValueError saying which input (`what`: 'vehicle', 'track') is missing."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"{what} file {path}: {'is a folder' if path.is_dir() else 'not found'}")
-    return path
 
 
 def _load_saved(path: Path, cls):
@@ -50,7 +43,7 @@ def load_vehicle(path) -> Car:
     Raises:
       ValueError: naming the file, sheet, row and parameter of any bad input.
     """
-    path = _input_file(path, "vehicle")
+    path = input_file(path, "vehicle")
     suffix = path.suffix.lower()
     if suffix in SAVED_SUFFIXES:
         return _load_saved(path, Car)
@@ -79,7 +72,7 @@ def load_track(
         OpenLAP's spellings "speed & latacc" and "speed & yaw" work too. An error for other tracks.
       filter_dt: Moving-average window of a logged CSV, s (None: 0.1 s). An error for other tracks.
     """
-    path = _input_file(path, "track")
+    path = input_file(path, "track")
     if path.suffix.lower() in SAVED_SUFFIXES:
         meshing = {"mesh_size": mesh_size, "log_mode": log_mode, "filter_dt": filter_dt}
         given = [f"{name} (--{name.replace('_', '-')})" for name, value in meshing.items() if value is not None]
@@ -94,9 +87,14 @@ def load_track(
     return read_track(path, mesh_size=mesh_size, log_mode=log_mode, filter_dt=filter_dt)
 
 
-def _check_openlap_compat(value) -> None:
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"openlap_compat must be True or False, got {value!r}")
+def _checked_lap_options(function: str, car, track, openlap_compat, friction, smoothing) -> float:
+    """The checks of a lap's inputs before tracing (`check_car_and_track`, the flag, the friction mode), and the
+    checked `smoothing` (m/s)."""
+    check_car_and_track(function, car, track)
+    if not isinstance(openlap_compat, (bool, np.bool_)):
+        raise TypeError(f"openlap_compat must be True or False, got {openlap_compat!r}")
+    friction_model(car, friction)
+    return solver.check_smoothing(smoothing)
 
 
 def check_car_and_track(function: str, car, track) -> None:
@@ -242,10 +240,7 @@ def solve(
     `friction` and `smoothing` as in `simulate`; `channels=False` leaves the solution's channels empty (the
     lap and sector times trace, differentiate and compile faster).
     """
-    check_car_and_track("jaxlap.solve", car, track)
-    _check_openlap_compat(openlap_compat)
-    friction_model(car, friction)  # a clear error for a bad mode before tracing
-    smoothing = solver.check_smoothing(smoothing)
+    smoothing = _checked_lap_options("jaxlap.solve", car, track, openlap_compat, friction, smoothing)
     options = (track.n_sectors, openlap_compat, friction, smoothing, channels)
     return _saved_or_compiled("lap", _lap, _compiled_lap, car, track, options)
 
@@ -358,10 +353,7 @@ def lap_time(
     `friction` and `smoothing` (m/s, a static number) as in `simulate`. Its derivative in either mode is one
     compiled reverse-mode gradient with respect to the leaves differentiated (`sensitivity.OnePointGradient`).
     """
-    check_car_and_track("jaxlap.lap_time", car, track)
-    _check_openlap_compat(openlap_compat)
-    friction_model(car, friction)
-    smoothing = solver.check_smoothing(smoothing)
+    smoothing = _checked_lap_options("jaxlap.lap_time", car, track, openlap_compat, friction, smoothing)
     return _saved_or_compiled(
         "lap_time", _lap_time, _compiled_lap_time, car, track, (openlap_compat, friction, smoothing)
     )

@@ -25,7 +25,7 @@ from ._lm import least_squares
 from ._magic_formula import MagicFormula, replace
 from ._segment import TOLERANCE, Bin, levels
 from ._tir import parse_tir
-from ._tir_model import WRONG_STIFFNESS_SIGN, cornering_stiffness_sign, model_from_tir
+from ._tir_model import WRONG_STIFFNESS_SIGN, iso_w_cornering_stiffness, model_from_tir
 
 _WIDE = 100.0
 
@@ -485,7 +485,7 @@ def fit_mf61(
         model = replace(model, **{k: np.float64(v) for k, v in start.items()})
         model, fit = _fit_stage(model, start, bounds, _rows(bins, channels, pure_lateral=name in ("Fy0", "Mz0")), bins)
         stages.append(dataclasses.replace(fit, name=name))
-    if cornering_stiffness_sign({k: float(model[k]) for k in ("PKY1", "PKY2", "PKY4", "LKY")}) >= 0:
+    if not iso_w_cornering_stiffness({k: float(model[k]) for k in ("PKY1", "PKY2", "PKY4", "LKY")}):
         warnings.warn(f"the fitted tyre: {WRONG_STIFFNESS_SIGN}", stacklevel=3)
     if not pure_x:  # the longitudinal peak follows the lateral one: mu_x = mu_y, as the fit report says
         model = replace(model, **{x: model[y] for x, y in _LONGITUDINAL_FROM_LATERAL.items()})

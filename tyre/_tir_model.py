@@ -75,9 +75,10 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
             if sec.name == "MODEL" and key not in _MODEL_NUMBERS:
                 continue
             if isinstance(value, (int, float)):
+                si = float(value) * si_factor(key, factors)
                 if key not in params:
-                    params[key] = float(value) * si_factor(key, factors)
-                elif params[key] != float(value) * si_factor(key, factors):
+                    params[key] = si
+                elif params[key] != si:
                     warnings.warn(
                         f"{where}: key {key} is given more than once with different values; the first, "
                         f"{params[key]:g} (SI), is used",
@@ -124,7 +125,7 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
     for key, (section, unit) in POSITIVE.items():
         if params[key] <= 0:
             raise ValueError(f"{where}: [{section}] key {key} must be > 0 {unit} (got {params[key]})")
-    if cornering_stiffness_sign(params) >= 0:
+    if not iso_w_cornering_stiffness(params):
         warnings.warn(f"{where}: {WRONG_STIFFNESS_SIGN}", stacklevel=3)
     arrays = {k: jax.device_put(v) for k, v in params.items()}  # jnp.asarray would compile a copy
     side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
@@ -138,10 +139,10 @@ WRONG_STIFFNESS_SIGN = (
 )
 
 
-def cornering_stiffness_sign(params) -> float:
-    """The sign of the cornering stiffness Kya at FNOMIN, no camber, nominal pressure (-1 in ISO-W), from the
-    coefficients by name: PKY1 · LKY · sin(PKY4 · atan(1 / PKY2))."""
-    return math.copysign(1.0, params["PKY1"] * params["LKY"] * math.sin(params["PKY4"] * math.atan(1 / params["PKY2"])))
+def iso_w_cornering_stiffness(params) -> bool:
+    """Whether the cornering stiffness Kya at FNOMIN, no camber and nominal pressure is negative, as in ISO-W: the
+    sign of PKY1 · LKY · sin(PKY4 · atan(1 / PKY2)) (coefficients by name)."""
+    return params["PKY1"] * params["LKY"] * math.sin(params["PKY4"] * math.atan(1 / params["PKY2"])) < 0
 
 
 def _line_of(tir: TirFile, key: str) -> str:

@@ -7,6 +7,14 @@ from pathlib import Path
 import openpyxl
 
 
+def input_file(path, what: str) -> Path:
+    """`path` as a Path, or a ValueError saying which input (`what`: 'vehicle', 'track', 'tyre') is missing."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{what} file {path}: {'is a folder' if path.is_dir() else 'not found'}")
+    return path
+
+
 def open_workbook(path: str | Path) -> openpyxl.Workbook:
     """Open an .xlsx workbook with its cell values (cached formula results), fully parsed.
 

@@ -27,7 +27,7 @@ from jaxlap._car import Car
 from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, unit_key
 from jaxlap._params import as_leaf, range_message
 from jaxlap._ymd import tested_load_warnings
-from jaxlap.io._cells import finite_number, open_workbook
+from jaxlap.io._cells import finite_number, input_file, open_workbook
 
 _GEAR = re.compile(r"^(\d+)\s*(?:st|nd|rd|th)?\s+gear(?:\s+ratio)?$|^gear\s+(\d+)(?:\s+ratio)?$")
 _TEXT_ROWS = {
@@ -145,11 +145,9 @@ def _aero_balance(values: dict, path: Path) -> None:
 
 def _load_tyre(name: str, row_number: int, path: Path):
     """A tyre model named by a workbook row: a .tir file or a saved coefficient grid, relative to the workbook."""
-    file = (path.parent / name).resolve()
     where = f"{path}: sheet 'Info', row {row_number}, tyre file {name!r}"
-    if not file.is_file():
-        raise ValueError(f"{where}: {'a folder, not a file' if file.is_dir() else 'file not found'} ({file})")
     try:
+        file = input_file((path.parent / name).resolve(), "tyre")
         if file.suffix.lower() == ".tir":
             return tyre.load_tir(file)
         if file.suffix.lower() == ".npz":

@@ -256,5 +256,5 @@ def test_tyre_based_lap(tyre_car):
 def test_a_tyre_file_row_naming_a_folder_says_so(tyre_workbook, tmp_path):
     (tmp_path / "tyres").mkdir()
     bad = _edit_row(tyre_workbook, tmp_path / "folder.xlsx", "Front Tyre File", "tyres")
-    with pytest.raises(ValueError, match=r"tyre file 'tyres': a folder, not a file"):
+    with pytest.raises(ValueError, match=r"tyre file 'tyres': tyre file \S*tyres: is a folder"):
         jaxlap.load_vehicle(bad)
