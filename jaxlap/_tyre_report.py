@@ -2,7 +2,7 @@
 
 import math
 
-import jax.numpy as jnp
+import equinox as eqx
 import numpy as np
 
 import tyre
@@ -10,6 +10,21 @@ import tyre
 LOAD_FRACTIONS = (0.5, 1.0, 1.5)  # of FNOMIN
 _ALPHA = np.deg2rad(np.linspace(0.0, 30.0, 601))  # rad, pure-lateral sweep for the peak, on the positive side
 _KAPPA = np.linspace(-1.0, 1.0, 2001)  # pure-longitudinal sweep for the peak (locked wheel to 100 % spin)
+
+
+_forces = eqx.filter_jit(tyre.forces)
+
+
+def evaluate(model: tyre.MagicFormula, fields: tuple[str, ...], cases: dict) -> dict:
+    """`tyre.forces` at γ = 0, its INFLPRES and LONGVL for each case of broadcast (fz [N], κ, α [rad]) inputs, all
+    in one compiled call (run eagerly, each of its operations would compile on its own: seconds for a report or
+    its figures). Returns, per case, a dict of the `Forces` `fields` shaped like its broadcast inputs."""
+    inputs = {name: np.broadcast_arrays(*(np.asarray(x, float) for x in case)) for name, case in cases.items()}
+    fz, kappa, alpha = (np.concatenate([a[k].ravel() for a in inputs.values()]) for k in range(3))
+    out = _forces(model, fz, kappa, alpha, 0.0)
+    ends = np.cumsum([a[0].size for a in inputs.values()])[:-1]
+    parts = {f: np.split(np.asarray(getattr(out, f)), ends) for f in fields}
+    return {name: {f: parts[f][i].reshape(a[0].shape) for f in fields} for i, (name, a) in enumerate(inputs.items())}
 
 
 def tyre_report(model: tyre.MagicFormula) -> dict:
@@ -25,30 +40,33 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
       at zero slip).
     """
     fnomin = float(model["FNOMIN"])
+    fz = np.asarray(LOAD_FRACTIONS)[:, None] * fnomin
+    at = evaluate(
+        model,
+        ("fx", "fy", "muy", "mux", "kya", "kxk", "re", "my"),
+        {"lateral": (fz, 0.0, _ALPHA), "longitudinal": (fz, _KAPPA, 0.0), "free": (fz[:, 0], 0.0, 0.0)},
+    )
     loads = []
-    for fraction in LOAD_FRACTIONS:
-        fz = fraction * fnomin
-        lateral = tyre.forces(model, fz, 0.0, jnp.asarray(_ALPHA), 0.0)
-        longitudinal = tyre.forces(model, fz, jnp.asarray(_KAPPA), 0.0, 0.0)
-        free = tyre.forces(model, fz, 0.0, 0.0, 0.0)
-        fy = np.abs(np.asarray(lateral.fy))
-        fx = np.asarray(longitudinal.fx)
+    for j, load in enumerate(fz[:, 0]):
+        free = {name: float(value[j]) for name, value in at["free"].items()}
+        fy = np.abs(at["lateral"]["fy"][j])
+        fx = at["longitudinal"]["fx"][j]
         i, k = int(np.argmax(fy)), int(np.argmax(fx))
         loads.append(
             {
-                "fz_N": fz,
+                "fz_N": float(load),
                 "peak_fy_N": float(fy[i]),
                 "peak_fy_alpha_deg": math.degrees(float(_ALPHA[i])),
                 "peak_fx_N": float(fx[k]),
                 "peak_fx_kappa": float(_KAPPA[k]),
                 "peak_fy_at_sweep_end": i == len(_ALPHA) - 1,
                 "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
-                "muy": float(free.muy),
-                "mux": float(free.mux),
-                "cornering_stiffness_N_per_rad": abs(float(free.kya)),
-                "kxk_N": float(free.kxk),
-                "effective_radius_m": float(free.re),
-                "rolling_moment_Nm": float(free.my),
+                "muy": free["muy"],
+                "mux": free["mux"],
+                "cornering_stiffness_N_per_rad": abs(free["kya"]),
+                "kxk_N": free["kxk"],
+                "effective_radius_m": free["re"],
+                "rolling_moment_Nm": free["my"],
             }
         )
     return {

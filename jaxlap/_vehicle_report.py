@@ -2,6 +2,7 @@
 
 import math
 
+import jax
 import numpy as np
 
 import solver
@@ -11,6 +12,13 @@ from ._car import Car
 
 RPM = 2 * math.pi / 60  # rad/s per rpm
 KPH = 1 / 3.6  # m/s per km/h
+
+
+@jax.jit
+def _tables(vehicle: solver.Vehicle):
+    """The tractive table and the rev-limited top speed (m/s), one compiled call (eagerly, each operation would
+    compile on its own: about 3 s)."""
+    return solver.tractive_table(vehicle), solver.rev_limited_top_speed(vehicle)
 
 
 def _engine_peaks(vehicle: solver.Vehicle, samples: int = 2001) -> dict:
@@ -44,7 +52,7 @@ def vehicle_report(car: Car) -> dict:
       peak_power_W, peak_power_rpm and max_rpm. Speeds in m/s, times in s.
     """
     veh = car.vehicle
-    table = solver.tractive_table(veh)
+    table, v_rev = _tables(veh)
     drag = straight_line(veh)
     shifts = {s["from_gear"]: s for s in solver.shift_points(veh, table)}
     reduction = float(veh.primary_drive) * float(veh.final_drive)
@@ -73,7 +81,7 @@ def vehicle_report(car: Car) -> dict:
         "cl_a_m2": cl * area,
         "cd_a_m2": cd * area,
         "drive": veh.drive,
-        "rev_limited_top_speed_mps": float(solver.rev_limited_top_speed(veh)),
+        "rev_limited_top_speed_mps": float(v_rev),
         "drag_limited_top_speed_mps": float(drag.drag_limited_top_speed),
         "top_speed_reached_mps": float(drag.top_speed),
         "time_0_100_kph_s": float(drag.time_0_100_kph),

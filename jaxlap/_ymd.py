@@ -63,26 +63,48 @@ def four_wheel(car) -> ymd.Chassis:
     )
 
 
-def tested_load_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
-    """Where a static corner load of `car` at `speed` (m/s, weight and downforce) exceeds the largest load its
-    tyre data was tested at (a grid's last load, a .tir's FZMAX where given): the model extrapolates there (a
-    grid holds its last load's coefficients)."""
-    loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2  # host: no compiling
+def _tested_range(model, key: str, section: str):
+    """A `.tir` model's (min, max) of `key` (FZ or PRES) in `section`, each None where the file does not give it."""
+    if model.source is None:
+        return None, None
+    ends = (model.source.get(f"{key}MIN", section), model.source.get(f"{key}MAX", section))
+    return tuple(x if isinstance(x, (int, float)) and not isinstance(x, bool) else None for x in ends)
+
+
+def _pressures(low, high) -> str:
+    """'at p', 'from p1 to p2', 'up to p2' or 'from p1 up' (Pa in, kPa out)."""
+    if low is not None and high is not None:
+        return f"at {low / 1e3:g} kPa" if low == high else f"from {low / 1e3:g} to {high / 1e3:g} kPa"
+    return f"up to {high / 1e3:g} kPa" if low is None else f"from {low / 1e3:g} kPa up"
+
+
+def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
+    """Where `car` uses its tyre models outside the range their data was tested over, so the friction there is
+    extrapolated: a static corner load at `speed` (m/s, weight and downforce) above the largest tested load (a
+    grid's last load, a .tir's FZMAX), and the tyre pressure outside the tested pressures (a grid's pressure
+    axis, a .tir's PRESMIN..PRESMAX). Computed on the host: reading a car compiles nothing."""
+    loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2
+    pressure = float(car.tyre_pressure)
     notes = []
     for axle, model, load in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads):
-        label = "coefficient grid"
         if isinstance(model, tyre.CoefficientGrid):
-            tested, how = float(np.max(model.fz)), "the grid holds its last load's coefficients above it"
+            label, holds = "coefficient grid", "the grid holds its edge values beyond them"
+            fz_max = float(np.max(model.fz))
+            p_min, p_max = float(np.min(model.pressure)), float(np.max(model.pressure))
         else:
-            label = f"{model.name!r}"
-            fzmax = model.source.get("FZMAX", "VERTICAL_FORCE_RANGE") if model.source is not None else None
-            if not isinstance(fzmax, (int, float)) or isinstance(fzmax, bool):
-                continue
-            tested, how = fzmax, "the Magic Formula extrapolates above it"
-        if load > tested:
+            label, holds = f"{model.name!r}", "the Magic Formula extrapolates beyond them"
+            fz_max = _tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
+            p_min, p_max = _tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
+        if fz_max is not None and load > fz_max:
             notes.append(
-                f"the {axle} tyre model ({label}) was tested up to {tested:g} N, but the car's static {axle} "
-                f"corner load at {speed:g} m/s is {load:.0f} N: {how}, so its friction there is a guess"
+                f"the {axle} tyre model ({label}) was tested up to {fz_max:g} N, but the car's static {axle} "
+                f"corner load at {speed:g} m/s is {load:.0f} N: {holds}, so its friction there is a guess"
+            )
+        tolerance = 1e-6 * pressure
+        if (p_min is not None and pressure < p_min - tolerance) or (p_max is not None and pressure > p_max + tolerance):
+            notes.append(
+                f"the {axle} tyre model ({label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
+                f"pressure is {pressure / 1e3:g} kPa: {holds}, so its friction there is a guess"
             )
     return notes
 

@@ -20,6 +20,9 @@ from .track_workbook import ShapeData, read_track_workbook
 
 #: Default mesh spacing, m (OpenLAP used 1 m; 0.5 m resolves FSAE corners better).
 MESH_SIZE = 0.5
+# A closed track whose end lies further than this share of its length from its start (after its heading is
+# closed) is most likely not a circuit: a straight or an open sprint with Config left at Closed.
+CLOSURE_GAP_SHARE = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -222,6 +225,15 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     grip = _linear(*coarse.grip, x)
     sector = _previous(*coarse.sector, x)
     px, py = _map(x, dx, r, closed)
+    gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))
+    if closed and gap > CLOSURE_GAP_SHARE * length:
+        warnings.warn(
+            f"{coarse.info.source}: Config is Closed, but the track's end lies {gap:.0f} m from its "
+            f"start (length {length:g} m), so it is no circuit: the lap joins its end to its start anyway (a flying "
+            "lap); set Config to Open for a sprint or an acceleration run from rest",
+            UserWarning,
+            stacklevel=3,
+        )
     if coarse.info.direction == "Backward":
         r, bank = -r[::-1], -bank[::-1]
         z, grip, sector, px, py = (a[::-1] for a in (z, grip, sector, px, py))

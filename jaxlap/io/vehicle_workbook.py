@@ -26,7 +26,7 @@ import tyre
 from jaxlap._car import Car
 from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, unit_key
 from jaxlap._params import as_leaf, range_message
-from jaxlap._ymd import tested_load_warnings
+from jaxlap._ymd import tested_range_warnings
 from jaxlap.io._cells import finite_number, input_file, open_workbook
 
 _GEAR = re.compile(r"^(\d+)\s*(?:st|nd|rd|th)?\s+gear(?:\s+ratio)?$|^gear\s+(\d+)(?:\s+ratio)?$")
@@ -313,7 +313,7 @@ def load_vehicle(path) -> Car:
         source=str(path),
     )
     if car.tyre_front is not None:
-        for note in tested_load_warnings(car):
+        for note in tested_range_warnings(car):
             warnings.warn(f"{path}: {note}", stacklevel=2)
     points = solver.speed_grid_points(car.vehicle)
     if points < 2:

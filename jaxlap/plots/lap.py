@@ -75,11 +75,13 @@ def plot_gg(result, car, path) -> Path:
     """The lap's (ay, ax) points coloured by speed over the car's GGV envelope at a few speeds."""
     import solver
 
+    from .vehicle import ggv_for_plots
+
     ch = result.channels
     fig, ax = plt.subplots(figsize=(8.3, 8.3))
     g = solver.G
     vmax = float(ch["speed"].max())
-    env = solver.ggv(car.vehicle, speeds=np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
+    env = ggv_for_plots(car.vehicle, np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
     for i, v in enumerate(np.asarray(env.speed)):
         ax.plot(
             np.asarray(env.ay[i]) / g,

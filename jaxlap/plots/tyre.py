@@ -12,6 +12,8 @@ import numpy as np  # noqa: E402
 
 import tyre  # noqa: E402
 
+from .._tyre_report import evaluate  # noqa: E402
+
 
 def _loads(model) -> np.ndarray:
     return float(model["FNOMIN"]) * np.array([0.25, 0.5, 1.0, 1.5])
@@ -34,6 +36,20 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     loads = _loads(model)
     alpha = np.deg2rad(np.linspace(-15.0, 15.0, 301))
     kappa = np.linspace(-0.3, 0.3, 301)
+    fz_sweep = np.linspace(0.1, 2.0, 100) * float(model["FNOMIN"])
+    fz_nominal = float(model["FNOMIN"])
+    k = np.linspace(-0.3, 0.3, 121)
+    ellipse_alpha = np.deg2rad(np.array([1.0, 2.0, 4.0, 8.0, 12.0]))
+    curves = evaluate(
+        model,
+        ("fx", "fy", "mux", "muy"),
+        {
+            "lateral": (loads[:, None], 0.0, alpha),
+            "longitudinal": (loads[:, None], kappa, 0.0),
+            "load": (fz_sweep, 0.0, 0.0),
+            "combined": (fz_nominal, k, np.stack([ellipse_alpha, -ellipse_alpha])[..., None]),
+        },
+    )
     paths = []
 
     def save(fig, name):
@@ -44,12 +60,8 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
         paths.append(path)
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    for fz in loads:
-        ax.plot(
-            np.rad2deg(alpha),
-            np.asarray(tyre.forces(model, fz, 0.0, alpha, 0.0).fy),
-            label=f"Fz = {fz:.0f} N",
-        )
+    for fz, fy in zip(loads, curves["lateral"]["fy"]):
+        ax.plot(np.rad2deg(alpha), fy, label=f"Fz = {fz:.0f} N")
     ax.set(
         xlabel="slip angle α [deg]",
         ylabel="lateral force Fy [N]",
@@ -60,8 +72,8 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     save(fig, "fy_alpha.png")
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    for fz in loads:
-        ax.plot(kappa, np.asarray(tyre.forces(model, fz, kappa, 0.0, 0.0).fx), label=f"Fz = {fz:.0f} N")
+    for fz, fx in zip(loads, curves["longitudinal"]["fx"]):
+        ax.plot(kappa, fx, label=f"Fz = {fz:.0f} N")
     ax.set(
         xlabel="slip ratio κ [-]",
         ylabel="longitudinal force Fx [N]",
@@ -71,32 +83,29 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     ax.legend()
     save(fig, "fx_kappa.png")
 
-    fz_sweep = np.linspace(0.1, 2.0, 100) * float(model["FNOMIN"])
-    res = tyre.forces(model, fz_sweep, 0.0, 0.0, 0.0)
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    ax.plot(fz_sweep, np.asarray(res.mux), label="μx (longitudinal)")
-    ax.plot(fz_sweep, np.asarray(res.muy), label="μy (lateral)")
+    ax.plot(fz_sweep, curves["load"]["mux"], label="μx (longitudinal)")
+    ax.plot(fz_sweep, curves["load"]["muy"], label="μy (lateral)")
     ax.set(xlabel="normal load Fz [N]", ylabel="peak friction coefficient μ [-]", title=f"{title}: μ vs load")
     ax.grid(True, alpha=0.3)
     ax.legend()
     save(fig, "mu_load.png")
 
     fig, ax = plt.subplots(figsize=(6.0, 6.0))
-    fz = float(model["FNOMIN"])
-    k = np.linspace(-0.3, 0.3, 121)
-    for a_deg in (1.0, 2.0, 4.0, 8.0, 12.0):
-        for sign in (1.0, -1.0):
-            r = tyre.forces(model, fz, k, sign * np.deg2rad(a_deg), 0.0)
+    combined = curves["combined"]
+    for side in range(2):
+        for i, a in enumerate(ellipse_alpha):
+            a_deg = float(np.rad2deg(a))
             ax.plot(
-                np.asarray(r.fy),
-                np.asarray(r.fx),
+                combined["fy"][side, i],
+                combined["fx"][side, i],
                 color=plt.cm.viridis(a_deg / 12.0),
-                label=f"|α| = {a_deg:g}°" if sign > 0 else None,
+                label=f"|α| = {a_deg:g}°" if side == 0 else None,
             )
     ax.set(
         xlabel="lateral force Fy [N]",
         ylabel="longitudinal force Fx [N]",
-        title=f"{title}: combined slip at Fz = {fz:.0f} N",
+        title=f"{title}: combined slip at Fz = {fz_nominal:.0f} N",
     )
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)

@@ -1,5 +1,6 @@
 """Report figures of a car: tractive force per gear against resistance, the engine curve, the GGV map."""
 
+import functools
 import math
 import pathlib
 
@@ -7,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import jax  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -23,29 +25,45 @@ _GGV_CURVES = 5  # speeds drawn in the GGV figure
 _TRACTIVE_MARGIN = 1.15  # the tractive-force figure runs this far past the reachable top speed
 
 
+# The figures' numbers, each one compiled call: run eagerly, each operation would compile on its own (about 9 s).
+#: The GGV map at given speeds (m/s) with each braking ax beside its own ay (`solver.ggv`), for figures.
+ggv_for_plots = jax.jit(functools.partial(ggv, openlap_order=False))
+
+
+@jax.jit
+def _top_speeds(vehicle: solver.Vehicle):
+    """The rev-limited and the drag-limited top speed, m/s."""
+    return solver.rev_limited_top_speed(vehicle), drag_limited_top_speed(vehicle)
+
+
+@jax.jit
+def _forces(vehicle: solver.Vehicle, speed):
+    """Per gear (speed, force) along the torque curve, and at `speed` (m/s) the ideal envelope, the aero drag and the
+    rolling resistance, N (before `power_factor` per gear, with it for the envelope)."""
+    curves = solver.gear_curves(vehicle)
+    loads = solver._forces.point_loads(vehicle, speed, solver._forces.FLAT)
+    envelope = solver.engine_force(vehicle, solver.tractive_table(vehicle), speed)
+    return curves, envelope, -loads.drag, -loads.rolling
+
+
 def _plot_top_speed(car: Car, margin: float) -> float:
     """The speed (m/s) a figure ends at: the reachable (drag-limited) top speed times `margin`, at most the rev
     limit (and the rev limit for a car that cannot move off)."""
-    v_rev = float(solver.rev_limited_top_speed(car.vehicle))
-    v_drag = float(drag_limited_top_speed(car.vehicle))
+    v_rev, v_drag = (float(v) for v in _top_speeds(car.vehicle))
     return min(v_drag * margin, v_rev) if v_drag > 0 else v_rev
 
 
 def _tractive_force(car: Car, path: pathlib.Path) -> None:
     veh = car.vehicle
-    curves = solver.gear_curves(veh)
-    table = solver.tractive_table(veh)
     power_factor = float(veh.power_factor)
-    v_drag = float(drag_limited_top_speed(veh, table))
+    v_drag = float(_top_speeds(veh)[1])
     v_end = _plot_top_speed(car, _TRACTIVE_MARGIN)
     # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
     speed = np.linspace(0.0, v_end, 400)
-    loads = solver._forces.point_loads(veh, speed, solver._forces.FLAT)
-    drag, rolling = -np.asarray(loads.drag), -np.asarray(loads.rolling)
+    curves, envelope, drag, rolling = jax.tree.map(np.asarray, _forces(veh, speed))
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
-    for i, (s, f) in enumerate(zip(np.asarray(curves.speed), np.asarray(curves.force))):
+    for i, (s, f) in enumerate(zip(curves.speed, curves.force)):
         ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
-    envelope = np.asarray(solver.engine_force(veh, table, speed))
     ax.plot(speed * 3.6, envelope, color="k", linewidth=2.2, label="ideal envelope")
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
@@ -87,7 +105,7 @@ def _engine(car: Car, path: pathlib.Path) -> None:
 def _ggv(car: Car, path: pathlib.Path) -> None:
     all_speeds = ggv_speeds(car.vehicle, _plot_top_speed(car, 1.0))
     speeds = all_speeds[np.unique(np.linspace(0, len(all_speeds) - 1, _GGV_CURVES).round().astype(int))]
-    g = ggv(car.vehicle, speeds, openlap_order=False)
+    g = ggv_for_plots(car.vehicle, speeds)
     fig, ax = plt.subplots(figsize=(6.0, 6.0), constrained_layout=True)
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(speeds)))
     for v, ax_row, ay_row, colour in zip(speeds, np.asarray(g.ax), np.asarray(g.ay), colours):

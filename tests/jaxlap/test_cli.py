@@ -98,9 +98,10 @@ def test_version_and_every_command_help_has_a_description_and_examples(capsys):
 
 
 def test_warnings_print_one_jaxlap_line(tmp_path, capsys):
-    from tests.jaxlap.test_track_reader import write_workbook
+    from tests.jaxlap.test_track_reader import INFO, write_workbook
 
-    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)])
+    info = INFO[:4] + ("Open",) + INFO[5:]  # a closed straight would also warn that its ends do not meet
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Straight", 50, 200)], info=info)
     assert main(["track", str(path)]) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [

@@ -121,13 +121,14 @@ def test_envelope_derivative_through_drag_compensation(replay, slots, monkeypatc
     car = jaxlap.load_vehicle(examples.vehicle)
     mesh = jaxlap.load_track(examples.track).mesh
 
+    @jax.jit
     def speeds(cl):
         vehicle = jaxlap.with_params(car, cl=cl).vehicle
         table = solver.tractive_table(vehicle)
         return solver.cornering_envelope(vehicle, mesh, table, solver.rev_limited_top_speed(vehicle)).speed
 
     cl = float(jaxlap.params(car)["cl"])
-    tangent = np.asarray(jax.jvp(speeds, (cl,), (1.0,))[1])
+    tangent = np.asarray(jax.jit(lambda x: jax.jvp(speeds, (x,), (1.0,))[1])(cl))
     h = 1e-6
     fd = np.asarray(speeds(cl + h) - speeds(cl - h)) / (2 * h)
     corner = np.asarray(mesh.curvature) != 0

@@ -2,6 +2,7 @@
 plots."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -55,6 +56,18 @@ def test_pchip_matches_scipy():
         expected = scipy_interpolate.PchipInterpolator(x, y, extrapolate=True)(xq)
         np.testing.assert_allclose(pchip(x, y, xq), expected, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(pchip([1.0], [2.0], [0.0, 5.0]), [2.0, 2.0])
+
+
+def test_a_closed_track_whose_ends_do_not_meet_is_named(tmp_path):
+    straight = [("Straight", 100, 0)]
+    with pytest.warns(UserWarning, match=r"s\.xlsx: Config is Closed, but the track's end lies 100 m from its start"):
+        load_track(write_workbook(tmp_path / "s.xlsx", straight))
+    open_info = INFO[:4] + ("Open",) + INFO[5:]
+    circle = [("Left", 2 * math.pi * 20, 20)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_track(write_workbook(tmp_path / "open.xlsx", straight, info=open_info))
+        load_track(write_workbook(tmp_path / "circle.xlsx", circle))
 
 
 def test_mesh_points_end_rule():

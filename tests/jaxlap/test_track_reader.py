@@ -234,7 +234,8 @@ def test_no_openpyxl_notes_about_saving(tmp_path, recwarn):
         b'<extLst><ext uri="{CCE6A557-97BC-4b89-ADB6-D9C93CAAB3DF}" xmlns:x14="http://schemas.microsoft.com/office/'
         b'spreadsheetml/2009/9/main"><x14:dataValidations count="0"/></ext></extLst></worksheet>'
     )
-    good = write_workbook(tmp_path / "good.xlsx", [("Straight", 100, 0)]).read_bytes()
+    open_info = INFO[:4] + ("Open",) + INFO[5:]  # a closed straight would warn that its ends do not meet
+    good = write_workbook(tmp_path / "good.xlsx", [("Straight", 100, 0)], info=open_info).read_bytes()
     path = tmp_path / "excel.xlsx"
     path.write_bytes(_rezip(good, lambda name, data: data.replace(b"</worksheet>", ext)))
     assert load_track(path).n_points == 201 and not recwarn.list

@@ -127,11 +127,25 @@ def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
     lines = [("FZMAX = 300" if line.split("=")[0].strip() == "FZMAX" else line) for line in text.splitlines()]
     (tmp_path / "light.tir").write_text("\n".join(lines))
     light = tyre.load_tir(tmp_path / "light.tir")
-    assert _ymd.tested_load_warnings(car) == []
-    notes = _ymd.tested_load_warnings(dataclasses.replace(car, tyre_rear=light))
+    assert _ymd.tested_range_warnings(car) == []
+    notes = _ymd.tested_range_warnings(dataclasses.replace(car, tyre_rear=light))
     assert len(notes) == 1 and "the rear tyre model ('light.tir') was tested up to 300 N" in notes[0]
     grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 400.0])
     assert (
         "front tyre model (coefficient grid) was tested up to 400 N"
-        in _ymd.tested_load_warnings(dataclasses.replace(car, tyre_front=grid))[0]
+        in _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=grid))[0]
     )
+
+
+def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
+    # The bundled tyre's PRESMIN..PRESMAX is 50..150 kPa; a grid's range is its pressure axis.
+    assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=149e3)) == []
+    for pressure in (830e3, 30e3):  # a value in psi x 10, a bicycle-like pressure
+        notes = _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=pressure))
+        assert len(notes) == 2 and f"tyre pressure is {pressure / 1e3:g} kPa" in notes[1]
+        assert "the rear tyre model ('FSAE_Defaults.tir') was tested from 50 to 150 kPa" in notes[1]
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[70e3, 90e3])
+    at_grid = dataclasses.replace(car, tyre_front=grid, tyre_rear=grid)
+    assert _ymd.tested_range_warnings(at_grid) == []
+    notes = _ymd.tested_range_warnings(dataclasses.replace(at_grid, tyre_pressure=100e3))
+    assert notes[0].startswith("the front tyre model (coefficient grid) was tested from 70 to 90 kPa")

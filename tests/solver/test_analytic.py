@@ -6,6 +6,7 @@ import sys
 import textwrap
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ import solver
 from . import reference
 
 G = 9.81
+# One compiled lap per track shape: run eagerly, a lap dispatches (and compiles) each of its operations on its own.
+solve_lap = jax.jit(solver.solve_lap)
 
 
 def simple_vehicle(**changes) -> solver.Vehicle:
@@ -71,7 +74,7 @@ def test_skidpad_constant_speed_with_downforce():
     n = 230
     dx = 2 * math.pi * radius / n
     track = uniform_track(1 / radius, n=n, dx=dx)
-    sol = solver.solve_lap(vehicle, track)
+    sol = solve_lap(vehicle, track)
     d = 0.5 * 1.2 * 3.0 * 1.1
     expected = math.sqrt(1.6 * G * radius / (1 - 1.6 * d * radius / 300.0))
     np.testing.assert_allclose(sol.channels["speed"], expected, rtol=1e-10)
@@ -82,8 +85,8 @@ def test_skidpad_with_drag_needs_less_speed():
     """With drag, part of the grip holds speed (friction ellipse), so the circle speed drops below the
     drag-free value, and the lateral acceleration stays within the tyres' limit."""
     radius = 9.125
-    free = solver.solve_lap(simple_vehicle(cd=0.0, rolling_resistance=0.0), uniform_track(1 / radius, n=230))
-    dragged = solver.solve_lap(simple_vehicle(), uniform_track(1 / radius, n=230))
+    free = solve_lap(simple_vehicle(cd=0.0, rolling_resistance=0.0), uniform_track(1 / radius, n=230))
+    dragged = solve_lap(simple_vehicle(), uniform_track(1 / radius, n=230))
     assert float(dragged.channels["speed"][5]) < float(free.channels["speed"][5])
 
 
@@ -91,7 +94,7 @@ def test_long_straight_reaches_drag_limited_top_speed():
     """An open 3 km straight from rest ends at the speed where engine force equals drag + rolling resistance."""
     vehicle = simple_vehicle(final_drive=2.0)
     track = uniform_track(0.0, n=6000, dx=0.5, closed=False)
-    sol = solver.solve_lap(vehicle, track)
+    sol = solve_lap(vehicle, track)
     table = solver.tractive_table(vehicle)
     v = np.linspace(1.0, float(table.speed[-1]), 20001)
     force = np.interp(v, np.asarray(table.speed), np.asarray(table.force))
@@ -106,7 +109,7 @@ def test_standing_start_follows_v2_equals_2as():
     """Traction-limited launch with no aero: v^2 = 2 a s, a = mu_x g (1 - front fraction) on a RWD car."""
     vehicle = simple_vehicle(cl=0.0, cd=0.0, rolling_resistance=0.0, final_drive=8.0)
     track = uniform_track(0.0, n=41, dx=0.25, closed=False)
-    v = np.asarray(solver.solve_lap(vehicle, track).channels["speed"])
+    v = np.asarray(solve_lap(vehicle, track).channels["speed"])
     a = 1.5 * G * 0.53
     s = np.arange(41) * 0.25
     np.testing.assert_allclose(v[:20], np.sqrt(2 * a * s[:20]), rtol=1e-9)
@@ -115,10 +118,10 @@ def test_standing_start_follows_v2_equals_2as():
 def test_cannot_move_is_flagged_not_crashed():
     """Zero power on an open track, or zero grip in a corner: status cannot_complete and an infinite lap time."""
     open_track = uniform_track(0.0, n=100, closed=False)
-    sol = solver.solve_lap(simple_vehicle(power_factor=0.0), open_track)
+    sol = solve_lap(simple_vehicle(power_factor=0.0), open_track)
     assert sol.status == solver.LapStatus.cannot_complete and math.isinf(float(sol.lap_time))
     assert int(sol.failed_at) == 1  # the first point after the standing start
-    sol = solver.solve_lap(simple_vehicle(mu_y=0.0), uniform_track(0.1, n=100))
+    sol = solve_lap(simple_vehicle(mu_y=0.0), uniform_track(0.1, n=100))
     assert sol.status == solver.LapStatus.cannot_complete and math.isinf(float(sol.lap_time))
     assert not bool(sol.ok)
 
@@ -128,11 +131,11 @@ def test_non_finite_inputs_flagged():
     track = uniform_track(0.05, n=100)
     for bad in (dict(mass=float("nan")), dict(gear_ratios=jnp.array([jnp.inf]))):
         vehicle = eqx.tree_at(lambda v: getattr(v, list(bad)[0]), simple_vehicle(), jnp.asarray(list(bad.values())[0]))
-        sol = solver.solve_lap(vehicle, track)
+        sol = solve_lap(vehicle, track)
         assert sol.status == solver.LapStatus.invalid_input and math.isinf(float(sol.lap_time))
     flat = eqx.tree_at(lambda t: t.dx, track, track.dx.at[3].set(0.0))
-    assert solver.solve_lap(simple_vehicle(), flat).status == solver.LapStatus.invalid_input
-    assert solver.solve_lap(simple_vehicle(), track).status == solver.LapStatus.ok
+    assert solve_lap(simple_vehicle(), flat).status == solver.LapStatus.invalid_input
+    assert solve_lap(simple_vehicle(), track).status == solver.LapStatus.ok
 
 
 def test_track_needs_points():
@@ -146,14 +149,15 @@ def test_float32_lap_time_close_to_float64():
         """
         import jax.numpy as jnp
         from tests.solver.test_analytic import simple_vehicle, uniform_track
+        import jax
         import solver
         track = uniform_track(jnp.sin(jnp.arange(600) / 20.0) / 12.0, n=600)
-        sol = solver.solve_lap(simple_vehicle(), track)
+        sol = jax.jit(solver.solve_lap)(simple_vehicle(), track)
         print(sol.lap_time.dtype, float(sol.lap_time))
         """
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out[0] == "float32"
     track = uniform_track(jnp.sin(jnp.arange(600) / 20.0) / 12.0, n=600)
-    reference = float(solver.solve_lap(simple_vehicle(), track).lap_time)
+    reference = float(solve_lap(simple_vehicle(), track).lap_time)
     assert float(out[1]) == pytest.approx(reference, rel=1e-5)

@@ -16,6 +16,9 @@ from solver._lap import _strict_minima
 from .numpy_lap import lap as numpy_lap
 from .reference import case_dir, read_csv, track_from_reference, vehicle_from_reference
 
+# Compiled once per track shape: run eagerly, a lap dispatches and compiles its operations one by one.
+openlap_lap = jax.jit(lambda vehicle, track: solver.solve_lap(vehicle, track, openlap_compat=True))
+
 
 @pytest.fixture(scope="module", params=["fsae", "f1"])
 def case(request, shared):
@@ -130,7 +133,7 @@ def test_scan_equals_numpy_loop(case):
             np.asarray(table.force),
             np.asarray(apex),
         )
-        got = solver.solve_lap(vehicle, t, openlap_compat=True)
+        got = openlap_lap(vehicle, t)
         np.testing.assert_allclose(got.channels["speed"], ref_v, rtol=1e-11, atol=1e-11)
         assert float(got.lap_time) == pytest.approx(ref_t, rel=1e-12)
 
@@ -138,7 +141,7 @@ def test_scan_equals_numpy_loop(case):
 def test_mirrored_track_same_lap_time(case):
     vehicle, track, _, sol = case
     mirrored = eqx.tree_at(lambda t: t.curvature, track, -track.curvature)
-    lap = solver.solve_lap(vehicle, mirrored, openlap_compat=True).lap_time
+    lap = openlap_lap(vehicle, mirrored).lap_time
     assert float(lap) == pytest.approx(float(sol.lap_time), rel=1e-12)
 
 
@@ -158,7 +161,7 @@ def test_vmap_equals_loop_and_no_retrace(shared):
     longer = eqx.tree_at(lambda t: t.dx, track, track.dx * 1.01)
     lap_time(eqx.tree_at(lambda v: v.mass, vehicle, masses[0]), longer)
     assert len(traces) == 1
-    batched = jax.vmap(lambda m: solver.solve_lap(eqx.tree_at(lambda v: v.mass, vehicle, m), track).lap_time)(masses)
+    batched = jax.jit(jax.vmap(lambda m: lap_time(eqx.tree_at(lambda v: v.mass, vehicle, m), track)))(masses)
     np.testing.assert_allclose(batched, looped, rtol=1e-12)
     assert looped[0] < looped[1] < looped[2]
 

@@ -20,19 +20,29 @@ def setting():
     """The bundled reference car on a closed hilly track: its tractive table, top speed and envelope."""
     vehicle = jax.tree.map(lambda x: jnp.asarray(x, float), reference.simple_vehicle())
     track = hilly_track(closed=True)
-    table = solver.tractive_table(vehicle)
-    top_speed = solver.rev_limited_top_speed(vehicle)
-    v_max = solver.cornering_envelope(vehicle, track, table, top_speed).speed
-    return vehicle, track, table, top_speed, v_max
+
+    @jax.jit  # one compilation, where run eagerly each operation compiles on its own
+    def envelope(vehicle, track):
+        table = solver.tractive_table(vehicle)
+        top_speed = solver.rev_limited_top_speed(vehicle)
+        return table, top_speed, solver.cornering_envelope(vehicle, track, table, top_speed).speed
+
+    return vehicle, track, *envelope(vehicle, track)
+
+
+@jax.jit
+def pass_inputs(track, v_max):
+    """Both passes' inputs (mesh order, stacked forward, backward) over the envelope `v_max` (m/s)."""
+    apex = lap._strict_minima(v_max)
+    both = [lap._mesh_inputs(track, v_max, apex, backward=m == -1) for m in passes.MODES]
+    return jax.tree.map(lambda *a: jnp.stack(a), *both)
 
 
 def one_pass(setting, mode: int, flat_apex: bool):
     """The pass's speeds (mesh order) as a function of (mass, start point, start speed): the row of `mode` of
     both passes run from that point at that speed."""
     vehicle, track, table, top_speed, v_max = setting
-    apex = lap._strict_minima(v_max)
-    both = [lap._mesh_inputs(track, v_max, apex, backward=m == -1) for m in passes.MODES]
-    inputs = jax.tree.map(lambda *a: jnp.stack(a), *both)
+    inputs = pass_inputs(track, v_max)
 
     def run(mass, start, v_start):
         car = eqx.tree_at(lambda v: v.mass, vehicle, mass)

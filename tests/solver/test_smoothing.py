@@ -112,8 +112,8 @@ def test_gradients_finite_at_the_corners(s):
     def force(vehicle, v):
         return solver.engine_force(vehicle, solver.tractive_table(vehicle, s), v)
 
-    d_speed = jax.vmap(jax.grad(force, argnums=1), (None, 0))(VEHICLE, speeds)
-    d_vehicle = jax.vmap(jax.grad(force), (None, 0))(VEHICLE, speeds)
+    d_speed = jax.jit(jax.vmap(jax.grad(force, argnums=1), (None, 0)))(VEHICLE, speeds)
+    d_vehicle = jax.jit(jax.vmap(jax.grad(force), (None, 0)))(VEHICLE, speeds)
     assert np.all(np.isfinite(np.asarray(d_speed)))
     for name in ("final_drive", "engine_torque", "engine_speed", "gear_ratios", "tyre_radius"):
         assert np.all(np.isfinite(np.asarray(getattr(d_vehicle, name)))), name
@@ -129,8 +129,8 @@ def test_table_gradient_matches_central_differences():
         return solver.engine_force(vehicle, solver.tractive_table(vehicle, s), probe)
 
     fd, h = 4.0, 1e-6
-    ad = np.asarray(jax.jacfwd(force)(fd))
-    fd_diff = (np.asarray(force(fd + h)) - np.asarray(force(fd - h))) / (2 * h)
+    ad = np.asarray(jax.jit(jax.jacfwd(force))(fd))
+    fd_diff = (np.asarray(jax.jit(force)(fd + h)) - np.asarray(jax.jit(force)(fd - h))) / (2 * h)
     np.testing.assert_allclose(ad, fd_diff, rtol=1e-5, atol=1e-4)
 
 
