@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+import warnings
 
 import numpy as np
 
@@ -93,6 +94,10 @@ _UNITS: dict[str, tuple[str, float, float]] = {
     "1": ("ratio", 1.0, 0.0),
 }
 _AXIS_CHANNELS = ("alpha", "gamma", "fx", "fy", "mx", "my", "mz")
+# Plausible ranges of a tyre test in SI: a channel outside them most likely carries another unit than its label.
+_PRESSURE_SPAN = (30e3, 1e6)  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
+_MAX_ANGLE = {"SA": math.radians(45.0), "IA": math.radians(20.0)}  # rad
+_SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = 0.3 Fz
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,11 +179,39 @@ def to_run(names: list[str], units: list[str], data: np.ndarray, path: str, desc
         factor, offset = _unit(token, name, f"{path}, channel {name}")
         raw[CHANNELS[name][0]] = data[:, i] * factor + offset
     channels = _to_iso(raw)
+    for note in _unit_hints(channels, dict(zip(upper, units))):
+        warnings.warn(f"{path}: {note}", UserWarning, stacklevel=4)  # the caller of read_ttc
     if "kappa" not in channels:  # older rounds have no SL: the RL-based SR is the closest slip ratio
         channels["kappa"] = channels.get("slip_ratio_rl", np.zeros(len(data)))
     if "time" not in channels:
         channels["time"] = np.arange(len(data)) * 0.01
     return TTCRun(channels, str(path), description, dict(zip(upper, units)), int(bad.sum()))
+
+
+def _unit_hints(channels: dict[str, np.ndarray], units: dict[str, str]) -> list[str]:
+    """Channels (SI, ISO-W) whose values are implausible for a tyre test in the unit written (psi labelled kPa,
+    radians labelled deg, degrees labelled rad): one note each."""
+    notes = []
+    pressure = float(np.median(channels["pressure"]))
+    if not _PRESSURE_SPAN[0] <= pressure <= _PRESSURE_SPAN[1]:
+        notes.append(
+            f"channel P ({units['P']!r}): a median pressure of {pressure / 1e3:.4g} kPa is outside the "
+            f"{_PRESSURE_SPAN[0] / 1e3:g}-{_PRESSURE_SPAN[1] / 1e3:g} kPa of a tyre test; is its unit right?"
+        )
+    for name, key in (("SA", "alpha"), ("IA", "gamma")):
+        largest = float(np.max(np.abs(channels[key])))
+        if largest > _MAX_ANGLE[name]:
+            notes.append(
+                f"channel {name} ({units[name]!r}): angles up to {math.degrees(largest):.4g} deg are beyond any "
+                f"tyre test (at most {math.degrees(_MAX_ANGLE[name]):g} deg); degrees labelled as radians?"
+            )
+    sweep, lateral = float(np.max(np.abs(channels["alpha"]))), float(np.max(np.abs(channels["fy"])))
+    if sweep < _SMALLEST_SLIP_SWEEP and lateral > 0.3 * float(np.median(channels["fz"])):
+        notes.append(
+            f"channel SA ({units['SA']!r}): slip angles of at most {math.degrees(sweep):.3g} deg cannot give the "
+            f"run's lateral force of {lateral:.0f} N; radians labelled as degrees?"
+        )
+    return notes
 
 
 def _to_iso(raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

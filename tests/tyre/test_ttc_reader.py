@@ -1,6 +1,7 @@
 """TTC run reader: .dat/.mat layouts, SI and US-customary units, SAE → ISO-W signs, NaN rows, clear errors."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -48,6 +49,38 @@ def test_us_customary_units(tmp_path):
     assert run["pressure"][0] == pytest.approx(82 * 6894.757, rel=1e-6)
     assert run["fz"][1] == pytest.approx(1100 * 4.448222, rel=1e-6)
     assert run["mz"][0] == pytest.approx(-12 * 1.355818, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"P": (12.0, None)}, r"channel P \('kPa'\): a median pressure of 12 kPa is outside the 30-1000 kPa"),
+        (
+            {"SA": (0.035, None)},
+            r"channel SA \('deg'\): slip angles of at most 0.0525 deg cannot give the run's lateral force of 700 N",
+        ),
+        ({"SA": (2.0, "rad")}, r"channel SA \('rad'\): angles up to 171.9 deg are beyond any tyre test"),
+        ({"IA": (1.0, "rad")}, r"channel IA \('rad'\): angles up to 57.3 deg are beyond"),
+    ],
+)
+def test_a_channel_implausible_in_its_unit_is_named(tmp_path, change, message):
+    """psi written under a kPa label, radians under deg, degrees under rad: read as labelled, with a warning."""
+    rows = [list(r) for r in ROWS]
+    units = list(SI)
+    for name, (scale, unit) in change.items():
+        k = NAMES.index(name)
+        for r in rows:
+            r[k] *= scale / (abs(ROWS[0][k]) if name != "P" else ROWS[0][k])
+        units[k] = unit or units[k]
+    with pytest.warns(UserWarning, match=message):
+        tyre.read_ttc(_dat(tmp_path, units=units, rows=rows))
+
+
+def test_plausible_runs_read_without_a_warning(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tyre.read_ttc(_dat(tmp_path))
+        tyre.read_ttc(_dat(tmp_path, units=US, name="A1run1.dat"))
 
 
 def test_temperature_units_and_space_in_unit_token(tmp_path):
