@@ -2,6 +2,7 @@
 
 import warnings
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -28,10 +29,14 @@ def mf52():
     return tyre.load_tir(examples.tyres / "MagicFormula52_Parameters.tir")
 
 
+@eqx.filter_jit  # compiled once per model: run eagerly, each operation of the jacobians would compile on its own
 def _outputs(model, x):
     fz, kappa, alpha, gamma, p = x
     out = tyre.forces(model, fz, kappa, alpha, gamma, p)
     return jnp.stack([out.fx, out.fy, out.mz, out.mx, out.my, out.re, out.mux, out.muy])
+
+
+_jacobians = eqx.filter_jit(lambda model, x: (jax.jacfwd(_outputs, 1)(model, x), jax.jacrev(_outputs, 1)(model, x)))
 
 
 @pytest.mark.parametrize("name", ["mf61", "mf52"])
@@ -49,9 +54,8 @@ def _outputs(model, x):
 def test_input_gradients_finite_and_match_fd(request, name, point):
     model = request.getfixturevalue(name)
     x = jnp.array([*point, 2.3e5])
-    jac = jax.jacfwd(lambda y: _outputs(model, y))(x)
+    jac, jac_rev = _jacobians(model, x)
     assert np.isfinite(np.asarray(jac)).all()
-    jac_rev = jax.jacrev(lambda y: _outputs(model, y))(x)
     np.testing.assert_allclose(jac_rev, jac, rtol=1e-9, atol=1e-9)
     if point[0] >= 1.0:  # central differences away from the kinks at α = κ = 0 and the Fz ≥ 0 clamp
         for i, step in enumerate([1e-2, 1e-7, 1e-7, 1e-7, 1.0]):
