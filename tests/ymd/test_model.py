@@ -122,17 +122,17 @@ def test_fixed_point_is_converged_and_self_consistent(point_fn):
     point = point_fn(car, SPEED, 0.08, -0.03, OPTIONS)
     assert bool(point.converged) and abs(float(point.residual)) < 1e-9
     assert not bool(point_fn(car, 4.0, 0.08, -0.03, OPTIONS).converged)  # below 5 m/s: flagged inside jit
-    out = ymd.evaluate(car, SPEED, 0.08, -0.03, point.lat_acc)
+    out = jax.jit(ymd.evaluate)(car, SPEED, 0.08, -0.03, point.lat_acc)
     np.testing.assert_allclose(out.lat_acc, point.lat_acc, rtol=1e-12)
     np.testing.assert_allclose(point.mu, point.lat_acc / (ymd.G + float(-0.5 * 1.2 * -3.0 * 1.1 * SPEED**2) / 280.0))
 
 
-def test_no_root_gives_the_least_error_point_flagged():
+def test_no_root_gives_the_least_error_point_flagged(point_fn):
     # Far past the limit at 5 m/s with full lock and a large slip, the residual has no sign change on a tiny
     # bracket (±2 m/s²): the least-error point is returned and flagged.
     car = chassis()
     tiny = OPTIONS._replace(bracket_max=2.0, bracket_points=5)
-    point = ymd.steady_state(car, 20.0, 0.2, 0.0, tiny)
+    point = point_fn(car, 20.0, 0.2, 0.0, tiny)
     assert not bool(point.converged)
     assert abs(float(point.residual)) > 1.0
 
@@ -179,12 +179,12 @@ def test_wheel_loads_keep_the_weight_and_the_roll_moment(overrides, lat_acc, lif
         np.testing.assert_allclose(_roll_moment(fz, axle), car.mass * lat_acc * car.cg_height, rtol=1e-12)
 
 
-def test_the_car_rolls_over_at_the_static_tipping_acceleration():
+def test_the_car_rolls_over_at_the_static_tipping_acceleration(point_fn):
     car = chassis(cg_height=0.9, cl=0.0)
     w, t_f, t_r, h = BASE["front_mass_fraction"], BASE["track_front"], BASE["track_rear"], 0.9
     tipping = ymd.G * (w * t_f + (1 - w) * t_r) / (2 * h)  # m Ay h = the weight's moment about the outer wheels
     assert not _wheel_loads(car, 0.999 * tipping)[1] and _wheel_loads(car, 1.001 * tipping)[1]
     # The tyres would hold about 15 m/s^2 here; the steady state lies beyond the tipping point, so it is flagged.
-    point = ymd.steady_state(car, SPEED, 0.1, -0.04, OPTIONS)
+    point = point_fn(car, SPEED, 0.1, -0.04, OPTIONS)
     assert float(point.lat_acc) > tipping and not bool(point.converged)
-    assert bool(ymd.steady_state(chassis(cl=0.0), SPEED, 0.1, -0.04, OPTIONS).converged)
+    assert bool(point_fn(chassis(cl=0.0), SPEED, 0.1, -0.04, OPTIONS).converged)
