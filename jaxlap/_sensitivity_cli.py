@@ -142,17 +142,27 @@ def cmd_sensitivity(args) -> int:
 def _parse_axis(text: str) -> tuple[str, np.ndarray]:
     """NAME=START:STOP:N (N evenly spaced values, ends included) or NAME=V1,V2,..."""
     name, sep, spec = text.partition("=")
-    if not sep or not name.strip():
+    name = name.strip()
+    if not sep or not name:
         raise ValueError(f"--param expects NAME=START:STOP:N or NAME=V1,V2,..., got {text!r}")
     try:
         if ":" in spec:
             start, stop, n = spec.split(":")
-            if int(n) < 1:
-                raise ValueError
-            return name.strip(), np.linspace(float(start), float(stop), int(n))
-        return name.strip(), np.array([float(v) for v in spec.split(",")])
+            start, stop, n = float(start), float(stop), int(n)
+        else:
+            values = np.array([float(v) for v in spec.split(",")])
     except ValueError:
-        raise ValueError(f"--param {name.strip()}: {spec!r} is not START:STOP:N or V1,V2,...") from None
+        raise ValueError(f"--param {name}: {spec!r} is not START:STOP:N or V1,V2,...") from None
+    if ":" not in spec:
+        return name, values
+    if n < 1:
+        raise ValueError(f"--param {name}: {spec!r} has N = {n}; N is the number of values, >= 1")
+    if n == 1 and start != stop:
+        raise ValueError(
+            f"--param {name}: {spec!r} has N = 1, which would sweep START alone and ignore STOP; give N >= 2, "
+            f"or one value as {name}={start:g}"
+        )
+    return name, np.linspace(start, stop, n)
 
 
 def _case_label(result, index: tuple[int, ...]) -> str:

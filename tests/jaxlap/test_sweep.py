@@ -160,6 +160,8 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     assert "no plots: they show one or two varied axes of a grid" in capsys.readouterr().out
     assert main(["sweep", "--param", "cl=1:2"]) == 2
     assert "START:STOP:N" in capsys.readouterr().err
+    assert main(["sweep", "--param", "cl=-3.5:-1.5:1"]) == 2
+    assert "has N = 1, which would sweep START alone and ignore STOP" in capsys.readouterr().err
 
 
 def test_a_baseline_outside_the_grid_is_a_note_not_a_mark(grid, tmp_path, monkeypatch):
