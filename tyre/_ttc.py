@@ -97,7 +97,8 @@ _AXIS_CHANNELS = ("alpha", "gamma", "fx", "fy", "mx", "my", "mz")
 # Plausible ranges of a tyre test in SI: a channel outside them most likely carries another unit than its label.
 _PRESSURE_SPAN = (30e3, 1e6)  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
 _MAX_ANGLE = {"SA": math.radians(45.0), "IA": math.radians(20.0)}  # rad
-_SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = 0.3 Fz
+_SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = ...
+_SMALL_SWEEP_LATERAL = 0.3  # ... this share of Fz
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,8 +135,13 @@ class TTCRun:
         return pathlib.Path(self.path).name
 
 
+def _unit_key(token: str) -> str:
+    """A unit token as `_UNITS` spells it (lower case, no spaces or underscores, ° as deg)."""
+    return token.strip().lower().replace(" ", "").replace("_", "").replace("°", "deg")
+
+
 def _unit(token: str, channel: str, where: str) -> tuple[float, float]:
-    key = token.strip().lower().replace(" ", "").replace("_", "").replace("°", "deg")
+    key = _unit_key(token)
     quantity = CHANNELS[channel][1]
     if key not in _UNITS:
         raise ValueError(f"{where}: unknown unit {token!r} of channel {channel} (a {quantity})")
@@ -198,18 +204,23 @@ def _unit_hints(channels: dict[str, np.ndarray], units: dict[str, str]) -> list[
             f"channel P ({units['P']!r}): a median pressure of {pressure / 1e3:.4g} kPa is outside the "
             f"{_PRESSURE_SPAN[0] / 1e3:g}-{_PRESSURE_SPAN[1] / 1e3:g} kPa of a tyre test; is its unit right?"
         )
+
+    def guess(name: str, written: str, meant: str) -> str:
+        labelled = _UNITS[_unit_key(units[name])] == _UNITS[written]
+        return f"{meant} labelled as {written}?" if labelled else "is its unit right?"
+
     for name, key in (("SA", "alpha"), ("IA", "gamma")):
         largest = float(np.max(np.abs(channels[key])))
         if largest > _MAX_ANGLE[name]:
             notes.append(
                 f"channel {name} ({units[name]!r}): angles up to {math.degrees(largest):.4g} deg are beyond any "
-                f"tyre test (at most {math.degrees(_MAX_ANGLE[name]):g} deg); degrees labelled as radians?"
+                f"tyre test (at most {math.degrees(_MAX_ANGLE[name]):g} deg); {guess(name, 'rad', 'degrees')}"
             )
     sweep, lateral = float(np.max(np.abs(channels["alpha"]))), float(np.max(np.abs(channels["fy"])))
-    if sweep < _SMALLEST_SLIP_SWEEP and lateral > 0.3 * float(np.median(channels["fz"])):
+    if sweep < _SMALLEST_SLIP_SWEEP and lateral > _SMALL_SWEEP_LATERAL * float(np.median(channels["fz"])):
         notes.append(
             f"channel SA ({units['SA']!r}): slip angles of at most {math.degrees(sweep):.3g} deg cannot give the "
-            f"run's lateral force of {lateral:.0f} N; radians labelled as degrees?"
+            f"run's lateral force of {lateral:.0f} N; {guess('SA', 'deg', 'radians')}"
         )
     return notes
 

@@ -39,7 +39,7 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     fz_sweep = np.linspace(0.1, 2.0, 100) * float(model["FNOMIN"])
     fz_nominal = float(model["FNOMIN"])
     k = np.linspace(-0.3, 0.3, 121)
-    ellipse_alpha = np.deg2rad(np.array([1.0, 2.0, 4.0, 8.0, 12.0]))
+    ellipse_deg = np.array([1.0, 2.0, 4.0, 8.0, 12.0])  # |α| of the combined-slip curves
     curves = evaluate(
         model,
         ("fx", "fy", "mux", "muy"),
@@ -47,7 +47,7 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
             "lateral": (loads[:, None], 0.0, alpha),
             "longitudinal": (loads[:, None], kappa, 0.0),
             "load": (fz_sweep, 0.0, 0.0),
-            "combined": (fz_nominal, k, np.stack([ellipse_alpha, -ellipse_alpha])[..., None]),
+            "combined": (fz_nominal, k, np.deg2rad(np.stack([ellipse_deg, -ellipse_deg]))[..., None]),
         },
     )
     paths = []
@@ -94,8 +94,7 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     fig, ax = plt.subplots(figsize=(6.0, 6.0))
     combined = curves["combined"]
     for side in range(2):
-        for i, a in enumerate(ellipse_alpha):
-            a_deg = float(np.rad2deg(a))
+        for i, a_deg in enumerate(ellipse_deg):
             ax.plot(
                 combined["fy"][side, i],
                 combined["fx"][side, i],

@@ -59,7 +59,7 @@ def test_us_customary_units(tmp_path):
             {"SA": (0.035, None)},
             r"channel SA \('deg'\): slip angles of at most 0.0525 deg cannot give the run's lateral force of 700 N",
         ),
-        ({"SA": (2.0, "rad")}, r"channel SA \('rad'\): angles up to 171.9 deg are beyond any tyre test"),
+        ({"SA": (2.0, "rad")}, r"channel SA \('rad'\): angles up to 171.9 deg .* degrees labelled as rad\?"),
         ({"IA": (1.0, "rad")}, r"channel IA \('rad'\): angles up to 57.3 deg are beyond"),
     ],
 )
