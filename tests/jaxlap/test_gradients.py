@@ -154,6 +154,7 @@ def f1_setup(shared):
     return lap, params, jax.grad(lap)(params)
 
 
+@pytest.mark.slow  # its own compilations (about 20 s); `test_sensitivities.py` checks Spa at 5 m by default
 @pytest.mark.parametrize("name", F1_PARAMETERS)
 def test_formula_1_at_spa_gradient_matches_central_differences(f1_setup, name):
     check_central_differences(*f1_setup, name)

@@ -36,14 +36,19 @@ def test_fsae_reference_through_readers(shared):
     assert result.kpis["percent_in_accel"] == pytest.approx(ref["percent_in_accel"], abs=1.0)
 
 
+# Each track is a shape of its own, so a compilation of its own: three (a workbook with elevation, a closed and an
+# open logged-data track) run by default, the others with the slow tests.
+_SLOW = pytest.mark.slow
+
+
 @pytest.mark.parametrize(
     "name",
     [
         "Spa-Francorchamps.xlsx",
-        "Autodromo Nazionale Monza.xlsx",
-        "Donington Park.xlsx",
-        "Indianapolis Motor Speedway.xlsx",
-        "FSAE Skidpad.xlsx",
+        pytest.param("Autodromo Nazionale Monza.xlsx", marks=_SLOW),
+        pytest.param("Donington Park.xlsx", marks=_SLOW),
+        pytest.param("Indianapolis Motor Speedway.xlsx", marks=_SLOW),
+        pytest.param("FSAE Skidpad.xlsx", marks=_SLOW),
         "Paul Ricard Data.csv",
         "Portaria Data.csv",
     ],
