@@ -155,7 +155,7 @@ def test_flat_start_gives_no_nan(car_track):
     assert 0 < low < 1e-3 and high == pytest.approx(10.0)
 
 
-def test_bad_requests_are_value_errors(car_track):
+def test_bad_requests_are_value_errors(car_track, final_drive):
     car, track = car_track
     with pytest.raises(ValueError, match="not in wrt"):
         jaxlap.optimise(car, track, ["final_drive"], bounds={"mass": (200, 300)})
@@ -173,8 +173,10 @@ def test_bad_requests_are_value_errors(car_track):
         jaxlap.optimise(car, track, ["cd"], bounds={"cd": (-2.0, 0.5)})
     with pytest.raises(ValueError, match="learning_rate must be > 0"):
         jaxlap.optimise(car, track, ["final_drive"], learning_rate=-1.0)
+    # The settings of the `final_drive` fixture's run but the bounds (arguments of its compiled step): no new
+    # compilation.
     with pytest.warns(UserWarning, match="the car's own final_drive lie.s. outside the bounds"):
-        jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (5.0, 5.5)}, steps=1)
+        jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (5.0, 5.5)}, starts=4, steps=STEPS)
 
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
