@@ -318,6 +318,11 @@ def cmd_optimise(args) -> int:
     print(
         f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s ({summary['gain_s'] * 1e3:+.1f} ms gain)"
     )
+    converged = np.asarray(result.converged)
+    if not converged.any():
+        print(f"  no start converged within {args.steps} steps: this is where the steps ran out; raise --steps")
+    elif not converged.all():
+        print(f"  {int(converged.sum())} of {converged.size} starts converged within {args.steps} steps")
     if result.polish:
         kept = "kept" if result.polish.kept else "not kept: the smoothed optimum was faster"
         print(
@@ -330,17 +335,17 @@ def cmd_optimise(args) -> int:
     if any(np.any(side != 0) for side in result.at_bound.values()):
         print("  a parameter at a bound may gain more beyond it: widen --bound if its range allows")
     if args.out:
-        from .io.templates import write_vehicle_workbook
+        from .io.templates import tyre_file_paths, write_vehicle_workbook
         from .plots.sensitivity import plot_convergence
 
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "optimise_summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        paths = [
-            write_vehicle_workbook(out / "optimised_vehicle.xlsx", result.car),
-            plot_convergence(result, out / "optimise_convergence.png"),
-            out / "optimise_summary.json",
-        ]
+        workbook = write_vehicle_workbook(out / "optimised_vehicle.xlsx", result.car)
+        # The workbook's tyre rows name the tyre models written beside it: copy them with it.
+        tyres = list(tyre_file_paths(result.car, workbook).values())
+        paths = [workbook, *tyres, plot_convergence(result, out / "optimise_convergence.png")]
+        paths.append(out / "optimise_summary.json")
         for path in paths:
             print(f"  wrote {path}")
     return 0
@@ -447,6 +452,7 @@ def add_commands(sub) -> None:
     p.add_argument(
         "--out",
         type=cli.output_folder,
-        help="write optimised_vehicle.xlsx, optimise_convergence.png and optimise_summary.json",
+        help="write optimised_vehicle.xlsx (with its tyre files beside it, for a car with tyre models), "
+        "optimise_convergence.png and optimise_summary.json",
     )
     p.set_defaults(func=cmd_optimise)

@@ -60,13 +60,23 @@ def _tyre_files(car: Car | None, path: Path, given: tuple[str, str] | None) -> d
     if given is not None:
         return {"tyre_front": given[0], "tyre_rear": given[1], "grip_scaling": car.grip_scaling}
     names = {}
-    for axle in ("tyre_front", "tyre_rear"):
+    for axle, file in tyre_file_paths(car, path).items():
         model = getattr(car, axle)
-        if isinstance(model, tyre.MagicFormula):
-            names[axle] = tyre.save_tir(model, path.with_name(f"{path.stem}_{axle}.tir")).name
-        else:
-            names[axle] = tyre.save_grid(model, path.with_name(f"{path.stem}_{axle}.npz")).name
+        names[axle] = (tyre.save_tir if isinstance(model, tyre.MagicFormula) else tyre.save_grid)(model, file).name
     return names | {"grip_scaling": car.grip_scaling}
+
+
+def tyre_file_paths(car: Car, path: Path) -> dict:
+    """Where `write_vehicle_workbook` writes `car`'s tyre models beside the workbook `path`: axle ->
+    ``<stem>_tyre_front.tir`` and ``<stem>_tyre_rear.tir`` (``.npz`` for grids); empty for a car without them."""
+    if not car.has_tyre_models:
+        return {}
+    return {
+        axle: path.with_name(
+            f"{path.stem}_{axle}{'.tir' if isinstance(getattr(car, axle), tyre.MagicFormula) else '.npz'}"
+        )
+        for axle in ("tyre_front", "tyre_rear")
+    }
 
 
 def _append_params(info, params, car: Car | None, text: dict) -> None:

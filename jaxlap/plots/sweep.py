@@ -71,6 +71,7 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
         _note_outside(ax, f"{name} = {base:.4g}")
     ax.set_xlabel(_axis_label(result, name))
     ax.set_ylabel("time [% of baseline]" if q.lap else q.label)
+    ax.ticklabel_format(axis="y", useOffset=False)  # 99.99 ... 100.04 %, not -0.01 ... 0.04 with a "+1e2"
     ax.set_title(f"Sweep of {name}{_fixed(result)}: {q.title}")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)

@@ -184,7 +184,11 @@ def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, fin
     args = ["optimise", "--mesh-size", str(MESH), "--friction", "workbook", "--wrt", "final_drive"]
     args += ["--bound", "final_drive=2.5:4.5"]
     assert main([*args, "--steps", str(STEPS), "--starts", "4", "--out", str(tmp_path)]) == 0
-    assert "lap time" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "lap time" in printed
+    # The bundled car has tyre models: the workbook's tyre files are written beside it and listed.
+    assert f"wrote {tmp_path / 'optimised_vehicle_tyre_front.tir'}" in printed
+    assert ("converged within" in printed) == (not all(found.converged))
     summary = json.loads((tmp_path / "optimise_summary.json").read_text())
     assert summary["lap_time_s"] == pytest.approx(found.lap_time, rel=1e-12)
     assert summary["at_bound"] == {"final_drive": 0}  # the best final drive is inside the box
