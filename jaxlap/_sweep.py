@@ -387,10 +387,12 @@ class SweepResult:
         return path
 
     def write_npz(self, path) -> Path:
-        """Write the grid arrays: axes as `axis_<name>`, each output under its name with `baseline_<name>` and
-        `unit_<name>` (a string), percent of baseline (with the lap time), ok, sector times."""
+        """Write the grid arrays: axes as `axis_<name>` with `unit_axis_<name>`, each output under its name with
+        `baseline_<name>` and `unit_<name>` (a string), percent of baseline (with the lap time), ok, sector times
+        with `baseline_sector_times` and `unit_sector_times` (s)."""
         path = Path(path)
         arrays = {f"axis_{k}": v for k, v in self.axes.items()}
+        arrays |= {f"unit_axis_{k}": np.asarray(self.units[k]) for k in self.axes}
         for name, values in self.outputs.items():
             arrays[name] = values
             arrays[f"baseline_{name}"] = np.asarray(self.baseline_outputs[name])
@@ -400,6 +402,8 @@ class SweepResult:
         arrays |= {"ok": self.ok, "grid": np.asarray(self.grid)}
         if self.sector_times is not None:
             arrays["sector_times"] = self.sector_times
+            arrays["baseline_sector_times"] = np.asarray(self.baseline_sector_times)
+            arrays["unit_sector_times"] = np.asarray("s")
         np.savez(path, **arrays)
         return path
 

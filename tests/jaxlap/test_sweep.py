@@ -149,12 +149,16 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     np.testing.assert_allclose([float(r["lap_time [s]"]) for r in rows], grid.lap_time.reshape(-1), rtol=1e-12)
     saved = np.load(tmp_path / "sweep.npz")
     np.testing.assert_allclose(saved["percent_of_baseline"], grid.percent_of_baseline, rtol=1e-12)
+    assert str(saved["unit_axis_aero_efficiency"]) == "-" and str(saved["unit_lap_time"]) == "s"
     for name in ("sweep_contour.png", "sweep_surface.png"):
         assert (tmp_path / name).stat().st_size > 0
     one = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:6"]
     one += ["--param", "aero_efficiency=2.5"]
     assert main([*one, "--sectors", "--out", str(tmp_path)]) == 0  # a single-value axis: a line plot
     assert (tmp_path / "sweep_line.png").stat().st_size > 0
+    saved = np.load(tmp_path / "sweep.npz")
+    assert saved["baseline_sector_times"].shape == saved["sector_times"].shape[-1:]
+    assert str(saved["unit_sector_times"]) == "s" and str(saved["unit_axis_cl"]) == "-"
     zipped = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:3", "--zip"]
     assert main([*zipped, "--param", "aero_efficiency=2:3:3", "--out", str(tmp_path / "zipped")]) == 0
     assert "no plots: they show one or two varied axes of a grid" in capsys.readouterr().out
