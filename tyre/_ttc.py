@@ -14,6 +14,7 @@ import warnings
 
 import numpy as np
 
+from ._coefficients import PRESSURE_SPAN
 from ._conventions import sae_to_iso
 
 # TTC channel name -> (our name, physical quantity). Extra Calspan channels seen in exports are kept too.
@@ -95,7 +96,7 @@ _UNITS: dict[str, tuple[str, float, float]] = {
 }
 _AXIS_CHANNELS = ("alpha", "gamma", "fx", "fy", "mx", "my", "mz")
 # Plausible ranges of a tyre test in SI: a channel outside them most likely carries another unit than its label.
-_PRESSURE_SPAN = (30e3, 1e6)  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
+_TESTED_PRESSURES = (30e3, PRESSURE_SPAN[1])  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
 _MAX_ANGLE = {"SA": math.radians(45.0), "IA": math.radians(20.0)}  # rad
 _SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = ...
 _SMALL_SWEEP_LATERAL = 0.3  # ... this share of Fz
@@ -199,10 +200,10 @@ def _unit_hints(channels: dict[str, np.ndarray], units: dict[str, str]) -> list[
     radians labelled deg, degrees labelled rad): one note each."""
     notes = []
     pressure = float(np.median(channels["pressure"]))
-    if not _PRESSURE_SPAN[0] <= pressure <= _PRESSURE_SPAN[1]:
+    if not _TESTED_PRESSURES[0] <= pressure <= _TESTED_PRESSURES[1]:
         notes.append(
             f"channel P ({units['P']!r}): a median pressure of {pressure / 1e3:.4g} kPa is outside the "
-            f"{_PRESSURE_SPAN[0] / 1e3:g}-{_PRESSURE_SPAN[1] / 1e3:g} kPa of a tyre test; is its unit right?"
+            f"{_TESTED_PRESSURES[0] / 1e3:g}-{_TESTED_PRESSURES[1] / 1e3:g} kPa of a tyre test; is its unit right?"
         )
 
     def guess(name: str, written: str, meant: str) -> str:

@@ -225,15 +225,16 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     grip = _linear(*coarse.grip, x)
     sector = _previous(*coarse.sector, x)
     px, py = _map(x, dx, r, closed)
-    gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))
-    if closed and gap > CLOSURE_GAP_SHARE * length:
-        warnings.warn(
-            f"{coarse.info.source}: Config is Closed, but the track's end lies {gap:.0f} m from its "
-            f"start (length {length:g} m), so it is no circuit: the lap joins its end to its start anyway (a flying "
-            "lap); set Config to Open for a sprint or an acceleration run from rest",
-            UserWarning,
-            stacklevel=3,
-        )
+    if closed:  # the map's end gap, after its heading was closed
+        gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))
+        if gap > CLOSURE_GAP_SHARE * length:
+            warnings.warn(
+                f"{coarse.info.source}: Config is Closed, but the track's end lies {gap:.0f} m from its start "
+                f"(length {length:g} m), so it is no circuit: the lap joins its end to its start anyway (a flying "
+                "lap); set Config to Open for a sprint or an acceleration run from rest",
+                UserWarning,
+                stacklevel=3,
+            )
     if coarse.info.direction == "Backward":
         r, bank = -r[::-1], -bank[::-1]
         z, grip, sector, px, py = (a[::-1] for a in (z, grip, sector, px, py))

@@ -46,18 +46,17 @@ def _forces(vehicle: solver.Vehicle, speed):
     return curves, envelope, -loads.drag, -loads.rolling
 
 
-def _plot_top_speed(car: Car, margin: float) -> float:
+def _plot_top_speed(car: Car, margin: float) -> tuple[float, float]:
     """The speed (m/s) a figure ends at: the reachable (drag-limited) top speed times `margin`, at most the rev
-    limit (and the rev limit for a car that cannot move off)."""
+    limit (and the rev limit for a car that cannot move off); and the drag-limited top speed, m/s."""
     v_rev, v_drag = (float(v) for v in _top_speeds(car.vehicle))
-    return min(v_drag * margin, v_rev) if v_drag > 0 else v_rev
+    return (min(v_drag * margin, v_rev) if v_drag > 0 else v_rev), v_drag
 
 
 def _tractive_force(car: Car, path: pathlib.Path) -> None:
     veh = car.vehicle
     power_factor = float(veh.power_factor)
-    v_drag = float(_top_speeds(veh)[1])
-    v_end = _plot_top_speed(car, _TRACTIVE_MARGIN)
+    v_end, v_drag = _plot_top_speed(car, _TRACTIVE_MARGIN)
     # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
     speed = np.linspace(0.0, v_end, 400)
     curves, envelope, drag, rolling = jax.tree.map(np.asarray, _forces(veh, speed))
@@ -103,7 +102,7 @@ def _engine(car: Car, path: pathlib.Path) -> None:
 
 
 def _ggv(car: Car, path: pathlib.Path) -> None:
-    all_speeds = ggv_speeds(car.vehicle, _plot_top_speed(car, 1.0))
+    all_speeds = ggv_speeds(car.vehicle, _plot_top_speed(car, 1.0)[0])
     speeds = all_speeds[np.unique(np.linspace(0, len(all_speeds) - 1, _GGV_CURVES).round().astype(int))]
     g = ggv_for_plots(car.vehicle, speeds)
     fig, ax = plt.subplots(figsize=(6.0, 6.0), constrained_layout=True)
