@@ -13,6 +13,11 @@ _KAPPA = np.linspace(-1.0, 1.0, 2001)  # pure-longitudinal sweep for the peak (l
 
 
 _forces = eqx.filter_jit(tyre.forces)
+# What TYRESIDE makes of the tyre on a car (`tyre.right_hand`).
+_SIDES = {
+    "LEFT": "a left tyre (TYRESIDE): a car mirrors it for its right wheels",
+    "RIGHT": "a right tyre (TYRESIDE): a car mirrors it for its left wheels",
+}
 
 
 def evaluate(model: tyre.MagicFormula, fields: tuple[str, ...], cases: dict) -> dict:
@@ -32,7 +37,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
 
     Returns:
       A dict with name, version (52 or 61: the equations), version_label ('5.2', '6.1' or '6.2': what the file
-      declares), fnomin_N, unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
+      declares), tyre_side (TYRESIDE, upper case: the side the data was measured on), fnomin_N,
+      unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
       one dict per load (0.5, 1 and 1.5 x FNOMIN) with fz_N, peak_fy_N, peak_fy_alpha_deg (slip angle of the
       peak, degrees, on the positive side: the same side for every tyre), peak_fx_N (traction), peak_fx_kappa,
       peak_fy_at_sweep_end / peak_fx_at_sweep_end (True where the force still rises at 30° or κ = 1), muy, mux
@@ -73,6 +79,7 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
         "name": model.name,
         "version": model.version,
         "version_label": model.version_label,
+        "tyre_side": model.tyreside,
         "fnomin_N": fnomin,
         "unloaded_radius_m": float(model["UNLOADED_RADIUS"]),
         "pressure_Pa": float(model["INFLPRES"]) if model.version == 61 else None,
@@ -87,6 +94,8 @@ def format_tyre_report(report: dict) -> str:
     pressure = "-" if r["pressure_Pa"] is None else f"{r['pressure_Pa'] / 1e3:.1f} kPa"
     lines = [
         f"Tyre: {r['name']} (Magic Formula {r['version_label']})",
+        f"  {'measured on':<24}"
+        + _SIDES.get(r["tyre_side"], f"no side (TYRESIDE {r['tyre_side']!r}): a car takes it as a right tyre"),
         f"  {'nominal load':<24}{r['fnomin_N']:.0f} N",
         f"  {'unloaded radius':<24}{r['unloaded_radius_m'] * 1e3:.1f} mm",
         f"  {'evaluated at':<24}gamma 0, pressure {pressure}, {r['speed_mps']:.1f} m/s",

@@ -10,10 +10,13 @@ from ._bin_fit import fit_bins as fit_bins
 from ._coefficients import POSITIVE as POSITIVE
 from ._coefficients import PRESSURE_SPAN as PRESSURE_SPAN
 from ._coefficients import REQUIRED as REQUIRED
+from ._conventions import as_measured as as_measured
 from ._conventions import iso_to_sae as iso_to_sae
 from ._conventions import mirror as mirror
 from ._conventions import mirror_channels as mirror_channels
+from ._conventions import right_hand as right_hand
 from ._conventions import sae_to_iso as sae_to_iso
+from ._conventions import without_labels as without_labels
 from ._equations import forces as forces
 from ._equations import lateral_force as lateral_force
 from ._grid import CoefficientGrid as CoefficientGrid
@@ -29,7 +32,6 @@ from ._lm import least_squares as least_squares
 from ._magic_formula import Forces as Forces
 from ._magic_formula import MagicFormula as MagicFormula
 from ._magic_formula import replace as replace
-from ._magic_formula import without_labels as without_labels
 from ._mf_fit import GlobalFit as GlobalFit
 from ._mf_fit import StageFit as StageFit
 from ._mf_fit import fit_mf61 as fit_mf61

@@ -1,4 +1,5 @@
-"""Axis conventions: SAE (Calspan/TTC data) ↔ ISO-W (Magic Formula), and left/right tyre mirroring."""
+"""Axis conventions: SAE (Calspan/TTC data) ↔ ISO-W (Magic Formula), left/right tyre mirroring, and the side a car's
+tyre data stands for (TYRESIDE)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ import dataclasses
 import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
+
+from ._magic_formula import MagicFormula
 
 # Channels whose sign flips between SAE (z down) and ISO-W (z up); FZ becomes positive for compression
 # in ISO-W;
@@ -63,3 +66,35 @@ def mirror(model: eqx.Module) -> eqx.Module:
     """
     side = {"LEFT": "RIGHT", "RIGHT": "LEFT"}.get(model.tyreside, model.tyreside)
     return dataclasses.replace(model, mirrored=not model.mirrored, tyreside=side)
+
+
+def right_hand(model):
+    """The tyre as a car's right-hand tyre, whose mirror image the left wheels get.
+
+    A `MagicFormula` whose TYRESIDE is 'LEFT' (data measured on a left tyre, MF-Tyre's meaning of the label) is
+    mirrored (`mirror`, which relabels it 'RIGHT'); any other model (TYRESIDE 'RIGHT' or none, a `CoefficientGrid`,
+    which has no side) is right-hand data as it is. `mirror` changes data and label together, so a labelled tyre
+    and its mirror image give the same car; only an unlabelled tyre's mirror image gives another one.
+    """
+    if isinstance(model, MagicFormula) and model.tyreside == "LEFT":
+        return mirror(model)
+    return model
+
+
+def as_measured(model: MagicFormula) -> MagicFormula:
+    """The unmirrored model, TYRESIDE naming the side it was measured on, that is the same tyre as `model` on each
+    wheel of a car (`right_hand` gives the same model for both): what a .tir file can hold."""
+    right = right_hand(model)
+    return dataclasses.replace(mirror(right), tyreside="LEFT") if right.mirrored else right
+
+
+def without_labels(model):
+    """The car's right-hand tyre (`right_hand`) without its labels (file name, parsed source, TYRESIDE), which
+    then no longer change its forces.
+
+    Two cars whose tyres differ only by these labels then share one compiled function. A `CoefficientGrid` (no
+    labels) or None is returned as it is.
+    """
+    if isinstance(model, MagicFormula):
+        return dataclasses.replace(right_hand(model), name="", source=None, tyreside="UNKNOWN")
+    return model

@@ -190,7 +190,8 @@ def grid_from_model(
     Returns:
       A grid whose `grid_forces` equals the model's pure-slip Fx0/Fy0 at its nodes (same ε, same sign rules).
       The coefficients are those at zero slip speed, so a file's LMUV (friction decay with slip speed) is not
-      in the grid.
+      in the grid. A grid has no side (TYRESIDE): a car takes it as right-hand data, so a car's grid of a tyre
+      measured on the left tabulates `right_hand(model)`.
     """
     p = model.params
     gamma = jnp.asarray(gamma, dtype=float)

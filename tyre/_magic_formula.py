@@ -5,8 +5,6 @@ The equations are in `_equations`, the coefficient table in `_coefficients`, the
 
 from __future__ import annotations
 
-import dataclasses
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -24,7 +22,8 @@ class MagicFormula(eqx.Module):
       params: Every numeric .tir value by its upper-case key, in SI units (0-d arrays or floats): coefficients,
         scaling factors, FNOMIN (N), UNLOADED_RADIUS (m), NOMPRES/INFLPRES (Pa), LONGVL (m/s), ...
       fittyp: FITTYP of the file (6, 21 = MF 5.2; 61, 62 = MF 6.1/6.2).
-      tyreside: TYRESIDE as written ('LEFT', 'RIGHT', 'UNKNOWN', ...); it does not change the evaluation.
+      tyreside: TYRESIDE as written, upper case ('LEFT', 'RIGHT', 'UNKNOWN', ...): the side the data was measured
+        on. It does not change the evaluation; a car mirrors a 'LEFT' tyre for its right wheels (`right_hand`).
       mirrored: If True, the tyre is evaluated as its mirror image (see `mirror`).
       name: File name (or another label).
       source: Parsed file, kept for writing the model back; None for models built in code.
@@ -50,17 +49,6 @@ class MagicFormula(eqx.Module):
     def __getitem__(self, key: str):
         """Coefficient by its .tir name (case-insensitive)."""
         return self.params[key.upper()]
-
-
-def without_labels(model):
-    """The tyre model without its labels (file name, parsed source, TYRESIDE), which do not change its forces.
-
-    Two cars whose tyres differ only by these labels then share one compiled function. A model without labels (a
-    `CoefficientGrid`) or None is returned as it is.
-    """
-    if isinstance(model, MagicFormula):
-        return dataclasses.replace(model, name="", source=None, tyreside="UNKNOWN")
-    return model
 
 
 class Forces(eqx.Module):

@@ -19,6 +19,7 @@ from ._coefficients import (
     PRESSURE_SPAN,
     REQUIRED,
 )
+from ._conventions import as_measured
 from ._magic_formula import MagicFormula
 from ._tir import TirFile, format_tir, read_tir, si_factor
 
@@ -177,18 +178,22 @@ def load_tir(path: str | pathlib.Path, *, fittyp: int | None = None) -> MagicFor
 
 
 def tir_text(model: MagicFormula) -> str:
-    """.tir file text of a model, SI units, coefficient values exactly as in ``model.params``."""
+    """.tir file text of a model, SI units, coefficient values exactly as in ``model.params``.
+
+    A file holds a tyre as measured, TYRESIDE naming the side: a mirrored model (`mirror`) is written as the tyre
+    it mirrors (`as_measured`), labelled so that a car reads the same tyre back on each wheel."""
+    model = as_measured(model)
     source = model.source
     if source is None:
         source = TirFile(sections=(), path=None)
-    values: dict[tuple[str, str], float] = {}
+    values: dict[tuple[str, str], float | str] = {}
     present = set()
     for sec in source.sections:
         if sec.name in _SKIP_SECTIONS:
             continue
         for key, _ in sec.entries:
-            if sec.name == "MODEL" and key == "FITTYP":
-                values[(sec.name, key)] = model.fittyp
+            if sec.name == "MODEL" and key in ("FITTYP", "TYRESIDE"):
+                values[(sec.name, key)] = model.fittyp if key == "FITTYP" else model.tyreside
             elif key in model.params and key not in present and (sec.name != "MODEL" or key in _MODEL_NUMBERS):
                 values[(sec.name, key)] = float(model.params[key])
                 present.add(key)
@@ -217,7 +222,8 @@ def tir_text(model: MagicFormula) -> str:
 
 
 def save_tir(model: MagicFormula, path: str | pathlib.Path) -> pathlib.Path:
-    """Write a model as a .tir file (SI units); reading it back gives identical coefficient values.
+    """Write a model as a .tir file (SI units); reading it back gives identical coefficient values and the same
+    tyre on each wheel of a car (a mirrored model is written as the tyre it mirrors, see `tir_text`).
 
     Returns:
       The path written.

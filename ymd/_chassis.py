@@ -18,7 +18,7 @@ Scalar = Float[ArrayLike, ""]
 
 
 def evaluation_tyre(model: TyreModel) -> TyreModel:
-    """The tyre model without its labels (`tyre.without_labels`), after checking that it is a tyre model."""
+    """The right-hand tyre without its labels (`tyre.without_labels`), after checking that it is a tyre model."""
     if not isinstance(model, (tyre.MagicFormula, tyre.CoefficientGrid)):
         kinds = "a tyre.MagicFormula or a tyre.CoefficientGrid"
         raise ValueError(f"ymd.Chassis: a tyre must be {kinds}, got {type(model)}")
@@ -46,8 +46,9 @@ class Chassis(eqx.Module):
         fixed to the body, 0 = camber held at its static value).
       tyre_pressure: Inflation pressure of all four tyres, Pa.
       tyre_grip_factor: Scales the tyre data (rig belt to road), -; how depends on `grip_scaling`.
-      tyre_front, tyre_rear: The right-hand tyre of each axle (`tyre.MagicFormula` or `tyre.CoefficientGrid`); the
-        left tyres are its mirror image. Pass `tyre.mirror(model)` for data measured on a left tyre.
+      tyre_front, tyre_rear: The tyre of each axle (`tyre.MagicFormula` or `tyre.CoefficientGrid`), kept as the
+        right-hand tyre (`tyre.right_hand`); the left tyres are its mirror image. A model labelled TYRESIDE 'LEFT'
+        is data measured on a left tyre, so it is mirrored for the right wheels; any other is right-hand data.
       grip_scaling: ``"friction"`` (default) scales only the friction (`tyre.scale_grip`: the cornering
         stiffness is unchanged); ``"force"`` scales the lateral force, hence μ and the cornering stiffness (the
         original QFSAE tool's ``lateralForce``).

@@ -1,5 +1,6 @@
 """Magic Formula evaluation: gradients, transforms, properties, grip, conventions, mirroring."""
 
+import dataclasses
 import warnings
 
 import equinox as eqx
@@ -249,6 +250,23 @@ def test_mirror(mf61):
     assert tyre.mirror(mirrored) == mf61
     ch = tyre.mirror_channels(alpha=0.1, gamma=0.02, fy=100.0, mz=3.0, fx=5.0)
     assert [float(ch[k]) for k in ("alpha", "gamma", "fy", "mz", "fx")] == [-0.1, -0.02, -100.0, -3.0, 5.0]
+
+
+def test_a_cars_right_hand_tyre_follows_tyreside(mf61):
+    # TYRESIDE names the side the data was measured on: a car mirrors a left tyre for its right wheels.
+    left, unlabelled = (dataclasses.replace(mf61, tyreside=side) for side in ("LEFT", "UNKNOWN"))
+    assert tyre.right_hand(mf61) is mf61 and tyre.right_hand(unlabelled) is unlabelled
+    assert tyre.right_hand(left) == tyre.mirror(left) and tyre.right_hand(left).tyreside == "RIGHT"
+    # `mirror` changes data and label together: a labelled tyre and its image are the same right-hand tyre.
+    assert tyre.right_hand(tyre.mirror(mf61)) == mf61 and tyre.right_hand(tyre.mirror(left)) == tyre.mirror(left)
+    assert tyre.right_hand(tyre.mirror(unlabelled)).mirrored
+    # What a .tir holds: the unmirrored tyre, labelled with the side that gives the same right-hand tyre.
+    assert tyre.as_measured(tyre.mirror(mf61)) == mf61 and tyre.as_measured(left) == left
+    assert tyre.as_measured(tyre.mirror(unlabelled)) == left
+    # Without its labels a tyre keeps its side as the mirror flag.
+    stripped = tyre.without_labels(left)
+    assert stripped.mirrored and stripped.tyreside == "UNKNOWN" and stripped.name == ""
+    assert not tyre.without_labels(mf61).mirrored and tyre.without_labels(stripped) == stripped
 
 
 def test_pressure_default_and_mf52_ignores_pressure(mf61, mf52):

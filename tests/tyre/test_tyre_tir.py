@@ -1,5 +1,6 @@
 """The .tir reader and writer: every shared file, defaults, errors, units and the write/read round trip."""
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -63,6 +64,24 @@ def test_missing_coefficients_warn_by_name(shared):
     assert float(model["INFLPRES"]) == float(model["NOMPRES"]) == 97000.0
     out = tyre.forces(model, 2750.0, 0.0, 0.0, 0.0)
     assert float(out.re) == float(model["UNLOADED_RADIUS"])  # no stiffness, no radius model: the free radius
+
+
+@pytest.mark.parametrize("side", ["LEFT", "RIGHT", "UNKNOWN"])
+def test_a_saved_tyre_is_the_same_tyre_on_each_wheel_of_a_car(tmp_path, side):
+    # MF 6.1's shifts make the tyre asymmetric. A mirrored model is written as the tyre it mirrors, labelled so
+    # that the car's right-hand tyre (`tyre.right_hand`, which `without_labels` applies) is the same.
+    from jaxlap import examples
+
+    measured = tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
+    measured = dataclasses.replace(measured, tyreside=side)
+    args = (3000.0, 0.02, 0.08, 0.03)
+    for model in (measured, tyre.mirror(measured)):
+        back = tyre.load_tir(tyre.save_tir(model, tmp_path / "out.tir"))
+        assert not back.mirrored
+        a, b = (tyre.forces(tyre.without_labels(m), *args) for m in (model, back))
+        np.testing.assert_array_equal([a.fy, a.mz, a.fx], [b.fy, b.mz, b.fx])
+    assert back.tyreside == {"LEFT": "LEFT", "RIGHT": "RIGHT", "UNKNOWN": "LEFT"}[side]
+    assert f"TYRESIDE                 = '{back.tyreside}'" in (tmp_path / "out.tir").read_text()
 
 
 @pytest.mark.parametrize("rel", LOADABLE)

@@ -1,5 +1,7 @@
 """Four-wheel steady-state model: the linear bicycle model at trim, mirror symmetry, implicit derivatives."""
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -78,6 +80,28 @@ def test_mirror_symmetry_with_an_asymmetric_tyre():
         value = getattr(both, field)
         np.testing.assert_allclose(value[n:, m:], -value[:n, :m], rtol=1e-10, atol=1e-8, err_msg=field)
     assert abs(float(tyre.forces(car.tyre_front, 700.0, 0.0, 0.0, 0.0).fy)) > 10.0  # the tyre is asymmetric
+
+
+def test_a_tyre_measured_on_the_left_is_mirrored_for_the_right_wheels():
+    # TYRESIDE 'LEFT' puts the data as measured on the left wheels and its mirror image on the right ones: the car
+    # an unlabelled (right-hand) tyre's explicit mirror image gives, not the one its label 'RIGHT' gives.
+    asymmetric = fsae_tyre(PHY1=0.004, PVY1=0.03, PHY2=0.002)
+    left, right, unlabelled = (
+        chassis(dataclasses.replace(asymmetric, tyreside=side)) for side in ("LEFT", "RIGHT", "UNKNOWN")
+    )
+    mirrored = chassis(tyre.mirror(dataclasses.replace(asymmetric, tyreside="UNKNOWN")))
+    steer = jnp.array([-0.12, 0.03, 0.1, 0.12, -0.03, -0.1])
+    slip = jnp.array([-0.06, 0.0, 0.025, 0.06, 0.0, -0.025])
+    grid = jax.jit(ymd.grid, static_argnums=4)
+    on = {
+        name: grid(car, SPEED, steer, slip, OPTIONS)
+        for name, car in [("left", left), ("mirrored", mirrored), ("right", right), ("unlabelled", unlabelled)]
+    }
+    assert all(bool(jnp.all(out.converged)) for out in on.values())
+    for field in ("yaw_moment", "lat_acc", "mu"):
+        np.testing.assert_array_equal(getattr(on["left"], field), getattr(on["mirrored"], field), err_msg=field)
+        np.testing.assert_array_equal(getattr(on["right"], field), getattr(on["unlabelled"], field), err_msg=field)
+    assert float(jnp.max(jnp.abs(on["left"].yaw_moment - on["right"].yaw_moment))) > 1.0  # N m: the side matters
 
 
 def _params(car):
