@@ -84,7 +84,7 @@ def _bin_table(fits: list[tyre.BinFit]) -> list[str]:
     for f in fits:
         b, v = f.bin, f.values
         lines.append(
-            f"  {b.fz:8.1f}{math.degrees(b.gamma):9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
+            f"  {b.fz:8.1f}{round(math.degrees(b.gamma), 2) + 0.0:9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
             f"{v[k] * k_factor:12.1f}{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{v[sh] * sh_factor:10.4f}{v[sv]:9.2f}"
             f"{f.rms:10.3f}{f.r2:9.5f}"
         )

@@ -13,11 +13,15 @@ _KAPPA = np.linspace(-1.0, 1.0, 2001)  # pure-longitudinal sweep for the peak (l
 
 
 _forces = eqx.filter_jit(tyre.forces)
-# What TYRESIDE makes of the tyre on a car (`tyre.right_hand`).
-_SIDES = {
-    "LEFT": "a left tyre (TYRESIDE): a car mirrors it for its right wheels",
-    "RIGHT": "a right tyre (TYRESIDE): a car mirrors it for its left wheels",
-}
+
+
+def side_text(tyre_side: str) -> str:
+    """What a tyre's TYRESIDE (upper case) makes of it on a car (`tyre.right_hand`), in words."""
+    sides = {
+        "LEFT": "a left tyre: a car mirrors it for its right wheels",
+        "RIGHT": "a right tyre: a car mirrors it for its left wheels",
+    }
+    return sides.get(tyre_side, f"no side (TYRESIDE {tyre_side!r}): a car takes it as a right tyre")
 
 
 def evaluate(model: tyre.MagicFormula, fields: tuple[str, ...], cases: dict) -> dict:
@@ -94,8 +98,7 @@ def format_tyre_report(report: dict) -> str:
     pressure = "-" if r["pressure_Pa"] is None else f"{r['pressure_Pa'] / 1e3:.1f} kPa"
     lines = [
         f"Tyre: {r['name']} (Magic Formula {r['version_label']})",
-        f"  {'measured on':<24}"
-        + _SIDES.get(r["tyre_side"], f"no side (TYRESIDE {r['tyre_side']!r}): a car takes it as a right tyre"),
+        f"  {'measured on':<24}{side_text(r['tyre_side'])}",
         f"  {'nominal load':<24}{r['fnomin_N']:.0f} N",
         f"  {'unloaded radius':<24}{r['unloaded_radius_m'] * 1e3:.1f} mm",
         f"  {'evaluated at':<24}gamma 0, pressure {pressure}, {r['speed_mps']:.1f} m/s",

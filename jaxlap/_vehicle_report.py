@@ -6,9 +6,11 @@ import jax
 import numpy as np
 
 import solver
+import tyre
 from solver._drag import straight_line
 
 from ._car import Car
+from ._tyre_report import side_text
 
 RPM = 2 * math.pi / 60  # rad/s per rpm
 KPH = 1 / 3.6  # m/s per km/h
@@ -49,7 +51,9 @@ def vehicle_report(car: Car) -> dict:
       drag_limited_top_speed_mps, top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m
       (from the top speed reached to rest), gears (list of dicts with gear, ratio, overall_ratio,
       upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
-      peak_power_W, peak_power_rpm and max_rpm. Speeds in m/s, times in s.
+      peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name,
+      or "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds
+      in m/s, times in s.
     """
     veh = car.vehicle
     table, v_rev = _tables(veh)
@@ -89,7 +93,27 @@ def vehicle_report(car: Car) -> dict:
         "braking_distance_m": float(drag.braking_distance),
         "gears": gears,
         **_engine_peaks(veh),
+        "tyres": _tyres(car),
     }
+
+
+def _tyres(car: Car) -> dict | None:
+    """The tyre models' names and sides per axle, and the tyre pressure (Pa); None for a car without them."""
+    if not car.has_tyre_models:
+        return None
+    axles = {}
+    for axle, model in (("front", car.tyre_front), ("rear", car.tyre_rear)):
+        is_grid = isinstance(model, tyre.CoefficientGrid)
+        axles[axle] = {
+            "name": "coefficient grid" if is_grid else model.name,
+            "tyre_side": None if is_grid else model.tyreside,
+        }
+    return {**axles, "tyre_pressure_Pa": float(car.tyre_pressure)}
+
+
+def _tyre_text(axle: dict) -> str:
+    """A tyre model's name and what its side means on the car."""
+    return axle["name"] if axle["tyre_side"] is None else f"{axle['name']} ({side_text(axle['tyre_side'])})"
 
 
 def _speed(v: float) -> str:
@@ -116,6 +140,11 @@ def format_vehicle_report(report: dict) -> str:
         ("75 m from rest", f"{r['time_75m_s']:.3f} s"),
         ("braking to rest", f"{r['braking_distance_m']:.1f} m from the top speed reached"),
     ]
+    if r["tyres"] is not None:
+        t = r["tyres"]
+        front, rear = _tyre_text(t["front"]), _tyre_text(t["rear"])
+        rows.append(("tyres", f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"))
+        rows.append(("tyre pressure", f"{t['tyre_pressure_Pa'] / 1e3:.1f} kPa"))
     title = f"Vehicle: {r['name']}" + (f" ({r['type']})" if r["type"] else "")
     lines = [title, *(f"  {label:<24}{text}" for label, text in rows)]
     lines.append(f"  {'gear':<6}{'ratio':>7}{'overall':>9}   {'up-shift at':<24}rpm before -> after")

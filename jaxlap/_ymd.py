@@ -34,6 +34,8 @@ _SAME_NAME = (
 # m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
 DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
 MAX_RESOLUTION = 401  # angles per axis of a diagram: 401 x 401 points take minutes on a laptop CPU
+PRESSURE_SCATTER = 2e3  # Pa: a rig's scatter about its set pressure; a pressure this near the tested ones is tested
+ANGLE_LIMIT_DEG = 90.0  # steer and body slip stay below it: at 90 deg a wheel or the car moves sideways
 DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
 STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
 STEADY_MU_SLIP_MAX_DEG = 15.0
@@ -81,8 +83,9 @@ def _pressures(low, high) -> str:
 def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     """Where `car` uses its tyre models outside the range their data was tested over, so the friction there is
     extrapolated: a static corner load at `speed` (m/s, weight and downforce) above the largest tested load (a
-    grid's last load, a .tir's FZMAX), and the tyre pressure outside the tested pressures (a grid's pressure
-    axis, a .tir's PRESMIN..PRESMAX). Computed on the host: reading a car compiles nothing."""
+    grid's last load, a .tir's FZMAX), and the tyre pressure more than `PRESSURE_SCATTER` outside the tested
+    pressures (a grid's pressure axis, a .tir's PRESMIN..PRESMAX: a fit to one set pressure spans only the rig's
+    scatter about it). Computed on the host: reading a car compiles nothing."""
     loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2
     pressure = float(car.tyre_pressure)
     notes = []
@@ -100,8 +103,9 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
                 f"the {axle} tyre model ({label}) was tested up to {fz_max:g} N, but the car's static {axle} "
                 f"corner load at {speed:g} m/s is {load:.0f} N: {holds}, so its friction there is a guess"
             )
-        tolerance = 1e-6 * pressure
-        if (p_min is not None and pressure < p_min - tolerance) or (p_max is not None and pressure > p_max + tolerance):
+        if (p_min is not None and pressure < p_min - PRESSURE_SCATTER) or (
+            p_max is not None and pressure > p_max + PRESSURE_SCATTER
+        ):
             notes.append(
                 f"the {axle} tyre model ({label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
                 f"pressure is {pressure / 1e3:g} kPa: {holds}, so its friction there is a guess"
@@ -122,15 +126,26 @@ def _check_speeds(speeds) -> None:
             raise ValueError(reason)
 
 
+def _check_angle_max(name: str, value: float) -> None:
+    """ValueError unless `value` (deg) is a positive angle below `ANGLE_LIMIT_DEG`."""
+    if not (math.isfinite(value) and 0 < value < ANGLE_LIMIT_DEG):
+        raise ValueError(
+            f"{name} must be a positive angle below {ANGLE_LIMIT_DEG:g} deg (at {ANGLE_LIMIT_DEG:g} deg a wheel or "
+            f"the car moves sideways), got {value!r}"
+        )
+
+
 def _angles(name: str, max_deg: float, resolution: int, values_deg, symmetric: bool = True) -> np.ndarray:
     """An angle vector in rad from explicit degrees or from ±max (0..max when not symmetric)."""
     if values_deg is not None:
         values = np.atleast_1d(np.asarray(values_deg, dtype=float))
-        if values.ndim != 1 or values.size < 2 or not np.all(np.isfinite(values)):
-            raise ValueError(f"{name}_deg must be a vector of at least 2 finite angles in degrees, got {values_deg!r}")
+        if values.ndim != 1 or values.size < 2 or not np.all(np.abs(values) < ANGLE_LIMIT_DEG):
+            raise ValueError(
+                f"{name}_deg must be a vector of at least 2 angles in degrees, each within "
+                f"+-{ANGLE_LIMIT_DEG:g} (exclusive), got {values_deg!r}"
+            )
         return np.deg2rad(values)
-    if not (math.isfinite(max_deg) and max_deg > 0):
-        raise ValueError(f"{name}_max_deg must be a positive angle in degrees, got {max_deg!r}")
+    _check_angle_max(f"{name}_max_deg", max_deg)
     if int(resolution) != resolution or not 2 <= resolution <= MAX_RESOLUTION:
         raise ValueError(f"resolution must be an integer within 2..{MAX_RESOLUTION}, got {resolution!r}")
     return np.deg2rad(np.linspace(-max_deg if symmetric else 0.0, max_deg, int(resolution)))
@@ -202,9 +217,10 @@ def diagram_outputs(car, speed: float, **diagram_options) -> dict[str, Array]:
 
 def _steady_grids(steer_max_deg: float, slip_max_deg: float, step_deg: float, dtype) -> tuple[Array, Array]:
     """The original tool's grids: steer 0..max and slip ±max, spaced by at most ``step_deg`` (rad)."""
-    for name, value in (("steer_max_deg", steer_max_deg), ("slip_max_deg", slip_max_deg), ("step_deg", step_deg)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} must be a positive angle in degrees, got {value!r}")
+    _check_angle_max("steer_max_deg", steer_max_deg)
+    _check_angle_max("slip_max_deg", slip_max_deg)
+    if not (math.isfinite(step_deg) and step_deg > 0):
+        raise ValueError(f"step_deg must be a positive angle in degrees, got {step_deg!r}")
     steer = np.linspace(0.0, steer_max_deg, math.ceil(steer_max_deg / step_deg) + 1)
     slip = np.linspace(-slip_max_deg, slip_max_deg, math.ceil(2 * slip_max_deg / step_deg) + 1)
     return jnp.asarray(np.deg2rad(steer), dtype), jnp.asarray(np.deg2rad(slip), dtype)
@@ -301,7 +317,8 @@ def steady_mu_output(car, **steady_mu_options) -> Array:
 
 
 def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) -> dict:
-    """Plain numbers of a diagram (and a steady μ) for printing and JSON: limit point, derivatives, SI/deg."""
+    """Plain numbers of a diagram (and a steady μ, None where there is none) for printing and JSON: limit point,
+    derivatives, SI/deg."""
     out = {
         "speed_m_s": float(diagram.speed),
         "converged_fraction": float(jnp.mean(diagram.converged)),
@@ -317,6 +334,7 @@ def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) ->
             for where, values in diagram.derivatives.items()
         },
     }
+    out["steady_mu"] = None
     if steady is not None:
         out["steady_mu"] = {
             "mu": float(steady.mu),
@@ -340,8 +358,10 @@ def format_summary(summary: dict) -> str:
     for where, values in summary["derivatives"].items():
         terms = ", ".join(f"{name} {value:.4g} {units[name]}" for name, value in values.items())
         lines.append(f"  {where} derivatives: {terms}")
-    if "steady_mu" in summary:
-        steady = summary["steady_mu"]
+    steady = summary["steady_mu"]
+    if steady is None:
+        lines.append("  steady mu: none (no zero-yaw-moment state with grip at any speed)")
+    else:
         per_speed = ", ".join(f"{v:g}: {m:.4f}" for v, m in zip(steady["speeds_m_s"], steady["mu_per_speed"]))
         lines.append(f"  steady mu {steady['mu']:.4f} (per speed, m/s: {per_speed})")
     return "\n".join(lines)

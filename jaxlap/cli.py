@@ -76,19 +76,48 @@ def _parse_set(items: list[str]) -> dict:
 
 
 def output_folder(text: str) -> Path:
-    """An `--out` folder argument: any path but an existing file (checked before the command computes anything)."""
+    """An output folder argument: any path but an existing file, created here, before the command computes
+    anything (a folder that cannot be made would lose its results at the end)."""
     path = Path(text)
     if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a file; --out takes a folder (created if missing)")
+        raise argparse.ArgumentTypeError(f"{text} is a file; expected a folder (created if missing)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise argparse.ArgumentTypeError(f"{text}: cannot create the folder ({error.strerror})") from None
     return path
 
 
+def output_file(*suffixes: str):
+    """An output file argument type: a path ending in one of `suffixes` that is not a folder (checked before the
+    command computes anything; its folder is created if missing)."""
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix.lower() not in suffixes:
+            raise argparse.ArgumentTypeError(f"{text}: expected a file name ending in {' or '.join(suffixes)}")
+        if path.is_dir():
+            raise argparse.ArgumentTypeError(f"{text} is a folder; expected a file name")
+        return path
+
+    return parse
+
+
 def _load_car(args):
+    """The vehicle with the command's `--set` changes; a change that takes its tyre models outside their tested
+    loads or pressures gets the reader's warning (`tested_range_warnings`)."""
     from ._api import load_vehicle
     from ._params import with_params
+    from ._ymd import tested_range_warnings
 
     car = load_vehicle(args.vehicle)
-    return with_params(car, **_parse_set(getattr(args, "set", None) or []))
+    changed = with_params(car, **_parse_set(getattr(args, "set", None) or []))
+    if changed is not car and changed.has_tyre_models:
+        read = set(tested_range_warnings(car))  # the reader warned of these
+        for note in tested_range_warnings(changed):
+            if note not in read:
+                warnings.warn(f"{args.vehicle} with --set: {note}", stacklevel=2)
+    return changed
 
 
 def _load_track(args):
@@ -223,6 +252,8 @@ def cmd_tyre(args) -> int:
     from ._tyre_report import format_tyre_report, tyre_report
     from .plots.tyre import plot_tyre
 
+    if Path(args.file).suffix.lower() in (".npz", ".json"):
+        raise ValueError(f"{args.file}: 'jaxlap tyre plot' takes a .tir file, not a coefficient grid or a saved car")
     model = tyre.load_tir(args.file, fittyp=args.fittyp)
     print(format_tyre_report(tyre_report(model)))
     for path in plot_tyre(model, args.out):
@@ -237,7 +268,20 @@ def cmd_tyre_fit(args) -> int:
     from ._tyre_fit_report import format_fit_report, write_fit_report
 
     options = tyre.SegmentOptions(skip_before_s=args.skip_before, min_tread_temperature=args.min_tread_temperature)
-    fit = tyre.fit_ttc(args.runs, options)
+    try:
+        fit = tyre.fit_ttc(args.runs, options)
+    except ValueError as error:
+        filters = [
+            f"{flag} {value:g}"
+            for flag, value in (
+                ("--skip-before", args.skip_before),
+                ("--min-tread-temperature", args.min_tread_temperature),
+            )
+            if value is not None
+        ]
+        if filters and "no " in str(error):
+            raise ValueError(f"{error} (after the filter {' and '.join(filters)}: too strict?)") from None
+        raise
     print(format_fit_report(fit))
     for path in (args.out, args.grid):
         if path:
@@ -472,9 +516,17 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     q.add_argument("runs", nargs="+", help="TTC run files (.dat or .mat); cornering and/or drive/brake")
-    q.add_argument("--out", help="write the MF 6.1 fit as this .tir file")
-    q.add_argument("--grid", help="write the per-bin coefficient grid (.npz or .json) for the four-wheel model")
-    q.add_argument("--report", help="write the fit report (text, JSON statistics, PNG plots) into this folder")
+    q.add_argument("--out", type=output_file(".tir"), help="write the MF 6.1 fit as this .tir file")
+    q.add_argument(
+        "--grid",
+        type=output_file(".npz", ".json"),
+        help="write the per-bin coefficient grid (.npz or .json) for the four-wheel model",
+    )
+    q.add_argument(
+        "--report",
+        type=output_folder,
+        help="write the fit report (text, JSON statistics, PNG plots) into this folder",
+    )
     q.add_argument("--skip-before", type=float, metavar="SECONDS", help="skip samples before this ET (warm-up), s")
     q.add_argument(
         "--min-tread-temperature", type=float, metavar="DEG_C", help="skip samples with a colder centre tread, °C"

@@ -129,11 +129,18 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
     if not iso_w_cornering_stiffness(params):
         warnings.warn(f"{where}: {WRONG_STIFFNESS_SIGN}", stacklevel=3)
     arrays = {k: jax.device_put(v) for k, v in params.items()}  # jnp.asarray would compile a copy
-    side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).upper()
+    side = str(tir.get("TYRESIDE", "MODEL", "UNKNOWN")).strip().upper()
+    if side not in TYRESIDES:
+        warnings.warn(
+            f"{where}: [MODEL] key TYRESIDE = {side!r} is none of {', '.join(TYRESIDES)}: a car takes the tyre as "
+            "right-hand data (its left wheels get the mirror image); write 'LEFT' if it was measured on a left tyre",
+            stacklevel=3,
+        )
     label = name if name is not None else (pathlib.Path(tir.path).name if tir.path else "")
     return MagicFormula(params=arrays, fittyp=fittyp, tyreside=side, name=label, source=tir)
 
 
+TYRESIDES = ("LEFT", "RIGHT", "SYMMETRIC", "UNKNOWN")  # the labels MF-Tyre files use; only LEFT mirrors (`right_hand`)
 WRONG_STIFFNESS_SIGN = (
     "the cornering stiffness at FNOMIN is not negative (PKY1, LKY): in ISO-W, the convention jaxlap reads, a "
     "positive slip angle gives a negative lateral force; are these data in the SAE convention (FY sign flipped)?"

@@ -149,7 +149,11 @@ def _read(path: Path) -> tuple[dict, dict[str, np.ndarray]]:
         return description, arrays
     with np.load(path, allow_pickle=False) as archive:
         if _DESCRIPTION not in archive.files:
-            raise ValueError(f"{path}: not a jaxlap saved file (no {_DESCRIPTION!r} entry)")
+            grid = "a coefficient grid, which a workbook's tyre file row names; " if "fz" in archive.files else ""
+            raise ValueError(
+                f"{path}: not a jaxlap saved file (no {_DESCRIPTION!r} entry): {grid}expected a file "
+                "written by jaxlap.save"
+            )
         description = json.loads(str(archive[_DESCRIPTION]))
         return description, {key: archive[key] for key in archive.files if key != _DESCRIPTION}
 

@@ -64,7 +64,7 @@ def _model_curves(fit: tyre.TyreFit, rows) -> dict[str, np.ndarray]:
 
 
 def _label(b) -> str:
-    text = f"Fz {b.fz:.0f} N, IA {math.degrees(b.gamma):.1f}°, P {b.pressure / 1e3:.0f} kPa"
+    text = f"Fz {b.fz:.0f} N, IA {round(math.degrees(b.gamma), 1) + 0.0:.1f}°, P {b.pressure / 1e3:.0f} kPa"  # no -0.0
     return text if math.isnan(b.alpha) else text + f", SA {math.degrees(b.alpha):.1f}°"
 
 
@@ -156,7 +156,7 @@ def _trends(fit: tyre.TyreFit):
     for fits, names in groups:
         if not fits:
             continue
-        keys = sorted({(round(math.degrees(f.bin.gamma), 1), round(f.bin.pressure / 1e3)) for f in fits})
+        keys = sorted({(round(math.degrees(f.bin.gamma), 1) + 0.0, round(f.bin.pressure / 1e3)) for f in fits})
         for name in names:
             ax = next(axes)
             for gamma, p in keys:

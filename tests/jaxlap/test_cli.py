@@ -165,5 +165,10 @@ def test_out_takes_a_folder_not_a_file(tmp_path, capsys):
     taken.write_text("mine")
     with pytest.raises(SystemExit) as info:
         main(["lap", "--out", str(taken)])
-    assert info.value.code == 2 and f"{taken} is a file; --out takes a folder" in capsys.readouterr().err
+    assert info.value.code == 2 and f"argument --out: {taken} is a file; expected a folder" in capsys.readouterr().err
     assert taken.read_text() == "mine"
+    with pytest.raises(SystemExit) as info:  # a folder that cannot be made is named before the lap runs
+        main(["lap", "--out", str(taken / "plots")])
+    assert info.value.code == 2 and f"argument --out: {taken / 'plots'}: cannot create the folder" in (
+        capsys.readouterr().err
+    )

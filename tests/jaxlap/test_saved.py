@@ -155,6 +155,9 @@ def test_bad_files(tmp_path):
     np.savez(tmp_path / "other.npz", a=np.zeros(2))
     with pytest.raises(ValueError, match="not a jaxlap saved file"):
         load(tmp_path / "other.npz")
+    np.savez(tmp_path / "grid.npz", gamma=np.zeros(2), fz=np.ones(2), pressure=np.ones(1))
+    with pytest.raises(ValueError, match="saved file .*: a coefficient grid, which a workbook"):
+        load(tmp_path / "grid.npz")
     (tmp_path / "new.json").write_text(json.dumps({"format": "jaxlap.saved", "version": 99, "root": {}}))
     with pytest.raises(ValueError, match="version 99 is newer"):
         load(tmp_path / "new.json")

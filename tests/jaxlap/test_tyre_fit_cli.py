@@ -53,4 +53,34 @@ def test_tyre_fit_bad_file_is_one_line_error(tmp_path, capsys):
 
 def test_tyre_fit_skip_before_drops_warm_up(runs, capsys):
     assert main(["tyre", "fit", str(runs[0]), "--skip-before", "1e6"]) == 2
-    assert "no cornering sweeps found in A9run1.dat" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert (
+        "no cornering sweeps found in A9run1.dat" in err
+        and "(after the filter --skip-before 1e+06: too strict?)" in err
+    )
+
+
+def test_tyre_fit_output_names_are_checked_before_the_fit(runs, tmp_path, capsys):
+    taken = tmp_path / "notes.txt"
+    taken.write_text("mine")
+    for option, value, message in [
+        (
+            "--grid",
+            str(tmp_path / "g.csv"),
+            "argument --grid: " + str(tmp_path / "g.csv") + ": expected a file name ending in .npz or .json",
+        ),
+        (
+            "--out",
+            str(tmp_path / "fit.txt"),
+            "argument --out: " + str(tmp_path / "fit.txt") + ": expected a file name ending in .tir",
+        ),
+        ("--report", str(taken), f"argument --report: {taken} is a file; expected a folder"),
+    ]:
+        with pytest.raises(SystemExit) as info:
+            main(["tyre", "fit", str(runs[0]), option, value])
+        assert info.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_tyre_plot_names_a_grid_given_for_a_tir(tmp_path, capsys):
+    assert main(["tyre", "plot", str(tmp_path / "grid.npz")]) == 2
+    assert "'jaxlap tyre plot' takes a .tir file, not a coefficient grid" in capsys.readouterr().err

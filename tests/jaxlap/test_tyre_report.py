@@ -33,7 +33,7 @@ def test_format_has_units_and_flags_rising_peaks(model):
     report = tyre_report(model)
     text = format_tyre_report(report)
     assert "Tyre: FSAE_Defaults.tir (Magic Formula 6.1)" in text and "[N/deg]" in text and "kPa" in text
-    assert "measured on             a left tyre (TYRESIDE): a car mirrors it for its right wheels" in text
+    assert "measured on             a left tyre: a car mirrors it for its right wheels" in text
     unlabelled = format_tyre_report({**report, "tyre_side": "SYMMETRIC"})
     assert "no side (TYRESIDE 'SYMMETRIC'): a car takes it as a right tyre" in unlabelled
     rising = {**report, "loads": [{**report["loads"][0], "peak_fx_at_sweep_end": True}]}

@@ -58,7 +58,13 @@ def test_formatted_report_has_units(report):
     for unit in ("kg", "m^2", "N*m", "kW", "rpm", "m/s", "km/h", " s", " m "):
         assert unit in text
     assert f"{report['time_0_100_kph_s']:.3f} s" in text
-    assert len(text.splitlines()) == 14 + len(report["gears"])
+    assert len(text.splitlines()) == 16 + len(report["gears"])
+    side = "FSAE_Defaults.tir (a left tyre: a car mirrors it for its right wheels), both axles"
+    assert f"tyres                   {side}" in text and "tyre pressure           83.0 kPa" in text
+    grid_rear = {**report["tyres"], "rear": {"name": "coefficient grid", "tyre_side": None}}
+    assert "; rear coefficient grid\n" in format_vehicle_report({**report, "tyres": grid_rear})
+    plain = format_vehicle_report({**report, "tyres": None})  # an OpenLAP car without tyre models
+    assert "tyres" not in plain and len(plain.splitlines()) == 14 + len(report["gears"])
 
 
 def test_plot_vehicle_writes_pngs(car, tmp_path):

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import warnings
 
 import equinox as eqx
 import jax
@@ -48,6 +49,9 @@ def test_diagram_shapes_limit_and_derivatives(diagram):
     trim = diagram.derivatives["trim"]
     assert set(trim) == set(ymd.DERIVATIVE_NAMES) and set(diagram.derivatives) == {"trim", "limit"}
     assert trim["dN_dbeta"] > 0 and trim["dAy_ddelta"] > 0 and trim["dAy_dbeta"] < 0
+    # Without a steady mu (no grip) the summary keeps its keys: a script reads null, not a missing key.
+    without = _ymd.diagram_summary(diagram, None)
+    assert without["steady_mu"] is None and "steady mu: none" in _ymd.format_summary(without)
 
 
 def test_explicit_asymmetric_angles(car):
@@ -75,6 +79,12 @@ def test_errors(car):
         jaxlap.steady_mu(car, speeds=[])
     with pytest.raises(ValueError, match="steer_deg"):
         jaxlap.yaw_moment_diagram(car, 16.0, steer_deg=[1.0])
+    with pytest.raises(ValueError, match=r"steer_max_deg must be a positive angle below 90 deg .* got 720"):
+        jaxlap.yaw_moment_diagram(car, steer_max_deg=720.0)
+    with pytest.raises(ValueError, match=r"slip_deg must be .* within \+-90 \(exclusive\)"):
+        jaxlap.yaw_moment_diagram(car, slip_deg=[-90.0, 0.0])
+    with pytest.raises(ValueError, match="slip_max_deg must be a positive angle below 90 deg"):
+        jaxlap.steady_mu(car, slip_max_deg=180.0)
     plain = dataclasses.replace(car, tyre_front=None, tyre_rear=None)
     with pytest.raises(ValueError, match="no tyre models"):
         jaxlap.yaw_moment_diagram(plain, 16.0)
@@ -119,7 +129,7 @@ def test_cli_ymd_json_and_out(tmp_path, capsys):
     assert main(["ymd", *narrow, "--resolution", str(RESOLUTION), "--json"]) == 0
     out = capsys.readouterr()
     assert "jaxlap: warning: no steady-state mu: no zero-yaw-moment state with grip" in out.err
-    assert "steady_mu" not in json.loads(out.out)
+    assert json.loads(out.out)["steady_mu"] is None  # the key stays: a script reads null
 
 
 def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
@@ -137,6 +147,20 @@ def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
     )
 
 
+def test_set_on_the_command_line_checks_the_tested_ranges_again():
+    # The reader warns of what the workbook's car is; a --set change that leaves the tested loads is named too.
+    import argparse
+
+    from jaxlap import cli
+
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        cli._load_car(argparse.Namespace(vehicle=str(jaxlap.examples.vehicle), set=["mass=1200"]))
+    notes = [str(w.message) for w in record]
+    assert len(notes) == 2 and all("fsae_car.xlsx with --set: " in note for note in notes)
+    assert "the front tyre model ('FSAE_Defaults.tir') was tested up to 2000 N" in notes[0]
+
+
 def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
     # The bundled tyre's PRESMIN..PRESMAX is 50..150 kPa; a grid's range is its pressure axis.
     assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=149e3)) == []
@@ -149,3 +173,6 @@ def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
     assert _ymd.tested_range_warnings(at_grid) == []
     notes = _ymd.tested_range_warnings(dataclasses.replace(at_grid, tyre_pressure=100e3))
     assert notes[0].startswith("the front tyre model (coefficient grid) was tested from 70 to 90 kPa")
+    # A fit to one set pressure (12 psi) spans only the rig's scatter about it: the car's 83 kPa is tested.
+    one = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[82.73e3, 82.75e3])
+    assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=one, tyre_rear=one, tyre_pressure=83e3)) == []

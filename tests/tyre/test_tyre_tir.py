@@ -173,6 +173,24 @@ def _core_file(fittyp=61, drop=(), blank=()):
     return "".join(f"[{name}]\n" + "".join(line + "\n" for line in lines) for name, lines in sections.items())
 
 
+@pytest.mark.parametrize("written, side", [("' left '", "LEFT"), ("'Right'", "RIGHT"), ("'SYMMETRIC'", "SYMMETRIC")])
+def test_tyreside_is_read_trimmed_in_upper_case(tmp_path, written, side):
+    path = tmp_path / "side.tir"
+    path.write_text(_core_file().replace("[MODEL]\n", f"[MODEL]\nTYRESIDE = {written}\n"))
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        assert tyre.load_tir(path).tyreside == side
+    assert not [w for w in record if "TYRESIDE" in str(w.message)]  # a label MF-Tyre files use
+
+
+def test_an_unknown_tyreside_says_what_a_car_makes_of_it(tmp_path):
+    path = tmp_path / "side.tir"
+    path.write_text(_core_file().replace("[MODEL]\n", "[MODEL]\nTYRESIDE = 'L'\n"))
+    with pytest.warns(UserWarning, match=r"side.tir: \[MODEL\] key TYRESIDE = 'L' is none of LEFT, RIGHT.*right-hand"):
+        model = tyre.load_tir(path)
+    assert tyre.right_hand(model) is model
+
+
 @pytest.mark.parametrize(
     ("text", "match"),
     [
