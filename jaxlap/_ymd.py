@@ -334,14 +334,16 @@ def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) ->
             for where, values in diagram.derivatives.items()
         },
     }
-    out["steady_mu"] = None
-    if steady is not None:
-        out["steady_mu"] = {
+    out["steady_mu"] = (
+        None
+        if steady is None
+        else {
             "mu": float(steady.mu),
             "speeds_m_s": np.asarray(steady.speeds).tolist(),
             "mu_per_speed": np.asarray(steady.mu_per_speed).tolist(),
             "found": np.asarray(steady.found).tolist(),
         }
+    )
     return out
 
 

@@ -90,7 +90,7 @@ def output_folder(text: str) -> Path:
 
 def output_file(*suffixes: str):
     """An output file argument type: a path ending in one of `suffixes` that is not a folder (checked before the
-    command computes anything; its folder is created if missing)."""
+    command computes anything, which creates the file's folder if missing)."""
 
     def parse(text: str) -> Path:
         path = Path(text)
@@ -268,20 +268,7 @@ def cmd_tyre_fit(args) -> int:
     from ._tyre_fit_report import format_fit_report, write_fit_report
 
     options = tyre.SegmentOptions(skip_before_s=args.skip_before, min_tread_temperature=args.min_tread_temperature)
-    try:
-        fit = tyre.fit_ttc(args.runs, options)
-    except ValueError as error:
-        filters = [
-            f"{flag} {value:g}"
-            for flag, value in (
-                ("--skip-before", args.skip_before),
-                ("--min-tread-temperature", args.min_tread_temperature),
-            )
-            if value is not None
-        ]
-        if filters and "no " in str(error):
-            raise ValueError(f"{error} (after the filter {' and '.join(filters)}: too strict?)") from None
-        raise
+    fit = tyre.fit_ttc(args.runs, options)
     print(format_fit_report(fit))
     for path in (args.out, args.grid):
         if path:

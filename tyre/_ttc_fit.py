@@ -136,7 +136,16 @@ def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = S
     cornering = lateral_bins(bins)
     if not cornering:
         names = ", ".join(s.run for s in segs)
-        raise ValueError(f"no cornering sweeps found in {names}; the tyre fit needs at least one cornering run")
+        skipped = [
+            f"{what} {value:g} {unit}"
+            for what, value, unit in (
+                ("before ET", options.skip_before_s, "s"),
+                ("with the centre tread colder than", options.min_tread_temperature, "degC"),
+            )
+            if value is not None
+        ]
+        hint = f" (after skipping the samples {' and '.join(skipped)}: too strict?)" if skipped else ""
+        raise ValueError(f"no cornering sweeps found in {names}{hint}; the tyre fit needs at least one cornering run")
     pure_x = longitudinal_bins(bins)
     pure_ids = {id(b) for b in pure_x}
     combined = [b for b in bins if b.kind != CORNERING and id(b) not in pure_ids]

@@ -56,7 +56,7 @@ def test_tyre_fit_skip_before_drops_warm_up(runs, capsys):
     err = capsys.readouterr().err
     assert (
         "no cornering sweeps found in A9run1.dat" in err
-        and "(after the filter --skip-before 1e+06: too strict?)" in err
+        and "(after skipping the samples before ET 1e+06 s: too strict?)" in err
     )
 
 
