@@ -45,7 +45,9 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
       unloaded_radius_m, pressure_Pa, speed_mps and ``loads``:
       one dict per load (0.5, 1 and 1.5 x FNOMIN) with fz_N, peak_fy_N, peak_fy_alpha_deg (slip angle of the
       peak, degrees, on the positive side: the same side for every tyre), peak_fx_N (traction), peak_fx_kappa,
-      peak_fy_at_sweep_end / peak_fx_at_sweep_end (True where the force still rises at 30° or κ = 1), muy, mux
+      peak_fy_at_sweep_end / peak_fx_at_sweep_end (True where the force still rises at 30° or κ = 1),
+      peak_fy_beyond_tested / peak_fx_beyond_tested (True where the peak lies beyond the file's ALPMAX / KPUMAX,
+      where the data end and the model extrapolates), muy, mux
       (4.E23/4.E13), cornering_stiffness_N_per_rad (|Kyα|), kxk_N, effective_radius_m and rolling_moment_Nm (My
       at zero slip).
     """
@@ -56,6 +58,7 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
         ("fx", "fy", "muy", "mux", "kya", "kxk", "re", "my"),
         {"lateral": (fz, 0.0, _ALPHA), "longitudinal": (fz, _KAPPA, 0.0), "free": (fz[:, 0], 0.0, 0.0)},
     )
+    alpha_max, kappa_max = (model.params.get(key) for key in ("ALPMAX", "KPUMAX"))  # the tested ranges, if given
     loads = []
     for j, load in enumerate(fz[:, 0]):
         free = {name: float(value[j]) for name, value in at["free"].items()}
@@ -71,6 +74,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
                 "peak_fx_kappa": float(_KAPPA[k]),
                 "peak_fy_at_sweep_end": i == len(_ALPHA) - 1,
                 "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
+                "peak_fy_beyond_tested": alpha_max is not None and _ALPHA[i] > float(alpha_max),
+                "peak_fx_beyond_tested": kappa_max is not None and _KAPPA[k] > float(kappa_max),
                 "muy": free["muy"],
                 "mux": free["mux"],
                 "cornering_stiffness_N_per_rad": abs(free["kya"]),
@@ -105,9 +110,12 @@ def format_tyre_report(report: dict) -> str:
         f"  {'Fz [N]':>8}{'peak Fy [N]':>13}{'at [deg]':>10}{'muy':>7}{'Ca [N/deg]':>13}"
         f"{'peak Fx [N]':>13}{'at kappa':>10}{'mux':>7}{'Re [mm]':>9}",
     ]
+
+    def mark(row, force):  # one character after a peak: "+" still rising, "*" beyond the tested range
+        return "+" if row[f"peak_{force}_at_sweep_end"] else "*" if row[f"peak_{force}_beyond_tested"] else " "
+
     for row in r["loads"]:
-        fy_end = "+" if row["peak_fy_at_sweep_end"] else " "
-        fx_end = "+" if row["peak_fx_at_sweep_end"] else " "
+        fy_end, fx_end = mark(row, "fy"), mark(row, "fx")
         lines.append(
             f"  {row['fz_N']:8.0f}{row['peak_fy_N']:12.0f}{fy_end}{row['peak_fy_alpha_deg']:10.1f}{row['muy']:7.3f}"
             f"{row['cornering_stiffness_N_per_rad'] * math.pi / 180:13.0f}{row['peak_fx_N']:12.0f}{fx_end}"
@@ -115,4 +123,6 @@ def format_tyre_report(report: dict) -> str:
         )
     if any(row["peak_fy_at_sweep_end"] or row["peak_fx_at_sweep_end"] for row in r["loads"]):
         lines.append("  +: still rising at the end of the sweep (slip angle 30 deg, slip ratio 1)")
+    if any(row["peak_fy_beyond_tested"] or row["peak_fx_beyond_tested"] for row in r["loads"]):
+        lines.append("  *: beyond the tested slip angles or slip ratios (ALPMAX, KPUMAX): the model extrapolates")
     return "\n".join(lines)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -117,6 +118,21 @@ def build_grid(lateral: list[BinFit], longitudinal: list[BinFit], model: MagicFo
     return grid, sources
 
 
+def _warn_of_repeated_runs(runs: list[TTCRun]) -> None:
+    """Warn where two runs share a file name (less its suffix) and a sample count: one run given twice, as .dat and
+    .mat, whose every bin then counts twice in the fit."""
+    seen: dict[tuple[str, int], str] = {}
+    for run in runs:
+        key = (pathlib.Path(run.path).stem, len(run))
+        if key in seen:
+            warnings.warn(
+                f"{seen[key]} and {run.name} look like one run given twice ({key[1]} samples each): its bins are "
+                "fitted twice, with double weight",
+                stacklevel=3,
+            )
+        seen.setdefault(key, run.name)
+
+
 def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = SegmentOptions()) -> TyreFit:
     """Fit tyre models to TTC runs (cornering and/or drive/brake; the kind of each run is found from its data).
 
@@ -131,6 +147,7 @@ def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = S
       ValueError: for unreadable runs, or when no cornering bins are found (the MF fit needs lateral data).
     """
     read = [r if isinstance(r, TTCRun) else read_ttc(r) for r in runs]
+    _warn_of_repeated_runs(read)
     segs = [segment(r, options) for r in read]
     bins: list[Bin] = [b for s in segs for b in s.bins]
     cornering = lateral_bins(bins)

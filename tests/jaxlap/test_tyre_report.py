@@ -38,6 +38,10 @@ def test_format_has_units_and_flags_rising_peaks(model):
     assert "no side (TYRESIDE 'SYMMETRIC'): a car takes it as a right tyre" in unlabelled
     rising = {**report, "loads": [{**report["loads"][0], "peak_fx_at_sweep_end": True}]}
     assert "still rising" in format_tyre_report(rising)
+    assert "beyond the tested" not in text  # FSAE_Defaults: ALPMAX 1.5 rad, KPUMAX 1
+    narrow = tyre_report(tyre.replace(model, ALPMAX=0.1))  # data up to 5.7 deg: the peak is extrapolated
+    assert all(row["peak_fy_beyond_tested"] for row in narrow["loads"])
+    assert "*: beyond the tested slip angles" in format_tyre_report(narrow)
     assert np.isfinite([v for row in report["loads"] for v in row.values()]).all()
 
 

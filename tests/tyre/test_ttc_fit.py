@@ -162,6 +162,15 @@ def test_no_cornering_data_is_an_error(truth, tmp_path):
         tyre.fit_ttc([write_dat(tmp_path / "B8run2.dat", drive)])
 
 
+def test_one_run_given_twice_is_named(truth, tmp_path):
+    drive = sweep_run(truth, "drive/brake", (500.0,), seed=4)
+    (tmp_path / "copy").mkdir()
+    runs = [write_dat(tmp_path / "B8run2.dat", drive), write_dat(tmp_path / "copy" / "B8run2.dat", drive)]
+    with pytest.warns(UserWarning, match=r"B8run2.dat and B8run2.dat look like one run given twice \(\d+ samples"):
+        with pytest.raises(ValueError, match="no cornering sweeps"):  # found after the warning, quickly
+            tyre.fit_ttc(runs)
+
+
 # --- recovery of the generating tyre from the shared synthetic TTC runs -------------------------------------------
 
 
