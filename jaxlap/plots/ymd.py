@@ -35,10 +35,12 @@ def plot_ymd(
         ax.plot(ay[i], n[i], color="tab:blue", lw=0.8, label="constant steer δ" if i == 0 else None)
     for j in range(slip_deg.shape[0]):
         ax.plot(ay[:, j], n[:, j], color="tab:red", lw=0.8, label="constant body slip β" if j == 0 else None)
-    for i in (0, steer_deg.shape[0] - 1):
-        ax.annotate(f"δ {steer_deg[i]:+.1f}°", (ay[i, -1], n[i, -1]), fontsize=7, color="tab:blue")
-    for j in (0, slip_deg.shape[0] - 1):
-        ax.annotate(f"β {slip_deg[j]:+.1f}°", (ay[-1, j], n[-1, j]), fontsize=7, color="tab:red")
+    # The outermost lines, each named at its own corner of the grid (two names at one corner would overlap).
+    label = {"fontsize": 7, "xytext": (3, 3), "textcoords": "offset points"}
+    for i, j in ((0, 0), (-1, -1)):
+        ax.annotate(f"δ {steer_deg[i]:+.1f}°", (ay[i, j], n[i, j]), color="tab:blue", **label)
+    for i, j in ((-1, 0), (0, -1)):
+        ax.annotate(f"β {slip_deg[j]:+.1f}°", (ay[i, j], n[i, j]), color="tab:red", **label)
     ax.plot(float(diagram.max_lat_acc), float(diagram.max_lat_acc_yaw_moment), "k*", ms=12, label="limit (max Ay)")
     ax.plot(0.0, 0.0, "ko", mfc="none", ms=8, label="trim (δ = β = 0)")
     ax.axhline(0.0, color="0.5", lw=0.5)
