@@ -86,8 +86,10 @@ def _bin_table(fits: list[tyre.BinFit]) -> list[str]:
         lines.append(
             f"  {b.fz:8.1f}{round(math.degrees(b.gamma), 2) + 0.0:9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
             f"{v[k] * k_factor:12.1f}{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{v[sh] * sh_factor:10.4f}{v[sv]:9.2f}"
-            f"{f.rms:10.3f}{f.r2:9.5f}"
+            f"{f.rms:10.3f}{f.r2:9.5f}" + (f"  at bound: {', '.join(f.at_bounds)}" if f.at_bounds else "")
         )
+    if any(f.at_bounds for f in fits):
+        lines.append("  at bound: the fit left these at a limit of their range; the bin's data do not fix them")
     return lines
 
 

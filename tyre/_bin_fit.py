@@ -52,6 +52,7 @@ class BinFit:
         SV (N); for ``"mz"`` dz (peak Mz/Fz, m), kz (N·m/rad), cz, ez±, shz (rad), svz (N·m).
       rms: RMS residual, N (N·m). r2: coefficient of determination. noise: noise σ estimated from the data.
       max_residual: Largest |residual|. n: samples fitted. accepted: accepted LM steps.
+      at_bounds: Names of the ``values`` the fit left at one of its bounds (say E+ = 1): the data do not fix them.
     """
 
     bin: Bin
@@ -63,6 +64,7 @@ class BinFit:
     max_residual: float
     n: int
     accepted: int
+    at_bounds: tuple[str, ...] = ()
 
     @property
     def direction(self) -> str:
@@ -205,6 +207,11 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
                 max_residual=float(np.max(np.abs(res))),
                 n=kept[i],
                 accepted=int(result.accepted[i]),
+                at_bounds=tuple(
+                    name
+                    for name, v, lo, hi in zip(_NAMES[direction], t, stacks["lower"][i], stacks["upper"][i])
+                    if np.isclose(v, lo, rtol=1e-6, atol=1e-12) or np.isclose(v, hi, rtol=1e-6, atol=1e-12)
+                ),
             )
         )
     return fits

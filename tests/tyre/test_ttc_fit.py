@@ -206,6 +206,18 @@ def test_recovers_generating_tyre_at_every_tested_load(shared_fit, lateral):
         np.testing.assert_allclose(g, w, rtol=tol, err_msg=f"{'Fy' if lateral else 'Fx'} {name} at Fz {fz}")
 
 
+def test_a_bin_fit_left_at_a_bound_is_named(shared_fit):
+    # At the lightest load the negative-slip curvature runs into its bound E <= 1 (the QA found it at 222 N, IA 0).
+    from jaxlap._tyre_fit_report import format_fit_report
+
+    fit, _ = shared_fit
+    bounded = [f for f in fit.lateral if f.at_bounds]
+    assert any(f.bin.fz < 230 and "ey_neg" in f.at_bounds for f in bounded)
+    assert all(f.values[n] == pytest.approx(1.0) for f in bounded for n in f.at_bounds if n.startswith("ey"))
+    text = format_fit_report(fit)
+    assert "at bound: ey_neg" in text and "the bin's data do not fix them" in text
+
+
 def test_shared_fit_statistics_and_grid(shared_fit):
     fit, generating = shared_fit
     stages = {s.name: s for s in fit.mf.stages}
