@@ -52,7 +52,8 @@ class BinFit:
         SV (N); for ``"mz"`` dz (peak Mz/Fz, m), kz (N·m/rad), cz, ez±, shz (rad), svz (N·m).
       rms: RMS residual, N (N·m). r2: coefficient of determination. noise: noise σ estimated from the data.
       max_residual: Largest |residual|. n: samples fitted. accepted: accepted LM steps.
-      at_bounds: Names of the ``values`` the fit left at one of its bounds (say E+ = 1): the data do not fix them.
+      at_bounds: Names of the ``values`` the fit left at one of its bounds (say E+ = 1; a value whose bounds
+        meet is fixed, not named): the data do not fix them.
     """
 
     bin: Bin
@@ -210,7 +211,8 @@ def fit_bins(bins: list[Bin], channel: str) -> list[BinFit]:
                 at_bounds=tuple(
                     name
                     for name, v, lo, hi in zip(_NAMES[direction], t, stacks["lower"][i], stacks["upper"][i])
-                    if np.isclose(v, lo, rtol=1e-6, atol=1e-12) or np.isclose(v, hi, rtol=1e-6, atol=1e-12)
+                    if lo < hi
+                    and (np.isclose(v, lo, rtol=1e-6, atol=1e-12) or np.isclose(v, hi, rtol=1e-6, atol=1e-12))
                 ),
             )
         )
