@@ -58,7 +58,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
         ("fx", "fy", "muy", "mux", "kya", "kxk", "re", "my"),
         {"lateral": (fz, 0.0, _ALPHA), "longitudinal": (fz, _KAPPA, 0.0), "free": (fz[:, 0], 0.0, 0.0)},
     )
-    alpha_max, kappa_max = (model.params.get(key) for key in ("ALPMAX", "KPUMAX"))  # the tested ranges, if given
+    alpha_max = tyre.tested_range(model, "ALP", "SLIP_ANGLE_RANGE")[1]
+    kappa_max = tyre.tested_range(model, "KPU", "LONG_SLIP_RANGE")[1]
     loads = []
     for j, load in enumerate(fz[:, 0]):
         free = {name: float(value[j]) for name, value in at["free"].items()}
@@ -74,8 +75,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
                 "peak_fx_kappa": float(_KAPPA[k]),
                 "peak_fy_at_sweep_end": i == len(_ALPHA) - 1,
                 "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
-                "peak_fy_beyond_tested": alpha_max is not None and _ALPHA[i] > float(alpha_max),
-                "peak_fx_beyond_tested": kappa_max is not None and _KAPPA[k] > float(kappa_max),
+                "peak_fy_beyond_tested": alpha_max is not None and _ALPHA[i] > alpha_max,
+                "peak_fx_beyond_tested": kappa_max is not None and _KAPPA[k] > kappa_max,
                 "muy": free["muy"],
                 "mux": free["mux"],
                 "cornering_stiffness_N_per_rad": abs(free["kya"]),

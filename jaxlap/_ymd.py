@@ -65,14 +65,6 @@ def four_wheel(car) -> ymd.Chassis:
     )
 
 
-def _tested_range(model, key: str, section: str):
-    """A `.tir` model's (min, max) of `key` (FZ or PRES) in `section`, each None where the file does not give it."""
-    if model.source is None:
-        return None, None
-    ends = (model.source.get(f"{key}MIN", section), model.source.get(f"{key}MAX", section))
-    return tuple(x if isinstance(x, (int, float)) and not isinstance(x, bool) else None for x in ends)
-
-
 def _pressures(low, high) -> str:
     """'at p', 'from p1 to p2', 'up to p2' or 'from p1 up' (Pa in, kPa out)."""
     if low is not None and high is not None:
@@ -96,8 +88,8 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
             p_min, p_max = float(np.min(model.pressure)), float(np.max(model.pressure))
         else:
             label, holds = f"{model.name!r}", "the Magic Formula extrapolates beyond them"
-            fz_max = _tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
-            p_min, p_max = _tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
+            fz_max = tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
+            p_min, p_max = tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
         if fz_max is not None and load > fz_max:
             notes.append(
                 f"the {axle} tyre model ({label}) was tested up to {fz_max:g} N, but the car's static {axle} "

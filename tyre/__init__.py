@@ -47,6 +47,7 @@ from ._tir import read_tir as read_tir
 from ._tir_model import load_tir as load_tir
 from ._tir_model import model_from_tir as model_from_tir
 from ._tir_model import save_tir as save_tir
+from ._tir_model import tested_range as tested_range
 from ._tir_model import tir_text as tir_text
 from ._ttc import TTCRun as TTCRun
 from ._ttc import read_ttc as read_ttc

@@ -153,6 +153,18 @@ def iso_w_cornering_stiffness(params) -> bool:
     return params["PKY1"] * params["LKY"] * math.sin(params["PKY4"] * math.atan(1 / params["PKY2"])) < 0
 
 
+def tested_range(model: MagicFormula, key: str, section: str) -> tuple[float | None, float | None]:
+    """The (min, max) that a model's .tir gives for `key` in `section` (FZ in VERTICAL_FORCE_RANGE, PRES in
+    INFLATION_PRESSURE_RANGE, ALP in SLIP_ANGLE_RANGE, KPU in LONG_SLIP_RANGE), in SI units like ``model.params``,
+    each None where the file gives no number for it (a model built without a file gives none)."""
+    if model.source is None:
+        return None, None
+    return tuple(
+        float(model.params[k]) if k in model.params and model.source.get(k, section) is not None else None
+        for k in (f"{key}MIN", f"{key}MAX")
+    )
+
+
 def _line_of(tir: TirFile, key: str) -> str:
     if tir.path is None:
         return ""

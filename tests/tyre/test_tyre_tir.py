@@ -183,6 +183,20 @@ def test_tyreside_is_read_trimmed_in_upper_case(tmp_path, written, side):
     assert not [w for w in record if "TYRESIDE" in str(w.message)]  # a label MF-Tyre files use
 
 
+def test_tested_ranges_are_in_si_units_and_none_where_not_given(tmp_path):
+    # A kN file: its FZMAX of 2 is 2000 N and its pressures in kN/m^2 are kPa (the file's raw numbers are not SI).
+    text = _core_file().replace("FNOMIN = 1100.0", "FNOMIN = 1.1").replace("NOMPRES = 83000.0", "NOMPRES = 83.0")
+    text = "[UNITS]\nFORCE = 'kN'\n" + text + "[VERTICAL_FORCE_RANGE]\nFZMAX = 2\n"
+    text += "[INFLATION_PRESSURE_RANGE]\nPRESMIN = 50\nPRESMAX = 150\n"
+    path = tmp_path / "kn.tir"
+    path.write_text(text)
+    model = _load(path)
+    assert float(model["FNOMIN"]) == pytest.approx(1100.0)
+    assert tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE") == (None, pytest.approx(2000.0))  # FZMIN defaulted
+    assert tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE") == (pytest.approx(50e3), pytest.approx(150e3))
+    assert tyre.tested_range(model, "ALP", "SLIP_ANGLE_RANGE") == (None, None)
+
+
 def test_an_unknown_tyreside_says_what_a_car_makes_of_it(tmp_path):
     path = tmp_path / "side.tir"
     path.write_text(_core_file().replace("[MODEL]\n", "[MODEL]\nTYRESIDE = 'L'\n"))
