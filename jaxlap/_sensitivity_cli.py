@@ -344,8 +344,12 @@ def cmd_optimise(args) -> int:
         workbook = write_vehicle_workbook(out / "optimised_vehicle.xlsx", result.car)
         # The workbook's tyre rows name the tyre models written beside it: copy them with it.
         tyres = list(tyre_file_paths(result.car, workbook).values())
-        paths = [workbook, *tyres, plot_convergence(result, out / "optimise_convergence.png")]
-        paths.append(out / "optimise_summary.json")
+        paths = [
+            workbook,
+            *tyres,
+            plot_convergence(result, out / "optimise_convergence.png"),
+            out / "optimise_summary.json",
+        ]
         for path in paths:
             print(f"  wrote {path}")
     return 0

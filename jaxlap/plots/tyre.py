@@ -36,8 +36,8 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     loads = _loads(model)
     alpha = np.deg2rad(np.linspace(-15.0, 15.0, 301))
     kappa = np.linspace(-0.3, 0.3, 301)
-    fz_sweep = np.linspace(0.1, 2.0, 100) * float(model["FNOMIN"])
     fz_nominal = float(model["FNOMIN"])
+    fz_sweep = np.linspace(0.1, 2.0, 100) * fz_nominal
     k = np.linspace(-0.3, 0.3, 121)
     ellipse_deg = np.array([1.0, 2.0, 4.0, 8.0, 12.0])  # |α| of the combined-slip curves
     curves = evaluate(
