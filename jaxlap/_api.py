@@ -13,6 +13,7 @@ import numpy as np
 import sensitivity
 import solver
 import tyre
+import ymd
 
 from . import _traced
 from ._car import Car, expect_input
@@ -20,7 +21,7 @@ from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
-from ._ymd import steady_mu_value
+from ._ymd import cornering_load_warnings, steady_mu_state
 from .io._cells import input_file
 
 SAVED_SUFFIXES = (".npz", ".json")
@@ -127,12 +128,14 @@ class Lap(eqx.Module):
       bad_parameter: Index into `PARAMETER_NAMES` of that parameter, or -1.
       mu_x, mu_y: The friction coefficients the lap used at the rated load (the steady-state ones with
         friction "tyre"), before grip factors, -.
+      steady: The four-wheel model's steady state behind mu_y with friction "tyre" (`ymd.SteadyMu`), else None.
     """
 
     solution: solver.LapSolution
     bad_parameter: jax.Array
     mu_x: jax.Array
     mu_y: jax.Array
+    steady: ymd.SteadyMu | None
 
 
 Friction = Literal["auto", "workbook", "tyre"]
@@ -178,19 +181,22 @@ def _longitudinal_ratio(car: Car) -> jax.Array:
     return (ratios[0] + ratios[1]) / 2
 
 
-def point_mass(car: Car, friction: str) -> solver.Vehicle:
-    """The lap solver's input; with friction "tyre", mu_y is the steady-state mu of the four-wheel model (load
-    transfer included, so no load sensitivity) and mu_x that times the tyres' own mu_x / mu_y (pure jnp)."""
+def point_mass(car: Car, friction: str) -> tuple[solver.Vehicle, ymd.SteadyMu | None]:
+    """The lap solver's input and, with friction "tyre", the steady state behind it: mu_y is then the steady-state
+    mu of the four-wheel model (load transfer included, so no load sensitivity) and mu_x that times the tyres'
+    own mu_x / mu_y (pure jnp)."""
     vehicle = car.vehicle
     if friction == "workbook":
-        return vehicle
-    mu = steady_mu_value(car)
+        return vehicle, None
+    steady = steady_mu_state(car)
+    mu = steady.mu
     zero = jnp.zeros_like(mu)
-    return eqx.tree_at(
+    vehicle = eqx.tree_at(
         lambda v: (v.mu_x, v.mu_y, v.mu_x_sensitivity, v.mu_y_sensitivity),
         vehicle,
         (mu * _longitudinal_ratio(car), mu, zero, zero),
     )
+    return vehicle, steady
 
 
 def _lap(
@@ -204,14 +210,14 @@ def _lap(
 ) -> Lap:
     """The lap of a (label-free) car: range checks from the parameter table, then the point-mass solver."""
     bad = parameter_violation(car)
-    vehicle = point_mass(car, friction_model(car, friction))
+    vehicle, steady = point_mass(car, friction_model(car, friction))
     sol = solver.solve_lap(
         vehicle, mesh, n_sectors=n_sectors, openlap_compat=openlap_compat, smoothing=smoothing, channels=channels
     )
     out_of_range = bad >= 0
     status = solver.LapStatus.where(out_of_range, solver.LapStatus.parameter_out_of_range, sol.status)
     lap_time = jnp.where(out_of_range, jnp.inf, sol.lap_time)
-    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y)
+    return Lap(sol._replace(status=status, lap_time=lap_time), bad, vehicle.mu_x, vehicle.mu_y, steady)
 
 
 _compiled_lap = sensitivity.OnePointJit(_lap)
@@ -331,6 +337,8 @@ def simulate(
     top_speed = float(lap.solution.top_speed)  # from the compiled lap: computed eagerly, each operation would compile
     result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
     notes = [str(w.message) for w in caught]
+    if lap.steady is not None:
+        notes += cornering_load_warnings(car, lap.steady)
     ch = result.channels
     binding = (ch["power_limited_corner"] == 1) & (ch["speed"] >= ch["speed_envelope"] * (1 - 1e-12))
     capped = int(np.count_nonzero(binding))

@@ -11,6 +11,8 @@ import functools
 import json
 import math
 import pathlib
+import warnings
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -34,6 +36,10 @@ _SAME_NAME = (
 # m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
 DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
 MAX_RESOLUTION = 401  # angles per axis of a diagram: 401 x 401 points take minutes on a laptop CPU
+#: More than this share of the steady-state mu's speed weights resting on corner loads above a tyre model's
+#: tested ones gets a warning (`cornering_load_warnings`): the bundled car's few fastest speeds (7 %) load its
+#: outer rear wheel beyond the bundled tyre's FZMAX of 2000 N, which hardly moves its mu.
+EXTRAPOLATED_WEIGHT_SHARE = 0.1
 PRESSURE_SCATTER = 2e3  # Pa: a rig's scatter about its set pressure; a pressure this near the tested ones is tested
 ANGLE_LIMIT_DEG = 90.0  # steer and body slip stay below it: at 90 deg a wheel or the car moves sideways
 DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
@@ -72,35 +78,79 @@ def _pressures(low, high) -> str:
     return f"up to {high / 1e3:g} kPa" if low is None else f"from {low / 1e3:g} kPa up"
 
 
+class _TestedRange(NamedTuple):
+    """What a tyre model's data covers: its name in messages, what it does beyond, the largest tested load (N)
+    and the tested pressures (Pa); None where the file does not say."""
+
+    label: str
+    beyond: str
+    fz_max: float | None
+    pressures: tuple[float | None, float | None]
+
+
+def _tested(model) -> _TestedRange:
+    if isinstance(model, tyre.CoefficientGrid):
+        pressures = (float(np.min(model.pressure)), float(np.max(model.pressure)))
+        return _TestedRange(
+            "coefficient grid", "the grid holds its edge values beyond them", float(np.max(model.fz)), pressures
+        )
+    fz_max = tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
+    pressures = tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
+    return _TestedRange(f"{model.name!r}", "the Magic Formula extrapolates beyond them", fz_max, pressures)
+
+
 def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     """Where `car` uses its tyre models outside the range their data was tested over, so the friction there is
     extrapolated: a static corner load at `speed` (m/s, weight and downforce) above the largest tested load (a
     grid's last load, a .tir's FZMAX), and the tyre pressure more than `PRESSURE_SCATTER` outside the tested
     pressures (a grid's pressure axis, a .tir's PRESMIN..PRESMAX: a fit to one set pressure spans only the rig's
-    scatter about it). Computed on the host: reading a car compiles nothing."""
+    scatter about it). Computed on the host: reading a car compiles nothing. The loads at the cornering limit
+    are checked where the steady-state mu is solved (`cornering_load_warnings`)."""
     loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2
     pressure = float(car.tyre_pressure)
     notes = []
     for axle, model, load in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads):
-        if isinstance(model, tyre.CoefficientGrid):
-            label, holds = "coefficient grid", "the grid holds its edge values beyond them"
-            fz_max = float(np.max(model.fz))
-            p_min, p_max = float(np.min(model.pressure)), float(np.max(model.pressure))
-        else:
-            label, holds = f"{model.name!r}", "the Magic Formula extrapolates beyond them"
-            fz_max = tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
-            p_min, p_max = tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
-        if fz_max is not None and load > fz_max:
+        tested = _tested(model)
+        if tested.fz_max is not None and load > tested.fz_max:
             notes.append(
-                f"the {axle} tyre model ({label}) was tested up to {fz_max:g} N, but the car's static {axle} "
-                f"corner load at {speed:g} m/s is {load:.0f} N: {holds}, so its friction there is a guess"
+                f"the {axle} tyre model ({tested.label}) was tested up to {tested.fz_max:g} N, but the car's static "
+                f"{axle} corner load at {speed:g} m/s is {load:.0f} N: {tested.beyond}, so its friction there is a "
+                "guess"
             )
+        p_min, p_max = tested.pressures
         if (p_min is not None and pressure < p_min - PRESSURE_SCATTER) or (
             p_max is not None and pressure > p_max + PRESSURE_SCATTER
         ):
             notes.append(
-                f"the {axle} tyre model ({label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
-                f"pressure is {pressure / 1e3:g} kPa: {holds}, so its friction there is a guess"
+                f"the {axle} tyre model ({tested.label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
+                f"pressure is {pressure / 1e3:g} kPa: {tested.beyond}, so its friction there is a guess"
+            )
+    return notes
+
+
+def cornering_load_warnings(car, steady: ymd.SteadyMu) -> list[str]:
+    """Where the steady-state mu of `car` rests on corner loads above its tyre models' largest tested load: the
+    speeds whose best state loads a corner of an axle beyond it carry more than `EXTRAPOLATED_WEIGHT_SHARE` of
+    the speed weights. The static check (`tested_range_warnings`) cannot see these: at the limit the outer
+    wheels carry the load transfer as well (computed on the host from `steady`, nothing compiles)."""
+    weights = np.asarray(steady.weights, float)
+    total = weights.sum()
+    peak_per_axle = np.max(np.asarray(steady.wheel_loads, float), axis=-1)  # (k, 2): the outer corner of each axle
+    notes = []
+    for i, (axle, model) in enumerate(zip(("front", "rear"), (car.tyre_front, car.tyre_rear))):
+        tested = _tested(model)
+        if tested.fz_max is None or not total > 0:
+            continue
+        beyond = (peak_per_axle[:, i] > tested.fz_max) & (weights > 0)
+        share = weights[beyond].sum() / total
+        if share > EXTRAPOLATED_WEIGHT_SHARE:
+            speeds = ", ".join(f"{v:g}" for v in np.asarray(steady.speeds, float)[beyond])
+            peak = peak_per_axle[beyond, i].max()
+            notes.append(
+                f"the {axle} tyre model ({tested.label}) was tested up to {tested.fz_max:g} N, but at the cornering "
+                f"limit of the steady-state mu the outer {axle} corner carries up to {peak:.0f} N "
+                f"(at {speeds} m/s, {share:.0%} of the speed weights): {tested.beyond}, so "
+                "that share of the steady-state mu is a guess"
             )
     return notes
 
@@ -255,8 +305,9 @@ def steady_mu(
 
     Returns:
       A `ymd.SteadyMu`: ``.mu`` (the weighted value), ``.speeds`` (m/s), ``.mu_per_speed``, ``.found`` (a
-      zero-yaw-moment state existed; a speed without one has weight 0), and the steer, slip and Ay of each
-      speed's best state.
+      zero-yaw-moment state existed; a speed without one has weight 0), and the steer, slip, Ay and corner loads
+      of each speed's best state. Corner loads above a tyre model's tested ones give a warning
+      (`cornering_load_warnings`).
 
     Raises:
       ValueError: a speed below 5 m/s, a car without tyre models, bad angles, or no zero-yaw-moment state at
@@ -272,10 +323,12 @@ def steady_mu(
             f"body slip ±{slip_max_deg:g} deg: check the tyre data (signs, scalings such as LMUY) and the chassis "
             "(track widths, mass, CG height, roll centres), or widen steer_max_deg / slip_max_deg"
         )
+    for note in cornering_load_warnings(car, result):
+        warnings.warn(note, stacklevel=2)
     return result
 
 
-def steady_mu_value(
+def steady_mu_state(
     car,
     speeds: ArrayLike = DEFAULT_SPEEDS,
     weighting_speed: ArrayLike = 16.0,
@@ -285,17 +338,17 @@ def steady_mu_value(
     step_deg: float = STEADY_MU_STEP_DEG,
     narrow_steer: bool = True,
     options: ymd.Options | None = None,
-) -> Array:
-    """`steady_mu(...).mu` as a pure function: jit-able, vmap-able and differentiable w.r.t. the car's leaves.
+) -> ymd.SteadyMu:
+    """`steady_mu(...)` as a pure function: jit-able, vmap-able and differentiable w.r.t. the car's leaves.
 
-    Speeds given as concrete numbers are checked (≥ 5 m/s); traced speeds are not. It returns 0 when no speed
-    found a zero-yaw-moment state (`steady_mu` raises instead).
+    Speeds given as concrete numbers are checked (≥ 5 m/s); traced speeds are not. Its ``.mu`` is 0 when no
+    speed found a zero-yaw-moment state (`steady_mu` raises instead).
     """
     if not isinstance(speeds, jax.core.Tracer):
         _check_speeds(speeds)
     return _steady_state_mu(
         car, speeds, weighting_speed, (steer_max_deg, slip_max_deg, step_deg), narrow_steer, options
-    ).mu
+    )
 
 
 def steady_mu_output(car, **steady_mu_options) -> Array:
@@ -310,7 +363,7 @@ def steady_mu_output(car, **steady_mu_options) -> Array:
 
 def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) -> dict:
     """Plain numbers of a diagram (and a steady μ, None where there is none) for printing and JSON: limit point,
-    derivatives, SI/deg."""
+    derivatives, SI/deg; the steady μ's outer corner loads per speed as [front, rear], N."""
     out = {
         "speed_m_s": float(diagram.speed),
         "converged_fraction": float(jnp.mean(diagram.converged)),
@@ -334,6 +387,7 @@ def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) ->
             "speeds_m_s": np.asarray(steady.speeds).tolist(),
             "mu_per_speed": np.asarray(steady.mu_per_speed).tolist(),
             "found": np.asarray(steady.found).tolist(),
+            "outer_corner_load_N": np.max(np.asarray(steady.wheel_loads), axis=-1).tolist(),  # [front, rear]
         }
     )
     return out
@@ -358,6 +412,10 @@ def format_summary(summary: dict) -> str:
     else:
         per_speed = ", ".join(f"{v:g}: {m:.4f}" for v, m in zip(steady["speeds_m_s"], steady["mu_per_speed"]))
         lines.append(f"  steady mu {steady['mu']:.4f} (per speed, m/s: {per_speed})")
+        loads = ", ".join(
+            f"{v:g}: {f:.0f}/{r:.0f}" for v, (f, r) in zip(steady["speeds_m_s"], steady["outer_corner_load_N"])
+        )
+        lines.append(f"  outer corner loads there, front/rear N (per speed, m/s: {loads})")
     return "\n".join(lines)
 
 

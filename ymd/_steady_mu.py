@@ -16,9 +16,9 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from ._chassis import Chassis
+from ._chassis import Chassis, axles
 from ._diagram import MIN_SPEED, points
-from ._model import evaluate
+from ._model import evaluate, wheel_loads
 from ._numerics import safe_div
 from ._solve import Options, trim_root
 
@@ -35,6 +35,8 @@ class SteadyMu(NamedTuple):
       steer: Road-wheel steer of the best column at each speed, rad.
       slip: Body slip of the zero-yaw-moment state there, rad.
       lat_acc: Ay there, m/s².
+      wheel_loads: Corner loads there, N, shape (k, 2, 2): (front, rear) × (left, right) (the static loads where
+        no state was found).
       found: Whether a zero-yaw-moment state was found at each speed.
     """
 
@@ -45,6 +47,7 @@ class SteadyMu(NamedTuple):
     steer: Array
     slip: Array
     lat_acc: Array
+    wheel_loads: Array
     found: Array
 
 
@@ -148,6 +151,8 @@ def steady_mu(
     mu_best = jnp.where(any_found, mu[rows, j], 0.0)
     weights = jnp.where(any_found, speed_weights(speeds, weighting_speed), 0.0)
     total = jnp.sum(weights)
+    lat_acc_best = jnp.where(any_found, lat_acc[rows, j], 0.0)
+    loads = jax.vmap(lambda speed, ay: wheel_loads(axles(chassis, speed), ay)[0])(speeds, lat_acc_best)
     return SteadyMu(
         mu=jnp.where(total > 0, jnp.sum(weights * mu_best) / jnp.where(total > 0, total, 1.0), 0.0),
         speeds=speeds,
@@ -155,6 +160,7 @@ def steady_mu(
         weights=weights,
         steer=steer[j],
         slip=beta[rows, j],
-        lat_acc=jnp.where(any_found, lat_acc[rows, j], 0.0),
+        lat_acc=lat_acc_best,
+        wheel_loads=loads,
         found=any_found,
     )

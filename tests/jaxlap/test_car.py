@@ -12,6 +12,7 @@ import pytest
 
 import jaxlap
 import solver
+import tyre
 from jaxlap import cli, examples
 from jaxlap._parameters import ANY, PARAMETERS
 from jaxlap._params import param_value
@@ -237,7 +238,7 @@ def test_saved_car_gives_identical_laps_and_gradients(car, track, tmp_path):
         np.testing.assert_array_equal(a, b)
 
 
-def test_tyre_based_lap(tyre_car):
+def test_tyre_based_lap(tyre_car, tmp_path):
     """A car with tyre models laps on the four-wheel model's steady-state mu; the workbook mode is still there."""
     track = jaxlap.load_track(examples.track)
     tyre_based = jaxlap.simulate(tyre_car, track)
@@ -248,6 +249,20 @@ def test_tyre_based_lap(tyre_car):
     assert workbook.settings["mu_y"] == float(tyre_car.mu_y)
     assert np.isfinite(tyre_based.lap_time) and tyre_based.lap_time != workbook.lap_time
     assert float(jaxlap.lap_time(tyre_car, track)) == pytest.approx(tyre_based.lap_time, rel=1e-12)
+    assert tyre_based.warnings == ()  # its outer rear wheel passes the tyre's 2000 N at 7 % of the speed weights
+    steady = jaxlap.solve(tyre_car, track).steady
+    beyond = np.max(np.asarray(steady.wheel_loads)[:, 1], axis=-1) > 2000
+    assert float(np.sum(steady.weights[beyond]) / np.sum(steady.weights)) == pytest.approx(0.07, abs=0.005)
+    # A tyre rated to 1200 N: the lap names the corner loads its steady mu rests on (test_ymd_api.py tests the
+    # check itself).
+    text = examples.tyre.read_text().replace("FZMAX                    =    2000", "FZMAX                    =    1200")
+    (tmp_path / "rated.tir").write_text(text)
+    rated = tyre.load_tir(tmp_path / "rated.tir")
+    notes = jaxlap.simulate(dataclasses.replace(tyre_car, tyre_front=rated, tyre_rear=rated), track).warnings
+    assert (
+        len(notes) == 2
+        and "the rear tyre model ('rated.tir') was tested up to 1200 N, but at the cornering" in notes[1]
+    )
     narrow = jaxlap.with_params(tyre_car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
     with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):
         jaxlap.simulate(narrow, track)

@@ -17,6 +17,7 @@ from jaxlap import _ymd
 from jaxlap.cli import main
 
 RESOLUTION = 5  # the CLI test below uses the same grid, so both share one compiled diagram
+COARSE_STEADY = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)  # a small steady mu
 
 
 @pytest.fixture(scope="module")
@@ -93,18 +94,18 @@ def test_errors(car):
 def test_a_car_without_steady_grip_is_named_not_averaged(car):
     settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
     narrow = jaxlap.with_params(car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
-    assert float(_ymd.steady_mu_value(narrow, **settings)) == 0.0
+    assert float(_ymd.steady_mu_state(narrow, **settings).mu) == 0.0
     with pytest.raises(ValueError, match=r"no zero-yaw-moment state with grip \(mu > 0\) .* check the tyre data"):
         jaxlap.steady_mu(narrow, **settings)  # the lap's message: test_car.py::test_tyre_based_lap
 
 
-def test_steady_mu_value_is_differentiable_through_the_car(car):
+def test_steady_mu_state_is_differentiable_through_the_car(car):
     # A coarse grid keeps the test small: gradients w.r.t. car leaves, through four_wheel, vs central differences.
     settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
 
     def mu(values):
         changed = eqx.tree_at(lambda c: (c.cg_height, c.cl_scale, c.tyre_pressure), car, tuple(values))
-        return _ymd.steady_mu_value(changed, **settings)
+        return _ymd.steady_mu_state(changed, **settings).mu
 
     p0 = jnp.stack([car.cg_height, car.cl_scale, car.tyre_pressure])
     value, grad = jax.jit(jax.value_and_grad(mu))(p0)
@@ -145,6 +146,56 @@ def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
         "front tyre model (coefficient grid) was tested up to 400 N"
         in _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=grid))[0]
     )
+
+
+def _with_fz_max(path, fz_max: float):
+    """The bundled tyre as a file rated up to `fz_max` N."""
+    text = jaxlap.examples.tyre.read_text()
+    lines = [(f"FZMAX = {fz_max:g}" if line.split("=")[0].strip() == "FZMAX" else line) for line in text.splitlines()]
+    path.write_text("\n".join(lines))
+    return tyre.load_tir(path)
+
+
+def test_the_steady_states_corner_loads_balance_the_car(car):
+    # Independent of the load-transfer rule: the four loads carry weight and downforce, and their left-right
+    # differences the roll moment m*Ay*h (no wheel lifts on the bundled car).
+    steady = jaxlap.steady_mu(car, **COARSE_STEADY)
+    chassis = _ymd.four_wheel(car)
+    tracks = np.array([float(car.track_front), float(car.track_rear)])
+    for speed, lat_acc, loads in zip(steady.speeds, steady.lat_acc, np.asarray(steady.wheel_loads)):
+        np.testing.assert_allclose(loads.sum(axis=-1), ymd.static_loads(chassis, speed), rtol=1e-12)
+        moment = np.sum((loads[:, 1] - loads[:, 0]) / 2 * tracks)
+        assert moment == pytest.approx(float(car.mass * lat_acc * car.cg_height), rel=1e-12)
+    summary = _ymd.diagram_summary(jaxlap.yaw_moment_diagram(car, 16.0, resolution=RESOLUTION), steady)
+    assert summary["steady_mu"]["outer_corner_load_N"] == np.max(steady.wheel_loads, axis=-1).tolist()
+    assert "outer corner loads there, front/rear N" in _ymd.format_summary(summary)
+
+
+def test_cornering_loads_above_the_tested_loads_are_named(car, tmp_path):
+    # Static loads of 700-900 N pass a 1100 N grid, but the outer wheels at the limit carry about 1300-1500 N:
+    # the grid holds its 1100 N values there, and every speed weight rests on them.
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 600.0, 1100.0])
+    on_grid = dataclasses.replace(car, tyre_front=grid, tyre_rear=grid)
+    assert _ymd.tested_range_warnings(on_grid) == []
+    with pytest.warns(UserWarning) as record:
+        jaxlap.steady_mu(on_grid, **COARSE_STEADY)
+    notes = [str(w.message) for w in record]
+    assert len(notes) == 2
+    assert notes[1].startswith("the rear tyre model (coefficient grid) was tested up to 1100 N, but at the cornering")
+    assert "(at 12, 20 m/s, 100% of the speed weights): the grid holds its edge values" in notes[1]
+    # A .tir rated to 1450 N: only the faster speed's outer wheels go beyond it, with that speed's share.
+    rated = dataclasses.replace(
+        car, tyre_front=_with_fz_max(tmp_path / "a.tir", 1450), tyre_rear=_with_fz_max(tmp_path / "b.tir", 1450)
+    )
+    steady = _ymd.steady_mu_state(rated, **COARSE_STEADY)
+    share = float(steady.weights[1] / steady.weights.sum())
+    rear = np.asarray(steady.wheel_loads)[:, 1].max(axis=-1)
+    assert rear[0] < 1450 < rear[1]
+    notes = _ymd.cornering_load_warnings(rated, steady)
+    assert len(notes) == 2 and f"outer rear corner carries up to {rear[1]:.0f} N (at 20 m/s, {share:.0%} of" in notes[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        jaxlap.steady_mu(car, **COARSE_STEADY)  # the bundled car's loads are within its tyre's 2000 N
 
 
 def test_set_on_the_command_line_checks_the_tested_ranges_again():
