@@ -21,7 +21,7 @@ from ._parameters import PARAMETER_NAMES
 from ._params import parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
-from ._ymd import cornering_load_warnings, steady_mu_state
+from ._ymd import steady_mu_state, steady_state_warnings
 from .io._cells import input_file
 
 SAVED_SUFFIXES = (".npz", ".json")
@@ -338,7 +338,7 @@ def simulate(
     result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
     notes = [str(w.message) for w in caught]
     if lap.steady is not None:
-        notes += cornering_load_warnings(car, lap.steady)
+        notes += steady_state_warnings(car, lap.steady)
     ch = result.channels
     binding = (ch["power_limited_corner"] == 1) & (ch["speed"] >= ch["speed_envelope"] * (1 - 1e-12))
     capped = int(np.count_nonzero(binding))

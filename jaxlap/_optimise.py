@@ -174,7 +174,8 @@ def optimise(
     for name, pair in given.items():
         if not (isinstance(pair, (tuple, list)) and len(pair) == 2):
             unit = parameter_info(name).unit
-            raise ValueError(f"bounds of {name!r} must be a pair (low, high) in {unit}, got {pair!r}")
+            in_unit = "" if unit == "-" else f" in {unit}"
+            raise ValueError(f"bounds of {name!r} must be a pair (low, high){in_unit}, got {pair!r}")
     limits = {name: given.get(name) or default_bounds(name, theta0[name]) for name in names}
     box = sensitivity.check_box(theta0, limits)
     for name, (low, high) in box.items():

@@ -6,6 +6,7 @@ coefficients of the tyre models: `tyre_front.LMUY`, `tyre_rear.PKY1`, and `tyre.
 
 import dataclasses
 import difflib
+import warnings
 
 import equinox as eqx
 import jax
@@ -38,8 +39,9 @@ def parameter_info(name: str) -> Parameter:
     """The table entry of a canonical parameter (unit, range, help, category, typical step, effect).
 
     Tyre coefficients (`tyre_front.LMUY`, `tyre.PKY1`) get an entry of their own: SI units as in the `.tir`
-    file after its [UNITS] conversion, any finite value (> 0 for `tyre.POSITIVE`, such as FNOMIN in N), a
-    typical step of 0.01 in those units (1 % of a scaling factor such as LMUY, which is about 1).
+    file after its [UNITS] conversion, any finite value (> 0 for `tyre.POSITIVE`, such as FNOMIN in N; NOMPRES
+    and INFLPRES within the range of `tyre_pressure`), a typical step of 0.01 in those units (1 % of a scaling
+    factor such as LMUY, which is about 1).
 
     Raises:
       ValueError: an unknown name (the message lists the valid ones).
@@ -48,7 +50,7 @@ def parameter_info(name: str) -> Parameter:
         return TABLE[name]
     split = _split_tyre_name(name)
     if split is None:
-        close = difflib.get_close_matches(str(name), PARAMETER_NAMES, n=3)
+        close = difflib.get_close_matches(str(name).lower(), PARAMETER_NAMES, n=3)
         hint = f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
         raise ValueError(
             f"unknown parameter {name!r}{hint}; valid names are: {', '.join(PARAMETER_NAMES)}, and tyre coefficients "
@@ -56,10 +58,14 @@ def parameter_info(name: str) -> Parameter:
         )
     axles, key = split
     positive = key in tyre.POSITIVE
+    if key in tyre.PRESSURE_COEFFICIENTS:  # a tyre pressure, Pa, like the car's own
+        unit, value_range = "Pa", TABLE["tyre_pressure"].range
+    else:
+        unit, value_range = (tyre.POSITIVE[key][1], POSITIVE) if positive else ("SI", ANY)
     return Parameter(
         name=name,
-        unit=tyre.POSITIVE[key][1] if positive else "SI",
-        range=POSITIVE if positive else ANY,
+        unit=unit,
+        range=value_range,
         help=f"Magic Formula coefficient {key} of the {' and '.join(a.removeprefix('tyre_') for a in axles)} tyre",
         category="Tyre model",
         typical_step=0.01,
@@ -106,6 +112,17 @@ def range_message(name: str, value) -> str:
     return f"parameter {name!r} must be {parameter_info(name).expected()}, got {shown!r}"
 
 
+def unusual_value_note(info: Parameter, value: float) -> str | None:
+    """Why a value (SI) of a parameter is most likely a unit mistake, outside its entry's `usual` span of race
+    cars (280 m of CG height, given in mm), or None; the reader and `with_params` warn with it."""
+    if info.usual is None or info.usual.contains(np.asarray(value)):
+        return None
+    return (
+        f"{float(value):g} {info.unit} is outside {info.usual.low:g}..{info.usual.high:g} {info.unit}, the usual span "
+        "of race cars; check the unit"
+    )
+
+
 def as_leaf(value) -> jnp.ndarray:
     """A parameter value as a car leaf: a float array of the default float type, never weakly typed (so a value
     set by name compiles like the value read from a workbook). `device_put`: `jnp.asarray` would compile a
@@ -127,6 +144,9 @@ def _check_value(name: str, value):
         raise ValueError(f"parameter {name!r} must be a scalar, got shape {arr.shape}")
     if not np.all(info.range.contains(arr)):
         raise ValueError(range_message(name, value))
+    note = unusual_value_note(info, arr) if arr.ndim == 0 else None
+    if note:
+        warnings.warn(f"parameter {name!r}: {note}", stacklevel=3)
     if name == "engine_speed" and np.any(np.diff(arr) <= 0):
         raise ValueError(f"parameter 'engine_speed' must be strictly increasing (rad/s), got {value!r}")
     return as_leaf(arr)

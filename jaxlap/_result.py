@@ -9,6 +9,8 @@ import numpy as np
 
 import solver
 
+from .io._cells import output_folder
+
 EXPORT_FREQUENCY = 50.0  # Hz, OpenLAP's time-based export rate
 
 
@@ -57,8 +59,7 @@ class LapResult:
 
     def write(self, out_dir) -> list[Path]:
         """Write summary.json, channels.csv and export_50Hz.csv into `out_dir`; returns the paths."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        out = output_folder(out_dir)
         paths = [out / "summary.json", out / "channels.csv", out / "export_50Hz.csv"]
         paths[0].write_text(json.dumps(self.summary(), indent=2) + "\n")
         self.write_channels_csv(paths[1])
@@ -138,7 +139,7 @@ def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
         "speed_mean_mps": float(v.mean()),
         "sector_speed_min_mps": [float(v[sector == s].min()) for s in sectors],
         "sector_speed_max_mps": [float(v[sector == s].max()) for s in sectors],
-        "lat_acc_max_mps2": float(ay[np.argmax(np.abs(ay))]),
+        "lat_acc_max_mps2": float(ay[np.argmax(np.abs(ay))]),  # OpenLAP's KPI: the signed ay of largest |ay|
         "long_acc_max_mps2": float(channels["long_acc"].max()),
         "long_acc_min_mps2": float(channels["long_acc"].min()),
         "vehicle_top_speed_mps": float(vehicle_top_speed),

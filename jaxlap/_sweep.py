@@ -68,6 +68,8 @@ class _NamedSetter:
         return sensitivity.qualified_name(self.setter)
 
 
+TORQUE_CURVE = ("engine_speed", "engine_torque")  # vector parameters of one length: a case changes one of them
+
 #: Sweep axes that are not parameters: name -> (setter, getter of today's value, unit).
 DERIVED_AXES: dict[str, tuple[Setter, Callable[[Car], float], str]] = {
     "aero_efficiency": (_NamedSetter(set_aero_efficiency), aero_efficiency, "-"),
@@ -290,6 +292,11 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
             raise ValueError(f"sweep axis {name!r}: give values, or (values, setter(car, value) -> car[, getter])")
         baseline = float(spec[2](car)) if len(spec) == 3 else None
         return np.asarray(spec[0], float), spec[1], baseline, ""
+    if callable(spec):
+        raise ValueError(
+            f"sweep axis {name!r}: a function axis is (values, setter(car, value) -> car[, getter]), not a bare "
+            "function"
+        )
     values = np.asarray(spec, float)
     if name in DERIVED_AXES:
         setter, getter, unit = DERIVED_AXES[name]
@@ -298,16 +305,23 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
                 f"sweep axis 'cl_area': |CL| x cl_scale x frontal area, m^2, is >= 0 (CL keeps its sign: downforce "
                 f"stays downforce), got {values[values < 0][0]:g}"
             )
+        if name == "aero_efficiency" and not np.all(values > 0):
+            raise ValueError(f"sweep axis 'aero_efficiency': |CL/CD| is > 0, got {values[~(values > 0)][0]:g}")
         return values, setter, getter(car), unit
     info = parameter_info(name)  # a ValueError naming the valid names for an unknown one
     value = np.asarray(param_value(car, name), float)
     if value.ndim == 0:
         return values, None, float(value), info.unit
-    if values.ndim == 1:
+    if values.ndim != 2:
         raise ValueError(
             f"sweep axis {name!r}: a vector parameter ({value.size} value{'s' * (value.size > 1)} on this car) "
-            f"takes a vector per case, values of shape (cases, {value.size}), not one number; or sweep a scalar such "
+            f"takes a vector per case, values of shape (cases, n), got shape {values.shape}; or sweep a scalar such "
             "as final_drive"
+        )
+    if name in TORQUE_CURVE and values.shape[1] != value.size:
+        raise ValueError(
+            f"sweep axis {name!r}: the car's torque curve has {value.size} points (engine_speed and engine_torque "
+            f"have one value each per point), got {values.shape[1]} per case"
         )
     return values, None, None, info.unit
 

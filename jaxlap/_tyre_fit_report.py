@@ -10,6 +10,7 @@ import tyre
 from solver import G
 
 from ._tyre_report import format_tyre_report, tyre_report
+from .io._cells import output_folder
 
 
 def fit_summary(fit: tyre.TyreFit) -> dict:
@@ -148,8 +149,7 @@ def write_fit_report(fit: tyre.TyreFit, out_dir: str | pathlib.Path) -> list[pat
     """Write ``fit_report.txt``, ``fit_summary.json`` and the fit plots into ``out_dir`` (created if needed)."""
     from .plots.tyre_fit import plot_fit
 
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     text = out / "fit_report.txt"
     text.write_text(format_fit_report(fit) + "\n", encoding="utf-8")
     summary = out / "fit_summary.json"

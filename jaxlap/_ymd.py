@@ -25,6 +25,7 @@ import ymd
 
 from . import _traced
 from ._options import filled_options
+from .io._cells import output_folder
 
 # Chassis numbers read from the car under the same names (`cl` is folded with `cl_scale`).
 _SAME_NAME = (
@@ -128,6 +129,33 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     return notes
 
 
+def steady_state_warnings(car, steady: ymd.SteadyMu, steer_max_deg: float = STEADY_MU_STEER_MAX_DEG) -> list[str]:
+    """What limits a steady-state mu of `car` solved over steer 0..`steer_max_deg`: speeds without a
+    zero-yaw-moment state (weight 0: km/h typed for m/s, say), speeds whose best state lies at the largest steer
+    searched (the limit may lie beyond it, so their mu is a lower bound), and `cornering_load_warnings`. On the
+    host, from `steady`."""
+    speeds, found = np.asarray(steady.speeds, float), np.asarray(steady.found)
+    at_edge = found & np.isclose(np.rad2deg(np.asarray(steady.steer, float)), steer_max_deg)
+    notes = []
+    if found.any() and not found.all():
+        notes.append(
+            f"no zero-yaw-moment state with grip at {_listed(speeds[~found])} m/s: those speeds get weight 0 in the "
+            "steady-state mu (speeds are in m/s: 90 m/s is 324 km/h); check them, or widen steer_max_deg / "
+            "slip_max_deg"
+        )
+    if at_edge.any():
+        notes.append(
+            f"the best zero-yaw-moment state at {_listed(speeds[at_edge])} m/s lies at the largest steer searched, "
+            f"{steer_max_deg:g} deg: the cornering limit may need more steer, so the steady-state mu there is a "
+            "lower bound; widen steer_max_deg"
+        )
+    return notes + cornering_load_warnings(car, steady)
+
+
+def _listed(speeds) -> str:
+    return ", ".join(f"{v:g}" for v in speeds)
+
+
 def cornering_load_warnings(car, steady: ymd.SteadyMu) -> list[str]:
     """Where the steady-state mu of `car` rests on corner loads above its tyre models' largest tested load: the
     speeds whose best state loads a corner of an axle beyond it carry more than `EXTRAPOLATED_WEIGHT_SHARE` of
@@ -144,7 +172,7 @@ def cornering_load_warnings(car, steady: ymd.SteadyMu) -> list[str]:
         beyond = (peak_per_axle[:, i] > tested.fz_max) & (weights > 0)
         share = weights[beyond].sum() / total
         if share > EXTRAPOLATED_WEIGHT_SHARE:
-            speeds = ", ".join(f"{v:g}" for v in np.asarray(steady.speeds, float)[beyond])
+            speeds = _listed(np.asarray(steady.speeds, float)[beyond])
             peak = peak_per_axle[beyond, i].max()
             notes.append(
                 f"the {axle} tyre model ({tested.label}) was tested up to {tested.fz_max:g} N, but at the cornering "
@@ -269,7 +297,7 @@ def _steady_grids(steer_max_deg: float, slip_max_deg: float, step_deg: float, dt
 
 
 def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: bool, options) -> ymd.SteadyMu:
-    """The one evaluation behind `steady_mu` and `steady_mu_value`; `angles_deg` = (steer max, slip max, step)."""
+    """The one evaluation behind `steady_mu` and `steady_mu_state`; `angles_deg` = (steer max, slip max, step)."""
     dtype = _dtype(car)
     steer, slip = _steady_grids(*angles_deg, dtype)
     args = (four_wheel(car), jnp.asarray(speeds, dtype), jnp.asarray(weighting_speed, dtype), steer, slip)
@@ -306,8 +334,8 @@ def steady_mu(
     Returns:
       A `ymd.SteadyMu`: ``.mu`` (the weighted value), ``.speeds`` (m/s), ``.mu_per_speed``, ``.found`` (a
       zero-yaw-moment state existed; a speed without one has weight 0), and the steer, slip, Ay and corner loads
-      of each speed's best state. Corner loads above a tyre model's tested ones give a warning
-      (`cornering_load_warnings`).
+      of each speed's best state. Speeds without a state, best states at the largest steer and corner loads
+      above a tyre model's tested ones give warnings (`steady_state_warnings`).
 
     Raises:
       ValueError: a speed below 5 m/s, a car without tyre models, bad angles, or no zero-yaw-moment state at
@@ -323,7 +351,7 @@ def steady_mu(
             f"body slip ±{slip_max_deg:g} deg: check the tyre data (signs, scalings such as LMUY) and the chassis "
             "(track widths, mass, CG height, roll centres), or widen steer_max_deg / slip_max_deg"
         )
-    for note in cornering_load_warnings(car, result):
+    for note in steady_state_warnings(car, result, steer_max_deg):
         warnings.warn(note, stacklevel=2)
     return result
 
@@ -422,8 +450,7 @@ def format_summary(summary: dict) -> str:
 def write_diagram(diagram: ymd.Diagram, summary: dict, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
     """The diagram's matrices as CSV (rows = steer, columns = slip, degrees in the headers) and the summary as
     JSON (``ymd.json``, with the matrices in SI units)."""
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     steer_deg, slip_deg = np.rad2deg(np.asarray(diagram.steer)), np.rad2deg(np.asarray(diagram.slip))
     paths = []
     for name, unit in (("lat_acc", "m/s^2"), ("yaw_moment", "N*m"), ("mu", "-"), ("converged", "bool")):

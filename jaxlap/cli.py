@@ -78,14 +78,12 @@ def _parse_set(items: list[str]) -> dict:
 def output_folder(text: str) -> Path:
     """An output folder argument: any path but an existing file, created here, before the command computes
     anything (a folder that cannot be made would lose its results at the end)."""
-    path = Path(text)
-    if path.exists() and not path.is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a file; expected a folder (created if missing)")
+    from .io._cells import output_folder as checked_folder
+
     try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise argparse.ArgumentTypeError(f"{text}: cannot create the folder ({error.strerror})") from None
-    return path
+        return checked_folder(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def output_file(*suffixes: str):

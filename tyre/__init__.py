@@ -8,6 +8,7 @@ All inputs and outputs use ISO-W axes and SI units (N, m, rad, Pa, m/s).
 from ._bin_fit import BinFit as BinFit
 from ._bin_fit import fit_bins as fit_bins
 from ._coefficients import POSITIVE as POSITIVE
+from ._coefficients import PRESSURE_COEFFICIENTS as PRESSURE_COEFFICIENTS
 from ._coefficients import PRESSURE_SPAN as PRESSURE_SPAN
 from ._coefficients import REQUIRED as REQUIRED
 from ._conventions import as_measured as as_measured

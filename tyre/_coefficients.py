@@ -10,6 +10,8 @@ rigid tyre) are 0, Q_RE0 is 1, PKY4 is 2 (the MF 5.2 form of Kyα), LONGVL 16.7 
 
 from __future__ import annotations
 
+import numpy as np
+
 # Magic Formula version of the equations by FITTYP (6, 21: MF 5.2 / PAC2002; 61, 62: MF 6.1 / 6.2).
 FITTYP_VERSION = {6: 52, 21: 52, 61: 61, 62: 61}
 FITTYP_LABEL = {6: "5.2", 21: "5.2", 61: "6.1", 62: "6.2"}  # the version a file declares
@@ -79,6 +81,22 @@ POSITIVE: dict[str, tuple[str, str]] = {"FNOMIN": ("VERTICAL", "N"), "UNLOADED_R
 # Inflation pressures a tyre runs at, Pa (10 kPa to 1 MPa: FSAE about 80 kPa, a truck about 800 kPa). A value
 # outside was written in another unit (kPa or psi in a file or cell that holds Pa).
 PRESSURE_SPAN = (1e4, 1e6)
+PRESSURE_COEFFICIENTS = ("NOMPRES", "INFLPRES")  # the coefficients that are pressures, Pa (0: no pressure data)
+
+
+def pressure_problem(value) -> str | None:
+    """Why `value` (Pa, a concrete number or array) is not a tyre pressure, or None: a value outside
+    `PRESSURE_SPAN` was written in another unit."""
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    low, high = PRESSURE_SPAN
+    bad = values[~((values >= low) & (values <= high))]
+    if bad.size == 0:
+        return None
+    return (
+        f"{bad[0]:g} Pa is not a tyre pressure (expected {low / 1e3:g} to {high / 1e3:g} kPa, given in Pa: 83 kPa "
+        "is 83000): a value in kPa, bar or psi?"
+    )
+
 
 # Coefficients MF 5.2 fixes (Kyα has the 5.2 form sin[2·atan(...)]).
 MF52_FIXED = {"PKY4": 2.0}

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
+from ._coefficients import pressure_problem
 from ._magic_formula import Forces, MagicFormula
 from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
 
@@ -391,6 +392,23 @@ def evaluate(
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
 
 
+def check_inputs(function: str, uses_pressure: bool, **inputs) -> None:
+    """ValueError naming the inputs of `function` whose shapes do not broadcast against each other (shapes are
+    known under `jit` too), or, where the model `uses_pressure` (MF 5.2 ignores it), a concrete input `pressure`
+    (Pa) that is not a tyre pressure (`pressure_problem`)."""
+    shapes = {name: jnp.shape(x) for name, x in inputs.items() if x is not None}
+    try:
+        jnp.broadcast_shapes(*shapes.values())
+    except ValueError:
+        listed = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
+        raise ValueError(f"tyre.{function}: the inputs' shapes do not broadcast against each other: {listed}") from None
+    pressure = inputs.get("pressure")
+    if uses_pressure and pressure is not None and not isinstance(pressure, jax.core.Tracer):
+        problem = pressure_problem(pressure)
+        if problem:
+            raise ValueError(f"tyre.{function}: pressure {problem}")
+
+
 def _public_inputs(model: MagicFormula, alpha, gamma, pressure, vx, alpha_star: bool, gamma_star, ey_sign: str):
     """The arguments of `forces` and `lateral_force` in the right-hand tyre's axes, with the file's defaults:
     (sign of the mirror, α, γ, pressure, Vx, γ* choice)."""
@@ -427,7 +445,8 @@ def forces(
       kappa: Longitudinal slip ratio κ (−1 = locked wheel).
       alpha: Slip angle α, rad (in ISO-W a positive α gives a negative Fy).
       gamma: Inclination angle γ, rad.
-      pressure: Inflation pressure, Pa; None uses the file's INFLPRES (ignored by MF 5.2).
+      pressure: Inflation pressure, Pa (10 kPa to 1 MPa: another figure is an error); None uses the file's
+        INFLPRES (MF 5.2 ignores it).
       vx: Forward speed of the contact centre, m/s; None uses the file's LONGVL.
 
     Other arguments (conventions; the defaults are TNO MF-Tyre's and MFeval useMode 211's):
@@ -442,6 +461,7 @@ def forces(
       A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
       ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
+    check_inputs("forces", model.version != 52, fz=fz, kappa=kappa, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
     )
@@ -486,6 +506,7 @@ def lateral_force(
     Evaluating only that takes about a third of the work of `forces` to trace and compile, which matters inside
     the yaw moment diagram's nested fixed points. Arguments as for `forces` (broadcast, ISO-W, SI).
     """
+    check_inputs("lateral_force", model.version != 52, fz=fz, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
     )

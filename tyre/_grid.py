@@ -12,11 +12,12 @@ import json
 import pathlib
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._equations import common, mu_prime, pure_lateral, pure_longitudinal, sine_curve, stiffness_factor
+from ._equations import check_inputs, common, mu_prime, pure_lateral, pure_longitudinal, sine_curve, stiffness_factor
 from ._magic_formula import MagicFormula, replace
 from ._numerics import sgn
 
@@ -45,6 +46,13 @@ class CoefficientGrid(eqx.Module):
     values: dict[str, Array]
 
     def __check_init__(self):
+        for axis in ("gamma", "fz", "pressure"):
+            values = getattr(self, axis)
+            if not isinstance(values, jax.core.Tracer) and not np.all(np.diff(np.asarray(values, dtype=float)) > 0):
+                raise ValueError(
+                    f"CoefficientGrid axis {axis} must be strictly increasing, got {np.asarray(values).tolist()} "
+                    "(sort the values; the interpolation reads them in order)"
+                )
         shape = tuple(jnp.shape(a)[0] for a in (self.gamma, self.fz, self.pressure))
         missing = [k for k in LATERAL if k not in self.values]
         if missing:
@@ -142,6 +150,7 @@ def grid_forces(
     Returns:
       `GridForces`; Fy0 is evaluated at ``alpha`` and Fx0 at ``kappa`` (pure slip each).
     """
+    check_inputs("grid_forces", True, fz=fz, kappa=kappa, alpha=alpha, gamma=gamma, pressure=pressure)
     fz = jnp.maximum(jnp.asarray(fz), 0.0)
     v = interpolate(grid, gamma, fz, pressure)
     dy = v["muy"] * fz
@@ -324,6 +333,9 @@ def load_grid(path: str | pathlib.Path) -> CoefficientGrid:
         raise ValueError(f"{path}: {err}") from None
 
 
+GRIP_SCALE_MAX = 5.0  # a friction multiplier above it is a percentage (75 for 0.75), not a rig-to-road factor
+
+
 def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):
     """Scale the friction (peak forces) of a tyre by ``factor`` without changing its slip stiffnesses.
 
@@ -332,7 +344,17 @@ def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):
     it multiplies μx, μy, SVx and SVy, which is the same change except for the small camber part SVyγ/Kyα
     of the MF 6.1 SHy (4.E27), which a grid cannot separate. Typical use: 0.75, because rig data
     over-predicts friction.
+
+    Raises:
+      ValueError: a concrete factor outside (0, `GRIP_SCALE_MAX`] (traced factors are not checked).
     """
+    if not isinstance(factor, jax.core.Tracer):
+        values = np.asarray(factor, dtype=float)
+        if not np.all((values > 0) & (values <= GRIP_SCALE_MAX)):
+            raise ValueError(
+                f"scale_grip: factor must be a multiplier of the friction within (0, {GRIP_SCALE_MAX:g}] (0.75 for "
+                f"75 %), got {values.tolist()!r}"
+            )
     if isinstance(tyre, CoefficientGrid):
         values = {k: v * factor if k in _GRIP_SCALED else v for k, v in tyre.values.items()}
         return eqx.tree_at(lambda g: g.values, tyre, values)

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import FITTYP_LABEL, FITTYP_VERSION
+from ._coefficients import FITTYP_LABEL, FITTYP_VERSION, PRESSURE_COEFFICIENTS, pressure_problem
 from ._tir import TirFile
 
 
@@ -49,6 +49,10 @@ class MagicFormula(eqx.Module):
     def __getitem__(self, key: str):
         """Coefficient by its .tir name (case-insensitive)."""
         return self.params[key.upper()]
+
+    def __contains__(self, key) -> bool:
+        """Whether the model has the coefficient `key` (a .tir name, case-insensitive)."""
+        return isinstance(key, str) and key.upper() in self.params
 
 
 class Forces(eqx.Module):
@@ -94,7 +98,8 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
 
     Raises:
       KeyError: for a name the model does not have.
-      ValueError: for a concrete value that is not a finite number (traced values are not checked).
+      ValueError: for a concrete value that is not a finite number, or a pressure coefficient (NOMPRES, INFLPRES)
+        that is neither 0 nor a pressure in Pa (traced values are not checked).
     """
     params = dict(model.params)
     for key, value in coefficients.items():
@@ -108,5 +113,8 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
                 finite = False
             if not finite:
                 raise ValueError(f"{model.name or 'model'}: coefficient {name} must be a finite number, got {value!r}")
+            problem = pressure_problem(value) if name in PRESSURE_COEFFICIENTS and np.any(value != 0) else None
+            if problem:
+                raise ValueError(f"{model.name or 'model'}: coefficient {name} = {problem}")
         params[name] = jnp.asarray(value)
     return eqx.tree_at(lambda m: m.params, model, params)

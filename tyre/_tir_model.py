@@ -16,8 +16,9 @@ from ._coefficients import (
     FITTYP_VERSION,
     MF52_FIXED,
     POSITIVE,
-    PRESSURE_SPAN,
+    PRESSURE_COEFFICIENTS,
     REQUIRED,
+    pressure_problem,
 )
 from ._conventions import as_measured
 from ._magic_formula import MagicFormula
@@ -116,12 +117,11 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         raise ValueError(
             f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
         )
-    low, high = PRESSURE_SPAN
-    for key in ("NOMPRES", "INFLPRES"):
-        if params[key] != 0 and not low <= params[key] <= high:
+    for key in PRESSURE_COEFFICIENTS:
+        problem = pressure_problem(params[key]) if params[key] != 0 else None
+        if problem:
             raise ValueError(
-                f"{where}: [OPERATING_CONDITIONS] key {key} = {params[key]:g} Pa is not a tyre pressure (expected "
-                f"{low / 1e3:g} to {high / 1e3:g} kPa, in the file's [UNITS] PRESSURE): a value in kPa or psi?"
+                f"{where}: [OPERATING_CONDITIONS] key {key} = {problem} (read in the file's [UNITS] PRESSURE)"
             )
     for key, (section, unit) in POSITIVE.items():
         if params[key] <= 0:

@@ -15,6 +15,18 @@ def input_file(path, what: str) -> Path:
     return path
 
 
+def output_folder(path) -> Path:
+    """`path` as a folder to write into, created if missing, or a ValueError saying why it cannot be one."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{path} is a file; expected a folder (created if missing)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ValueError(f"{path}: cannot create the folder ({error.strerror})") from None
+    return path
+
+
 def open_workbook(path: str | Path) -> openpyxl.Workbook:
     """Open an .xlsx workbook with its cell values (cached formula results), fully parsed.
 

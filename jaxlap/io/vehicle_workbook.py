@@ -25,7 +25,7 @@ import solver
 import tyre
 from jaxlap._car import Car
 from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, unit_key
-from jaxlap._params import as_leaf, range_message
+from jaxlap._params import as_leaf, range_message, unusual_value_note
 from jaxlap._ymd import tested_range_warnings
 from jaxlap.io._cells import finite_number, input_file, open_workbook
 
@@ -80,13 +80,9 @@ def _read_number(param: Parameter, value, unit, where: str) -> float:
     si = number * units[key]
     if not param.range.contains(np.asarray(si)):
         raise ValueError(f"{where}: {range_message(param.name, si)} (cell: {value!r} {key})")
-    if param.usual is not None and not param.usual.contains(np.asarray(si)):
-        warnings.warn(
-            f"{where} ({param.name}): {si:g} {param.unit} is outside {param.usual.low:g}..{param.usual.high:g} "
-            f"{param.unit}, the usual span of race cars; check the unit (cell: {value!r} {key})",
-            UserWarning,
-            stacklevel=5,
-        )
+    note = unusual_value_note(param, si)
+    if note:
+        warnings.warn(f"{where} ({param.name}): {note} (cell: {value!r} {key})", UserWarning, stacklevel=5)
     return si
 
 

@@ -9,6 +9,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
+from ..io._cells import output_folder
+
 A4_LANDSCAPE = (11.7, 8.3)  # inches
 
 
@@ -107,8 +109,7 @@ def plot_gg(result, car, path) -> Path:
 
 def plot_lap(result, car, track, out_dir) -> list[Path]:
     """Write the lap's PNG figures into `out_dir`; returns their paths."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     return [
         plot_speed_trace(result, out / "speed_trace.png"),
         plot_track_speed(result, track, out / "track_speed.png"),

@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..io._cells import output_folder
+
 _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
 
@@ -141,8 +143,7 @@ def plot_sweep(result, out_dir) -> list[pathlib.Path]:
     .png): a line for one varied axis (the lap time with the sectors when swept), contour and surface for two
     (single-value axes of a grid only fix a parameter); none for more varied axes or a zipped sweep of several
     axes."""
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     varied = len(_varied(result)) if result.grid else len(result.axes)
     if varied == 1:
         figures = {"line": _line}

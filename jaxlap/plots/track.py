@@ -12,6 +12,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from .._track import Track  # noqa: E402
+from ..io._cells import output_folder
 
 _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
@@ -101,8 +102,7 @@ def plot_track(track: Track, out_dir: str | pathlib.Path) -> list[pathlib.Path]:
       The paths written: `track_map.png` (map coloured by curvature, with start and direction),
       `track_curvature.png` and `track_elevation.png` (against distance, with sector boundaries).
     """
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = output_folder(out_dir)
     paths = [out_dir / name for name in ("track_map.png", "track_curvature.png", "track_elevation.png")]
     _map(track, paths[0])
     _profile(track, paths[1], np.asarray(track.curvature), "Curvature [1/m] (left > 0)", "curvature", "curvature")

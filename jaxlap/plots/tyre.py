@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 import tyre  # noqa: E402
 
 from .._tyre_report import evaluate  # noqa: E402
+from ..io._cells import output_folder
 
 
 def _loads(model) -> np.ndarray:
@@ -30,8 +31,7 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
       Paths of the written files: ``fy_alpha.png``, ``fx_kappa.png``, ``mu_load.png``,
       ``friction_ellipse.png``.
     """
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     title = f"{model.name or 'tyre'} (MF {model.version_label})"
     loads = _loads(model)
     alpha = np.deg2rad(np.linspace(-15.0, 15.0, 301))

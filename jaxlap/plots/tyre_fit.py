@@ -14,6 +14,8 @@ import numpy as np  # noqa: E402
 
 import tyre  # noqa: E402
 
+from ..io._cells import output_folder
+
 _POINTS = 301  # samples per curve and per decimated data set
 
 
@@ -85,8 +87,7 @@ def plot_fit(fit: tyre.TyreFit, out_dir: str | pathlib.Path) -> list[pathlib.Pat
       and ``fit_combined.png`` (where such data exist), ``fit_trends.png`` (per-bin coefficients vs load for each
       inclination and pressure) and ``fit_residuals.png`` (MF 6.1 residuals vs slip).
     """
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     rows = _rows(fit)
     model = _model_curves(fit, rows)
     aligning = {id(f.bin): f for f in fit.aligning}

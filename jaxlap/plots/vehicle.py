@@ -17,6 +17,7 @@ from solver._drag import drag_limited_top_speed  # noqa: E402
 from solver._ggv import ggv, ggv_speeds  # noqa: E402
 
 from .._car import Car  # noqa: E402
+from ..io._cells import output_folder
 
 _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
@@ -134,8 +135,7 @@ def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
       vehicle_engine.png (torque and power against engine speed) and vehicle_ggv.png (ax against ay at a few
       speeds up to the reachable top speed).
     """
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     figures = {
         "vehicle_tractive_force.png": _tractive_force,
         "vehicle_engine.png": _engine,

@@ -12,6 +12,8 @@ import numpy as np  # noqa: E402
 
 import ymd  # noqa: E402
 
+from ..io._cells import output_folder
+
 
 def plot_ymd(
     diagram: ymd.Diagram, out_dir: str | pathlib.Path, steady: ymd.SteadyMu | None = None
@@ -22,8 +24,7 @@ def plot_ymd(
     Returns:
       The paths written.
     """
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(out_dir)
     ay, n = np.asarray(diagram.lat_acc), np.asarray(diagram.yaw_moment)
     ok = np.asarray(diagram.converged)
     ay, n = np.where(ok, ay, np.nan), np.where(ok, n, np.nan)  # unconverged points are left out

@@ -3,6 +3,7 @@
 import argparse
 import dataclasses
 import math
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -183,6 +184,21 @@ def test_unknown_name_lists_the_valid_ones(car):
         jaxlap.with_params(car, weight=300.0)
     with pytest.raises(ValueError, match="unknown parameter"):
         jaxlap.parameter_info("weight")
+    with pytest.raises(ValueError, match=r"unknown parameter 'CL' \(did you mean 'cl'"):
+        jaxlap.with_params(car, CL=-3.0)
+
+
+def test_a_value_in_the_wrong_unit_is_named(tyre_car):
+    # Outside the usual span of race cars, as the workbook reader warns: millimetres given for metres.
+    with pytest.warns(UserWarning, match=r"parameter 'cg_height': 280 m is outside 0\.05\.\.1\.5 m, the usual span"):
+        jaxlap.with_params(tyre_car, cg_height=280.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        jaxlap.with_params(tyre_car, cg_height=0.28, mass=280.0)
+    # A tyre file's pressures take the car's pressure range: 83 is kPa, not Pa.
+    with pytest.raises(ValueError, match=r"'tyre.NOMPRES' must be within 10000\.\.1e\+06 Pa \(10 to 1000 kPa"):
+        jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83.0})
+    assert float(jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83e3}).tyre_front["NOMPRES"]) == 83e3
 
 
 def test_parameters_that_do_not_enter_the_lap(car, track):
@@ -263,7 +279,8 @@ def test_tyre_based_lap(tyre_car, tmp_path):
         len(notes) == 2
         and "the rear tyre model ('rated.tir') was tested up to 1200 N, but at the cornering" in notes[1]
     )
-    narrow = jaxlap.with_params(tyre_car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
+    with pytest.warns(UserWarning, match="usual span of race cars"):
+        narrow = jaxlap.with_params(tyre_car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
     with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):
         jaxlap.simulate(narrow, track)
 

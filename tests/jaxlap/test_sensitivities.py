@@ -88,7 +88,7 @@ def test_a_wrong_argument_is_named_before_anything_runs(case):
         jaxlap.sensitivities(car, track, wrt="final_drive")
     with pytest.raises(TypeError, match="openlap_compat must be True or False, got 'no'"):
         jaxlap.lap_time(car, track, openlap_compat="no")
-    with pytest.raises(ValueError, match=r"bounds of 'final_drive' must be a pair \(low, high\) in -, got 3.0"):
+    with pytest.raises(ValueError, match=r"bounds of 'final_drive' must be a pair \(low, high\), got 3.0"):
         jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": 3.0})
 
 

@@ -141,6 +141,8 @@ def test_exports(example, tmp_path):
     lines = paths[2].read_text().splitlines()
     rows = lines[lines.index(next(line for line in lines if line.startswith("time,"))) + 2 :]
     assert len(rows) == pytest.approx(result.lap_time * 50, abs=2)
+    with pytest.raises(ValueError, match="summary.json is a file; expected a folder"):
+        result.write(paths[0])
 
 
 def test_backward_direction_lap(example, tmp_path):

@@ -85,10 +85,22 @@ def test_a_vector_axis_takes_a_vector_per_case_and_an_axis_is_given_once(car_tra
     with pytest.raises(ValueError, match=r"'gear_ratios': a vector parameter \(6 values on this car\) takes a vector"):
         jaxlap.sweep(*car_track, {"gear_ratios": [2.0, 3.0]})
     one_gear = jaxlap.with_params(car_track[0], gear_ratios=[3.0])
-    with pytest.raises(ValueError, match=r"a vector parameter \(1 value on this car\) .* shape \(cases, 1\)"):
+    with pytest.raises(
+        ValueError, match=r"a vector parameter \(1 value on this car\) .* shape \(cases, n\), got shape \(2,\)"
+    ):
         jaxlap.sweep(one_gear, car_track[1], {"gear_ratios": [2.0, 3.0]})
     with pytest.raises(ValueError, match="'cl_area': .* is >= 0 .* got -3"):
         jaxlap.sweep(*car_track, {"cl_area": [-3.0, 3.0]})
+    with pytest.raises(ValueError, match=r"'aero_efficiency': \|CL/CD\| is > 0, got 0"):
+        jaxlap.sweep(*car_track, {"aero_efficiency": [2.0, 0.0]})
+    # Checked before anything compiles: a torque curve of the wrong length, a function without its values.
+    points = car_track[0].engine_torque.size
+    with pytest.raises(
+        ValueError, match=f"'engine_torque': the car's torque curve has {points} points .* got 3 per case"
+    ):
+        jaxlap.sweep(*car_track, {"engine_torque": np.full((1, 3), 60.0)})
+    with pytest.raises(ValueError, match=r"'ballast': a function axis is \(values, setter\(car, value\) -> car"):
+        jaxlap.sweep(*car_track, {"ballast": lambda car, value: car})
     assert main(["sweep", "--param", "mass=250:300:3", "--param", "mass=200:210:2"]) == 2
     assert "--param mass given more than once" in capsys.readouterr().err
 

@@ -93,7 +93,8 @@ def test_errors(car):
 
 def test_a_car_without_steady_grip_is_named_not_averaged(car):
     settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
-    narrow = jaxlap.with_params(car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
+    with pytest.warns(UserWarning, match="usual span of race cars"):
+        narrow = jaxlap.with_params(car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
     assert float(_ymd.steady_mu_state(narrow, **settings).mu) == 0.0
     with pytest.raises(ValueError, match=r"no zero-yaw-moment state with grip \(mu > 0\) .* check the tyre data"):
         jaxlap.steady_mu(narrow, **settings)  # the lap's message: test_car.py::test_tyre_based_lap
@@ -196,6 +197,20 @@ def test_cornering_loads_above_the_tested_loads_are_named(car, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         jaxlap.steady_mu(car, **COARSE_STEADY)  # the bundled car's loads are within its tyre's 2000 N
+
+
+def test_what_limits_a_steady_mu_is_named(car):
+    # km/h typed for m/s: 90 m/s finds no state; the speed gets weight 0 and the warning says so.
+    with pytest.warns(UserWarning, match=r"no zero-yaw-moment state with grip at 90 m/s: those speeds get weight 0"):
+        steady = jaxlap.steady_mu(car, **{**COARSE_STEADY, "speeds": (12.0, 90.0)})
+    assert steady.found.tolist() == [True, False]
+    # A best state at the largest steer searched: the limit may lie beyond it.
+    at_edge = steady._replace(steer=jnp.deg2rad(jnp.array([15.0, 0.0])), found=jnp.array([True, True]))
+    notes = _ymd.steady_state_warnings(car, at_edge, steer_max_deg=15.0)
+    assert notes == [
+        "the best zero-yaw-moment state at 12 m/s lies at the largest steer searched, 15 deg: the cornering limit "
+        "may need more steer, so the steady-state mu there is a lower bound; widen steer_max_deg"
+    ]
 
 
 def test_set_on_the_command_line_checks_the_tested_ranges_again():

@@ -136,3 +136,16 @@ def test_single_pressure_node_and_vmap(mf61):
     assert grid.pressure.shape == (1,)
     fy = jax.vmap(lambda a: tyre.grid_forces(grid, 4000.0, 0.0, a, 0.0, 1e5).fy0)(jnp.linspace(-0.1, 0.1, 5))
     np.testing.assert_allclose(fy, tyre.forces(mf61, 4000.0, 0.0, jnp.linspace(-0.1, 0.1, 5), 0.0).fy0, rtol=1e-12)
+
+
+def test_unsorted_axes_and_percent_grip_factors_are_refused(mf61):
+    # Unsorted loads interpolated in the wrong order gave half the force without a message.
+    with pytest.raises(
+        ValueError, match=r"CoefficientGrid axis fz must be strictly increasing, got \[4000\.0, 2000\.0\]"
+    ):
+        tyre.grid_from_model(mf61, GAMMA, [4000.0, 2000.0], P)
+    for factor in (-1.0, 0.0, 75.0):
+        with pytest.raises(
+            ValueError, match=r"scale_grip: factor must be a multiplier of the friction within \(0, 5\]"
+        ):
+            tyre.scale_grip(mf61, factor)

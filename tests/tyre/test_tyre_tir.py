@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import tyre
+from jaxlap import examples
 
 LOADABLE = [
     "mfeval_samples/MagicFormula61_Parameters.tir",
@@ -225,7 +226,7 @@ def test_an_unknown_tyreside_says_what_a_car_makes_of_it(tmp_path):
         ),
         (  # kPa written in a file that holds Pa
             _core_file().replace("NOMPRES = 83000.0", "NOMPRES = 83").encode(),
-            r"key NOMPRES = 83 Pa is not a tyre pressure \(expected 10 to 1000 kPa.*kPa or psi\?",
+            r"key NOMPRES = 83 Pa is not a tyre pressure \(expected 10 to 1000 kPa.*kPa, bar or psi\?",
         ),
         (
             _core_file().replace("NOMPRES = 83000.0", "NOMPRES = 83000.0\nINFLPRES = 12").encode(),
@@ -251,6 +252,25 @@ def test_a_repeated_key_and_a_bad_replacement_are_named(tmp_path):
     for bad in ("abc", float("nan")):
         with pytest.raises(ValueError, match="coefficient PDY1 must be a finite number"):
             tyre.replace(model, PDY1=bad)
+
+
+def test_pressures_shapes_and_names_are_checked_where_given():
+    # The MF 6.1 sample's pressure terms flip Fy at 83 "Pa": a kPa (or bar, psi) figure is an error, not a force.
+    model = tyre.load_tir(examples.tyres / "MagicFormula61_Parameters.tir")
+    for call in (
+        lambda: tyre.forces(model, 4000.0, 0.0, 0.1, 0.0, pressure=83.0),
+        lambda: tyre.lateral_force(model, 4000.0, 0.1, 0.0, pressure=2.2),
+    ):
+        with pytest.raises(ValueError, match=r"pressure .* Pa is not a tyre pressure \(expected 10 to 1000 kPa"):
+            call()
+    with pytest.raises(ValueError, match=r"coefficient INFLPRES = 2\.2 Pa is not a tyre pressure"):
+        tyre.replace(model, INFLPRES=2.2)
+    assert float(tyre.replace(model, INFLPRES=2.2e5)["INFLPRES"]) == 2.2e5
+    with pytest.raises(
+        ValueError, match=r"tyre\.forces: the inputs' shapes do not broadcast .*: fz \(3,\), kappa \(2,\)"
+    ):
+        tyre.forces(model, np.full(3, 800.0), np.zeros(2), 0.05, 0.0)
+    assert "fzmax" in model and "FZMAX" in model and "NOPE" not in model and 3 not in model
 
 
 def test_a_positive_cornering_stiffness_is_named(tmp_path):
