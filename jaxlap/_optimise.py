@@ -10,12 +10,13 @@ import numpy as np
 import sensitivity
 
 from . import _traced
-from ._api import check_car_and_track, lap_time
+from ._api import check_car_and_track, friction_model, lap_time, solve
 from ._car import Car
 from ._params import parameter_info, with_params
 from ._sensitivity import check_names, parameter_values
 from ._sweep import lap_context, lap_times, warn_without_effect
 from ._track import Track
+from ._ymd import steady_state_warnings, tested_range_warnings
 
 #: A parameter without explicit bounds may move this many typical steps either way (within its allowed range).
 DEFAULT_BOUND_STEPS = 10.0
@@ -204,6 +205,7 @@ def optimise(
         kept = candidate.lap_time < best.lap_time
         polish = Polish(polished.history, best.lap_time, kept, polished.steps, polished.converged)
         best = candidate if kept else best
+    _warn_of_its_tyres(best.car, track, exact)
     return Optimised(
         car=best.car,
         params=best.params,
@@ -239,6 +241,17 @@ class _Point(NamedTuple):
     params: dict
     lap_time: float
     start: int
+
+
+def _warn_of_its_tyres(car: Car, track: Track, lap_options: Mapping) -> None:
+    """The tyre checks of a lap for the optimised car: more downforce or mass loads its tyres beyond their data."""
+    if not car.has_tyre_models:
+        return
+    notes = tested_range_warnings(car)
+    if friction_model(car, lap_options.get("friction", "auto")) == "tyre":
+        notes += steady_state_warnings(car, solve(car, track, channels=False, **lap_options).steady)
+    for note in notes:
+        warnings.warn(f"the optimised car: {note}", stacklevel=3)
 
 
 def _point(car: Car, track: Track, found: sensitivity.Minimum, exact: dict) -> _Point:

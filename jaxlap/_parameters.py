@@ -83,6 +83,9 @@ NON_NEGATIVE = Range(0.0)
 RESISTANCE = Range(high=0.0, why="OpenLAP's signs: a resistance is negative; a positive one drives the car")
 FRACTION = Range(0.0, 1.0)
 EFFICIENCY = Range(0.0, 1.0, open_low=True)
+#: A friction multiplier (the grip factors, a track's grip factors): `tyre.scale_grip`'s range, so 75 typed for 75 %
+#: is an error.
+MULTIPLIER = Range(0.0, tyre.GRIP_SCALE_MAX, open_low=True, why="a multiplier: 0.75 for 75 %")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
 #: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
 Effect = Literal["lap", "none", "tyre model", "workbook friction"]
@@ -147,7 +150,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        row="Total Mass", kind="mass", sheet_unit="kg", aliases=("Mass", "Vehicle Mass"), usual=Range(50.0, 3000.0)),
     _P("front_mass_fraction", "-", FRACTION, "Share of the static weight on the front axle.", "Inertia", 0.01,
        row="Front Mass Distribution", kind="percent", sheet_unit="%",
-       aliases=("Front Weight Distribution", "Weight Distribution Front")),
+       aliases=("Front Weight Distribution", "Weight Distribution Front"), usual=Range(0.2, 0.8)),
     _P("wheelbase", "m", POSITIVE, "Front to rear axle distance (the point mass uses it for steering only).",
        "Dimensions", 0.02, "tyre model", row="Wheelbase", kind="length", sheet_unit="mm", usual=Range(0.5, 5.0)),
     _P("steering_rack_ratio", "-", POSITIVE, "Steering-wheel angle per road-wheel angle.", "Steering", 0.5,
@@ -161,7 +164,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("cd_scale", "-", ANY, "Scales CD; 1 leaves it unchanged.", "Aerodynamics", 0.05,
        row="CD Scale Multiplier", default=1.0),
     _P("front_aero_fraction", "-", FRACTION, "Share of the downforce on the front axle.", "Aerodynamics", 0.02,
-       row="Front Aero Distribution", kind="percent", sheet_unit="%"),
+       row="Front Aero Distribution", kind="percent", sheet_unit="%", usual=Range(0.1, 0.9)),
     _P("frontal_area", "m^2", POSITIVE, "Reference area of CL and CD.", "Aerodynamics", 0.05,
        row="Frontal Area", kind="area", sheet_unit="m2", usual=Range(0.2, 5.0)),
     _P("air_density", "kg/m^3", POSITIVE, "About 1.225 at sea level and 15 degC.", "Aerodynamics", 0.02,
@@ -182,7 +185,7 @@ PARAMETERS: tuple[Parameter, ...] = (
        aliases=("Master Cylinder Diameter",)),
     _P("pedal_ratio", "-", POSITIVE, "Foot lever arm over master-cylinder lever arm.", "Brakes", 0.2,
        "none", row="Pedal Ratio", default=4.0),
-    _P("grip_factor", "-", POSITIVE, "Scales the lap's friction coefficients and sensitivities.", "Tyres", 0.02,
+    _P("grip_factor", "-", MULTIPLIER, "Scales the lap's friction coefficients and sensitivities.", "Tyres", 0.02,
        row="Grip Factor Multiplier", default=1.0),
     _P("tyre_radius", "m", POSITIVE, "Loaded rolling radius, all four tyres.", "Tyres", 0.005,
        row="Tyre Radius", kind="length", sheet_unit="mm", aliases=("Tire Radius", "Wheel Radius"),
@@ -269,7 +272,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("camber_gain_rear", "rad/rad", Range(-5.0, 5.0), "Rear camber change per unit body roll.", "Tyres",
        0.05, "tyre model", row="Rear Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0,
        openlap_row=False),
-    _P("tyre_grip_factor", "-", POSITIVE, "Scales the tyre-model data (rig belt to road), 0.75 typical.",
+    _P("tyre_grip_factor", "-", MULTIPLIER, "Scales the tyre-model data (rig belt to road), 0.75 typical.",
        "Tyres", 0.02, "tyre model", row="Tyre Grip Factor", default=1.0, aliases=("Tire Grip Factor",),
        openlap_row=False),
 )  # fmt: skip

@@ -117,9 +117,10 @@ def unusual_value_note(info: Parameter, value: float) -> str | None:
     cars (280 m of CG height, given in mm), or None; the reader and `with_params` warn with it."""
     if info.usual is None or info.usual.contains(np.asarray(value)):
         return None
+    unit = "" if info.unit == "-" else f" {info.unit}"
     return (
-        f"{float(value):g} {info.unit} is outside {info.usual.low:g}..{info.usual.high:g} {info.unit}, the usual span "
-        "of race cars; check the unit"
+        f"{float(value):g}{unit} is outside {info.usual.low:g}..{info.usual.high:g}{unit}, the usual span of race "
+        "cars; check the unit"
     )
 
 

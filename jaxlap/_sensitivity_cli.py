@@ -115,27 +115,25 @@ def cmd_sensitivity(args) -> int:
 
     car, track = cli._load_car(args), cli._load_track(args)
     sens = sensitivities(car, track, _names(args.wrt), **_lap_options(args))
-    if args.json:
-        print(
-            json.dumps(
-                {
-                    "lap_time_s": sens.lap_time,
-                    "gradients": {k: _jsonable(v) for k, v in sens.items()},
-                    "units": sens.units,
-                    "elasticities": {k: _jsonable(v) for k, v in sens.elasticity.items()},
-                },
-                indent=2,
-            )
-        )
-        return 0
     fd = finite_difference_check(car, track, list(sens), **_lap_options(args)) if args.fd_check else None
     header = _HEADER + (_FD_HEADER if fd is not None else [])
     rows = _table(sens, fd)
+    written = _write_report(sens, car, track, rows, header, Path(args.out)) if args.out else []
+    if args.json:  # the JSON alone on stdout (the report, if asked, is written all the same)
+        document = {
+            "lap_time_s": sens.lap_time,
+            "gradients": {k: _jsonable(v) for k, v in sens.items()},
+            "units": sens.units,
+            "elasticities": {k: _jsonable(v) for k, v in sens.elasticity.items()},
+        }
+        if fd is not None:
+            document["finite_differences"] = {k: _jsonable(v) for k, v in fd.items()}
+        print(json.dumps(document, indent=2))
+        return 0
     print(f"{car.name} @ {track.name}: lap {sens.lap_time:.3f} s, derivatives by {sens.mode} mode")
     print(_format(rows, header))
-    if args.out:
-        for path in _write_report(sens, car, track, rows, header, Path(args.out)):
-            print(f"  wrote {path}")
+    for path in written:
+        print(f"  wrote {path}")
     return 0
 
 
@@ -385,7 +383,12 @@ def add_commands(sub) -> None:
         type=cli.output_folder,
         help="write sensitivity_report.md with a ranked bar chart and the per-sector breakdown",
     )
-    p.add_argument("--json", action="store_true", help="print only lap_time_s, gradients, units and elasticities")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print only lap_time_s, gradients (s per unit), units (of the parameters), elasticities and, with "
+        "--fd-check, finite_differences",
+    )
     p.set_defaults(func=cmd_sensitivity)
 
     p = sub.add_parser(

@@ -39,6 +39,17 @@ def _engine_peaks(vehicle: solver.Vehicle, samples: int = 2001) -> dict:
     }
 
 
+def _reached(value) -> float | None:
+    """A straight-line figure, or None where the test never reached it (the solver's NaN)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def straight_line_text(value: float | None, fmt: str, unit: str) -> str:
+    """A straight-line figure with its unit, or 'not reached' (the car never gets there in the test)."""
+    return "not reached" if value is None else f"{value:{fmt}} {unit}"
+
+
 def vehicle_report(car: Car) -> dict:
     """Summarise a car (figures as OpenVEHICLE and OpenDRAG compute them).
 
@@ -46,14 +57,14 @@ def vehicle_report(car: Car) -> dict:
       car: The car.
 
     Returns:
-      A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times
-      frontal area; OpenLAP signs, negative = downforce / drag), drive, rev_limited_top_speed_mps,
-      drag_limited_top_speed_mps, top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m
-      (from the top speed reached to rest), gears (list of dicts with gear, ratio, overall_ratio,
+      A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times frontal
+      area; OpenLAP signs, negative = downforce / drag), drive, rev_limited_top_speed_mps, drag_limited_top_speed_mps,
+      top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m (from the top speed reached to rest;
+      each None where the straight-line test does not reach it), gears (list of dicts with gear, ratio, overall_ratio,
       upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
-      peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name,
-      or "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds
-      in m/s, times in s.
+      peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name, or
+      "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in m/s,
+      times in s.
     """
     veh = car.vehicle
     table, v_rev = _tables(veh)
@@ -88,9 +99,9 @@ def vehicle_report(car: Car) -> dict:
         "rev_limited_top_speed_mps": float(v_rev),
         "drag_limited_top_speed_mps": float(drag.drag_limited_top_speed),
         "top_speed_reached_mps": float(drag.top_speed),
-        "time_0_100_kph_s": float(drag.time_0_100_kph),
-        "time_75m_s": float(drag.time_75m),
-        "braking_distance_m": float(drag.braking_distance),
+        "time_0_100_kph_s": _reached(drag.time_0_100_kph),
+        "time_75m_s": _reached(drag.time_75m),
+        "braking_distance_m": _reached(drag.braking_distance),
         "gears": gears,
         **_engine_peaks(veh),
         "tyres": _tyres(car),
@@ -136,9 +147,9 @@ def format_vehicle_report(report: dict) -> str:
         ("rev-limited top speed", _speed(r["rev_limited_top_speed_mps"])),
         ("drag-limited top speed", _speed(r["drag_limited_top_speed_mps"])),
         ("top speed reached", _speed(r["top_speed_reached_mps"]) + " (straight-line test)"),
-        ("0-100 km/h", f"{r['time_0_100_kph_s']:.3f} s"),
-        ("75 m from rest", f"{r['time_75m_s']:.3f} s"),
-        ("braking to rest", f"{r['braking_distance_m']:.1f} m from the top speed reached"),
+        ("0-100 km/h", straight_line_text(r["time_0_100_kph_s"], ".3f", "s")),
+        ("75 m from rest", straight_line_text(r["time_75m_s"], ".3f", "s")),
+        ("braking to rest", straight_line_text(r["braking_distance_m"], ".1f", "m") + " from the top speed reached"),
     ]
     if r["tyres"] is not None:
         t = r["tyres"]

@@ -1,6 +1,7 @@
 """The `jaxlap` command line: lap, drag, vehicle, track, new, tyre, ymd, sensitivity, sweep, optimise."""
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -158,9 +159,12 @@ def cmd_lap(args) -> int:
     _enable_x64()
     from ._api import simulate
 
-    car = _load_car(args)
-    track = _load_track(args)
+    with warnings.catch_warnings(record=True) as caught:  # the readers' notes go into the summary too
+        car = _load_car(args)
+        track = _load_track(args)
     result = simulate(car, track, openlap_compat=args.openlap_compat, friction=args.friction, smoothing=args.smoothing)
+    read = tuple(" ".join(str(w.message).split()) for w in caught)
+    result = dataclasses.replace(result, warnings=read + result.warnings)
     for note in result.warnings:
         print(f"jaxlap: warning: {note}", file=sys.stderr)
     if args.json:
@@ -183,17 +187,18 @@ def _write_lap(result, car, track, out):
 
 def cmd_drag(args) -> int:
     _enable_x64()
-    from ._vehicle_report import vehicle_report
+    from ._vehicle_report import straight_line_text, vehicle_report
 
     car = _load_car(args)
     r = vehicle_report(car)
     print(f"Straight-line test (OpenDRAG model): {car.name}")
-    print(f"  0-100 km/h               {r['time_0_100_kph_s']:8.3f} s")
-    print(f"  75 m from rest           {r['time_75m_s']:8.3f} s")
+    print(f"  0-100 km/h               {straight_line_text(r['time_0_100_kph_s'], '8.3f', 's')}")
+    print(f"  75 m from rest           {straight_line_text(r['time_75m_s'], '8.3f', 's')}")
     print(f"  top speed reached        {r['top_speed_reached_mps'] * 3.6:8.1f} km/h")
     print(f"  drag-limited top speed   {r['drag_limited_top_speed_mps'] * 3.6:8.1f} km/h")
     print(f"  rev-limited top speed    {r['rev_limited_top_speed_mps'] * 3.6:8.1f} km/h")
-    print(f"  braking to rest          {r['braking_distance_m']:8.1f} m from the top speed reached")
+    braking = straight_line_text(r["braking_distance_m"], "8.1f", "m")
+    print(f"  braking to rest          {braking} from the top speed reached")
     return 0
 
 
@@ -429,7 +434,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_vehicle(p)
     p.add_argument("--out", type=output_folder, help="write PNG plots here")
-    p.add_argument("--save", help="save the built car (.npz) for reuse without the workbook")
+    p.add_argument(
+        "--save",
+        type=output_file(".npz", ".json"),
+        help="save the built car (.npz or .json) for reuse without the workbook",
+    )
     p.set_defaults(func=cmd_vehicle)
 
     p = sub.add_parser(
@@ -445,7 +454,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("track", nargs="?", default=str(examples.track), help="track file (default: bundled track)")
     _add_track_options(p)
     p.add_argument("--out", type=output_folder, help="write PNG plots here")
-    p.add_argument("--save", help="save the meshed track (.npz) for reuse without the workbook")
+    p.add_argument(
+        "--save",
+        type=output_file(".npz", ".json"),
+        help="save the meshed track (.npz or .json) for reuse without the workbook",
+    )
     p.set_defaults(func=cmd_track)
 
     p = sub.add_parser(

@@ -20,6 +20,7 @@ from ._conventions import sae_to_iso as sae_to_iso
 from ._conventions import without_labels as without_labels
 from ._equations import forces as forces
 from ._equations import lateral_force as lateral_force
+from ._grid import GRIP_SCALE_MAX as GRIP_SCALE_MAX
 from ._grid import CoefficientGrid as CoefficientGrid
 from ._grid import GridForces as GridForces
 from ._grid import grid_forces as grid_forces

@@ -449,7 +449,7 @@ def fit_mf61(
     p0 = _nominal(np.array([f.bin.pressure for f in lateral]), TOLERANCE["pressure"])
     r0, cz = _radius(every)
     ranges = {
-        "fz": (0.0, max(b.fz for b in every) * 1.25),
+        "fz": (0.0, max(float(np.max(b.data["fz"])) for b in every)),  # the largest load the rig applied
         "kappa": (min(float(b.data["kappa"].min()) for b in every), max(float(b.data["kappa"].max()) for b in every)),
         "alpha": (min(float(b.data["alpha"].min()) for b in every), max(float(b.data["alpha"].max()) for b in every)),
         "gamma": (min(b.gamma for b in every), max(b.gamma for b in every)),

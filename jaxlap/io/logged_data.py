@@ -16,9 +16,10 @@ import numpy as np
 
 from solver import G
 
+from .._parameters import MULTIPLIER
 from .._track import TrackInfo
 from ._cells import finite_number
-from .track_workbook import INFO_CHOICES, check_choice
+from .track_workbook import BANKING_LIMIT_DEG, INFO_CHOICES, check_choice
 
 #: Default moving-average window of a logged-data track, s.
 FILTER_DT = 0.1
@@ -224,10 +225,18 @@ def read_logged_data(
         raise ValueError(f"{path}: no data lines (data starts at line {FIRST_DATA_LINE})")
     data = np.asarray(rows, dtype=np.float64)
     data[:, :6] *= np.asarray(factors)
-    bad_grip = np.flatnonzero(data[:, 6] <= 0)
+    bad_grip = np.flatnonzero(~MULTIPLIER.contains(data[:, 6]))
     bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
+    bad_banking = np.flatnonzero(~(np.abs(data[:, 5]) < np.deg2rad(BANKING_LIMIT_DEG)))
+    if bad_banking.size:
+        line = line_numbers[bad_banking[0]]
+        raise ValueError(
+            f"{path}, line {line}, column 6 (banking): expected an angle within ±{BANKING_LIMIT_DEG:g} deg, got "
+            f"{np.rad2deg(data[bad_banking[0], 5]):g} deg"
+        )
     if bad_grip.size:
-        raise ValueError(f"{path}, line {line_numbers[bad_grip[0]]}, column 7 (grip factor): expected a value > 0")
+        line = line_numbers[bad_grip[0]]
+        raise ValueError(f"{path}, line {line}, column 7 (grip factor): expected a value {MULTIPLIER.describe()}")
     if bad_sector.size:
         raise ValueError(f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer")
 

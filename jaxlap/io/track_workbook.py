@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._parameters import MULTIPLIER
 from .._track import TrackInfo
 from ._cells import finite_number, open_workbook
 
@@ -79,6 +80,9 @@ def _data_rows(sheet, columns: tuple[str, ...], where: str, blank_is_error: bool
         yield row_number, cells
 
 
+BANKING_LIMIT_DEG = 90.0  # a road banked this far is a wall: a larger figure is a typo
+
+
 def _read_info(sheet, where: str, path: Path) -> TrackInfo:
     rows = list(sheet.iter_rows(min_row=1, max_row=7, max_col=2, values_only=True))
     values = [(row[1] if len(row) > 1 else None) for row in rows] + [None] * (7 - len(rows))
@@ -98,8 +102,13 @@ def _read_points(sheet, where: str, label: str) -> np.ndarray:
     for row_number, (a, b) in _data_rows(sheet, ("point [m]", label), where, blank_is_error=False):
         cell = f"{where}, row {row_number}"
         value = finite_number(b, f"{cell}, column B ({label})")
-        if label == "Grip Factor [-]" and value <= 0:
-            raise ValueError(f"{cell}, column B ({label}): expected a grip factor > 0, got {value}")
+        if label == "Grip Factor [-]" and not MULTIPLIER.contains(value):
+            raise ValueError(f"{cell}, column B ({label}): expected a grip factor {MULTIPLIER.describe()}, got {value}")
+        if label == "Banking [deg]" and not abs(value) < BANKING_LIMIT_DEG:
+            raise ValueError(
+                f"{cell}, column B ({label}): expected a banking angle in degrees within "
+                f"(-{BANKING_LIMIT_DEG:g}, {BANKING_LIMIT_DEG:g}), got {value}"
+            )
         if label == "Sector" and (value < 1 or value != round(value)):
             raise ValueError(f"{cell}, column B ({label}): expected a positive integer, got {value}")
         points.append((finite_number(a, f"{cell}, column A (point [m])"), value))
@@ -154,9 +163,10 @@ def read_track_workbook(path: str | Path) -> ShapeData:
 
     Raises:
       ValueError: A file that is not a readable .xlsx workbook, a missing sheet, a Shape row with a blank cell,
-        an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown
-        segment type, a section length <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell,
-        point positions that do not increase, a grip factor <= 0 or a sector that is not a positive integer.
+        an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown segment type, a section length
+        <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell, point positions that do not
+        increase, a grip factor outside (0, 5], a banking of 90 deg or more, or a sector that is not a positive
+        integer.
         The message names the file, sheet, row and parameter.
     """
     path = Path(path)

@@ -14,6 +14,7 @@ the front axle) as an alternative to ``Front Aero Distribution``.
 """
 
 import dataclasses
+import difflib
 import math
 import re
 import warnings
@@ -235,6 +236,20 @@ def _read_torque_curve(sheet, path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(speeds), np.asarray(torques)
 
 
+def _unrecognised(description: str, defaulted: list[Parameter]) -> str:
+    """An unrecognised row's description, with the defaulted row it most likely misspells and that default."""
+    rows = {name.lower(): param for param in defaulted for name in (param.row, *param.aliases)}
+    close = difflib.get_close_matches(str(description).strip().lower(), list(rows), n=1, cutoff=0.8)
+    if not close:
+        return repr(description)
+    param = rows[close[0]]
+    unit = "" if param.sheet_unit == "-" else f" {param.sheet_unit}"
+    return (
+        f"{description!r} (did you mean {param.row!r}? it took its default, {param.default * param.sheet_factor:g}"
+        f"{unit})"
+    )
+
+
 def load_vehicle(path) -> Car:
     """Read a vehicle workbook.
 
@@ -268,6 +283,7 @@ def load_vehicle(path) -> Car:
         tyres = _tyres(text, path)
         if isinstance(tyres.get("tyre_front"), tyre.MagicFormula) and "tyre_pressure" not in values:
             values["tyre_pressure"] = float(tyres["tyre_front"]["INFLPRES"])  # the file's inflation pressure
+        defaulted = []  # the optional rows that took the table's default
         for param in PARAMETERS:
             if param.name in values or param.vector:
                 continue
@@ -276,6 +292,7 @@ def load_vehicle(path) -> Car:
                 where = f", row {blank[param.name]}: {what} is blank" if param.name in blank else f": missing {what}"
                 raise ValueError(f"{path}: sheet 'Info'{where}, expected {param.range.describe(param.sheet_unit)}")
             values[param.name] = param.default
+            defaulted.append(param)
         if "drive" not in text:
             raise ValueError(
                 f"{path}: sheet 'Info': missing required parameter 'Drive Type' (drive), expected 'RWD', 'FWD' or 'AWD'"
@@ -292,8 +309,8 @@ def load_vehicle(path) -> Car:
         workbook.close()
     if extra:
         warnings.warn(
-            f"{path}: sheet 'Info': rows not recognised, kept in Car.extra_rows: "
-            + ", ".join(f"{d!r}" for d, _, _ in extra),
+            f"{path}: sheet 'Info': rows not recognised (kept as the car's extra rows, unused): "
+            + ", ".join(_unrecognised(d, defaulted) for d, _, _ in extra),
             stacklevel=2,
         )
     car = Car(

@@ -192,9 +192,16 @@ def test_a_value_in_the_wrong_unit_is_named(tyre_car):
     # Outside the usual span of race cars, as the workbook reader warns: millimetres given for metres.
     with pytest.warns(UserWarning, match=r"parameter 'cg_height': 280 m is outside 0\.05\.\.1\.5 m, the usual span"):
         jaxlap.with_params(tyre_car, cg_height=280.0)
+    with pytest.warns(UserWarning, match=r"'front_mass_fraction': 0\.0047 is outside 0\.2\.\.0\.8, the usual"):
+        jaxlap.with_params(tyre_car, front_mass_fraction=0.0047)  # 0.47 typed into a % row
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        jaxlap.with_params(tyre_car, cg_height=0.28, mass=280.0)
+        jaxlap.with_params(tyre_car, cg_height=0.28, mass=280.0, front_mass_fraction=0.47)
+    # A grip factor is a multiplier: 75 typed for 75 % is an error, like tyre.scale_grip's.
+    with pytest.raises(
+        ValueError, match=r"'tyre_grip_factor' must be within \(0, 5\] \(a multiplier: 0\.75 for 75 %\)"
+    ):
+        jaxlap.with_params(tyre_car, tyre_grip_factor=75.0)
     # A tyre file's pressures take the car's pressure range: 83 is kPa, not Pa.
     with pytest.raises(ValueError, match=r"'tyre.NOMPRES' must be within 10000\.\.1e\+06 Pa \(10 to 1000 kPa"):
         jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83.0})

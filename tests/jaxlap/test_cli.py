@@ -14,6 +14,12 @@ def test_lap_json_prints_only_json(capsys):
     assert main(["lap", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["lap_time_s"] > 0 and len(summary["sector_times_s"]) == 3
+    assert summary["warnings"] == []
+    # A reader's or --set's warning goes into the summary as well as to stderr: a saved summary keeps it.
+    assert main(["lap", "--json", "--set", "cg_height=280", "--friction", "workbook"]) == 0
+    out = capsys.readouterr()
+    note = "parameter 'cg_height': 280 m is outside 0.05..1.5 m"
+    assert any(note in w for w in json.loads(out.out)["warnings"]) and note in out.err
 
 
 def test_lap_with_set_and_out(tmp_path, capsys):
@@ -38,6 +44,9 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
     assert main(["vehicle", "--out", str(tmp_path / "v"), "--save", str(tmp_path / "car.npz")]) == 0
     assert "top speed" in capsys.readouterr().out
     assert main(["track", "--out", str(tmp_path / "t"), "--save", str(tmp_path / "track.npz")]) == 0
+    with pytest.raises(SystemExit):  # a name NumPy would silently extend to track.txt.npz
+        main(["track", "--save", str(tmp_path / "track.txt")])
+    assert "expected a file name ending in .npz or .json" in capsys.readouterr().err
     capsys.readouterr()
     assert main(["lap", str(tmp_path / "car.npz"), str(tmp_path / "track.npz"), "--json"]) == 0
     saved = json.loads(capsys.readouterr().out)["lap_time_s"]

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxlap
-from jaxlap import examples
+from jaxlap import _optimise, examples
 from jaxlap.cli import main
 
 MESH = 5.0  # m
@@ -140,6 +140,13 @@ def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
     assert float(found.params["cl"]) == pytest.approx(best_cl, abs=2 * np.diff(axes["cl"])[0])
     assert float(found.car.cd) == pytest.approx(float(found.car.cl), rel=1e-12)
     assert_inside(found.history.params, bounds)
+
+
+def test_the_optimised_car_gets_the_laps_tyre_checks():
+    # More downforce loads the tyres beyond their data: the optimum says so, as a lap of it would.
+    car, track = jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+    with pytest.warns(UserWarning, match=r"the optimised car: the rear tyre model .* tested up to 2000 N, but at the"):
+        _optimise._warn_of_its_tyres(jaxlap.with_params(car, cl=-6.0), track, {"smoothing": 0.0})
 
 
 def test_flat_start_gives_no_nan(car_track):

@@ -128,6 +128,11 @@ def test_sensitivity_command_json_table_and_report(tmp_path, capsys, case):
     assert set(printed) == {"lap_time_s", "gradients", "units", "elasticities"}
     assert printed["gradients"]["mass"] == pytest.approx(float(sens["mass"]), rel=1e-12)
     assert len(printed["gradients"]["gear_ratios"]) == 6 and printed["units"]["mass"] == "kg"
+    # With --fd-check the JSON carries the finite differences, and --out still writes the report.
+    assert main([*base, "--json", "--fd-check", "--out", str(tmp_path / "quiet")]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["finite_differences"]["mass"] == pytest.approx(printed["gradients"]["mass"], rel=1e-5)
+    assert (tmp_path / "quiet" / "sensitivity_report.md").is_file()
     assert main([*base, "--fd-check", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "elasticity" in out and "FD dT/dp" in out and "gear_ratios[5]" in out

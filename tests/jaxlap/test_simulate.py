@@ -122,7 +122,9 @@ def test_simulate_errors(example):
     car, track = example
     with pytest.raises(ValueError, match="cannot complete"):
         jaxlap.simulate(jaxlap.with_params(car, grip_factor=1e-3), track)
-    with pytest.raises(ValueError, match="'grip_factor' must be > 0, got 0.0"):
+    with pytest.raises(
+        ValueError, match="'grip_factor' must be within \(0, 5\] \(a multiplier: 0.75 for 75 %\), got 0.0"
+    ):
         jaxlap.with_params(car, grip_factor=0.0)
     with pytest.raises(ValueError, match="friction must be 'auto', 'workbook' or 'tyre'"):
         jaxlap.simulate(car, track, friction="magic")

@@ -157,8 +157,19 @@ def test_workbook_empty_point_sheets_default(tmp_path):
             {"shape": [("Straight", 10, 0)], "elevation": ((5, 0), (5, 1))},
             r"sheet 'Elevation', row 3: point 5.0 m",
         ),
-        ({"shape": [("Straight", 10, 0)], "grip": ((0, 0),)}, r"sheet 'Grip Factors', row 2.*grip factor > 0"),
+        (
+            {"shape": [("Straight", 10, 0)], "grip": ((0, 0),)},
+            r"sheet 'Grip Factors', row 2.*grip factor within \(0, 5\]",
+        ),
+        (
+            {"shape": [("Straight", 10, 0)], "grip": ((0, 100),)},
+            r"within \(0, 5\] \(a multiplier: 0\.75 for 75 %\), got 100",
+        ),
         ({"shape": [("Straight", 10, 0)], "sectors": ((0, 1.5),)}, r"sheet 'Sectors', row 2.*positive integer"),
+        (
+            {"shape": [("Straight", 10, 0)], "banking": ((0, 120),)},
+            r"sheet 'Banking', row 2.*within \(-90, 90\), got 120",
+        ),
     ],
 )
 def test_workbook_errors(tmp_path, kwargs, match):

@@ -108,9 +108,15 @@ def test_missing_and_extra_rows_do_not_shift_parameters(tmp_path):
     rows = without("Pedal Ratio")
     rows.insert(5, ("Seat Colour", "red", "-"))
     rows.insert(20, ("Anti-roll Bar Stiffness", 120, "N*m/deg"))
-    with pytest.warns(UserWarning, match="Seat Colour.*Anti-roll Bar Stiffness"):
+    rows.insert(21, ("Pedal Ratoi", 5, "-"))  # a misspelt optional row: its parameter takes the default
+    with pytest.warns(UserWarning, match="Seat Colour.*Anti-roll Bar Stiffness") as record:
         car = load_vehicle(write(tmp_path / "edited.xlsx", rows=rows))
-    assert car.extra_rows == (("Seat Colour", "red", "-"), ("Anti-roll Bar Stiffness", "120", "N*m/deg"))
+    assert "'Pedal Ratoi' (did you mean 'Pedal Ratio'? it took its default, 4)" in str(record[0].message)
+    assert car.extra_rows == (
+        ("Seat Colour", "red", "-"),
+        ("Anti-roll Bar Stiffness", "120", "N*m/deg"),
+        ("Pedal Ratoi", "5", "-"),
+    )
     assert float(car.vehicle.pedal_ratio) == 4.0  # documented default
     for field in (
         "tyre_radius",

@@ -67,6 +67,14 @@ def test_formatted_report_has_units(report):
     assert "tyres" not in plain and len(plain.splitlines()) == 14 + len(report["gears"])
 
 
+def test_a_figure_the_straight_line_test_never_reaches_says_so(car, report):
+    # A final drive of 40 caps the car below 100 km/h: the solver's NaN becomes None (JSON null), the text says so.
+    slow = vehicle_report(jaxlap.with_params(car, final_drive=40.0))
+    assert slow["rev_limited_top_speed_mps"] < 100 / 3.6 and slow["time_0_100_kph_s"] is None
+    assert "0-100 km/h              not reached" in format_vehicle_report(slow)
+    assert "nan" not in format_vehicle_report({**report, "braking_distance_m": None}).lower()
+
+
 def test_plot_vehicle_writes_pngs(car, tmp_path):
     paths = plot_vehicle(car, tmp_path / "figures")
     assert [p.name for p in paths] == ["vehicle_tractive_force.png", "vehicle_engine.png", "vehicle_ggv.png"]

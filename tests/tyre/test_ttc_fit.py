@@ -132,6 +132,9 @@ def test_full_fit_round_trips_through_tir_and_grid_files(small_fit, tmp_path):
     grid = tyre.load_grid(tyre.save_grid(fit.grid, tmp_path / "grid.npz"))
     np.testing.assert_array_equal(np.asarray(grid.values["muy"]), np.asarray(fit.grid.values["muy"]))
     assert [s.name for s in fit.mf.stages] == ["Fy0", "Mz0", "Fx0", "combined"]
+    # The file's tested load is the largest load the rig applied, not a margin above it.
+    applied = max(float(np.max(b.data["fz"])) for s in fit.segmentations for b in s.bins)
+    assert tyre.tested_range(back, "FZ", "VERTICAL_FORCE_RANGE")[1] == pytest.approx(applied, rel=1e-5)
 
 
 def test_combined_fit_reproduces_combined_slip(truth, small_fit):
