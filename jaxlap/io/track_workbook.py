@@ -83,6 +83,25 @@ def _data_rows(sheet, columns: tuple[str, ...], where: str, blank_is_error: bool
 BANKING_LIMIT_DEG = 90.0  # a road banked this far is a wall: a larger figure is a typo
 
 
+MAX_GRADE = 0.3  # rise per metre: the steepest circuits climb about 0.2 (Eau Rouge 0.18); more is a typo
+
+
+def _warn_of_steep_grades(elevation: np.ndarray, where: str) -> None:
+    """A warning where the elevation between two consecutive points climbs or falls more than `MAX_GRADE`."""
+    if elevation.shape[0] < 2:
+        return
+    grades = np.diff(elevation[:, 1]) / np.diff(elevation[:, 0])
+    k = int(np.argmax(np.abs(grades)))
+    if abs(grades[k]) > MAX_GRADE:
+        (x0, z0), (x1, z1) = elevation[k], elevation[k + 1]
+        warnings.warn(
+            f"{where}: the elevation goes from {z0:g} m at point {x0:g} m to {z1:g} m at point {x1:g} m, a grade of "
+            f"{100 * grades[k]:.0f} % (circuits stay within about 20 %): a typo, or millimetres?",
+            UserWarning,
+            stacklevel=4,
+        )
+
+
 def _read_info(sheet, where: str, path: Path) -> TrackInfo:
     rows = list(sheet.iter_rows(min_row=1, max_row=7, max_col=2, values_only=True))
     values = [(row[1] if len(row) > 1 else None) for row in rows] + [None] * (7 - len(rows))
@@ -193,6 +212,7 @@ def read_track_workbook(path: str | Path) -> ShapeData:
         }
     finally:
         workbook.close()
+    _warn_of_steep_grades(points["Elevation"], f"{path}: sheet 'Elevation'")
     defaults = {"Elevation": 0.0, "Banking": 0.0, "Grip Factors": 1.0, "Sectors": 1.0}
     for name, value in defaults.items():
         if points[name].shape[0] == 0:

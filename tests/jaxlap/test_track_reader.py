@@ -3,6 +3,7 @@ track."""
 
 import math
 import os
+import warnings
 
 import numpy as np
 import openpyxl
@@ -117,6 +118,21 @@ def test_workbook_empty_point_sheets_default(tmp_path):
     track = load_track(path, mesh_size=1.0)
     assert np.all(np.asarray(track.elevation) == 0) and np.all(np.asarray(track.mesh.grip) == 1)
     assert track.n_sectors == 1
+
+
+def test_a_steep_elevation_step_is_named(tmp_path):
+    # 83 m over 100 m (a typo, say 830 mm typed as 830 m elsewhere): the lap would fail far from the cause.
+    path = write_workbook(tmp_path / "steep.xlsx", [("Straight", 200, 0)], elevation=((0, 0), (100, 83), (200, 83)))
+    with pytest.warns(
+        UserWarning,
+        match=r"sheet 'Elevation': the elevation goes from 0 m at point 0 m to 83 m at point 100 m, a grade of 83 %",
+    ):
+        load_track(path)
+    gentle = write_workbook(tmp_path / "gentle.xlsx", [("Straight", 200, 0)], elevation=((0, 0), (100, 15)))
+    with warnings.catch_warnings(record=True) as record:
+        warnings.simplefilter("always")
+        load_track(gentle)  # 15 %, as steep as a circuit gets
+    assert not any("grade" in str(w.message) for w in record)
 
 
 @pytest.mark.parametrize(
