@@ -10,13 +10,13 @@ import numpy as np
 import sensitivity
 
 from . import _traced
-from ._api import check_car_and_track, friction_model, lap_time, solve
+from ._api import check_car_and_track, friction_model, lap_time
 from ._car import Car
 from ._params import parameter_info, with_params
 from ._sensitivity import check_names, parameter_values
 from ._sweep import lap_context, lap_times, warn_without_effect
 from ._track import Track
-from ._ymd import steady_state_warnings, tested_range_warnings
+from ._ymd import steady_mu_state, steady_state_warnings, tested_range_warnings
 
 #: A parameter without explicit bounds may move this many typical steps either way (within its allowed range).
 DEFAULT_BOUND_STEPS = 10.0
@@ -205,7 +205,7 @@ def optimise(
         kept = candidate.lap_time < best.lap_time
         polish = Polish(polished.history, best.lap_time, kept, polished.steps, polished.converged)
         best = candidate if kept else best
-    _warn_of_its_tyres(best.car, track, exact)
+    _warn_of_its_tyres(best.car, exact)
     return Optimised(
         car=best.car,
         params=best.params,
@@ -243,13 +243,14 @@ class _Point(NamedTuple):
     start: int
 
 
-def _warn_of_its_tyres(car: Car, track: Track, lap_options: Mapping) -> None:
-    """The tyre checks of a lap for the optimised car: more downforce or mass loads its tyres beyond their data."""
+def _warn_of_its_tyres(car: Car, lap_options: Mapping) -> None:
+    """The tyre checks of a lap for the optimised car: more downforce or mass loads its tyres beyond their data.
+    The steady state is the one a tyre-based lap solves (`steady_mu_state` at its defaults), without the lap."""
     if not car.has_tyre_models:
         return
     notes = tested_range_warnings(car)
     if friction_model(car, lap_options.get("friction", "auto")) == "tyre":
-        notes += steady_state_warnings(car, solve(car, track, channels=False, **lap_options).steady)
+        notes += steady_state_warnings(car, steady_mu_state(car))
     for note in notes:
         warnings.warn(f"the optimised car: {note}", stacklevel=3)
 

@@ -84,6 +84,14 @@ PRESSURE_SPAN = (1e4, 1e6)
 PRESSURE_COEFFICIENTS = ("NOMPRES", "INFLPRES")  # the coefficients that are pressures, Pa (0: no pressure data)
 
 
+def coefficient_problem(key: str, value) -> str | None:
+    """Why `value` cannot be coefficient `key`, or None: a pressure coefficient is 0 (no pressure data) or a tyre
+    pressure (`pressure_problem`); other coefficients have no range here."""
+    if key not in PRESSURE_COEFFICIENTS or np.all(np.asarray(value) == 0):
+        return None
+    return pressure_problem(value)
+
+
 def pressure_problem(value) -> str | None:
     """Why `value` (Pa, a concrete number or array) is not a tyre pressure, or None: a value outside
     `PRESSURE_SPAN` was written in another unit."""

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import FITTYP_LABEL, FITTYP_VERSION, PRESSURE_COEFFICIENTS, pressure_problem
+from ._coefficients import FITTYP_LABEL, FITTYP_VERSION, coefficient_problem
 from ._tir import TirFile
 
 
@@ -113,7 +113,7 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
                 finite = False
             if not finite:
                 raise ValueError(f"{model.name or 'model'}: coefficient {name} must be a finite number, got {value!r}")
-            problem = pressure_problem(value) if name in PRESSURE_COEFFICIENTS and np.any(value != 0) else None
+            problem = coefficient_problem(name, value)
             if problem:
                 raise ValueError(f"{model.name or 'model'}: coefficient {name} = {problem}")
         params[name] = jnp.asarray(value)

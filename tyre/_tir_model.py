@@ -18,7 +18,7 @@ from ._coefficients import (
     POSITIVE,
     PRESSURE_COEFFICIENTS,
     REQUIRED,
-    pressure_problem,
+    coefficient_problem,
 )
 from ._conventions import as_measured
 from ._magic_formula import MagicFormula
@@ -118,7 +118,7 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
             f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
         )
     for key in PRESSURE_COEFFICIENTS:
-        problem = pressure_problem(params[key]) if params[key] != 0 else None
+        problem = coefficient_problem(key, params[key])
         if problem:
             raise ValueError(
                 f"{where}: [OPERATING_CONDITIONS] key {key} = {problem} (read in the file's [UNITS] PRESSURE)"

@@ -81,8 +81,6 @@ def _data_rows(sheet, columns: tuple[str, ...], where: str, blank_is_error: bool
 
 
 BANKING_LIMIT_DEG = 90.0  # a road banked this far is a wall: a larger figure is a typo
-
-
 MAX_GRADE = 0.3  # rise per metre: the steepest circuits climb about 0.2 (Eau Rouge 0.18); more is a typo
 
 

@@ -144,9 +144,9 @@ def test_cl_and_mass_at_fixed_aero_efficiency(car_track):
 
 def test_the_optimised_car_gets_the_laps_tyre_checks():
     # More downforce loads the tyres beyond their data: the optimum says so, as a lap of it would.
-    car, track = jaxlap.load_vehicle(examples.vehicle), jaxlap.load_track(examples.track, mesh_size=MESH)
+    car = jaxlap.load_vehicle(examples.vehicle)
     with pytest.warns(UserWarning, match=r"the optimised car: the rear tyre model .* tested up to 2000 N, but at the"):
-        _optimise._warn_of_its_tyres(jaxlap.with_params(car, cl=-6.0), track, {"smoothing": 0.0})
+        _optimise._warn_of_its_tyres(jaxlap.with_params(car, cl=-6.0), {"smoothing": 0.0})
 
 
 def test_flat_start_gives_no_nan(car_track):
