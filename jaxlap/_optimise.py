@@ -118,7 +118,7 @@ def optimise(
     method: sensitivity.Method = "adam",
     steps: int = 200,
     starts: int | Sequence[Mapping] = 1,
-    learning_rate: float = 0.05,
+    learning_rate: float | None = None,
     fixed_ratio: Mapping[str, str] | None = None,
     fixed_sum: Mapping[str, str] | None = None,
     bound_mode: sensitivity.BoundMode | None = None,
@@ -141,7 +141,8 @@ def optimise(
       steps: Step limit per start.
       starts: Number of starts (the car itself, then the best of `candidates` random points of the box, all run
         at once), or a list of starting points (name -> value).
-      learning_rate: Adam's initial step, in box widths.
+      learning_rate: Adam's initial step, in box widths (default `sensitivity.ADAM_LEARNING_RATE`, 0.05); not for
+        "lbfgs", whose line search sets its steps.
       fixed_ratio: Dependent name -> free name whose ratio stays as in `car`, e.g. {"cd": "cl"} keeps |CL/CD|
         (the aero efficiency) fixed.
       fixed_sum: Dependent name -> free name whose sum stays as in `car`.
@@ -167,6 +168,7 @@ def optimise(
     """
     check_car_and_track("jaxlap.optimise", car, track)
     names = check_names(wrt)
+    sensitivity.check_learning_rate(method, learning_rate)
     theta0 = parameter_values(car, names)
     given = dict(bounds or {})
     unknown = sorted(set(given) - set(names))

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+import sensitivity
+
 from . import cli
 from ._optimise import POLISH_STEPS
 from ._params import param_value
@@ -448,7 +450,11 @@ def add_commands(sub) -> None:
     p.add_argument("--method", choices=["adam", "lbfgs"], default="adam", help="optimiser (default adam)")
     p.add_argument("--steps", type=int, default=200, help="step limit per start (default 200)")
     p.add_argument("--starts", type=int, default=4, help="number of starts (default 4)")
-    p.add_argument("--learning-rate", type=float, default=0.05, help="Adam's first step in box widths (default 0.05)")
+    p.add_argument(
+        "--learning-rate",
+        type=float,
+        help=f"Adam's first step in box widths (default {sensitivity.ADAM_LEARNING_RATE}); not with --method lbfgs",
+    )
     p.add_argument("--fixed-ratio", action="append", metavar="DEP:FREE", help="keep DEP/FREE fixed, e.g. cd:cl")
     p.add_argument(
         "--polish-steps",

@@ -19,6 +19,7 @@ from ._gradients import fd_steps as fd_steps
 from ._gradients import input_size as input_size
 from ._gradients import typical_effects as typical_effects
 from ._gradients import value_and_jacobian as value_and_jacobian
+from ._optimise import ADAM_LEARNING_RATE as ADAM_LEARNING_RATE
 from ._optimise import INSET as INSET
 from ._optimise import BoundMode as BoundMode
 from ._optimise import History as History
@@ -27,6 +28,7 @@ from ._optimise import Minimum as Minimum
 from ._optimise import Tie as Tie
 from ._optimise import apply_ties as apply_ties
 from ._optimise import check_box as check_box
+from ._optimise import check_learning_rate as check_learning_rate
 from ._optimise import minimise as minimise
 from ._optimise import screened_starts as screened_starts
 from ._optimise import tie as tie

@@ -27,6 +27,8 @@ if TYPE_CHECKING:  # optax is imported where it is used: `import jaxlap` does no
 Method = Literal["adam", "lbfgs"]
 #: Reparametrised starts sit at least this far inside the box (in box widths), where the sigmoid still has slope.
 INSET = 0.02
+#: Adam's first step when none is given, in box widths.
+ADAM_LEARNING_RATE = 0.05
 BoundMode = Literal["project", "reparametrise"]
 
 
@@ -148,6 +150,21 @@ def _tied(f: Callable) -> Callable:
     return g
 
 
+def check_learning_rate(method: Method, learning_rate: float | None) -> float:
+    """Adam's first step (box widths): `learning_rate`, or `ADAM_LEARNING_RATE` where None. L-BFGS takes none (its
+    line search sets its steps): a given one is an error, not ignored. Returns 0 for L-BFGS."""
+    if method == "lbfgs":
+        if learning_rate is not None:
+            raise ValueError(
+                f"learning_rate {learning_rate} is Adam's step: L-BFGS takes none (its line search sets its steps)"
+            )
+        return 0.0
+    learning_rate = ADAM_LEARNING_RATE if learning_rate is None else learning_rate
+    if not learning_rate > 0:
+        raise ValueError(f"learning_rate must be > 0 (box widths per step), got {learning_rate}")
+    return float(learning_rate)
+
+
 @functools.lru_cache(maxsize=32)
 def _optimizer(method: Method, learning_rate: float, steps: int) -> "optax.GradientTransformation":
     import optax
@@ -257,7 +274,7 @@ def minimise(
     ties: tuple[Tie, ...] = (),
     method: Method = "adam",
     steps: int = 200,
-    learning_rate: float = 0.05,
+    learning_rate: float | None = None,
     bound_mode: BoundMode | None = None,
     gtol: float = 1e-6,
     ftol: float = 1e-9,
@@ -275,7 +292,8 @@ def minimise(
       ties: Tied parameters, computed from the free ones before every evaluation.
       method: "adam" (cosine-decayed learning rate) or "lbfgs" (optax's L-BFGS with a zoom line search).
       steps: Step limit per start.
-      learning_rate: Adam's initial step, in box widths.
+      learning_rate: Adam's initial step, in box widths (default `ADAM_LEARNING_RATE`); L-BFGS takes none (its
+        line search sets its steps).
       bound_mode: "project" (default for Adam) or "reparametrise" (sigmoid; default for L-BFGS; a start on a bound
         moves `INSET` box widths inside).
       gtol: Converged when no gradient component that can move the point exceeds this (f units per box width).
@@ -292,8 +310,7 @@ def minimise(
         raise ValueError(f"bound_mode must be 'project' or 'reparametrise', got {bound_mode!r}")
     if steps < 1:
         raise ValueError(f"steps must be >= 1, got {steps}")
-    if not learning_rate > 0:
-        raise ValueError(f"learning_rate must be > 0 (box widths per step), got {learning_rate}")
+    learning_rate = check_learning_rate(method, learning_rate)
     projected = bound_mode == "project"
     opt = _optimizer(method, float(learning_rate), int(steps))
     step = _stepper(f, opt, method == "lbfgs", projected)

@@ -23,6 +23,9 @@ MESH_SIZE = 0.5
 # A closed track whose end lies further than this share of its length from its start (after its heading is
 # closed) is most likely not a circuit: a straight or an open sprint with Config left at Closed.
 CLOSURE_GAP_SHARE = 0.5
+# A mesh that keeps less than this share of the tightest corner's curvature gets a warning: that corner's apex
+# speed comes out about 2.6 % high (the speed goes as 1/sqrt(curvature)).
+CURVATURE_RESOLVED = 0.95
 
 
 @dataclasses.dataclass(frozen=True)
@@ -208,6 +211,24 @@ def _map(x: np.ndarray, dx: np.ndarray, r: np.ndarray, closed: bool) -> tuple[np
     return np.concatenate(([0.0], np.cumsum(step_x))), np.concatenate(([0.0], np.cumsum(step_y)))
 
 
+def _warn_of_a_coarse_mesh(coarse: _Coarse, x: np.ndarray, r: np.ndarray, mesh_size: float) -> None:
+    """A warning where the mesh points `x` (m) round the data's tightest corner keep less than `CURVATURE_RESOLVED`
+    of its curvature (`r` is the mesh's, 1/m)."""
+    at, peak = coarse.curvature[0], np.abs(coarse.curvature[1])
+    k = int(np.argmax(peak))
+    near = np.abs(x - at[k]) <= mesh_size
+    kept = float(np.max(np.abs(r[near]), initial=0.0))
+    if kept < CURVATURE_RESOLVED * peak[k]:
+        warnings.warn(
+            f"{coarse.info.source}: mesh_size {mesh_size:g} m misses the tightest corner: its curvature is "
+            f"{peak[k]:.4g} 1/m at {at[k]:.0f} m in the data but {kept:.4g} 1/m ({kept / peak[k]:.0%}) on the mesh, "
+            f"so its apex speed comes out about {np.sqrt(peak[k] / max(kept, 1e-12)) - 1:.0%} high; use a finer "
+            "mesh (OpenLAP used 1 m)",
+            UserWarning,
+            stacklevel=4,
+        )
+
+
 def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     """Mesh the coarse channels and apply the map edits (`openlap.md` §c Meshing, Map, Apexes, Map edit)."""
     length = coarse.length
@@ -224,6 +245,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     bank = _linear(*coarse.banking, x)
     grip = _linear(*coarse.grip, x)
     sector = _previous(*coarse.sector, x)
+    _warn_of_a_coarse_mesh(coarse, x, r, mesh_size)
     px, py = _map(x, dx, r, closed)
     if closed:  # the map's end gap, after its heading was closed
         gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))

@@ -20,12 +20,13 @@ import re
 import warnings
 from pathlib import Path
 
+import jax
 import numpy as np
 
 import solver
 import tyre
 from jaxlap._car import Car
-from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, unit_key
+from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, Range, unit_key
 from jaxlap._params import as_leaf, range_message, unusual_value_note
 from jaxlap._ymd import tested_range_warnings
 from jaxlap.io._cells import finite_number, input_file, open_workbook
@@ -51,6 +52,9 @@ CENTRE_OF_PRESSURE = Parameter(
     "Aerodynamics", 0.01, row="Centre of Pressure", kind="length", sheet_unit="mm",
     aliases=("Center of Pressure", "Aero Centre of Pressure", "Aero Center of Pressure"),
 )  # fmt: skip
+#: Rev-limited top speeds of race cars, m/s (54..540 km/h): one outside is most likely a ratio, tyre radius or
+#: engine speed in the wrong unit (rad/s for rpm divides it by 9.5; a final drive of 35 for 3.5 by 10).
+USUAL_TOP_SPEED = Range(15.0, 150.0)
 
 
 def _key(text) -> str:
@@ -193,6 +197,21 @@ def _gear_ratios(gears: list[tuple[int, float, int]], path: Path) -> list[float]
     return [ratio for _, ratio, _ in gears]
 
 
+def _warn_of_unusual_gearing(car: Car, path: Path) -> None:
+    """A warning where the car's rev-limited top speed (top gear at the torque curve's last engine speed) is
+    outside `USUAL_TOP_SPEED`, naming the rows that set it."""
+    top = float(solver.gear_curves(jax.tree.map(np.asarray, car.vehicle)).speed.max())
+    if not USUAL_TOP_SPEED.contains(np.asarray(top)):
+        warnings.warn(
+            f"{path}: the gearing gives a rev-limited top speed of {top:.3g} m/s ({top * 3.6:.3g} km/h), outside "
+            f"{USUAL_TOP_SPEED.low:g}..{USUAL_TOP_SPEED.high:g} m/s, the usual span of race cars: check the gear "
+            "ratios, 'Primary Gear Reduction', 'Final Gear Reduction', 'Tyre Radius' and the engine speed unit "
+            "of sheet 'Torque Curve'",
+            UserWarning,
+            stacklevel=3,
+        )
+
+
 def _header_unit(header, default: str) -> str:
     """The unit in brackets in a column header, e.g. 'Engine Speed [rpm]' -> 'rpm'."""
     found = re.search(r"\[([^\]]*)\]", "" if header is None else str(header))
@@ -328,6 +347,7 @@ def load_vehicle(path) -> Car:
     if car.tyre_front is not None:
         for note in tested_range_warnings(car):
             warnings.warn(f"{path}: {note}", stacklevel=2)
+    _warn_of_unusual_gearing(car, path)
     points = solver.speed_grid_points(car.vehicle)
     if points < 2:
         raise ValueError(

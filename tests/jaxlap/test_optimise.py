@@ -180,6 +180,8 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
         jaxlap.optimise(car, track, ["cd"], bounds={"cd": (-2.0, 0.5)})
     with pytest.raises(ValueError, match="learning_rate must be > 0"):
         jaxlap.optimise(car, track, ["final_drive"], learning_rate=-1.0)
+    with pytest.raises(ValueError, match="learning_rate 0.1 is Adam's step: L-BFGS takes none"):
+        jaxlap.optimise(car, track, ["final_drive"], method="lbfgs", learning_rate=0.1)
     # The settings of the `final_drive` fixture's run but the bounds (arguments of its compiled step): no new
     # compilation.
     with pytest.warns(UserWarning, match="the car's own final_drive lie.s. outside the bounds"):

@@ -172,6 +172,35 @@ def test_mesh_size_errors(tmp_path, mesh_size, match):
         load_track(_hilly(tmp_path, "h.xlsx"), mesh_size=mesh_size)
 
 
+def test_coarse_mesh_warns_of_the_tightest_corner(tmp_path):
+    """The 15 m right-hander (1/15 1/m at its middle, 130 m) keeps its curvature on a 2 m mesh; on a 7 m mesh
+    the points round it miss the peak and the warning names the corner and the apex speed's error."""
+    path = _hilly(tmp_path, "h.xlsx", config="Open")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_track(path, mesh_size=2.0)
+    with pytest.warns(UserWarning, match=r"h\.xlsx: mesh_size 7 m misses the tightest corner") as caught:
+        track = load_track(path, mesh_size=7.0)
+    kept = np.abs(np.asarray(track.curvature))[np.abs(np.asarray(track.distance) - 130) <= 7].max()
+    assert kept < 0.95 / 15
+    text = str(caught[0].message)
+    assert "0.06667 1/m at 130 m" in text and f"{kept:.4g} 1/m" in text
+    assert f"about {np.sqrt(1 / 15 / kept) - 1:.0%} high" in text
+
+
+@pytest.mark.parametrize(
+    "track_file, fine, coarse", [("caltech-fsae/2019_Endurance.xlsx", 1.0, 2.0), ("Spa-Francorchamps.xlsx", 5.0, 10.0)]
+)
+def test_reference_tracks_warn_of_a_coarse_mesh(shared, track_file, fine, coarse):
+    path = shared / "data/openlap" / track_file
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        load_track(path, mesh_size=fine)
+    assert not [w for w in caught if "misses the tightest corner" in str(w.message)]
+    with pytest.warns(UserWarning, match=f"mesh_size {coarse:g} m misses the tightest corner"):
+        load_track(path, mesh_size=coarse)
+
+
 def test_report_and_plots(tmp_path):
     track = load_track(_hilly(tmp_path, "h.xlsx"))
     report = track_report(track)

@@ -305,3 +305,13 @@ def test_a_value_outside_the_usual_span_of_race_cars_warns(tmp_path):
     path = write(tmp_path / "car.xlsx", rows=replace("Wheelbase", 1800, "m"))
     with pytest.warns(UserWarning, match=r"'Wheelbase' \(wheelbase\): 1800 m is outside 0.5..5 m, the usual span"):
         assert float(load_vehicle(path).wheelbase) == 1800.0
+
+
+def test_a_gearing_outside_the_usual_top_speeds_warns(tmp_path):
+    """A final drive of 32 for 3.2: top gear at 12000 rpm gives 1256.6 rad/s / (2.0 * 32 * 1.25) * 0.23 m = 3.61 m/s."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        load_vehicle(write(tmp_path / "car.xlsx"))  # 36.1 m/s
+    path = write(tmp_path / "slow.xlsx", rows=replace("Final Gear Reduction", 32))
+    with pytest.warns(UserWarning, match=r"slow\.xlsx: the gearing gives a rev-limited top speed of 3\.61 m/s \(13"):
+        load_vehicle(path)

@@ -92,7 +92,7 @@ def test_minimise_finds_the_bounded_minimum_with_a_tie(method):
     box = sensitivity.check_box({"x": 0.0, "y": 0.0}, BOX)
     ties = (sensitivity.tie("z", "x", "ratio", {"z": 2.0, "x": 1.0}),)  # z = 2 x
     starts = {"x": np.array([0.0, -0.5, 2.4]), "y": np.array([1.0, 1.9, 0.6])}
-    found = sensitivity.minimise(bowl, starts, 2.0, box, ties=ties, method=method, steps=300, learning_rate=0.05)
+    found = sensitivity.minimise(bowl, starts, 2.0, box, ties=ties, method=method, steps=300)
     # d/dx [(x - 2)^2 + 0.2 x] = 0 at x = 1.9; y on its lower bound 0.5
     assert float(found.params["x"]) == pytest.approx(1.9, abs=2e-3)
     assert float(found.params["y"]) == pytest.approx(0.5, abs=1e-3)
