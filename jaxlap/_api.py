@@ -162,7 +162,8 @@ def friction_model(car: Car, friction: Friction = "auto") -> str:
 
 
 def _longitudinal_ratio(car: Car) -> jax.Array:
-    """mu_x / mu_y of the tyre models at each axle's static corner load (mean of the axles), -.
+    """|mu_x / mu_y| of the tyre models at each axle's static corner load (mean of the axles), -: a Magic Formula
+    file may sign its peak factors D (and B) negative for the same forces.
 
     So the tyre-based lap brakes and accelerates with the tyre data's own longitudinal friction; 1 for a
     coefficient grid without longitudinal data.
@@ -172,10 +173,10 @@ def _longitudinal_ratio(car: Car) -> jax.Array:
         fz = car.mass * solver.G * share / 2
         if isinstance(model, tyre.MagicFormula):
             out = tyre.forces(model, fz, 0.0, 0.0, 0.0, car.tyre_pressure)
-            ratios.append(out.mux / out.muy)
+            ratios.append(jnp.abs(out.mux / out.muy))
         elif model.has_longitudinal:
             values = tyre.interpolate(model, 0.0, fz, car.tyre_pressure)
-            ratios.append(values["mux"] / values["muy"])
+            ratios.append(jnp.abs(values["mux"] / values["muy"]))
         else:
             ratios.append(jnp.ones_like(fz))
     return (ratios[0] + ratios[1]) / 2

@@ -85,6 +85,8 @@ FRACTION = Range(0.0, 1.0)
 EFFICIENCY = Range(0.0, 1.0, open_low=True)
 #: A friction multiplier (the grip factors, a track's grip factors): `tyre.scale_grip`'s range, so 75 typed for 75 %
 #: is an error.
+#: Roll stiffness of one axle, N*m/rad: about 17 to 17,000 N*m/deg (FSAE 200-1000, a GT car a few thousand).
+ROLL_STIFFNESS_USUAL = Range(1e3, 1e6)
 MULTIPLIER = Range(0.0, tyre.GRIP_SCALE_MAX, open_low=True, why="a multiplier: 0.75 for 75 %")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
 #: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
@@ -246,10 +248,10 @@ PARAMETERS: tuple[Parameter, ...] = (
        aliases=("Rear Track",), openlap_row=False, usual=Range(0.5, 2.5)),
     _P("roll_stiffness_front", "N*m/rad", POSITIVE, "Front roll stiffness (springs and anti-roll bar).",
        "Chassis", 20 / DEG, "tyre model", row="Front Roll Stiffness", kind="roll stiffness",
-       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False),
+       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False, usual=ROLL_STIFFNESS_USUAL),
     _P("roll_stiffness_rear", "N*m/rad", POSITIVE, "Rear roll stiffness (springs and anti-roll bar).",
        "Chassis", 20 / DEG, "tyre model", row="Rear Roll Stiffness", kind="roll stiffness",
-       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False),
+       sheet_unit="Nm/deg", default=300.0 / DEG, openlap_row=False, usual=ROLL_STIFFNESS_USUAL),
     _P("roll_centre_front", "m", ANY, "Front roll centre height above the ground; 0 = none.", "Chassis", 0.01,
        "tyre model", row="Front Roll Centre Height", kind="length", sheet_unit="mm", default=0.0,
        aliases=("Front Roll Center Height",), openlap_row=False),

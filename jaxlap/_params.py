@@ -16,7 +16,7 @@ import numpy as np
 import tyre
 
 from ._car import Car, expect_input
-from ._parameters import ANY, PARAMETER_NAMES, POSITIVE, TABLE, VECTOR_PARAMETERS, Parameter
+from ._parameters import ANY, MULTIPLIER, PARAMETER_NAMES, POSITIVE, TABLE, VECTOR_PARAMETERS, Parameter
 
 AXLES = ("tyre_front", "tyre_rear")
 BOTH_AXLES = "tyre"
@@ -60,6 +60,8 @@ def parameter_info(name: str) -> Parameter:
     positive = key in tyre.POSITIVE
     if key in tyre.PRESSURE_COEFFICIENTS:  # a tyre pressure, Pa, like the car's own
         unit, value_range = "Pa", TABLE["tyre_pressure"].range
+    elif key in tyre.FRICTION_SCALES:  # a multiplier, like the grip factors
+        unit, value_range = "-", MULTIPLIER
     else:
         unit, value_range = (tyre.POSITIVE[key][1], POSITIVE) if positive else ("SI", ANY)
     return Parameter(

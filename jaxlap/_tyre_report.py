@@ -47,9 +47,9 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
       peak, degrees, on the positive side: the same side for every tyre), peak_fx_N (traction), peak_fx_kappa,
       peak_fy_at_sweep_end / peak_fx_at_sweep_end (True where the force still rises at 30° or κ = 1),
       peak_fy_beyond_tested / peak_fx_beyond_tested (True where the peak lies beyond the file's ALPMAX / KPUMAX,
-      where the data end and the model extrapolates), muy, mux
-      (4.E23/4.E13), cornering_stiffness_N_per_rad (|Kyα|), kxk_N, effective_radius_m and rolling_moment_Nm (My
-      at zero slip).
+      where the data end and the model extrapolates), muy, mux (|4.E23|, |4.E13|: a file may sign D negative,
+      with B, for the same forces), cornering_stiffness_N_per_rad (|Kyα|), kxk_N, effective_radius_m and
+      rolling_moment_Nm (My at zero slip).
     """
     fnomin = float(model["FNOMIN"])
     fz = np.asarray(LOAD_FRACTIONS)[:, None] * fnomin
@@ -77,8 +77,8 @@ def tyre_report(model: tyre.MagicFormula) -> dict:
                 "peak_fx_at_sweep_end": k == len(_KAPPA) - 1,
                 "peak_fy_beyond_tested": alpha_max is not None and _ALPHA[i] > alpha_max,
                 "peak_fx_beyond_tested": kappa_max is not None and _KAPPA[k] > kappa_max,
-                "muy": free["muy"],
-                "mux": free["mux"],
+                "muy": abs(free["muy"]),
+                "mux": abs(free["mux"]),
                 "cornering_stiffness_N_per_rad": abs(free["kya"]),
                 "kxk_N": free["kxk"],
                 "effective_radius_m": free["re"],

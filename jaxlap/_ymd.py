@@ -47,6 +47,7 @@ DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`
 STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
 STEADY_MU_SLIP_MAX_DEG = 15.0
 STEADY_MU_STEP_DEG = 1.0
+KMH_LIKE_SPEED = 50.0  # m/s (180 km/h): a steady-state speed above it that finds no state was most likely km/h
 
 _diagram = sensitivity.OnePointJit(ymd.diagram)
 _steady_mu = sensitivity.OnePointJit(ymd.steady_mu)
@@ -138,10 +139,14 @@ def steady_state_warnings(car, steady: ymd.SteadyMu, steer_max_deg: float = STEA
     at_edge = found & np.isclose(np.rad2deg(np.asarray(steady.steer, float)), steer_max_deg)
     notes = []
     if found.any() and not found.all():
+        missing = speeds[~found]
+        if missing.max() > KMH_LIKE_SPEED:
+            check = "speeds are in m/s (90 m/s is 324 km/h): check them"
+        else:
+            check = "check the chassis (roll stiffness, CG height, track widths) and the tyre data"
         notes.append(
-            f"no zero-yaw-moment state with grip at {_listed(speeds[~found])} m/s: those speeds get weight 0 in the "
-            "steady-state mu (speeds are in m/s: 90 m/s is 324 km/h); check them, or widen steer_max_deg / "
-            "slip_max_deg"
+            f"no zero-yaw-moment state with grip at {_listed(missing)} m/s: those speeds get weight 0 in the "
+            f"steady-state mu; {check}, or widen steer_max_deg / slip_max_deg"
         )
     if at_edge.any():
         notes.append(
@@ -321,15 +326,18 @@ def steady_mu(
     steer_max_deg: float = STEADY_MU_STEER_MAX_DEG,
     slip_max_deg: float = STEADY_MU_SLIP_MAX_DEG,
     step_deg: float = STEADY_MU_STEP_DEG,
-    narrow_steer: bool = True,
+    narrow_steer: bool = False,
     options: ymd.Options | None = None,
 ) -> ymd.SteadyMu:
     """The steady-state friction coefficient the point-mass lap uses in place of the workbook μ.
 
     At each speed: the largest μ = m·Ay/ΣFz of a zero-yaw-moment steady state over steer 0..``steer_max_deg``
-    and body slip ±``slip_max_deg`` (``step_deg`` apart), with the original QFSAE tool's narrowing of the steer
-    window from one speed to the next (``narrow_steer``); then the average weighted by
-    v_w/max(|v − v_w|, 1), which peaks at ``weighting_speed`` (m/s).
+    and body slip ±``slip_max_deg`` (``step_deg`` apart); then the average weighted by v_w/max(|v − v_w|, 1),
+    which peaks at ``weighting_speed`` (m/s). ``narrow_steer`` searches the original QFSAE tool's steer window
+    instead, which narrows from one speed to the next (a speed-up there, none here: every column is computed
+    anyway). Use it only to reproduce that tool's numbers: the window moves at most two steps per speed, so it
+    lags the best steer and its μ depends on ``step_deg`` (the bundled car: 1.377, 1.411, 1.441 at 0.5, 1, 2°;
+    searching every column, 1.450, 1.450, 1.449).
 
     Returns:
       A `ymd.SteadyMu`: ``.mu`` (the weighted value), ``.speeds`` (m/s), ``.mu_per_speed``, ``.found`` (a
@@ -364,7 +372,7 @@ def steady_mu_state(
     steer_max_deg: float = STEADY_MU_STEER_MAX_DEG,
     slip_max_deg: float = STEADY_MU_SLIP_MAX_DEG,
     step_deg: float = STEADY_MU_STEP_DEG,
-    narrow_steer: bool = True,
+    narrow_steer: bool = False,
     options: ymd.Options | None = None,
 ) -> ymd.SteadyMu:
     """`steady_mu(...)` as a pure function: jit-able, vmap-able and differentiable w.r.t. the car's leaves.

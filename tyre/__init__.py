@@ -7,10 +7,14 @@ All inputs and outputs use ISO-W axes and SI units (N, m, rad, Pa, m/s).
 
 from ._bin_fit import BinFit as BinFit
 from ._bin_fit import fit_bins as fit_bins
+from ._coefficients import FRICTION_SCALES as FRICTION_SCALES
+from ._coefficients import GRIP_SCALE_MAX as GRIP_SCALE_MAX
+from ._coefficients import INCLINATION_MAX as INCLINATION_MAX
 from ._coefficients import POSITIVE as POSITIVE
 from ._coefficients import PRESSURE_COEFFICIENTS as PRESSURE_COEFFICIENTS
 from ._coefficients import PRESSURE_SPAN as PRESSURE_SPAN
 from ._coefficients import REQUIRED as REQUIRED
+from ._coefficients import SLIP_ANGLE_MAX as SLIP_ANGLE_MAX
 from ._conventions import as_measured as as_measured
 from ._conventions import iso_to_sae as iso_to_sae
 from ._conventions import mirror as mirror
@@ -20,7 +24,6 @@ from ._conventions import sae_to_iso as sae_to_iso
 from ._conventions import without_labels as without_labels
 from ._equations import forces as forces
 from ._equations import lateral_force as lateral_force
-from ._grid import GRIP_SCALE_MAX as GRIP_SCALE_MAX
 from ._grid import CoefficientGrid as CoefficientGrid
 from ._grid import GridForces as GridForces
 from ._grid import grid_forces as grid_forces

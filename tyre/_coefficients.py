@@ -10,6 +10,8 @@ rigid tyre) are 0, Q_RE0 is 1, PKY4 is 2 (the MF 5.2 form of Kyα), LONGVL 16.7 
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 # Magic Formula version of the equations by FITTYP (6, 21: MF 5.2 / PAC2002; 61, 62: MF 6.1 / 6.2).
@@ -82,14 +84,40 @@ POSITIVE: dict[str, tuple[str, str]] = {"FNOMIN": ("VERTICAL", "N"), "UNLOADED_R
 # outside was written in another unit (kPa or psi in a file or cell that holds Pa).
 PRESSURE_SPAN = (1e4, 1e6)
 PRESSURE_COEFFICIENTS = ("NOMPRES", "INFLPRES")  # the coefficients that are pressures, Pa (0: no pressure data)
+GRIP_SCALE_MAX = 5.0  # a friction multiplier above it is a percentage (75 for 0.75), not a rig-to-road factor
+FRICTION_SCALES = ("LMUX", "LMUY")  # the friction scale factors, multipliers within (0, GRIP_SCALE_MAX]
 
 
 def coefficient_problem(key: str, value) -> str | None:
     """Why `value` cannot be coefficient `key`, or None: a pressure coefficient is 0 (no pressure data) or a tyre
-    pressure (`pressure_problem`); other coefficients have no range here."""
-    if key not in PRESSURE_COEFFICIENTS or np.all(np.asarray(value) == 0):
+    pressure (`pressure_problem`), a friction scale factor a multiplier within (0, `GRIP_SCALE_MAX`]; other
+    coefficients have no range here."""
+    values = np.asarray(value, dtype=float)
+    if key in FRICTION_SCALES and not np.all((values > 0) & (values <= GRIP_SCALE_MAX)):
+        low = values.ravel()[0]
+        return f"{low:g} is not a friction multiplier (expected within (0, {GRIP_SCALE_MAX:g}]: 0.75 for 75 %)"
+    if key not in PRESSURE_COEFFICIENTS or np.all(values == 0):
         return None
     return pressure_problem(value)
+
+
+#: Inclination angles beyond any tyre test (TTC runs reach about 4-6 deg), rad: a larger one is most likely degrees.
+INCLINATION_MAX = math.radians(20.0)
+#: Slip angles a rolling tyre can have, rad (beyond 90 deg it rolls backwards): a larger one is most likely degrees.
+SLIP_ANGLE_MAX = math.pi / 2
+
+
+def angle_problem(name: str, value, largest: float) -> str | None:
+    """Why `value` (rad, a concrete number or array) cannot be the angle `name` (at most `largest` rad in
+    magnitude), or None: a larger one was most likely given in degrees."""
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    bad = values[~(np.abs(values) <= largest)]
+    if bad.size == 0:
+        return None
+    return (
+        f"{name} {bad[0]:g} rad ({math.degrees(bad[0]):.4g} deg) is beyond {math.degrees(largest):g} deg: angles are "
+        f"in radians ({bad[0]:g} deg is {math.radians(bad[0]):.4g} rad)"
+    )
 
 
 def pressure_problem(value) -> str | None:

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import pressure_problem
+from ._coefficients import INCLINATION_MAX, SLIP_ANGLE_MAX, angle_problem, pressure_problem
 from ._magic_formula import Forces, MagicFormula
 from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
 
@@ -394,7 +394,8 @@ def evaluate(
 
 def check_inputs(function: str, uses_pressure: bool, **inputs) -> None:
     """ValueError naming the inputs of `function` whose shapes do not broadcast against each other (shapes are
-    known under `jit` too), or, where the model `uses_pressure` (MF 5.2 ignores it), a concrete input `pressure`
+    known under `jit` too), a concrete `alpha` or `gamma` beyond `SLIP_ANGLE_MAX` or `INCLINATION_MAX` (degrees
+    given for radians), or, where the model `uses_pressure` (MF 5.2 ignores it), a concrete input `pressure`
     (Pa) that is not a tyre pressure (`pressure_problem`)."""
     shapes = {name: jnp.shape(x) for name, x in inputs.items() if x is not None}
     try:
@@ -402,6 +403,12 @@ def check_inputs(function: str, uses_pressure: bool, **inputs) -> None:
     except ValueError:
         listed = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
         raise ValueError(f"tyre.{function}: the inputs' shapes do not broadcast against each other: {listed}") from None
+    for name, largest in (("alpha", SLIP_ANGLE_MAX), ("gamma", INCLINATION_MAX)):
+        angle = inputs.get(name)
+        if angle is not None and not isinstance(angle, jax.core.Tracer):
+            problem = angle_problem(name, angle, largest)
+            if problem:
+                raise ValueError(f"tyre.{function}: {problem}")
     pressure = inputs.get("pressure")
     if uses_pressure and pressure is not None and not isinstance(pressure, jax.core.Tracer):
         problem = pressure_problem(pressure)
@@ -462,6 +469,7 @@ def forces(
       ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
     check_inputs("forces", model.version != 52, fz=fz, kappa=kappa, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
+    fz, kappa = jnp.asarray(fz), jnp.asarray(kappa)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
     )
@@ -507,6 +515,7 @@ def lateral_force(
     the yaw moment diagram's nested fixed points. Arguments as for `forces` (broadcast, ISO-W, SI).
     """
     check_inputs("lateral_force", model.version != 52, fz=fz, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
+    fz = jnp.asarray(fz)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
     )

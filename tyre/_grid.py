@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
+from ._coefficients import GRIP_SCALE_MAX, INCLINATION_MAX, angle_problem, coefficient_problem
 from ._equations import check_inputs, common, mu_prime, pure_lateral, pure_longitudinal, sine_curve, stiffness_factor
 from ._magic_formula import MagicFormula, replace
 from ._numerics import sgn
@@ -53,6 +54,16 @@ class CoefficientGrid(eqx.Module):
                     f"CoefficientGrid axis {axis} must be strictly increasing, got {np.asarray(values).tolist()} "
                     "(sort the values; the interpolation reads them in order)"
                 )
+        if not isinstance(self.gamma, jax.core.Tracer):
+            problem = angle_problem("gamma", self.gamma, INCLINATION_MAX)
+            if problem:
+                raise ValueError(f"CoefficientGrid axis {problem}")
+        if not isinstance(self.fz, jax.core.Tracer) and not np.all(np.asarray(self.fz) > 0):
+            raise ValueError(f"CoefficientGrid axis fz must hold loads > 0 N, got {np.asarray(self.fz).tolist()}")
+        if not isinstance(self.pressure, jax.core.Tracer):
+            problem = coefficient_problem("INFLPRES", self.pressure)  # 0: no pressure data
+            if problem:
+                raise ValueError(f"CoefficientGrid axis pressure: {problem}")
         shape = tuple(jnp.shape(a)[0] for a in (self.gamma, self.fz, self.pressure))
         missing = [k for k in LATERAL if k not in self.values]
         if missing:
@@ -331,9 +342,6 @@ def load_grid(path: str | pathlib.Path) -> CoefficientGrid:
         return CoefficientGrid(**axes, values={k: jnp.asarray(v) for k, v in data.items()})
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
-
-
-GRIP_SCALE_MAX = 5.0  # a friction multiplier above it is a percentage (75 for 0.75), not a rig-to-road factor
 
 
 def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):

@@ -14,6 +14,7 @@ from ._coefficients import (
     COEFFICIENTS,
     FITTYP_LABEL,
     FITTYP_VERSION,
+    FRICTION_SCALES,
     MF52_FIXED,
     POSITIVE,
     PRESSURE_COEFFICIENTS,
@@ -117,12 +118,14 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
         raise ValueError(
             f"{where}: [OPERATING_CONDITIONS] key NOMPRES must be > 0 Pa for MF 6.1 (got {params['NOMPRES']})"
         )
-    for key in PRESSURE_COEFFICIENTS:
+    checked = [
+        (key, "OPERATING_CONDITIONS", " (converted to Pa by the file's [UNITS])") for key in PRESSURE_COEFFICIENTS
+    ]
+    checked += [(key, "SCALING_COEFFICIENTS", "") for key in FRICTION_SCALES]
+    for key, section, note in checked:
         problem = coefficient_problem(key, params[key])
         if problem:
-            raise ValueError(
-                f"{where}: [OPERATING_CONDITIONS] key {key} = {problem} (read in the file's [UNITS] PRESSURE)"
-            )
+            raise ValueError(f"{where}: [{section}] key {key} = {problem}{note}")
     for key, (section, unit) in POSITIVE.items():
         if params[key] <= 0:
             raise ValueError(f"{where}: [{section}] key {key} must be > 0 {unit} (got {params[key]})")

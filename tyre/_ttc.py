@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 
-from ._coefficients import PRESSURE_SPAN
+from ._coefficients import INCLINATION_MAX, PRESSURE_SPAN
 from ._conventions import sae_to_iso
 
 # TTC channel name -> (our name, physical quantity). Extra Calspan channels seen in exports are kept too.
@@ -97,7 +97,7 @@ _UNITS: dict[str, tuple[str, float, float]] = {
 _AXIS_CHANNELS = ("alpha", "gamma", "fx", "fy", "mx", "my", "mz")
 # Plausible ranges of a tyre test in SI: a channel outside them most likely carries another unit than its label.
 _TESTED_PRESSURES = (30e3, PRESSURE_SPAN[1])  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
-_MAX_ANGLE = {"SA": math.radians(45.0), "IA": math.radians(20.0)}  # rad
+_MAX_ANGLE = {"SA": math.radians(45.0), "IA": INCLINATION_MAX}  # rad
 _SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = ...
 _SMALL_SWEEP_LATERAL = 0.3  # ... this share of Fz
 

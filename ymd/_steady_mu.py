@@ -2,10 +2,10 @@
 
 For each speed (as the original QFSAE ``calculateSteadyMu``): a yaw moment diagram over steer ∈ [0, δmax] ×
 slip ∈ [−βmax, βmax]; in each steer column the body slip where N = 0 (a sign change of N along β, refined to
-the exact root, not interpolated); μ there; the largest μ over the columns of the current steer window. After
-the first speed the window narrows around the best column (at least ±2 steps); a speed without any zero
-crossing in its window falls back to the full window. The speeds' μ are averaged with weights
-w = v_w / max(|v − v_w|, 1), peaked at the weighting speed v_w.
+the exact root, not interpolated); μ there; the largest μ over the columns. The original tool searches a
+steer window instead, which after the first speed narrows around the best column (at least ±2 steps), and a
+speed without any zero crossing in its window falls back to the full window (``narrow_steer``). The speeds' μ
+are averaged with weights w = v_w / max(|v − v_w|, 1), peaked at the weighting speed v_w.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def steady_mu(
     slip: ArrayLike,
     options: Options,
     *,
-    narrow_steer: bool = True,
+    narrow_steer: bool = False,
 ) -> SteadyMu:
     """Steady-state μ of the car over ``speeds`` (m/s, each ≥ 5), vectorised and differentiable.
 
@@ -140,8 +140,8 @@ def steady_mu(
       steer: Steer columns, rad, increasing from 0 (the full window; the original used 0..20° in 1° steps).
       slip: Body slip grid, rad, used to bracket N = 0 (the original used ±15° in 1° steps).
       options: Fixed-point settings.
-      narrow_steer: Narrow the steer window from speed to speed as the original tool does; False searches every
-        column at every speed.
+      narrow_steer: Narrow the steer window from speed to speed as the original tool does (its numbers, which
+        depend on the steer step); False (the default) searches every column at every speed.
     """
     speeds, steer, slip = jnp.atleast_1d(jnp.asarray(speeds)), jnp.asarray(steer), jnp.asarray(slip)
     beta, mu, lat_acc, found = _column_states(chassis, speeds, steer, slip, options)

@@ -84,8 +84,8 @@ def plot_tyre(model: tyre.MagicFormula, out_dir: str | pathlib.Path) -> list[pat
     save(fig, "fx_kappa.png")
 
     fig, ax = plt.subplots(figsize=(7.0, 4.5))
-    ax.plot(fz_sweep, curves["load"]["mux"], label="μx (longitudinal)")
-    ax.plot(fz_sweep, curves["load"]["muy"], label="μy (lateral)")
+    ax.plot(fz_sweep, np.abs(curves["load"]["mux"]), label="μx (longitudinal)")  # a file may sign D negative
+    ax.plot(fz_sweep, np.abs(curves["load"]["muy"]), label="μy (lateral)")
     ax.set(xlabel="normal load Fz [N]", ylabel="peak friction coefficient μ [-]", title=f"{title}: μ vs load")
     ax.grid(True, alpha=0.3)
     ax.legend()

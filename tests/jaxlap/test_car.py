@@ -206,6 +206,13 @@ def test_a_value_in_the_wrong_unit_is_named(tyre_car):
     with pytest.raises(ValueError, match=r"'tyre.NOMPRES' must be within 10000\.\.1e\+06 Pa \(10 to 1000 kPa"):
         jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83.0})
     assert float(jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83e3}).tyre_front["NOMPRES"]) == 83e3
+    # A tyre's friction scale factor is a multiplier too, and a roll stiffness in N*m/deg for N*m/rad is named.
+    with pytest.raises(ValueError, match=r"'tyre.LMUY' must be within \(0, 5\] \(a multiplier: 0\.75 for 75 %\)"):
+        jaxlap.with_params(tyre_car, **{"tyre.LMUY": 75.0})
+    with pytest.raises(ValueError, match=r"coefficient LMUY = 75 is not a friction multiplier \(expected within"):
+        tyre.replace(tyre_car.tyre_front, LMUY=75.0)
+    with pytest.warns(UserWarning, match=r"'roll_stiffness_front': 350 N\*m/rad is outside 1000\.\.1e\+06 N\*m/rad"):
+        jaxlap.with_params(tyre_car, roll_stiffness_front=350.0)
 
 
 def test_parameters_that_do_not_enter_the_lap(car, track):
@@ -286,6 +293,10 @@ def test_tyre_based_lap(tyre_car, tmp_path):
         len(notes) == 2
         and "the rear tyre model ('rated.tir') was tested up to 1200 N, but at the cornering" in notes[1]
     )
+    # D and B signed negative (PDY1, PDY2 negated): the same forces, so the same lap (mu_x from |mu_x / mu_y|).
+    negative = jaxlap.simulate(jaxlap.with_params(tyre_car, **{"tyre.PDY1": -3.0, "tyre.PDY2": 0.5}), track)
+    assert negative.lap_time == pytest.approx(tyre_based.lap_time, rel=1e-12)
+    assert negative.settings["mu_x"] == pytest.approx(tyre_based.settings["mu_x"], rel=1e-12)
     with pytest.warns(UserWarning, match="usual span of race cars"):
         narrow = jaxlap.with_params(tyre_car, track_front=0.01, track_rear=0.01)  # every zero-yaw state has mu < 0
     with pytest.raises(ValueError, match="tyre model.s. 'FSAE_Defaults.tir' found no steady-state friction"):

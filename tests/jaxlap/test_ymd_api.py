@@ -242,3 +242,13 @@ def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
     # A fit to one set pressure (12 psi) spans only the rig's scatter about it: the car's 83 kPa is tested.
     one = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[82.73e3, 82.75e3])
     assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=one, tyre_rear=one, tyre_pressure=83e3)) == []
+
+
+def test_steady_mu_searches_every_steer_column_and_converges_with_the_step(car):
+    # The original tool's steer window moves at most two steps per speed, so it lags the best steer as that falls
+    # with speed, and its mu depends on the step; searching every column converges.
+    every = [float(_ymd.steady_mu_state(car, step_deg=step).mu) for step in (1.0, 2.0)]
+    window = [float(_ymd.steady_mu_state(car, step_deg=step, narrow_steer=True).mu) for step in (1.0, 2.0)]
+    assert every[0] == pytest.approx(every[1], rel=2e-3)
+    assert abs(window[1] - window[0]) > 0.01 * every[0]
+    assert every[0] > max(window)  # the window only ever removes columns

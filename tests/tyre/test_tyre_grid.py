@@ -81,7 +81,7 @@ def test_save_load_round_trip(grid, tmp_path, suffix):
         ("g.json", b'{"gamma": [0.0', r"g\.json: not a readable coefficient grid file \(JSONDecodeError"),
         ("g.json", b'{"fz": [1000.0]}', r"g\.json: not a coefficient grid file \(no gamma, pressure axis\)"),
         ("g.json", b'{"gamma": [0], "fz": [2, 1], "pressure": [1]}', r"g\.json: the fz axis must be a strictly"),
-        ("g.json", b'{"gamma": [0], "fz": [1], "pressure": [1], "muy": [[[1]]]}', r"g\.json: CoefficientGrid needs"),
+        ("g.json", b'{"gamma": [0], "fz": [1], "pressure": [1e5], "muy": [[[1]]]}', r"g\.json: CoefficientGrid needs"),
     ],
 )
 def test_unreadable_grid_files_name_the_file(tmp_path, name, content, match):
@@ -144,6 +144,13 @@ def test_unsorted_axes_and_percent_grip_factors_are_refused(mf61):
         ValueError, match=r"CoefficientGrid axis fz must be strictly increasing, got \[4000\.0, 2000\.0\]"
     ):
         tyre.grid_from_model(mf61, GAMMA, [4000.0, 2000.0], P)
+    # Units: pressures in kPa gave Fy of the wrong sign, cambers in degrees, a load of 0 N.
+    with pytest.raises(ValueError, match=r"CoefficientGrid axis pressure: 200 Pa is not a tyre pressure"):
+        tyre.grid_from_model(mf61, GAMMA, FZ, [200.0, 260.0])
+    with pytest.raises(ValueError, match=r"CoefficientGrid axis gamma -3 rad \(-171\.9 deg\) is beyond 20 deg"):
+        tyre.grid_from_model(mf61, [-3.0, 0.0, 3.0], FZ, P)
+    with pytest.raises(ValueError, match=r"CoefficientGrid axis fz must hold loads > 0 N, got \[0\.0, 2000\.0\]"):
+        tyre.grid_from_model(mf61, GAMMA, [0.0, 2000.0], P)
     for factor in (-1.0, 0.0, 75.0):
         with pytest.raises(
             ValueError, match=r"scale_grip: factor must be a multiplier of the friction within \(0, 5\]"

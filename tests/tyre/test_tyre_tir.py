@@ -232,6 +232,10 @@ def test_an_unknown_tyreside_says_what_a_car_makes_of_it(tmp_path):
             _core_file().replace("NOMPRES = 83000.0", "NOMPRES = 83000.0\nINFLPRES = 12").encode(),
             "key INFLPRES = 12 Pa is not a tyre pressure",
         ),
+        (  # a percentage for a friction multiplier
+            _core_file() + "[SCALING_COEFFICIENTS]\nLMUY = 75\n",
+            r"\[SCALING_COEFFICIENTS\] key LMUY = 75 is not a friction multiplier \(expected within \(0, 5\]",
+        ),
     ],
 )
 def test_malformed_files_name_file_line_and_key(tmp_path, text, match):
@@ -271,6 +275,13 @@ def test_pressures_shapes_and_names_are_checked_where_given():
     ):
         tyre.forces(model, np.full(3, 800.0), np.zeros(2), 0.05, 0.0)
     assert "fzmax" in model and "FZMAX" in model and "NOPE" not in model and 3 not in model
+    # Degrees given for radians: a 5 "rad" slip angle, a -2 "rad" inclination (its Fy flipped sign).
+    with pytest.raises(ValueError, match=r"tyre\.forces: alpha 5 rad \(286\.5 deg\) is beyond 90 deg: angles are in"):
+        tyre.forces(model, 800.0, 0.0, 5.0, 0.0)
+    with pytest.raises(ValueError, match=r"tyre\.lateral_force: gamma -2 rad .* beyond 20 deg.*-2 deg is -0\.03491"):
+        tyre.lateral_force(model, 800.0, 0.05, -2.0)
+    listed = tyre.forces(model, [800.0, 900.0], 0.0, 0.05, 0.0).fy  # a list is an array
+    np.testing.assert_array_equal(listed, tyre.forces(model, np.array([800.0, 900.0]), 0.0, 0.05, 0.0).fy)
 
 
 def test_a_positive_cornering_stiffness_is_named(tmp_path):
