@@ -140,7 +140,7 @@ def format_friction(mu: dict) -> str:
         else:
             lines.append(
                 f"  mu_{axis} = {mu[f'mu_{axis}']:.4f}, mu_{axis}_load_rating = {rating / G:.2f} kg, "
-                f"mu_{axis}_sensitivity = {mu[f'mu_{axis}_sensitivity']:.3e} 1/N"
+                f"mu_{axis}_sensitivity = {mu[f'mu_{axis}_sensitivity'] + 0.0:.3e} 1/N"
             )
     return "\n".join(lines)
 

@@ -44,6 +44,10 @@ EXTRAPOLATED_WEIGHT_SHARE = 0.1
 PRESSURE_SCATTER = 2e3  # Pa: a rig's scatter about its set pressure; a pressure this near the tested ones is tested
 ANGLE_LIMIT_DEG = 90.0  # steer and body slip stay below it: at 90 deg a wheel or the car moves sideways
 DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
+# A single diagram's default steer and body-slip ranges, ± deg: wide enough that the bundled car's limit point at
+# DIAGRAM_SPEED lies inside the grid (at ±12 / ±8 it sat on the slip edge).
+DIAGRAM_STEER_MAX_DEG = 15.0
+DIAGRAM_SLIP_MAX_DEG = 12.0
 STEADY_MU_STEER_MAX_DEG = 20.0  # the original tool's steer, body-slip and step settings for steady mu
 STEADY_MU_SLIP_MAX_DEG = 15.0
 STEADY_MU_STEP_DEG = 1.0
@@ -229,8 +233,8 @@ def _angles(name: str, max_deg: float, resolution: int, values_deg, symmetric: b
 def yaw_moment_diagram(
     car,
     speed: float = DIAGRAM_SPEED,
-    steer_max_deg: float = 12.0,
-    slip_max_deg: float = 8.0,
+    steer_max_deg: float = DIAGRAM_STEER_MAX_DEG,
+    slip_max_deg: float = DIAGRAM_SLIP_MAX_DEG,
     resolution: int = 41,
     steer_deg: ArrayLike | None = None,
     slip_deg: ArrayLike | None = None,
@@ -254,13 +258,38 @@ def yaw_moment_diagram(
       ``.limit_steer``/``.limit_slip`` and ``.derivatives["trim"]``/``["limit"]`` (dN_dbeta, dN_ddelta in N·m/rad,
       dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point) with ``.trim_converged``.
 
+    A limit point on the edge of the grid gets a warning (`limit_edge_warnings`).
+
     Raises:
       ValueError: speed below 5 m/s, a car without tyre models, or bad angle inputs.
     """
     inputs = _diagram_inputs(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
-    return _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
+    diagram = _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
+    for note in limit_edge_warnings(diagram):
+        warnings.warn(note, stacklevel=2)
+    return diagram
+
+
+def limit_edge_warnings(diagram: ymd.Diagram) -> list[str]:
+    """A note where the diagram's limit point (its converged point of largest Ay) lies on the edge of its steer or
+    body-slip grid: the car's limit may lie beyond, and the limit derivatives are those of the edge point."""
+    edges = []
+    for name, angles, k in (
+        ("steer", diagram.steer, diagram.limit_index[0]),
+        ("body slip", diagram.slip, diagram.limit_index[1]),
+    ):
+        angles, k = np.asarray(angles, float), int(k)
+        if k in (0, angles.size - 1):
+            edges.append(f"{name} {math.degrees(angles[k]):.2f} deg, the {'first' if k == 0 else 'last'} of its grid")
+    if not edges:
+        return []
+    return [
+        f"the yaw moment diagram's limit point (largest Ay, {float(diagram.max_lat_acc):.2f} m/s^2) lies on the edge "
+        f"of its grid, at {' and '.join(edges)}: the car's limit may lie beyond it, and the limit derivatives are "
+        "those of the edge point; widen the steer / body-slip range (angles in degrees)"
+    ]
 
 
 def _diagram_inputs(

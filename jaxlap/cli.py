@@ -9,7 +9,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__, examples
-from ._ymd import DIAGRAM_SPEED
+from ._ymd import DIAGRAM_SLIP_MAX_DEG, DIAGRAM_SPEED, DIAGRAM_STEER_MAX_DEG
 from .io.logged_data import FILTER_DT
 from .io.track import MESH_SIZE
 
@@ -544,8 +544,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_vehicle(p)
     p.add_argument("--speed", type=float, default=DIAGRAM_SPEED, help=f"speed, m/s (>= 5; default {DIAGRAM_SPEED:g})")
-    p.add_argument("--steer-max", type=float, default=12.0, help="road-wheel steer range +-, deg (default 12)")
-    p.add_argument("--slip-max", type=float, default=8.0, help="body slip range +-, deg (default 8)")
+    p.add_argument(
+        "--steer-max",
+        type=float,
+        default=DIAGRAM_STEER_MAX_DEG,
+        help=f"road-wheel steer range +-, deg (default {DIAGRAM_STEER_MAX_DEG:g})",
+    )
+    p.add_argument(
+        "--slip-max",
+        type=float,
+        default=DIAGRAM_SLIP_MAX_DEG,
+        help=f"body slip range +-, deg (default {DIAGRAM_SLIP_MAX_DEG:g})",
+    )
     p.add_argument("--resolution", type=int, default=41, help="points per angle (default 41)")
     p.add_argument(
         "--out", type=output_folder, help="write ymd.png, steady_mu.png, the matrices (CSV) and ymd.json here"

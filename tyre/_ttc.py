@@ -98,6 +98,7 @@ _AXIS_CHANNELS = ("alpha", "gamma", "fx", "fy", "mx", "my", "mz")
 # Plausible ranges of a tyre test in SI: a channel outside them most likely carries another unit than its label.
 _TESTED_PRESSURES = (30e3, PRESSURE_SPAN[1])  # Pa; TTC runs are at 55-100 kPa (8-14 psi)
 _MAX_ANGLE = {"SA": math.radians(45.0), "IA": INCLINATION_MAX}  # rad
+_TESTED_LOADS = (50.0, 2e4)  # N: the median |FZ| of a tyre test (TTC FSAE runs 200-1600 N; a car tyre a few kN)
 _SMALLEST_SLIP_SWEEP = math.radians(0.3)  # rad: a run whose |SA| stays below it cannot reach |Fy| = ...
 _SMALL_SWEEP_LATERAL = 0.3  # ... this share of Fz
 
@@ -204,6 +205,13 @@ def _unit_hints(channels: dict[str, np.ndarray], units: dict[str, str]) -> list[
         notes.append(
             f"channel P ({units['P']!r}): a median pressure of {pressure / 1e3:.4g} kPa is outside the "
             f"{_TESTED_PRESSURES[0] / 1e3:g}-{_TESTED_PRESSURES[1] / 1e3:g} kPa of a tyre test; is its unit right?"
+        )
+
+    load = float(np.median(channels["fz"]))
+    if not _TESTED_LOADS[0] <= load <= _TESTED_LOADS[1]:
+        notes.append(
+            f"channel FZ ({units['FZ']!r}): a median load of {load:.4g} N is outside the {_TESTED_LOADS[0]:g}-"
+            f"{_TESTED_LOADS[1]:g} N of a tyre test; is its unit right (kN labelled N?)"
         )
 
     def guess(name: str, written: str, meant: str) -> str:

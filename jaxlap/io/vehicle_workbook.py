@@ -168,7 +168,10 @@ def _tyres(text: dict, path: Path) -> dict:
         raise ValueError(f"{path}: sheet 'Info': '{given} Tyre File' given without the other axle's tyre file")
     if front is not None:
         out["tyre_front"] = _load_tyre(*front, path)
-        out["tyre_rear"] = _load_tyre(*rear, path)
+        with warnings.catch_warnings():  # one file named for both axles warns once (its own model per axle)
+            if (path.parent / front[0]).resolve() == (path.parent / rear[0]).resolve():
+                warnings.simplefilter("ignore")
+            out["tyre_rear"] = _load_tyre(*rear, path)
     if "grip_scaling" in text:
         mode, row_number = text["grip_scaling"]
         if mode.lower() not in ("force", "friction"):

@@ -315,3 +315,16 @@ def test_a_gearing_outside_the_usual_top_speeds_warns(tmp_path):
     path = write(tmp_path / "slow.xlsx", rows=replace("Final Gear Reduction", 32))
     with pytest.warns(UserWarning, match=r"slow\.xlsx: the gearing gives a rev-limited top speed of 3\.61 m/s \(13"):
         load_vehicle(path)
+
+
+def test_one_tyre_file_for_both_axles_warns_once(tmp_path):
+    from jaxlap import examples
+
+    text = examples.tyre.read_text()
+    side = next(line for line in text.splitlines() if line.split("=")[0].strip() == "TYRESIDE")
+    (tmp_path / "t.tir").write_text(text.replace(side, "TYRESIDE = 'MIDDLE'"))
+    path = write(tmp_path / "car.xlsx", rows=[*ROWS, ("Tyre File", "t.tir", "-")])
+    with pytest.warns(UserWarning) as record:
+        car = load_vehicle(path)
+    assert sum("TYRESIDE" in str(w.message) for w in record) == 1
+    assert car.tyre_front is not car.tyre_rear

@@ -252,3 +252,13 @@ def test_steady_mu_searches_every_steer_column_and_converges_with_the_step(car):
     assert every[0] == pytest.approx(every[1], rel=2e-3)
     assert abs(window[1] - window[0]) > 0.01 * every[0]
     assert every[0] > max(window)  # the window only ever removes columns
+
+
+def test_a_limit_point_on_the_edge_of_the_grid_is_named(car, diagram):
+    assert _ymd.limit_edge_warnings(diagram) == []  # the defaults keep the bundled car's limit inside
+    # Radians typed for degrees: 0.2 deg of steer at most, so the largest Ay sits on the steer edge.
+    with pytest.warns(
+        UserWarning, match=r"limit point \(largest Ay.*\) lies on the edge of its grid, at steer 0\.20 deg"
+    ):
+        edge = jaxlap.yaw_moment_diagram(car, 16.0, steer_max_deg=0.2, resolution=RESOLUTION)
+    assert int(edge.limit_index[0]) == RESOLUTION - 1

@@ -61,6 +61,7 @@ def test_us_customary_units(tmp_path):
         ),
         ({"SA": (2.0, "rad")}, r"channel SA \('rad'\): angles up to 171.9 deg .* degrees labelled as rad\?"),
         ({"IA": (1.0, "rad")}, r"channel IA \('rad'\): angles up to 57.3 deg are beyond"),
+        ({"FZ": (0.7, None)}, r"channel FZ \('N'\): a median load of 0\.\d+ N is outside the 50-20000 N .*kN"),
     ],
 )
 def test_a_channel_implausible_in_its_unit_is_named(tmp_path, change, message):
