@@ -79,6 +79,9 @@ REQUIRED: dict[int, tuple[str, ...]] = {52: _CORE, 61: _CORE + ("NOMPRES",)}
 
 # Coefficients that must be > 0 (scales of every force and moment), with their .tir section and SI unit.
 POSITIVE: dict[str, tuple[str, str]] = {"FNOMIN": ("VERTICAL", "N"), "UNLOADED_RADIUS": ("DIMENSION", "m")}
+# Their spans over real tyres (a kart's to a mining truck's), SI: a value outside was most likely in another unit
+# (FNOMIN in kN, the radius in mm).
+USUAL: dict[str, tuple[float, float]] = {"FNOMIN": (100.0, 1e5), "UNLOADED_RADIUS": (0.1, 2.0)}
 
 # Inflation pressures a tyre runs at, Pa (10 kPa to 1 MPa: FSAE about 80 kPa, a truck about 800 kPa). A value
 # outside was written in another unit (kPa or psi in a file or cell that holds Pa).

@@ -19,6 +19,7 @@ from ._coefficients import (
     POSITIVE,
     PRESSURE_COEFFICIENTS,
     REQUIRED,
+    USUAL,
     coefficient_problem,
 )
 from ._conventions import as_measured
@@ -108,6 +109,14 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
     if missing:
         shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
         warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
+    for key, (low, high) in USUAL.items():
+        if not low <= params[key] <= high:
+            section, unit = POSITIVE[key]
+            warnings.warn(
+                f"{where}: [{section}] key {key} = {params[key]:g} {unit} is outside {low:g}..{high:g} {unit}, the "
+                "usual span of tyres: check the value and the file's [UNITS]",
+                stacklevel=3,
+            )
     if version == 61 and params["Q_RE0"] <= 0:
         warnings.warn(
             f"{where}: [VERTICAL] key Q_RE0 = {params['Q_RE0']:g} is not a free-radius ratio (expected about 1); "

@@ -43,7 +43,7 @@ def test_diagram_shapes_limit_and_derivatives(diagram):
     shape = (RESOLUTION, RESOLUTION)
     for field in ("lat_acc", "yaw_moment", "mu", "converged"):
         assert getattr(diagram, field).shape == shape, field
-    np.testing.assert_allclose(diagram.steer, np.deg2rad(np.linspace(-12, 12, RESOLUTION)))
+    np.testing.assert_allclose(diagram.steer, np.deg2rad(np.linspace(-15, 15, RESOLUTION)))  # the default ±15°
     assert bool(jnp.all(diagram.converged))
     assert float(diagram.max_lat_acc) == pytest.approx(float(jnp.max(diagram.lat_acc)))
     assert 10.0 < float(diagram.max_lat_acc) < 30.0 and 1.0 < float(diagram.max_lat_acc_mu) < 3.0

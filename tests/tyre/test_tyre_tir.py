@@ -284,6 +284,16 @@ def test_pressures_shapes_and_names_are_checked_where_given():
     np.testing.assert_array_equal(listed, tyre.forces(model, np.array([800.0, 900.0]), 0.0, 0.05, 0.0).fy)
 
 
+def test_a_load_or_radius_in_another_unit_is_named(tmp_path):
+    path = tmp_path / "kn.tir"
+    path.write_text(_core_file().replace("FNOMIN = 1100.0", "FNOMIN = 1.1").replace("RADIUS = 0.2", "RADIUS = 200"))
+    with pytest.warns(UserWarning) as record:
+        tyre.load_tir(path)
+    notes = [str(w.message) for w in record]
+    assert any("[VERTICAL] key FNOMIN = 1.1 N is outside 100..100000 N, the usual span of tyres" in n for n in notes)
+    assert any("[DIMENSION] key UNLOADED_RADIUS = 200 m is outside 0.1..2 m" in n for n in notes)
+
+
 def test_a_positive_cornering_stiffness_is_named(tmp_path):
     path = tmp_path / "sae.tir"
     path.write_text(_core_file().replace("PKY1 = -20.0", "PKY1 = 20.0"))
