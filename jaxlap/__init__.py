@@ -38,6 +38,7 @@ from ._sweep import SweepResult as SweepResult
 from ._sweep import sweep as sweep
 from ._track import Track as Track
 from ._track import TrackInfo as TrackInfo
+from ._tyre_fit_report import fitted_friction as fitted_friction
 from ._ymd import steady_mu as steady_mu
 from ._ymd import yaw_moment_diagram as yaw_moment_diagram
 from .io.saved import load as load_saved  # noqa: F401  (public name: jaxlap.load_saved)

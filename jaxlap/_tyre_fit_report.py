@@ -63,6 +63,7 @@ def fit_summary(fit: tyre.TyreFit) -> dict:
             for s in fit.mf.stages
         ],
         "friction": fit.friction(),
+        "car_friction": _car_friction(fit.friction()),  # by the car's parameter names (ratings in kg)
     }
 
 
@@ -130,17 +131,43 @@ def format_fit_report(fit: tyre.TyreFit) -> str:
     return "\n".join(lines)
 
 
-def format_friction(mu: dict) -> str:
-    """The car friction parameters (canonical names, SI; the rating also in kg as OpenLAP uses it)."""
-    rating = mu["load_rating_N"]
-    lines = [f"Car friction parameters (rated at {rating:.0f} N = {rating / G:.1f} kg per tyre):"]
+def fitted_friction(fit: tyre.TyreFit) -> dict[str, float]:
+    """The car's friction parameters from a TTC fit (`tyre.TyreFit.friction`), by canonical name in the parameter
+    table's units (the load ratings in kg, as OpenLAP's rows): ``jaxlap.with_params(car, **fitted_friction(fit))``.
+
+    Without drive/brake data mu_x and its rating and sensitivity are left out (the car keeps its own). The values
+    are the rig's: the car's `grip_factor` (workbook row 'Grip Factor Multiplier') takes them to the road.
+    """
+    return _car_friction(fit.friction())
+
+
+def _car_friction(mu: dict) -> dict[str, float]:
+    """`tyre.friction_parameters` by the car's parameter names and units (rating N -> kg, -0.0 -> 0.0)."""
+    out = {}
     for axis in ("x", "y"):
-        if mu[f"mu_{axis}"] is None:
+        if mu[f"mu_{axis}"] is not None:
+            out[f"mu_{axis}"] = mu[f"mu_{axis}"]
+            out[f"mu_{axis}_load_rating"] = mu["load_rating_N"] / G
+            out[f"mu_{axis}_sensitivity"] = mu[f"mu_{axis}_sensitivity"] + 0.0
+    return out
+
+
+def format_friction(mu: dict) -> str:
+    """The car friction parameters (canonical names in the table's units, as `fitted_friction` gives them)."""
+    rating = mu["load_rating_N"]
+    car = _car_friction(mu)
+    lines = [
+        f"Car friction parameters (rated at {rating:.0f} N = {rating / G:.1f} kg per tyre; the rig's values, which the "
+        "car's grip_factor takes to the road; jaxlap.fitted_friction(fit) gives them by name):"
+    ]
+    for axis in ("x", "y"):
+        if f"mu_{axis}" not in car:
             lines.append(f"  mu_{axis}: no slip-ratio data (use mu_{axis} = mu_y)")
         else:
+            mu_a, rating_a, sensitivity_a = (car[f"mu_{axis}{k}"] for k in ("", "_load_rating", "_sensitivity"))
             lines.append(
-                f"  mu_{axis} = {mu[f'mu_{axis}']:.4f}, mu_{axis}_load_rating = {rating / G:.2f} kg, "
-                f"mu_{axis}_sensitivity = {mu[f'mu_{axis}_sensitivity'] + 0.0:.3e} 1/N"
+                f"  mu_{axis} = {mu_a:.4f}, mu_{axis}_load_rating = {rating_a:.2f} kg, "
+                f"mu_{axis}_sensitivity = {sensitivity_a:.3e} 1/N"
             )
     return "\n".join(lines)
 

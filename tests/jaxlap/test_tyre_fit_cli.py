@@ -84,3 +84,23 @@ def test_tyre_fit_output_names_are_checked_before_the_fit(runs, tmp_path, capsys
 def test_tyre_plot_names_a_grid_given_for_a_tir(tmp_path, capsys):
     assert main(["tyre", "plot", str(tmp_path / "grid.npz")]) == 2
     assert "'jaxlap tyre plot' takes a .tir file, not a coefficient grid" in capsys.readouterr().err
+
+
+def test_fitted_friction_sets_the_cars_parameters():
+    # A fit's friction by the car's names and units: the FSAE tyre's PDY1 = 3 and PDY2 = -0.5 at FNOMIN 1000 N.
+    import types
+
+    import jaxlap
+    from jaxlap._tyre_fit_report import format_friction
+    from solver import G
+
+    model = tyre.load_tir(examples.tyre)
+    fit = types.SimpleNamespace(friction=lambda: tyre.friction_parameters(model, has_longitudinal=False))
+    values = jaxlap.fitted_friction(fit)
+    assert set(values) == {"mu_y", "mu_y_load_rating", "mu_y_sensitivity"}  # no slip-ratio data: mu_x left alone
+    assert values["mu_y"] == pytest.approx(3.0) and values["mu_y_sensitivity"] == pytest.approx(0.5 / 1000.0)
+    assert values["mu_y_load_rating"] == pytest.approx(1000.0 / G)  # kg, as OpenLAP's row
+    car = jaxlap.with_params(jaxlap.load_vehicle(examples.vehicle), **values)
+    assert float(car.mu_y) == pytest.approx(3.0)
+    text = format_friction(fit.friction())
+    assert f"mu_y_load_rating = {1000.0 / G:.2f} kg" in text and "mu_x: no slip-ratio data" in text
