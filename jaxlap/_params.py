@@ -138,6 +138,9 @@ def _check_value(name: str, value):
     info = parameter_info(name)
     if isinstance(value, jax.core.Tracer):
         return value
+    if np.asarray(value).dtype.kind not in "iuf":  # text ("280", "RIGHT"), None, a bool
+        unit = "" if info.unit == "-" else f" in {info.unit}"
+        raise ValueError(f"parameter {name!r} must be a number{unit}, got {value!r}")
     arr = np.asarray(value, dtype=float)
     if name in VECTOR_PARAMETERS:
         arr = np.atleast_1d(arr)  # a scalar is a one-element vector (a one-gear car)

@@ -98,8 +98,9 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
 
     Raises:
       KeyError: for a name the model does not have.
-      ValueError: for a concrete value that is not a finite number, or a pressure coefficient (NOMPRES, INFLPRES)
-        that is neither 0 nor a pressure in Pa (traced values are not checked).
+      ValueError: for a concrete value that is not a finite number (text such as '3' included), a pressure
+        coefficient (NOMPRES, INFLPRES) that is neither 0 nor a pressure in Pa, or a friction scale factor (LMUX,
+        LMUY) outside (0, 5] (traced values are not checked).
     """
     params = dict(model.params)
     for key, value in coefficients.items():
@@ -107,8 +108,8 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
         if name not in params:
             raise KeyError(f"{model.name or 'model'} has no coefficient {key!r}")
         if not isinstance(value, jax.core.Tracer):
-            try:
-                finite = bool(np.all(np.isfinite(np.asarray(value, dtype=float))))
+            try:  # a number, not its text ('3' converts to a float but is no JAX array)
+                finite = np.asarray(value).dtype.kind in "iuf" and bool(np.all(np.isfinite(np.asarray(value, float))))
             except (TypeError, ValueError):
                 finite = False
             if not finite:

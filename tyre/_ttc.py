@@ -267,6 +267,11 @@ def read_dat(path: str | pathlib.Path) -> TTCRun:
     if head + 1 >= len(lines):
         raise ValueError(f"{path}: the file ends after the channel names (no units line)")
     units = [t.strip() for t in lines[head + 1].split("\t")]
+    if sum(_is_number(t) for t in units if t) > len(names) / 2:
+        raise ValueError(
+            f"{path}, line {head + 2}: numbers where the units line belongs (s, N, deg, kPa ... under the channel "
+            "names): the units line is missing"
+        )
     units += [""] * (len(names) - len(units))  # trailing empty unit tokens may be stripped by editors
     body = lines[head + 2 :]
     while body and not body[-1].strip():

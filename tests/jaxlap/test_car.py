@@ -206,6 +206,8 @@ def test_a_value_in_the_wrong_unit_is_named(tyre_car):
     with pytest.raises(ValueError, match=r"'tyre.NOMPRES' must be within 10000\.\.1e\+06 Pa \(10 to 1000 kPa"):
         jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83.0})
     assert float(jaxlap.with_params(tyre_car, **{"tyre.NOMPRES": 83e3}).tyre_front["NOMPRES"]) == 83e3
+    with pytest.raises(ValueError, match=r"parameter 'mass' must be a number in kg, got '280'"):
+        jaxlap.with_params(tyre_car, mass="280")
     # A tyre's friction scale factor is a multiplier too, and a roll stiffness in N*m/deg for N*m/rad is named.
     with pytest.raises(ValueError, match=r"'tyre.LMUY' must be within \(0, 5\] \(a multiplier: 0\.75 for 75 %\)"):
         jaxlap.with_params(tyre_car, **{"tyre.LMUY": 75.0})

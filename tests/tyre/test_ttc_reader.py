@@ -120,6 +120,7 @@ def test_nan_rows_dropped_and_counted(tmp_path):
         (dict(units=SI[:3] + ["kPa"] + SI[4:]), "channel SA is a angle but its unit 'kPa' is a pressure"),
         (dict(rows=[ROWS[0], ROWS[1][:-1] + ["abc"]]), "line 5, channel SL: 'abc' is not a number"),
         (dict(extra="0.02\t40.0\t400"), "line 6: truncated file: 3 cells, expected 13"),
+        (dict(units=[str(v) for v in ROWS[0]], rows=ROWS[1:]), "line 3: numbers where the units line belongs"),
         (
             dict(names=[n for n in NAMES if n != "FY"], rows=[r[:9] + r[10:] for r in ROWS], units=SI[:9] + SI[10:]),
             "required channel(s) ['FY'] missing",

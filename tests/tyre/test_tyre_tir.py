@@ -253,7 +253,7 @@ def test_a_repeated_key_and_a_bad_replacement_are_named(tmp_path):
     with pytest.warns(UserWarning, match=r"twice\.tir: key PDY1 is given more than once .* the first, 1\.3"):
         model = tyre.load_tir(path)
     assert float(model["PDY1"]) == 1.3
-    for bad in ("abc", float("nan")):
+    for bad in ("abc", float("nan"), "3"):  # text is no number, even where it reads as one
         with pytest.raises(ValueError, match="coefficient PDY1 must be a finite number"):
             tyre.replace(model, PDY1=bad)
 
