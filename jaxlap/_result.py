@@ -112,6 +112,8 @@ class LapResult:
 def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
     """OpenLAP's KPIs from the channels (percentages are of mesh points, i.e. of distance on a uniform mesh).
 
+    `speed_mean_mps` is likewise the mean over the mesh points (over distance; the lap's average speed, length /
+    lap time, is lower); `vehicle_top_speed_mps` the rev-limited top speed (OpenLAP's `v_max`).
     `percent_in_full_throttle` is computed from the final throttle trace (OpenLAP's own value has a bug).
     """
     v = channels["speed"]

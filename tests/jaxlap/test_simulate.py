@@ -34,6 +34,9 @@ def test_fsae_reference_through_readers(shared):
     assert result.kpis["lat_acc_max_mps2"] == pytest.approx(ref["lat_acc_max_mps2"], rel=1e-4)
     assert result.kpis["percent_in_corners"] == pytest.approx(ref["percent_in_corners"])
     assert result.kpis["percent_in_accel"] == pytest.approx(ref["percent_in_accel"], abs=1.0)
+    # OpenLAP writes an apex's throttle into every pass (quirk 6), so its fuel, an integral of the throttle's
+    # power, comes out 1.3 % lower here; jaxlap keeps each point's own throttle.
+    assert result.kpis["fuel_used_kg"] == pytest.approx(ref["fuel_cons_total_kg"], rel=0.02)
 
 
 # Each track is a shape of its own, so a compilation of its own: three (a workbook with elevation, a closed and an
@@ -173,3 +176,16 @@ def test_saved_json_loads_through_the_readers(example, tmp_path):
         assert all(np.array_equal(a, b) for a, b in zip(jax.tree.leaves(obj), jax.tree.leaves(reloaded)))
     with pytest.raises(ValueError, match="not a saved Car"):
         jaxlap.load_vehicle(tmp_path / "Track.json")
+
+
+def test_the_lap_time_converges_linearly_in_the_mesh_size(example):
+    # OpenLAP's march is first order in the mesh size h: halving h halves the error, so the 0.5 m default reads
+    # about 0.3 s (0.5 %) slow on the bundled lap against the h -> 0 extrapolation (README, "Input checks").
+    car, _ = example
+    times = [
+        float(jaxlap.lap_time(car, jaxlap.load_track(jaxlap.examples.track, mesh_size=h))) for h in (1.0, 0.5, 0.25)
+    ]
+    assert times[0] > times[1] > times[2]
+    assert (times[0] - times[1]) / (times[1] - times[2]) == pytest.approx(2.0, abs=0.3)
+    limit = times[2] - (times[1] - times[2])  # Richardson extrapolation of a first-order error
+    assert 0.2 < times[1] - limit < 0.45
