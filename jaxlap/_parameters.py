@@ -85,9 +85,9 @@ FRACTION = Range(0.0, 1.0)
 EFFICIENCY = Range(0.0, 1.0, open_low=True)
 #: A friction multiplier (the grip factors, a track's grip factors): `tyre.scale_grip`'s range, so 75 typed for 75 %
 #: is an error.
+MULTIPLIER = Range(0.0, tyre.GRIP_SCALE_MAX, open_low=True, why="a multiplier: 0.75 for 75 %")
 #: Roll stiffness of one axle, N*m/rad: about 17 to 17,000 N*m/deg (FSAE 200-1000, a GT car a few thousand).
 ROLL_STIFFNESS_USUAL = Range(1e3, 1e6)
-MULTIPLIER = Range(0.0, tyre.GRIP_SCALE_MAX, open_low=True, why="a multiplier: 0.75 for 75 %")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
 #: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
 Effect = Literal["lap", "none", "tyre model", "workbook friction"]

@@ -91,12 +91,18 @@ GRIP_SCALE_MAX = 5.0  # a friction multiplier above it is a percentage (75 for 0
 FRICTION_SCALES = ("LMUX", "LMUY")  # the friction scale factors, multipliers within (0, GRIP_SCALE_MAX]
 
 
+def is_multiplier(value) -> bool:
+    """Whether every value is a friction multiplier, within (0, `GRIP_SCALE_MAX`] (a scale factor, a grip factor)."""
+    values = np.asarray(value, dtype=float)
+    return bool(np.all((values > 0) & (values <= GRIP_SCALE_MAX)))
+
+
 def coefficient_problem(key: str, value) -> str | None:
     """Why `value` cannot be coefficient `key`, or None: a pressure coefficient is 0 (no pressure data) or a tyre
     pressure (`pressure_problem`), a friction scale factor a multiplier within (0, `GRIP_SCALE_MAX`]; other
     coefficients have no range here."""
     values = np.asarray(value, dtype=float)
-    if key in FRICTION_SCALES and not np.all((values > 0) & (values <= GRIP_SCALE_MAX)):
+    if key in FRICTION_SCALES and not is_multiplier(values):
         low = values.ravel()[0]
         return f"{low:g} is not a friction multiplier (expected within (0, {GRIP_SCALE_MAX:g}]: 0.75 for 75 %)"
     if key not in PRESSURE_COEFFICIENTS or np.all(values == 0):

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import GRIP_SCALE_MAX, INCLINATION_MAX, angle_problem, coefficient_problem
+from ._coefficients import GRIP_SCALE_MAX, INCLINATION_MAX, angle_problem, coefficient_problem, is_multiplier
 from ._equations import check_inputs, common, mu_prime, pure_lateral, pure_longitudinal, sine_curve, stiffness_factor
 from ._magic_formula import MagicFormula, replace
 from ._numerics import sgn
@@ -358,7 +358,7 @@ def scale_grip(tyre: MagicFormula | CoefficientGrid, factor: ArrayLike = 0.75):
     """
     if not isinstance(factor, jax.core.Tracer):
         values = np.asarray(factor, dtype=float)
-        if not np.all((values > 0) & (values <= GRIP_SCALE_MAX)):
+        if not is_multiplier(values):
             raise ValueError(
                 f"scale_grip: factor must be a multiplier of the friction within (0, {GRIP_SCALE_MAX:g}] (0.75 for "
                 f"75 %), got {values.tolist()!r}"
