@@ -20,6 +20,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike
 
 import sensitivity
+import solver
 import tyre
 import ymd
 
@@ -267,9 +268,21 @@ def yaw_moment_diagram(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
     diagram = _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
-    for note in limit_edge_warnings(diagram):
+    for note in top_speed_warnings(car, speed) + limit_edge_warnings(diagram):
         warnings.warn(note, stacklevel=2)
     return diagram
+
+
+def top_speed_warnings(car, speed: float) -> list[str]:
+    """A note where a diagram's speed (m/s) is above the car's rev-limited top speed: a state it never reaches
+    (km/h typed for m/s, say)."""
+    top = float(solver.rev_limited_top_speed(jax.tree.map(np.asarray, car.vehicle)))
+    if not speed > top:
+        return []
+    return [
+        f"speed {speed:g} m/s is above the car's rev-limited top speed, {top:.3g} m/s: the diagram is of a state "
+        f"the car never reaches; speeds are in m/s ({speed:g} km/h is {speed / 3.6:.3g} m/s)"
+    ]
 
 
 def limit_edge_warnings(diagram: ymd.Diagram) -> list[str]:
@@ -342,9 +355,20 @@ def _steady_state_mu(car, speeds, weighting_speed, angles_deg, narrow_steer: boo
 
 
 def _check_steady_speeds(speeds, weighting_speed) -> None:
+    """ValueError for a bad speed or weighting speed; a warning where the weighting speed lies outside the speeds
+    solved: the weights then grow towards the nearest end instead of peaking (km/h typed for m/s, say)."""
     _check_speeds(speeds)
     if not (math.isfinite(weighting_speed) and weighting_speed > 0):
         raise ValueError(f"weighting_speed must be a positive speed in m/s, got {weighting_speed!r}")
+    low, high = float(np.min(speeds)), float(np.max(speeds))
+    if not low <= weighting_speed <= high:
+        warnings.warn(
+            f"weighting_speed {weighting_speed:g} m/s lies outside the speeds solved ({low:g}..{high:g} m/s): the "
+            "speed weights then grow towards the nearest speed instead of peaking at it; speeds are in m/s "
+            f"({weighting_speed:g} km/h is {weighting_speed / 3.6:.3g} m/s)",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def steady_mu(

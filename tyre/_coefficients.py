@@ -129,6 +129,22 @@ def angle_problem(name: str, value, largest: float) -> str | None:
     )
 
 
+#: Loads whose largest is below this share of the tyre's nominal load (but above 0) were most likely given in kN.
+KN_LIKE_LOAD_SHARE = 0.01
+
+
+def load_problem(value, nominal: float) -> str | None:
+    """Why the loads `value` (N, a concrete number or array) look like kN for a tyre of nominal load `nominal` (N),
+    or None: their largest is positive but below `KN_LIKE_LOAD_SHARE` of the nominal load."""
+    largest = float(np.max(np.asarray(value, dtype=float), initial=0.0))
+    if not 0 < largest < KN_LIKE_LOAD_SHARE * nominal:
+        return None
+    return (
+        f"the largest load fz, {largest:g} N, is below {KN_LIKE_LOAD_SHARE:.0%} of the tyre's nominal load FNOMIN "
+        f"{nominal:g} N: loads are in N ({largest:g} kN is {largest * 1e3:g} N)"
+    )
+
+
 def pressure_problem(value) -> str | None:
     """Why `value` (Pa, a concrete number or array) is not a tyre pressure, or None: a value outside
     `PRESSURE_SPAN` was written in another unit."""

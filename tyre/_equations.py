@@ -8,14 +8,16 @@ Inputs and outputs are ISO-W, SI: N, m, rad, Pa, m/s.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import NamedTuple
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import INCLINATION_MAX, SLIP_ANGLE_MAX, angle_problem, pressure_problem
+from ._coefficients import INCLINATION_MAX, SLIP_ANGLE_MAX, angle_problem, load_problem, pressure_problem
 from ._magic_formula import Forces, MagicFormula
 from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
 
@@ -392,12 +394,13 @@ def evaluate(
     return jax.tree.map(lambda x: jnp.broadcast_to(x, shape), out)
 
 
-def check_inputs(function: str, uses_pressure: bool, **inputs) -> None:
+def check_inputs(function: str, uses_pressure: bool, nominal_load=None, **inputs) -> None:
     """ValueError naming the inputs of `function` whose shapes do not broadcast against each other (shapes are
     known under `jit` too), a concrete `alpha` or `gamma` beyond `SLIP_ANGLE_MAX` or `INCLINATION_MAX` (degrees
     given for radians), or, where the model `uses_pressure` (MF 5.2 ignores it), a concrete input `pressure`
-    (Pa) that is not a tyre pressure (`pressure_problem`)."""
-    shapes = {name: jnp.shape(x) for name, x in inputs.items() if x is not None}
+    (Pa) that is not a tyre pressure (`pressure_problem`). A warning where concrete loads `fz` look like kN
+    against a concrete `nominal_load` (N; `load_problem`)."""
+    shapes = {name: np.shape(x) for name, x in inputs.items() if x is not None}
     try:
         jnp.broadcast_shapes(*shapes.values())
     except ValueError:
@@ -414,6 +417,11 @@ def check_inputs(function: str, uses_pressure: bool, **inputs) -> None:
         problem = pressure_problem(pressure)
         if problem:
             raise ValueError(f"tyre.{function}: pressure {problem}")
+    fz = inputs.get("fz")
+    if not any(isinstance(x, jax.core.Tracer) or x is None for x in (fz, nominal_load)):
+        problem = load_problem(fz, float(nominal_load))
+        if problem:
+            warnings.warn(f"tyre.{function}: {problem}", UserWarning, stacklevel=3)
 
 
 def _public_inputs(model: MagicFormula, alpha, gamma, pressure, vx, alpha_star: bool, gamma_star, ey_sign: str):
@@ -468,7 +476,17 @@ def forces(
       A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
       ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
-    check_inputs("forces", model.version != 52, fz=fz, kappa=kappa, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
+    check_inputs(
+        "forces",
+        model.version != 52,
+        model.params["FNOMIN"],
+        fz=fz,
+        kappa=kappa,
+        alpha=alpha,
+        gamma=gamma,
+        pressure=pressure,
+        vx=vx,
+    )
     fz, kappa = jnp.asarray(fz), jnp.asarray(kappa)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
@@ -514,7 +532,16 @@ def lateral_force(
     Evaluating only that takes about a third of the work of `forces` to trace and compile, which matters inside
     the yaw moment diagram's nested fixed points. Arguments as for `forces` (broadcast, ISO-W, SI).
     """
-    check_inputs("lateral_force", model.version != 52, fz=fz, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
+    check_inputs(
+        "lateral_force",
+        model.version != 52,
+        model.params["FNOMIN"],
+        fz=fz,
+        alpha=alpha,
+        gamma=gamma,
+        pressure=pressure,
+        vx=vx,
+    )
     fz = jnp.asarray(fz)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign

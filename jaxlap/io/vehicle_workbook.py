@@ -203,7 +203,7 @@ def _gear_ratios(gears: list[tuple[int, float, int]], path: Path) -> list[float]
 def _warn_of_unusual_gearing(car: Car, path: Path) -> None:
     """A warning where the car's rev-limited top speed (top gear at the torque curve's last engine speed) is
     outside `USUAL_TOP_SPEED`, naming the rows that set it."""
-    top = float(solver.gear_curves(jax.tree.map(np.asarray, car.vehicle)).speed.max())
+    top = float(solver.rev_limited_top_speed(jax.tree.map(np.asarray, car.vehicle)))
     if not USUAL_TOP_SPEED.contains(np.asarray(top)):
         warnings.warn(
             f"{path}: the gearing gives a rev-limited top speed of {top:.3g} m/s ({top * 3.6:.3g} km/h), outside "

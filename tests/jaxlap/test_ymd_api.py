@@ -262,3 +262,14 @@ def test_a_limit_point_on_the_edge_of_the_grid_is_named(car, diagram):
     ):
         edge = jaxlap.yaw_moment_diagram(car, 16.0, steer_max_deg=0.2, resolution=RESOLUTION)
     assert int(edge.limit_index[0]) == RESOLUTION - 1
+
+
+def test_km_h_typed_for_m_s_is_named(car):
+    # The bundled car's rev-limited top speed is 40.5 m/s: a diagram at 57.6 (16 m/s in km/h) is not a state it
+    # reaches, and a weighting speed outside the speeds solved does not peak the weights.
+    assert _ymd.top_speed_warnings(car, 40.0) == []
+    (note,) = _ymd.top_speed_warnings(car, 57.6)
+    assert note.startswith("speed 57.6 m/s is above the car's rev-limited top speed, 40.5 m/s")
+    assert "(57.6 km/h is 16 m/s)" in note
+    with pytest.warns(UserWarning, match=r"weighting_speed 57\.6 m/s lies outside the speeds solved \(12\.\.20 m/s\)"):
+        jaxlap.steady_mu(car, **COARSE_STEADY, weighting_speed=57.6)

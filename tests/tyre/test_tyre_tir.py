@@ -280,6 +280,13 @@ def test_pressures_shapes_and_names_are_checked_where_given():
         tyre.forces(model, 800.0, 0.0, 5.0, 0.0)
     with pytest.raises(ValueError, match=r"tyre\.lateral_force: gamma -2 rad .* beyond 20 deg.*-2 deg is -0\.03491"):
         tyre.lateral_force(model, 800.0, 0.05, -2.0)
+    # kN given for N: a warning (small loads are physical), none for a sweep from 0 or a wheel off the ground.
+    with pytest.warns(UserWarning, match=r"tyre\.lateral_force: the largest load fz, 1\.5 N, is below 1% of .*1500 N"):
+        tyre.lateral_force(model, 1.5, 0.05, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tyre.forces(model, np.linspace(0.0, 3000.0, 4), 0.0, 0.05, 0.0)
+        tyre.forces(model, 0.0, 0.0, 0.05, 0.0)
     listed = tyre.forces(model, [800.0, 900.0], 0.0, 0.05, 0.0).fy  # a list is an array
     np.testing.assert_array_equal(listed, tyre.forces(model, np.array([800.0, 900.0]), 0.0, 0.05, 0.0).fy)
 
