@@ -32,7 +32,9 @@ class LapSolution(NamedTuple):
       status: A `LapStatus`: ok, or why the lap failed.
       failed_at: Mesh index where the speed first drops to zero or a drag-compensation loop did not
         converge; -1 when there is none.
-      channels: Per-point channels, name -> array (see `CHANNEL_UNITS`); empty with `channels=False`.
+      channels: Per-point channels, name -> array (see `CHANNEL_UNITS`); empty with `channels=False`. Forces
+        along the car are signed, negative where they resist it (aero drag, rolling resistance, an uphill grade):
+        m * long_acc is their sum with the tractive force at full throttle; OpenLAP's signs otherwise.
       top_speed: The rev-limited top speed of the top gear (the cap of both passes), m/s.
     """
 
@@ -73,6 +75,7 @@ CHANNEL_UNITS = {
     "aero_lift_force": "N",
     "rolling_resistance_force": "N",
     "weight_normal_force": "N",
+    "grade_force": "N",
     "yaw_rate": "rad/s",
     "steering_angle": "deg",
     "road_wheel_angle": "deg",
@@ -275,6 +278,7 @@ def _channels(vehicle, track, table, v, v_max, ax, ay, throttle, brake_pressure,
         "aero_lift_force": lift,
         "rolling_resistance_force": rolling,
         "weight_normal_force": weight_normal,
+        "grade_force": -m * G * track.road.sin_grade,
         "yaw_rate": v * track.curvature,
         "steering_angle": jnp.degrees(road_wheel) * vehicle.steering_rack_ratio,
         "road_wheel_angle": jnp.degrees(road_wheel),

@@ -105,6 +105,21 @@ def test_long_straight_reaches_drag_limited_top_speed():
     assert float(sol.channels["speed"][0]) == 0.0
 
 
+def test_the_force_channels_balance_the_acceleration_uphill():
+    """On a 3 % uphill straight at full throttle (engine-limited) Newton's second law holds channel by channel:
+    m ax = tractive + aero drag + rolling resistance + grade force, each signed along the car (< 0 resists), and
+    the grade force is -m g sin(grade)."""
+    vehicle = simple_vehicle()
+    sol = solve_lap(vehicle, uniform_track(0.0, n=400, dx=0.5, closed=False, grade=0.03))
+    ch = {name: np.asarray(x) for name, x in sol.channels.items()}
+    assert ch["throttle"].min() == 1.0
+    np.testing.assert_allclose(ch["grade_force"], -300.0 * G * math.sin(0.03), rtol=1e-12)
+    forces = ch["tractive_force"] + ch["aero_drag_force"] + ch["rolling_resistance_force"] + ch["grade_force"]
+    np.testing.assert_allclose(300.0 * ch["long_acc"], forces, rtol=1e-12, atol=1e-9)
+    flat = solve_lap(vehicle, uniform_track(0.0, n=400, dx=0.5, closed=False)).channels["grade_force"]
+    np.testing.assert_array_equal(np.asarray(flat), 0.0)
+
+
 def test_standing_start_follows_v2_equals_2as():
     """Traction-limited launch with no aero: v^2 = 2 a s, a = mu_x g (1 - front fraction) on a RWD car."""
     vehicle = simple_vehicle(cl=0.0, cd=0.0, rolling_resistance=0.0, final_drive=8.0)
