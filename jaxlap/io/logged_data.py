@@ -10,6 +10,7 @@ import csv
 import dataclasses
 import io
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +20,7 @@ from solver import G
 from .._parameters import MULTIPLIER
 from .._track import TrackInfo
 from ._cells import finite_number
-from .track_workbook import BANKING_LIMIT_DEG, INFO_CHOICES, check_choice
+from .track_workbook import BANKING_LIMIT_DEG, INFO_CHOICES, MAX_GRADE, check_choice
 
 #: Default moving-average window of a logged-data track, s.
 FILTER_DT = 0.1
@@ -43,6 +44,7 @@ UNITS = (
 CHANNELS = tuple(channel for channel, _ in UNITS) + ("grip factor", "sector")  # the data columns in order
 N_COLUMNS = len(CHANNELS)
 FIRST_DATA_LINE = 14
+GRADE_BASELINE = 10.0  # m: the grade check's run, long enough that sample-to-sample altitude noise averages out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -140,6 +142,26 @@ def _check_distance(path: Path, distance: np.ndarray, speed: np.ndarray, frequen
         raise ValueError(
             f"{where}: the distance jumps from {distance[i]:g} m to {distance[i + 1]:g} m in one sample, "
             f"where the logged speed covers at most {reach[i] - JUMP_SLACK:.3g} m (a typo?)"
+        )
+
+
+def _warn_of_steep_grades(path: Path, distance: np.ndarray, elevation: np.ndarray, lines) -> None:
+    """A warning where the smoothed elevation climbs or falls more than `MAX_GRADE` over `GRADE_BASELINE` (the
+    steepest such run): GPS altitude steps, or a unit slip. The lap climbs what the data says."""
+    start = distance[distance <= distance[-1] - GRADE_BASELINE]
+    if start.size == 0:
+        return
+    rise = np.interp(start + GRADE_BASELINE, distance, elevation) - np.interp(start, distance, elevation)
+    k = int(np.argmax(np.abs(rise)))
+    grade = rise[k] / GRADE_BASELINE
+    if abs(grade) > MAX_GRADE:
+        first, last = np.searchsorted(distance, [start[k], start[k] + GRADE_BASELINE])
+        warnings.warn(
+            f"{path}, lines {lines[first]}..{lines[min(last, len(lines) - 1)]}: the smoothed elevation has a grade of "
+            f"{100 * grade:.0f} % over {GRADE_BASELINE:g} m from distance {start[k]:g} m (roads stay within about "
+            "20 %): GPS altitude steps, or a unit slip? The lap climbs it, through the grade force",
+            UserWarning,
+            stacklevel=5,
         )
 
 
@@ -254,6 +276,7 @@ def read_logged_data(
             f"{path}, line {kept_lines[i]}, column 2 (speed): the smoothed speed is 0 at distance {x[i]:g} m, so the "
             "curvature is undefined"
         )
+    _warn_of_steep_grades(path, x, elevation, kept_lines)
     raw = yaw / speed if log_mode == "yaw" else latacc / speed**2
     curvature = moving_average(curvature_gain * raw, span)
     if info.mirror == "On":

@@ -341,6 +341,19 @@ def test_latin1_csv_reads(tmp_path):
     assert read_logged_data(path).info.name == "Autódromo"
 
 
+def test_a_steep_logged_grade_is_named(tmp_path):
+    # A 3.5 m altitude step in one sample (GPS) climbs 36 % over the 10 m baseline; the 1 % climb stays silent.
+    rows = circle_log()
+    for row in rows[101:]:
+        row[4] += 3.5
+    with pytest.warns(UserWarning, match=r"log\.csv, lines \d+\.\.\d+: the smoothed elevation has a grade of 36 % over "
+                      r"10 m from distance 91 m \(roads stay within about 20 %\): GPS altitude steps"):  # fmt: skip
+        read_logged_data(write_log(tmp_path / "log.csv", rows))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_logged_data(write_log(tmp_path / "calm.csv", circle_log()))
+
+
 def test_logged_units_and_mirror(tmp_path):
     v = 20.0
     rows = [
@@ -493,7 +506,11 @@ def test_shared_logged_tracks_load(shared, log_mode):
     assert ricard.closed and ricard.info.name == "Paul Ricard"
     assert float(ricard.length) == 5762.0 and ricard.n_points == 11525
     np.testing.assert_allclose([ricard.x[-1], ricard.y[-1]], [ricard.x[0], ricard.y[0]], atol=1e-6)
-    portaria = load_track(shared / "data/openlap/Portaria Data.csv", log_mode=log_mode)
+    # The hill climb's GPS altitude rises 6 m over 10 m in a hairpin, about 2.1 km up the road.
+    with pytest.warns(
+        UserWarning, match=r"Portaria Data\.csv, lines 821\.\.831: the smoothed elevation has a grade of 63 %"
+    ):
+        portaria = load_track(shared / "data/openlap/Portaria Data.csv", log_mode=log_mode)
     assert not portaria.closed and portaria.info.mirror == "On"
     np.testing.assert_allclose(float(portaria.length), 3008.0, rtol=1e-12)  # km -> m
     elevation = np.asarray(portaria.elevation)
