@@ -71,8 +71,9 @@ def gear_curves(vehicle: Vehicle) -> GearCurves:
 
 
 def rev_limited_top_speed(vehicle: Vehicle) -> Float[Array, ""]:
-    """Highest speed of the torque curve in top gear (OpenLAP's `veh.v_max`), m/s."""
-    return jnp.max(gear_curves(vehicle).speed)
+    """Highest speed of the torque curve in top gear (OpenLAP's `veh.v_max`), m/s; computed with NumPy (nothing
+    compiles) for a vehicle of NumPy arrays."""
+    return gear_curves(vehicle).speed.max()
 
 
 def check_smoothing(smoothing: float) -> float:

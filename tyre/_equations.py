@@ -419,7 +419,7 @@ def check_inputs(function: str, uses_pressure: bool, nominal_load=None, **inputs
             raise ValueError(f"tyre.{function}: pressure {problem}")
     fz = inputs.get("fz")
     if not any(isinstance(x, jax.core.Tracer) or x is None for x in (fz, nominal_load)):
-        problem = load_problem(fz, float(nominal_load))
+        problem = load_problem(fz, float(np.max(np.asarray(nominal_load, dtype=float))))
         if problem:
             warnings.warn(f"tyre.{function}: {problem}", UserWarning, stacklevel=3)
 
