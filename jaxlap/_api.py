@@ -265,7 +265,7 @@ def _saved_or_compiled(name: str, fn, compiled, car: Car, track: Track, options:
     )
 
 
-def _failure_message(lap: Lap, car: Car, track: Track) -> str:
+def failure_message(lap: Lap, car: Car, track: Track) -> str:
     """What went wrong, from the status code and its index (no recomputation)."""
     sol = lap.solution
     status = sol.status
@@ -319,7 +319,7 @@ def simulate(
         warnings.simplefilter("always")
         lap = solve(car, track, openlap_compat=openlap_compat, friction=friction, smoothing=smoothing)
         if lap.solution.status != solver.LapStatus.ok:
-            raise ValueError(_failure_message(lap, car, track))
+            raise ValueError(failure_message(lap, car, track))
     settings = {
         "vehicle": car.name,
         "vehicle_source": car.source,

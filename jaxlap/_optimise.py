@@ -109,6 +109,22 @@ def _ties(fixed_ratio: Mapping, fixed_sum: Mapping, names: tuple[str, ...], thet
     return tuple(ties)
 
 
+def _check_ties(ties: tuple, box: Mapping) -> None:
+    """ValueError where a tied parameter leaves its allowed range inside the box of the one it follows (those
+    points fail, and the optimiser cannot tell a failed lap from a flat one)."""
+    for t in ties:
+        ends = sensitivity.apply_ties({t.on: np.stack([np.asarray(b) for b in box[t.on]])}, (t,))[t.dependent]
+        allowed = parameter_info(t.dependent)
+        if not np.all(allowed.range.contains(np.asarray(ends))):
+            low, high = (np.asarray(box[t.on][i]).tolist() for i in (0, 1))
+            span = ", ".join(f"{float(x):.4g}" for x in np.sort(np.ravel(ends)))
+            raise ValueError(
+                f"fixed {t.kind} {t.dependent}:{t.on}: over the bounds of {t.on} [{low:g}, {high:g}], "
+                f"{t.dependent} runs over [{span}], which leaves its allowed range ({allowed.expected()}); narrow "
+                f"the bounds of {t.on}"
+            )
+
+
 def optimise(
     car: Car,
     track: Track,
@@ -189,6 +205,7 @@ def optimise(
             )
     all_values = parameter_values(car, set(names) | set(fixed_ratio or {}) | set(fixed_sum or {}))
     ties = _ties(fixed_ratio or {}, fixed_sum or {}, names, all_values)
+    _check_ties(ties, box)
     context = lap_context(car, track, sectors=False, **lap_options)
     warn_without_effect(context, names)
     smoothing = float(dict(context.options)["smoothing"])
@@ -196,7 +213,14 @@ def optimise(
     points = _starts(starts, theta0, context, box, ties, candidates, seed)
     run = {"ties": ties, "method": method, "learning_rate": learning_rate, "bound_mode": bound_mode}
     run["wrap"] = _traced.wrap  # saved traces in the CLI
+    _warn_of_inset_starts(points, box, method, bound_mode)
     found = sensitivity.minimise(lap_times, points, context, box, steps=steps, **run)
+    if not np.isfinite(found.value):
+        shown = ", ".join(f"{k} [{np.asarray(lo).tolist()}, {np.asarray(hi).tolist()}]" for k, (lo, hi) in box.items())
+        raise ValueError(
+            f"jaxlap.optimise: no start found a car that completes the lap within the bounds ({shown}): check them "
+            "with `jaxlap sweep` or `jaxlap lap --set`"
+        )
     exact = {**lap_options, "smoothing": 0.0}
     best, polish = _point(car, track, found, exact), None
     if n_polish:
@@ -261,6 +285,25 @@ def _point(car: Car, track: Track, found: sensitivity.Minimum, exact: dict) -> _
     params = {k: np.asarray(v) for k, v in found.params.items()}
     best = with_params(car, **params)
     return _Point(best, params, float(lap_time(best, track, **exact)), found.start)
+
+
+def _warn_of_inset_starts(points: Mapping, box: Mapping, method: str, bound_mode: str | None) -> None:
+    """A warning where the sigmoid box (L-BFGS's default) moves a start that lies on or near a bound inside it."""
+    if (bound_mode or ("project" if method == "adam" else "reparametrise")) != "reparametrise":
+        return
+    moved = []
+    for name, values in points.items():
+        low, high = (np.asarray(b) for b in box[name])
+        u = (np.asarray(values) - low) / (high - low)
+        if np.any((u < sensitivity.INSET) | (u > 1 - sensitivity.INSET)):
+            moved.append(name)
+    if moved:
+        warnings.warn(
+            f"a start of {', '.join(moved)} lies within {sensitivity.INSET:.0%} of the box's width of a bound, where "
+            "the sigmoid box (L-BFGS's default) has no slope: it starts that far inside, so the history does not "
+            "start at start_lap_time; bound_mode='project' starts on the bound",
+            stacklevel=3,
+        )
 
 
 def _polish_steps(polish_steps: int | None, smoothing: float) -> int:

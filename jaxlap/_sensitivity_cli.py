@@ -8,8 +8,9 @@ import numpy as np
 import sensitivity
 
 from . import cli
+from ._api import FRICTION_MODELS, friction_model
 from ._optimise import POLISH_STEPS
-from ._params import param_value
+from ._params import param_value, parameter_info
 from ._sweep import OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
 
@@ -156,7 +157,9 @@ def _parse_axis(text: str) -> tuple[str, np.ndarray]:
     if ":" not in spec:
         return name, values
     if n < 1:
-        raise ValueError(f"--param {name}: {spec!r} has N = {n}; N is the number of values, >= 1")
+        raise ValueError(
+            f"--param {name}: {spec!r} has N = {n}; N is the number of values, >= 2 (or 1 with START = STOP)"
+        )
     if n == 1 and start != stop:
         raise ValueError(
             f"--param {name}: {spec!r} has N = 1, which would sweep START alone and ignore STOP; give N >= 2, "
@@ -166,11 +169,21 @@ def _parse_axis(text: str) -> tuple[str, np.ndarray]:
 
 
 def _case_label(result, index: tuple[int, ...]) -> str:
-    """The axis values of one case, e.g. ``cl=-2.5, aero_efficiency=3``."""
-    return ", ".join(
-        f"{k}={float(np.asarray(v)[index[0] if not result.grid else index[i]]):g}"
-        for i, (k, v) in enumerate(result.axes.items())
-    )
+    """The axis values of one case with their units, e.g. ``cl=-2.5, mass=250 kg``."""
+    labels = []
+    for i, (k, v) in enumerate(result.axes.items()):
+        value = np.asarray(v)[index[0] if not result.grid else index[i]]
+        unit = result.units[k] if result.units[k] not in ("", "-") else ""
+        shown = f"{float(value):g}" if np.ndim(value) == 0 else np.array2string(value, precision=4)
+        labels.append(f"{k}={shown}{' ' + unit if unit else ''}")
+    return ", ".join(labels)
+
+
+def _check_files_free(out: Path, names: list[str]) -> None:
+    """ValueError before any work where an output file's name is taken by a folder."""
+    for name in names:
+        if (out / name).is_dir():
+            raise ValueError(f"{out / name} is a folder; it would be overwritten by a file: remove or rename it")
 
 
 def cmd_sweep(args) -> int:
@@ -181,6 +194,8 @@ def cmd_sweep(args) -> int:
             raise ValueError(f"--param {name} given more than once")
         axes[name] = values
     outputs = args.output or ["lap_time"]
+    if args.out:
+        _check_files_free(Path(args.out), ["sweep.csv", "sweep.npz"])
     car = cli._load_car(args)
     track = cli._load_track(args) if "lap_time" in outputs else None
     diagram = {"steer_max_deg": args.steer_max, "slip_max_deg": args.slip_max, "resolution": args.resolution}
@@ -195,18 +210,24 @@ def cmd_sweep(args) -> int:
         ymd_options={k: v for k, v in diagram.items() if v is not None},
         **_lap_options(args),
     )
-    where = f" @ {track.name}" if track is not None else ""
-    print(f"{car.name}{where}: {result.ok.size} cases, {int((~result.ok).sum())} failed")
+    where = f" @ {track.name} (mesh {float(track.mesh_size):g} m)" if track is not None else ""
+    cases = result.ok.size
+    friction = FRICTION_MODELS[friction_model(car, args.friction)]
+    print(
+        f"{car.name}{where}: {cases} case{'s' * (cases != 1)}, {int((~result.ok).sum())} failed; friction: {friction}"
+    )
     for name, values in result.outputs.items():
         finite = np.isfinite(values)
         if name == "lap_time":
-            percent = np.where(result.ok, result.percent_of_baseline, np.inf)
-            best = np.unravel_index(np.argmin(percent), percent.shape)
-            print(f"  baseline lap  {result.baseline_lap_time:.3f} s")
-            print(
-                f"  best lap      {float(result.lap_time[best]):.3f} s ({float(percent[best]):.3f} % of baseline) "
-                f"at {_case_label(result, best)}"
-            )
+            baseline = result.baseline_lap_time
+            print(f"  baseline lap  {baseline:.3f} s" if np.isfinite(baseline) else "  baseline lap  failed")
+            if not finite.any():
+                print("  no case completed the lap")
+                continue
+            best = np.unravel_index(np.argmin(np.where(finite, values, np.inf)), values.shape)
+            percent = float(result.percent_of_baseline[best])
+            share = f" ({percent:.3f} % of baseline)" if np.isfinite(percent) else ""
+            print(f"  best lap      {float(values[best]):.3f} s{share} at {_case_label(result, best)}")
         elif finite.any():
             low = np.unravel_index(np.argmin(np.where(finite, values, np.inf)), values.shape)
             high = np.unravel_index(np.argmax(np.where(finite, values, -np.inf)), values.shape)
@@ -251,15 +272,20 @@ def _parse_bounds(items: list[str] | None) -> dict[str, tuple[float, float]]:
     return bounds
 
 
+def _finite(x: float) -> float | None:
+    """A number for JSON: None (null) where it is not finite (strict JSON has no Infinity)."""
+    return float(x) if np.isfinite(x) else None
+
+
 def _summary(result, car, track) -> dict:
     return {
         "vehicle": car.name,
         "track": track.name,
         "method": result.method,
         "smoothing_mps": result.smoothing,
-        "start_lap_time_s": result.start_lap_time,
+        "start_lap_time_s": _finite(result.start_lap_time),
         "lap_time_s": result.lap_time,
-        "gain_s": result.start_lap_time - result.lap_time,
+        "gain_s": _finite(result.start_lap_time - result.lap_time),
         "params": {k: _jsonable(v) for k, v in result.params.items()},
         "start_params": {k: _jsonable(np.asarray(param_value(car, k))) for k in result.params},
         "bounds": {k: [_jsonable(b) for b in v] for k, v in result.bounds.items()},
@@ -315,9 +341,8 @@ def cmd_optimise(args) -> int:
     summary = _summary(result, car, track)
     smoothed = f", optimised with smoothing {result.smoothing:g} m/s" if result.smoothing else ""
     print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s){smoothed}")
-    print(
-        f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s ({summary['gain_s'] * 1e3:+.1f} ms gain)"
-    )
+    gain = f" ({summary['gain_s'] * 1e3:+.1f} ms gain)" if summary["gain_s"] is not None else " (the start fails)"
+    print(f"  lap time  {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s{gain}")
     converged = np.asarray(result.converged)
     if not converged.any():
         print(f"  no start converged within {args.steps} steps: this is where the steps ran out; raise --steps")
@@ -329,9 +354,11 @@ def cmd_optimise(args) -> int:
             f"  exact-model polish: {result.polish.steps} steps, smoothed optimum {result.polish.smoothed_lap_time:.4f}"
             f" s on the exact model ({kept})"
         )
-    for name, value in result.params.items():
-        start, end = np.asarray(param_value(car, name)), np.round(np.asarray(value), 6)
-        print(f"  {name:24s} {start} -> {end}{_bound_note(result, name)}")
+    order = [n for n in _names(args.wrt) if n in result.params] + [n for n in result.params if n not in args.wrt]
+    for name in order:
+        start, end = np.asarray(param_value(car, name)), np.round(np.asarray(result.params[name]), 6)
+        unit = parameter_info(name).unit
+        print(f"  {name:24s} {start} -> {end}{'' if unit == '-' else ' ' + unit}{_bound_note(result, name)}")
     if any(np.any(side != 0) for side in result.at_bound.values()):
         print("  a parameter at a bound may gain more beyond it: widen --bound if its range allows")
     if args.out:
@@ -395,7 +422,7 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser(
         "sweep",
-        help="lap time or YMD outputs over a grid of parameter values (vectorised, all cores)",
+        help="lap time or YMD outputs over a grid of parameter values (vectorised, sharded over the devices)",
         **cli._doc(
             "Lap times (or yaw moment diagram outputs) over every combination of parameter values (or zipped lists),\n"
             "vectorised and sharded over the devices. Axes: canonical parameters (SI units), aero_efficiency\n"

@@ -17,11 +17,12 @@ import jax.numpy as jnp
 import numpy as np
 
 import sensitivity
+import solver
 
 from . import _api, _traced, _ymd
 from ._car import Car, expect_input
 from ._options import filled_options
-from ._params import param_value, parameter_info, parameter_violation, with_params
+from ._params import param_value, parameter_info, parameter_violation, unusual_value_note, with_params
 from ._track import Track
 
 Setter = Callable[[Car, object], Car]
@@ -70,11 +71,14 @@ class _NamedSetter:
 
 TORQUE_CURVE = ("engine_speed", "engine_torque")  # vector parameters of one length: a case changes one of them
 
-#: Sweep axes that are not parameters: name -> (setter, getter of today's value, unit).
+#: Sweep axes that are not parameters: name -> (setter, getter of today's value, unit), applied in this order
+#: after the parameters (cl_area first: aero_efficiency sets CD from the CL it leaves).
 DERIVED_AXES: dict[str, tuple[Setter, Callable[[Car], float], str]] = {
-    "aero_efficiency": (_NamedSetter(set_aero_efficiency), aero_efficiency, "-"),
     "cl_area": (_NamedSetter(set_cl_area), cl_area, "m^2"),
+    "aero_efficiency": (_NamedSetter(set_aero_efficiency), aero_efficiency, "-"),
 }
+#: The parameters a derived axis overrides: an axis of them beside it would have no effect.
+OVERRIDDEN = {"cl_area": ("cl", "cl_scale"), "aero_efficiency": ("cd", "cd_scale")}
 
 
 class LapContext(eqx.Module):
@@ -291,13 +295,13 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
         if len(spec) not in (2, 3) or not callable(spec[1]):
             raise ValueError(f"sweep axis {name!r}: give values, or (values, setter(car, value) -> car[, getter])")
         baseline = float(spec[2](car)) if len(spec) == 3 else None
-        return np.asarray(spec[0], float), spec[1], baseline, ""
+        return _numbers(name, spec[0]), spec[1], baseline, ""
     if callable(spec):
         raise ValueError(
             f"sweep axis {name!r}: a function axis is (values, setter(car, value) -> car[, getter]), not a bare "
             "function"
         )
-    values = np.asarray(spec, float)
+    values = _numbers(name, spec)
     if name in DERIVED_AXES:
         setter, getter, unit = DERIVED_AXES[name]
         if name == "cl_area" and np.any(values < 0):
@@ -307,10 +311,16 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
             )
         if name == "aero_efficiency" and not np.all(values > 0):
             raise ValueError(f"sweep axis 'aero_efficiency': |CL/CD| is > 0, got {values[~(values > 0)][0]:g}")
+        if values.ndim != 1:
+            raise ValueError(f"sweep axis {name!r}: one number per case, got values of shape {values.shape}")
         return values, setter, getter(car), unit
     info = parameter_info(name)  # a ValueError naming the valid names for an unknown one
     value = np.asarray(param_value(car, name), float)
     if value.ndim == 0:
+        if values.ndim != 1:
+            raise ValueError(
+                f"sweep axis {name!r}: a scalar parameter takes one number per case, got values of shape {values.shape}"
+            )
         return values, None, float(value), info.unit
     if values.ndim != 2:
         raise ValueError(
@@ -324,6 +334,56 @@ def _axis(name: str, spec, car: Car) -> tuple[np.ndarray, Setter | None, float |
             f"have one value each per point), got {values.shape[1]} per case"
         )
     return values, None, None, info.unit
+
+
+def _numbers(name: str, values) -> np.ndarray:
+    """An axis's values as a float array, or a ValueError naming the axis."""
+    try:
+        return np.asarray(values, float)
+    except (TypeError, ValueError):
+        raise ValueError(f"sweep axis {name!r}: values must be numbers, got {values!r}") from None
+
+
+def _check_axes(specs: Mapping, car: Car) -> None:
+    """ValueError for axes that contradict each other (a parameter beside the derived axis that overrides it), or
+    an aero efficiency swept on a car without downforce (CD = |CL| / efficiency would be 0 throughout)."""
+    for derived, overridden in OVERRIDDEN.items():
+        clash = [name for name in overridden if name in specs and derived in specs]
+        if clash:
+            raise ValueError(
+                f"sweep axes {derived!r} and {clash[0]!r}: {derived} sets {overridden[0]} (scales included), so an "
+                f"axis of {clash[0]} beside it has no effect; sweep one of them"
+            )
+    downforce = "cl" in specs or "cl_area" in specs or float(car.cl * car.cl_scale) != 0
+    if "aero_efficiency" in specs and not downforce:
+        raise ValueError(
+            "sweep axis 'aero_efficiency': the car has no downforce (cl = 0), and |CL/CD| changes CD at fixed CL, "
+            "so CD would be 0 in every case; sweep cd, or give the car a cl first"
+        )
+
+
+def _warn_of_unusual_values(axes: Mapping[str, np.ndarray]) -> None:
+    """A warning for each scalar parameter axis with values outside the parameter's usual span (a unit
+    mistake, as `with_params` warns of one value)."""
+    for name, values in axes.items():
+        info = parameter_info(name)
+        if info.usual is None or values.ndim != 1:
+            continue
+        odd = values[~info.usual.contains(values)]
+        if odd.size:
+            warnings.warn(f"sweep axis {name!r}: {unusual_value_note(info, odd[0])}", stacklevel=3)
+
+
+def _baseline_lap(car: Car, track: Track, lap_options: Mapping):
+    """The unchanged car's lap solution; a warning saying why where it fails (percentages of it are then NaN)."""
+    lap = _api.solve(car, track, **lap_options)
+    if lap.solution.status != solver.LapStatus.ok:
+        warnings.warn(
+            f"the baseline car fails, so the sweep's percentages of its lap time are NaN: "
+            f"{_api.failure_message(lap, car, track)}",
+            stacklevel=3,
+        )
+    return lap.solution
 
 
 @dataclasses.dataclass(frozen=True)
@@ -365,8 +425,13 @@ class SweepResult:
 
     @property
     def percent_of_baseline(self) -> np.ndarray | None:
-        """Lap time as a percentage of the baseline lap (100 = unchanged, < 100 = faster), or None."""
-        return None if self.lap_time is None else 100.0 * self.lap_time / self.baseline_lap_time
+        """Lap time as a percentage of the baseline lap (100 = unchanged, < 100 = faster; NaN where the baseline
+        or the case failed), or None."""
+        if self.lap_time is None:
+            return None
+        if not np.isfinite(self.baseline_lap_time):
+            return np.full(self.lap_time.shape, np.nan)
+        return np.where(np.isfinite(self.lap_time), 100.0 * self.lap_time / self.baseline_lap_time, np.nan)
 
     def columns(self) -> dict[str, np.ndarray]:
         """One row per case: the axis values (a vector axis one column per element), each output with its unit
@@ -401,12 +466,14 @@ class SweepResult:
         return path
 
     def write_npz(self, path) -> Path:
-        """Write the grid arrays: axes as `axis_<name>` with `unit_axis_<name>`, each output under its name with
+        """Write the grid arrays: axes as `axis_<name>` with `unit_axis_<name>` and the car's own value
+        `baseline_axis_<name>` (where known), each output under its name with
         `baseline_<name>` and `unit_<name>` (a string), percent of baseline (with the lap time), ok, sector times
         with `baseline_sector_times` and `unit_sector_times` (s)."""
         path = Path(path)
         arrays = {f"axis_{k}": v for k, v in self.axes.items()}
         arrays |= {f"unit_axis_{k}": np.asarray(self.units[k]) for k in self.axes}
+        arrays |= {f"baseline_axis_{k}": np.asarray(v) for k, v in self.baseline.items() if v is not None}
         for name, values in self.outputs.items():
             arrays[name] = values
             arrays[f"baseline_{name}"] = np.asarray(self.baseline_outputs[name])
@@ -479,8 +546,11 @@ def sweep(
     else:
         _api.check_car_and_track("jaxlap.sweep", car, track)
     specs = {name: _axis(name, spec, car) for name, spec in axes.items()}
+    _check_axes(specs, car)
     values = {name: s[0] for name, s in specs.items()}
-    setters = tuple((name, s[1]) for name, s in specs.items() if s[1] is not None)
+    derived = [name for name in DERIVED_AXES if name in specs]
+    custom = [name for name, s in specs.items() if s[1] is not None and name not in DERIVED_AXES]
+    setters = tuple((name, specs[name][1]) for name in derived + custom)
     batch, shape = sensitivity.cases(values, grid=grid)
     context = sweep_context(
         car,
@@ -497,10 +567,11 @@ def sweep(
     if "lap_time" in context.outputs:
         warn_without_effect(context.lap, parameters)
     _warn_out_of_range({name: values[name] for name in parameters})
+    _warn_of_unusual_values({name: values[name] for name in parameters})
     baseline = {k: float(v) for k, v in _ymd_values(car, context).items()}  # checks the YMD options first
     lap = None
     if "lap_time" in context.outputs:
-        lap = _api.solve(car, track, **lap_options).solution
+        lap = _baseline_lap(car, track, lap_options)
         baseline["lap_time"] = float(lap.lap_time)
     out = sensitivity.map_batch(
         sweep_outputs, batch, context, chunk_size=chunk_size, progress=progress, devices=devices,

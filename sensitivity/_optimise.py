@@ -91,7 +91,8 @@ class Minimum(NamedTuple):
       start: Index of the start that found it.
       start_params: Best point of each start (free parameters), name -> (n_starts, ...).
       start_values: Objective at each start's best point, shape (n_starts,).
-      converged: Per start: met a convergence criterion before the step limit.
+      converged: Per start: met a convergence criterion before the step limit (False for a start stopped where
+        the objective failed, i.e. was not finite).
       steps: Steps taken by the longest-running start (0: every start was already converged).
       history: The `History`.
     """
@@ -302,7 +303,8 @@ def minimise(
 
     Returns:
       A `Minimum`. Non-finite values and gradients (a point where `f` fails) never propagate: such gradient
-      components count as 0 and a step to a non-finite point is not taken.
+      components count as 0, a step to a non-finite point is not taken, and a start whose iterate fails stops
+      there, not converged (its best finite point stays its result; `value` is inf where no start found one).
     """
     if bound_mode is None:
         bound_mode = "project" if method == "adam" else "reparametrise"
@@ -325,6 +327,7 @@ def minimise(
     best_value = np.full(n_starts, np.inf)
     best_w = jax.tree.map(np.asarray, w)
     stall = np.zeros(n_starts, int)
+    failed = np.zeros(n_starts, bool)
     rows_value, rows_norm, rows_w = [], [], []
     taken = 0
     for taken in range(steps + 1):  # the last call only evaluates the final iterate
@@ -339,11 +342,12 @@ def minimise(
         best_w = jax.tree.map(lambda a, b: np.where(_col(better, a), a, b), rows_w[-1], best_w)
         best_value = np.where(better, value, best_value)
         stall = np.where(improved, 0, stall + 1)
-        active &= ~((norm <= gtol) | (stall >= patience))
+        failed |= active & ~np.isfinite(value)  # f failed here: its gradient is 0, so no criterion means anything
+        active &= ~(failed | (norm <= gtol) | (stall >= patience))
         w = new_w
         if not active.any():
             break
-    converged = ~active
+    converged = ~active & ~failed
     best = _from_box(best_w, box, projected)
     i = int(np.argmin(np.where(np.isfinite(best_value), best_value, np.inf)))
     physical = [_from_box(row, box, projected) for row in rows_w]

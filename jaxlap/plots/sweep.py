@@ -56,22 +56,38 @@ def _fixed(result) -> str:
     return f", {', '.join(fixed)}" if fixed else ""
 
 
+def _off_slice(result) -> str:
+    """'' where the baseline car lies on the plotted slice, else why not: a single-value axis of the grid fixes a
+    value other than the car's own (e.g. 'final_drive = 3, the car's 1')."""
+    off = [
+        f"{k} = {float(np.ravel(v)[0]):g}, the car's {result.baseline[k]:g}"
+        for k, v in result.axes.items()
+        if len(v) == 1 and result.baseline[k] is not None and not np.isclose(float(np.ravel(v)[0]), result.baseline[k])
+    ]
+    return "; ".join(off)
+
+
 def _line(result, q: _Quantity, path: pathlib.Path) -> None:
     (name,) = _varied(result) if result.grid else list(result.axes)[:1]
-    x = result.axes[name]
+    x = np.asarray(result.axes[name])
+    vector = x.ndim > 1  # a vector parameter: one case per row, plotted against the case number
+    if vector:
+        x = np.arange(1, len(x) + 1)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     ax.plot(x, q.values.reshape(-1), color="k", linewidth=1.8, label=q.label.split(" [")[0])
     if q.lap and result.sector_times is not None:
         sectors = 100.0 * result.sector_times.reshape(len(x), -1) / result.baseline_sector_times
         for j in range(sectors.shape[-1]):
             ax.plot(x, np.where(result.ok.reshape(-1), sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
-    base = result.baseline[name]
-    if _within(result, name, base):
+    base, off = result.baseline[name], _off_slice(result)
+    if off:
+        _note(ax, f"baseline not on this slice ({off})")
+    elif _within(result, name, base):
         ax.axvline(base, color="tab:red", linestyle=":", linewidth=1.0)
         ax.plot([base], [q.baseline], "o", color="tab:red", label="baseline")
     elif base is not None:
         _note_outside(ax, f"{name} = {base:.4g}")
-    ax.set_xlabel(_axis_label(result, name))
+    ax.set_xlabel(f"case (row of the {name} axis)" if vector else _axis_label(result, name))
     ax.set_ylabel("time [% of baseline]" if q.lap else q.label)
     ax.ticklabel_format(axis="y", useOffset=False)  # 99.99 ... 100.04 %, not -0.01 ... 0.04 with a "+1e2"
     ax.set_title(f"Sweep of {name}{_fixed(result)}: {q.title}")
@@ -94,16 +110,26 @@ def _within(result, name: str, value) -> bool:
     return value is not None and np.nanmin(values) <= value <= np.nanmax(values)
 
 
+def _note(ax, text: str) -> None:
+    """A note in the corner instead of a baseline mark."""
+    ax.text(0.01, 0.01, text, transform=ax.transAxes, fontsize=7, color="tab:red", va="bottom",
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})  # fmt: skip
+
+
 def _note_outside(ax, where: str) -> None:
-    """A note in the corner instead of a mark: the baseline lies outside the swept range."""
-    ax.text(0.01, 0.01, f"baseline ({where}) outside the swept range", transform=ax.transAxes, fontsize=7,
-            color="tab:red", va="bottom")  # fmt: skip
+    """The baseline lies outside the swept range."""
+    _note(ax, f"baseline ({where}) outside the swept range")
 
 
 def _mark_baseline(ax, result, nx: str, ny: str, *z: float) -> None:
-    """A red cross at the baseline (at height `z` on a surface), or a note where it is outside the grid."""
+    """A red cross at the baseline (at height `z` on a surface), or a note where it is outside the grid or off
+    the plotted slice."""
     bx, by = result.baseline[nx], result.baseline[ny]
-    if _within(result, nx, bx) and _within(result, ny, by):
+    off = _off_slice(result)
+    if off:
+        if not z:  # a 3-D axes has no corner text at (0, 0)
+            _note(ax, f"baseline not on this slice ({off})")
+    elif _within(result, nx, bx) and _within(result, ny, by):
         ax.plot([bx], [by], *[[v] for v in z], "x", color="tab:red", markersize=9, label="baseline")
         ax.legend(fontsize=8)
     elif bx is not None and by is not None and not z:  # a 3-D axes has no corner text at (0, 0)
@@ -120,7 +146,8 @@ def _contour(result, q: _Quantity, path: pathlib.Path) -> None:
     _mark_baseline(ax, result, nx, ny)
     ax.set_xlabel(_axis_label(result, nx))
     ax.set_ylabel(_axis_label(result, ny))
-    ax.set_title(f"{q.title}{_fixed(result)}")
+    failed = " (blank: cases that failed)" if np.isnan(z).any() else ""
+    ax.set_title(f"{q.title}{_fixed(result)}{failed}")
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 

@@ -3,6 +3,7 @@ smoothed run polished on the exact model; bounds, flat starts, ties; the `jaxlap
 
 import dataclasses
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -182,10 +183,28 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
         jaxlap.optimise(car, track, ["final_drive"], learning_rate=-1.0)
     with pytest.raises(ValueError, match="learning_rate 0.1 is Adam's step: L-BFGS takes none"):
         jaxlap.optimise(car, track, ["final_drive"], method="lbfgs", learning_rate=0.1)
+    # A tied parameter that leaves its range inside the box: cd = ratio * cl turns positive (a thrust) for cl > 0.
+    with pytest.raises(ValueError, match=r"fixed ratio cd:cl: over the bounds of cl \[-1, 0.5\], cd runs over \["):
+        jaxlap.optimise(car, track, ["cl"], bounds={"cl": (-1.0, 0.5)}, fixed_ratio={"cd": "cl"})
     # The settings of the `final_drive` fixture's run but the bounds (arguments of its compiled step): no new
     # compilation.
     with pytest.warns(UserWarning, match="the car's own final_drive lie.s. outside the bounds"):
         jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (5.0, 5.5)}, starts=4, steps=STEPS)
+    # No point of the box completes the lap (a final drive far too tall to leave the start): an error, not a
+    # "converged" car that cannot lap.
+    with pytest.raises(ValueError, match=r"no start found a car that completes the lap within the bounds \(final_dr"):
+        with pytest.warns(UserWarning, match="outside the bounds"):
+            jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (0.02, 0.06)}, starts=4, steps=STEPS)
+
+
+def test_a_start_the_sigmoid_box_moves_is_named():
+    box = {"final_drive": (np.asarray(1.0), np.asarray(4.0))}
+    with pytest.warns(UserWarning, match=r"a start of final_drive lies within 2% of the box's width of a bound"):
+        _optimise._warn_of_inset_starts({"final_drive": np.array([1.0, 2.5])}, box, "lbfgs", None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _optimise._warn_of_inset_starts({"final_drive": np.array([1.0])}, box, "adam", None)  # projected: stays
+        _optimise._warn_of_inset_starts({"final_drive": np.array([2.5])}, box, "lbfgs", None)
 
 
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):

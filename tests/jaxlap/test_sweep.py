@@ -8,6 +8,7 @@ import os
 import socket
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -162,6 +163,7 @@ def test_sweep_command_writes_grid_and_plots(tmp_path, capsys, grid):
     saved = np.load(tmp_path / "sweep.npz")
     np.testing.assert_allclose(saved["percent_of_baseline"], grid.percent_of_baseline, rtol=1e-12)
     assert str(saved["unit_axis_aero_efficiency"]) == "-" and str(saved["unit_lap_time"]) == "s"
+    assert float(saved["baseline_axis_cl"]) == grid.baseline["cl"]  # the car's own value, marked in the plots
     for name in ("sweep_contour.png", "sweep_surface.png"):
         assert (tmp_path / name).stat().st_size > 0
     one = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--param", "cl=-3.5:-1.5:6"]
@@ -193,3 +195,85 @@ def test_a_baseline_outside_the_grid_is_a_note_not_a_mark(grid, tmp_path, monkey
     contour = limits[0]
     assert contour.get_xlim()[1] <= max(AXES["cl"]) + 1e-9
     assert any("outside the swept range" in text.get_text() for text in contour.texts)
+
+
+def test_axes_that_contradict_each_other_are_errors(car_track):
+    car, track = car_track
+    with pytest.raises(ValueError, match=r"sweep axes 'aero_efficiency' and 'cd': aero_efficiency sets cd"):
+        jaxlap.sweep(car, track, {"cd": [-1.0, -1.6], "aero_efficiency": [2.0, 3.0]})
+    with pytest.raises(ValueError, match=r"sweep axes 'cl_area' and 'cl_scale'"):
+        jaxlap.sweep(car, track, {"cl_area": [2.0, 3.0], "cl_scale": [1.0, 1.1]})
+    with pytest.raises(ValueError, match=r"'aero_efficiency': the car has no downforce \(cl = 0\)"):
+        jaxlap.sweep(jaxlap.with_params(car, cl=0.0), track, {"aero_efficiency": [2.0, 3.0]})
+    with pytest.raises(ValueError, match=r"sweep axis 'mass': a scalar parameter takes one number per case, got "):
+        jaxlap.sweep(car, track, {"mass": [[200.0, 210.0], [220.0, 230.0]]})
+    with pytest.raises(ValueError, match=r"sweep axis 'mass': values must be numbers, got \['a'\]"):
+        jaxlap.sweep(car, track, {"mass": ["a"]})
+
+
+def test_a_failing_baseline_is_named_and_its_percentages_are_nan(car_track, capsys):
+    car, track = car_track
+    slow = jaxlap.with_params(car, final_drive=0.05)  # far too tall a gear to leave the start
+    with pytest.warns(UserWarning, match=r"the baseline car fails, .* NaN: car .* cannot complete the lap"):
+        r = jaxlap.sweep(slow, track, {"final_drive": [0.05, 3.0]})
+    assert np.isinf(r.baseline_lap_time) and r.ok.tolist() == [False, True]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # no inf / inf
+        assert np.isnan(r.percent_of_baseline).all()
+    args = ["sweep", "--mesh-size", str(MESH), "--friction", "workbook", "--set", "final_drive=0.05"]
+    assert main([*args, "--param", "final_drive=0.05,3"]) == 0
+    out = capsys.readouterr().out
+    assert "baseline lap  failed" in out and "best lap" in out and "% of baseline" not in out
+    assert main([*args, "--param", "mass=-5,-1"]) == 0
+    out, err = capsys.readouterr()
+    assert "2 cases, 2 failed" in out and "no case completed the lap" in out
+    assert "sweep axis 'mass': -5 kg is outside 50..3000 kg, the usual span of race cars; check the unit" in err
+
+
+def _figure_axes(monkeypatch) -> list:
+    import matplotlib.figure
+
+    drawn = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda fig, path, **kw: drawn.append(fig.axes[0]))
+    return drawn
+
+
+def test_a_baseline_off_the_plotted_slice_is_a_note(grid, tmp_path, monkeypatch):
+    """A single-value axis at another value than the car's: the baseline lap is not on the plotted line."""
+    from jaxlap.plots.sweep import plot_sweep
+
+    drawn = _figure_axes(monkeypatch)
+    sliced = dataclasses.replace(
+        grid,
+        axes={"cl": grid.axes["cl"], "aero_efficiency": grid.axes["aero_efficiency"][:1]},
+        lap_time=grid.lap_time[:, :1],
+        ok=grid.ok[:, :1],
+        sector_times=grid.sector_times[:, :1],
+        outputs={"lap_time": grid.lap_time[:, :1]},
+    )
+    plot_sweep(sliced, tmp_path)
+    (line,) = drawn
+    efficiency = grid.baseline["aero_efficiency"]
+    assert [t.get_text() for t in line.texts] == [
+        f"baseline not on this slice (aero_efficiency = 2, the car's {efficiency:g})"
+    ]
+    assert all(artist.get_label() != "baseline" for artist in line.lines)
+
+
+def test_a_vector_axis_is_plotted_against_the_case(tmp_path, monkeypatch):
+    from jaxlap._sweep import SweepResult
+    from jaxlap.plots.sweep import plot_sweep
+
+    drawn = _figure_axes(monkeypatch)
+    lap = np.array([50.0, 50.5, 51.0])
+    result = SweepResult(
+        axes={"gear_ratios": np.array([[3.0, 2.0], [3.1, 2.1], [3.2, 2.2]])}, units={"gear_ratios": "-"}, grid=True,
+        lap_time=lap, ok=np.ones(3, bool), sector_times=None, baseline_lap_time=50.0, baseline_sector_times=None,
+        baseline={"gear_ratios": None}, outputs={"lap_time": lap}, output_units={"lap_time": "s"},
+        baseline_outputs={"lap_time": 50.0},
+    )  # fmt: skip
+    plot_sweep(result, tmp_path)
+    (line,) = drawn
+    (curve,) = line.lines
+    np.testing.assert_array_equal(curve.get_xdata(), [1, 2, 3])
+    assert line.get_xlabel() == "case (row of the gear_ratios axis)"

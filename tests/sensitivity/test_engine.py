@@ -119,6 +119,23 @@ def test_minimise_in_a_flat_region_gives_no_nan(method):
     np.testing.assert_allclose(found.start_params["x"], [0.5, inset], rtol=1e-12)
 
 
+def cliff(theta, c):
+    """A bowl at x = c that fails (inf) beyond x = 0.8, as a lap fails where the car cannot finish."""
+    x = theta["x"]
+    return jnp.where(x > 0.8, jnp.inf, (x - c) ** 2)
+
+
+def test_a_start_where_the_objective_fails_stops_unconverged():
+    # The first start sits where f fails (its gradient is 0, which is no optimum); the second converges.
+    box = sensitivity.check_box({"x": 0.0}, {"x": (0.0, 1.0)})
+    found = sensitivity.minimise(cliff, {"x": np.array([0.9, 0.2])}, 0.5, box, steps=200)
+    assert found.converged.tolist() == [False, True]
+    assert np.isinf(found.start_values[0]) and found.start == 1
+    assert float(found.params["x"]) == pytest.approx(0.5, abs=5e-3)
+    nowhere = sensitivity.minimise(cliff, {"x": np.array([0.9])}, 0.5, box, steps=200)
+    assert np.isinf(nowhere.value) and not nowhere.converged.any()
+
+
 def test_bad_boxes_and_ties_are_value_errors():
     with pytest.raises(ValueError, match="needs bounds"):
         sensitivity.check_box({"x": 0.0}, {})
