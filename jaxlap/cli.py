@@ -162,8 +162,15 @@ def cmd_lap(args) -> int:
     with warnings.catch_warnings(record=True) as caught:  # the readers' notes go into the summary too
         car = _load_car(args)
         track = _load_track(args)
-    result = simulate(car, track, openlap_compat=args.openlap_compat, friction=args.friction, smoothing=args.smoothing)
     read = tuple(" ".join(str(w.message).split()) for w in caught)
+    try:
+        result = simulate(
+            car, track, openlap_compat=args.openlap_compat, friction=args.friction, smoothing=args.smoothing
+        )
+    except ValueError:  # a failed lap: the readers' notes may say why (a steep grade, a unit)
+        for note in read:
+            print(f"jaxlap: warning: {note}", file=sys.stderr)
+        raise
     result = dataclasses.replace(result, warnings=read + result.warnings)
     for note in result.warnings:
         print(f"jaxlap: warning: {note}", file=sys.stderr)

@@ -258,9 +258,24 @@ def read_logged_data(
         )
     if bad_grip.size:
         line = line_numbers[bad_grip[0]]
-        raise ValueError(f"{path}, line {line}, column 7 (grip factor): expected a value {MULTIPLIER.describe()}")
+        raise ValueError(
+            f"{path}, line {line}, column 7 (grip factor): expected a value {MULTIPLIER.describe()}, got "
+            f"{data[bad_grip[0], 6]:g}"
+        )
     if bad_sector.size:
-        raise ValueError(f"{path}, line {line_numbers[bad_sector[0]]}, column 8 (sector): expected a positive integer")
+        i = bad_sector[0]
+        raise ValueError(
+            f"{path}, line {line_numbers[i]}, column 8 (sector): expected a positive integer, got {data[i, 7]:g}"
+        )
+    steps = np.diff(np.concatenate([[0.0], data[:, 7]]))  # the first sector is 1
+    bad_order = np.flatnonzero((steps != 0) & (steps != 1))  # (a first step of 0 is a sector 0, refused above)
+    if bad_order.size:
+        i = bad_order[0]
+        before = f"after sector {data[i - 1, 7]:g}" if i else "on the first line"
+        raise ValueError(
+            f"{path}, line {line_numbers[i]}, column 8 (sector): sector {data[i, 7]:g} {before}; sectors are numbered "
+            "1, 2, 3, ... in order along the log"
+        )
 
     _check_distance(path, data[:, 0], data[:, 1], frequency, line_numbers)
     _, first = np.unique(data[:, 0], return_index=True)

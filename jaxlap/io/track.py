@@ -229,6 +229,19 @@ def _warn_of_a_coarse_mesh(coarse: _Coarse, x: np.ndarray, r: np.ndarray, mesh_s
         )
 
 
+def _check_sectors(coarse: _Coarse, sector: np.ndarray, mesh_size: float) -> None:
+    """ValueError where a sector number 1..n holds no mesh point: sectors are numbered 1, 2, ... and each must be
+    longer than the mesh spacing (an empty sector would have no time)."""
+    present = np.unique(np.rint(sector).astype(int))
+    missing = sorted(set(range(1, int(present.max()) + 1)) - set(present.tolist()))
+    if missing:
+        raise ValueError(
+            f"{coarse.info.source}: sector(s) {', '.join(map(str, missing))} of 1..{int(present.max())} hold no mesh "
+            f"point: sectors are numbered 1, 2, ... along the track, each longer than the mesh spacing "
+            f"({mesh_size:g} m)"
+        )
+
+
 def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     """Mesh the coarse channels and apply the map edits (`openlap.md` §c Meshing, Map, Apexes, Map edit)."""
     length = coarse.length
@@ -245,6 +258,7 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     bank = _linear(*coarse.banking, x)
     grip = _linear(*coarse.grip, x)
     sector = _previous(*coarse.sector, x)
+    _check_sectors(coarse, sector, mesh_size)
     _warn_of_a_coarse_mesh(coarse, x, r, mesh_size)
     px, py = _map(x, dx, r, closed)
     if closed:  # the map's end gap, after its heading was closed

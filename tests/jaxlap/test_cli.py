@@ -22,6 +22,18 @@ def test_lap_json_prints_only_json(capsys):
     assert any(note in w for w in json.loads(out.out)["warnings"]) and note in out.err
 
 
+def test_a_failed_lap_keeps_the_readers_warnings(tmp_path, capsys):
+    # A hill the car cannot climb (a typo in the elevation, 300 m over 100 m): the grade warning says why it fails.
+    from tests.jaxlap.test_track_reader import write_workbook
+
+    info = ("Hill", "Nowhere", "Town", "Permanent", "Open", "Forward", "Off")
+    path = write_workbook(tmp_path / "hill.xlsx", [("Straight", 100, 0)], info=info, elevation=((0, 0), (100, 300)))
+    assert main(["lap", "--friction", "workbook", str(examples.vehicle), str(path), "--mesh-size", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "jaxlap: warning: " in err and "a grade of 300 %" in err
+    assert err.index("a grade of 300 %") < err.index("jaxlap: error: ") and "cannot complete the lap" in err
+
+
 def test_lap_with_set_and_out(tmp_path, capsys):
     assert main(["lap", "--set", "mass=320", "--set", "cl=-2.5", "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out

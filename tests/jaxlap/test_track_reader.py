@@ -354,6 +354,24 @@ def test_a_steep_logged_grade_is_named(tmp_path):
         read_logged_data(write_log(tmp_path / "calm.csv", circle_log()))
 
 
+def test_sectors_out_of_order_are_named(tmp_path):
+    # Logged: sectors start at 1 and step up by one; a workbook sector that holds no mesh point is named too.
+    for first, second, match in ((2, 3, "line 14, column 8 .*sector 2 on the first line"),
+                                 (1, 3, "line 115, column 8 .*sector 3 after sector 1")):  # fmt: skip
+        rows = circle_log()
+        for i, row in enumerate(rows):
+            row[7] = first if i < 101 else second
+        with pytest.raises(ValueError, match=match + r"; sectors are numbered 1, 2, 3, ... in order"):
+            read_logged_data(write_log(tmp_path / "log.csv", rows))
+    rows = circle_log()
+    rows[50][6] = 7.5
+    with pytest.raises(ValueError, match=r"column 7 \(grip factor\): expected a value within \(0, 5\] .*, got 7\.5"):
+        read_logged_data(write_log(tmp_path / "log.csv", rows))
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 2), (40, 3)))
+    with pytest.raises(ValueError, match=r"t\.xlsx: sector\(s\) 1 of 1\.\.3 hold no mesh point"):
+        load_track(path, mesh_size=1.0)
+
+
 def test_logged_units_and_mirror(tmp_path):
     v = 20.0
     rows = [
