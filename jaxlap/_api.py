@@ -186,18 +186,25 @@ def point_mass(car: Car, friction: str) -> tuple[solver.Vehicle, ymd.SteadyMu | 
     """The lap solver's input and, with friction "tyre", the steady state behind it: mu_y is then the steady-state
     mu of the four-wheel model (load transfer included, so no load sensitivity) and mu_x that times the tyres'
     own mu_x / mu_y (pure jnp)."""
-    vehicle = car.vehicle
     if friction == "workbook":
-        return vehicle, None
+        return car.vehicle, None
     steady = steady_mu_state(car)
-    mu = steady.mu
-    zero = jnp.zeros_like(mu)
-    vehicle = eqx.tree_at(
-        lambda v: (v.mu_x, v.mu_y, v.mu_x_sensitivity, v.mu_y_sensitivity),
-        vehicle,
-        (mu * _longitudinal_ratio(car), mu, zero, zero),
+    return with_friction(car.vehicle, steady.mu * _longitudinal_ratio(car), steady.mu), steady
+
+
+def with_friction(vehicle: solver.Vehicle, mu_x, mu_y) -> solver.Vehicle:
+    """The solver's vehicle with load-independent friction coefficients `mu_x`, `mu_y` (-): a tyre-based lap's."""
+    zero = jnp.zeros_like(mu_y)
+    return eqx.tree_at(
+        lambda v: (v.mu_x, v.mu_y, v.mu_x_sensitivity, v.mu_y_sensitivity), vehicle, (mu_x, mu_y, zero, zero)
     )
-    return vehicle, steady
+
+
+def lap_vehicle(car: Car, result: LapResult) -> solver.Vehicle:
+    """The solver's vehicle of a simulated lap: the car's, with the friction the lap used (`result.settings`)."""
+    if result.settings["friction_model"] != FRICTION_MODELS["tyre"]:
+        return car.vehicle
+    return with_friction(car.vehicle, jnp.asarray(result.settings["mu_x"]), jnp.asarray(result.settings["mu_y"]))
 
 
 def _lap(

@@ -74,16 +74,18 @@ def plot_track_speed(result, track, path) -> Path:
 
 
 def plot_gg(result, car, path) -> Path:
-    """The lap's (ay, ax) points coloured by speed over the car's GGV envelope at a few speeds."""
+    """The lap's (ay, ax) points coloured by speed over the car's GGV envelope at a few speeds, with the friction
+    the lap used (the tyre models' steady-state mu for a tyre-based lap)."""
     import solver
 
+    from .._api import lap_vehicle
     from .vehicle import ggv_for_plots
 
     ch = result.channels
     fig, ax = plt.subplots(figsize=(8.3, 8.3))
     g = solver.G
     vmax = float(ch["speed"].max())
-    env = ggv_for_plots(car.vehicle, np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
+    env = ggv_for_plots(lap_vehicle(car, result), np.linspace(max(vmax * 0.2, 1.0), vmax, 4))
     for i, v in enumerate(np.asarray(env.speed)):
         ax.plot(
             np.asarray(env.ay[i]) / g,

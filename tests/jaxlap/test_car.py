@@ -281,6 +281,12 @@ def test_tyre_based_lap(tyre_car, tmp_path):
     assert workbook.settings["mu_y"] == float(tyre_car.mu_y)
     assert np.isfinite(tyre_based.lap_time) and tyre_based.lap_time != workbook.lap_time
     assert float(jaxlap.lap_time(tyre_car, track)) == pytest.approx(tyre_based.lap_time, rel=1e-12)
+    # The solver's vehicle of the lap (the GG plot's envelope) carries the friction the lap used: it laps the same.
+    vehicle = jaxlap._api.lap_vehicle(tyre_car, tyre_based)
+    assert (float(vehicle.mu_y), float(vehicle.mu_x_sensitivity)) == (tyre_based.settings["mu_y"], 0.0)
+    again = jax.jit(solver.solve_lap, static_argnames=("n_sectors",))(vehicle, track.mesh, n_sectors=track.n_sectors)
+    assert float(again.lap_time) == pytest.approx(tyre_based.lap_time, rel=1e-12)
+    assert float(jaxlap._api.lap_vehicle(tyre_car, workbook).mu_y) == float(tyre_car.mu_y)
     assert tyre_based.warnings == ()  # its outer rear wheel passes the tyre's 2000 N at 7 % of the speed weights
     steady = jaxlap.solve(tyre_car, track).steady
     beyond = np.max(np.asarray(steady.wheel_loads)[:, 1], axis=-1) > 2000
