@@ -296,6 +296,14 @@ def failure_message(lap: Lap, car: Car, track: Track) -> str:
     return f"{where}: {solver.LapStatus[status]}"
 
 
+def logged_settings(info) -> dict:
+    """A logged-data track's curvature source and smoothing window as settings ({} for shape data): they move
+    the lap, so a saved result names them."""
+    if info.mode != "logged data":
+        return {}
+    return {"log_mode": info.log_mode, "filter_dt_s": info.filter_dt}
+
+
 def simulate(
     car: Car, track: Track, *, openlap_compat: bool = False, friction: Friction = "auto", smoothing: float = 0.0
 ) -> LapResult:
@@ -333,6 +341,7 @@ def simulate(
         "track": track.name,
         "track_source": track.info.source,
         "mesh_size_m": float(track.mesh_size),
+        **logged_settings(track.info),
         "n_points": track.n_points,
         "closed": track.closed,
         "openlap_compat": openlap_compat,

@@ -8,7 +8,7 @@ import numpy as np
 import sensitivity
 
 from . import cli
-from ._api import FRICTION_MODELS, friction_model
+from ._api import FRICTION_MODELS, friction_model, logged_settings
 from ._optimise import POLISH_STEPS
 from ._params import param_value, parameter_info
 from ._sweep import OUTPUTS, sweep
@@ -94,11 +94,18 @@ def _write_report(sens, car, track, rows, header, out: Path) -> list[Path]:
     ]
     sector_header = ["parameter"] + [f"sector {j + 1} [ms]" for j in range(len(sens.sector_times))] + ["lap [ms]"]
     times = ", ".join(f"{t:.3f}" for t in sens.sector_times)
+    logged = logged_settings(track.info)
+    curvature = (
+        f" (logged data: curvature from {logged['log_mode']}, smoothed over {logged['filter_dt_s']:g} s)"
+        if logged
+        else ""
+    )
     text = "\n\n".join(
         [
             f"# Lap-time sensitivities: {car.name} @ {track.name}",
-            f"Lap time {sens.lap_time:.3f} s (sectors {times} s); mesh {float(track.mesh_size):g} m; derivatives by "
-            f"{sens.mode}-mode automatic differentiation (float64). Effect = dT/dp x typical step; negative is faster.",
+            f"Lap time {sens.lap_time:.3f} s (sectors {times} s); mesh {float(track.mesh_size):g} m{curvature}; "
+            f"derivatives by {sens.mode}-mode automatic differentiation (float64). Effect = dT/dp x typical step; "
+            "negative is faster.",
             "## What is worth most lap time",
             f"![ranked]({ranked.name})",
             _markdown(rows, header),

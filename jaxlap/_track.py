@@ -20,6 +20,9 @@ class TrackInfo(eqx.Module):
     mirror: str = eqx.field(static=True, default="Off")
     source: str = eqx.field(static=True, default="")
     mode: str = eqx.field(static=True, default="shape data")
+    #: A logged-data track's curvature source ("latacc" or "yaw") and smoothing window, s ("" and 0: shape data).
+    log_mode: str = eqx.field(static=True, default="")
+    filter_dt: float = eqx.field(static=True, default=0.0)
 
 
 class Track(eqx.Module):

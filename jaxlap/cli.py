@@ -136,8 +136,13 @@ def _format_lap(result, mesh_size: float) -> str:
         + ("" if mesh_size == 1 else "   (OpenLAP used 1 m: --mesh-size 1 to compare)"),
         f"  friction            {result.settings['friction_model']}: mu_x {result.settings['mu_x']:.3f}, "
         f"mu_y {result.settings['mu_y']:.3f}",
-        "  sector   time [s]   OpenLAP-style [s]",
     ]
+    if "log_mode" in result.settings:
+        lines.append(
+            f"  logged curvature    from {result.settings['log_mode']}, smoothed over "
+            f"{result.settings['filter_dt_s']:g} s (--log-mode, --filter-dt)"
+        )
+    lines += ["  sector   time [s]   OpenLAP-style [s]"]
     for i, (t, t_ol) in enumerate(zip(result.sector_times, result.sector_times_openlap), 1):
         lines.append(f"  {i:6d} {t:10.3f} {t_ol:12.3f}")
     lines += [

@@ -210,7 +210,7 @@ def read_logged_data(
         (8, "mirror", "Mirror"),
     ):
         fields[field] = check_choice(header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})")
-    info = TrackInfo(**fields, source=str(path), mode="logged data")
+    info = TrackInfo(**fields, source=str(path), mode="logged data", log_mode=log_mode, filter_dt=float(filter_dt))
     try:
         frequency = float(header(9))
     except ValueError:
@@ -283,6 +283,11 @@ def read_logged_data(
     if data.shape[0] < 2:
         raise ValueError(f"{path}: the logged distance covers 0 m; expected at least two distinct distances")
     span = int(math.floor(frequency * filter_dt + 0.5))
+    if span > data.shape[0]:
+        raise ValueError(
+            f"{path}: filter_dt {filter_dt:g} s spans {span} samples at {frequency:g} Hz, more than the log's "
+            f"{data.shape[0]}: the moving average would flatten the whole track (the default is {FILTER_DT:g} s)"
+        )
     x = data[:, 0] - data[0, 0]
     speed, yaw, latacc, elevation, banking = (moving_average(data[:, c], span) for c in range(1, 6))
     if np.any(speed == 0):

@@ -66,6 +66,8 @@ def test_every_shared_track_is_sensible(shared, name):
         assert np.all(np.isfinite(v)) and np.all(v > 0)
         assert v.max() <= result.kpis["vehicle_top_speed_mps"] + 1e-9
         assert 0 < result.lap_time < track.length / 10
+        if mode is not None:  # a logged track's curvature settings move the lap: the result names them
+            assert (result.settings["log_mode"], result.settings["filter_dt_s"]) == (mode.split()[-1], 0.1)
 
 
 def test_skidpad_lap_matches_circle_speed(shared):

@@ -320,6 +320,7 @@ def test_logged_circle(tmp_path, newline, log_mode):
     np.testing.assert_allclose(log.elevation, 100 + 0.01 * np.arange(200), rtol=1e-12)
     track = load_track(path, mesh_size=1.0, log_mode=log_mode)
     assert track.n_points == 200 and track.info.mode == "logged data" and not track.closed
+    assert (track.info.log_mode, track.info.filter_dt) == (log_mode.split()[-1], 0.1)
     np.testing.assert_allclose(np.asarray(track.curvature), 1 / 50.0, rtol=1e-12)
     np.testing.assert_allclose(np.asarray(track.mesh.inclination), math.atan(0.01), rtol=1e-9)
     assert track.n_sectors == 2
@@ -370,6 +371,14 @@ def test_sectors_out_of_order_are_named(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 2), (40, 3)))
     with pytest.raises(ValueError, match=r"t\.xlsx: sector\(s\) 1 of 1\.\.3 hold no mesh point"):
         load_track(path, mesh_size=1.0)
+
+
+def test_a_filter_longer_than_the_log_is_an_error(tmp_path):
+    path = write_log(tmp_path / "log.csv", circle_log())
+    with pytest.raises(
+        ValueError, match=r"log\.csv: filter_dt 500 s spans 5000 samples at 10 Hz, more than the log's 200"
+    ):
+        read_logged_data(path, filter_dt=500.0)
 
 
 def test_logged_units_and_mirror(tmp_path):
