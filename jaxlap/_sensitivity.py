@@ -65,8 +65,11 @@ class Sensitivities(Mapping):
         return float(np.sum(self.typical_effect[name]))
 
     def ranked(self) -> list[str]:
-        """Parameter names, the largest |typical effect| first ("what is worth most lap time")."""
-        return sorted(self.gradients, key=lambda k: -abs(self.total_effect(k)))
+        """Parameter names, the largest |typical effect| first ("what is worth most lap time"); a vector ranks by
+        the larger of its elements' and its all-at-once effect (a signed sum can hide elements that cancel)."""
+        return sorted(
+            self.gradients, key=lambda k: -np.max(np.abs([self.total_effect(k), *np.ravel(self.typical_effect[k])]))
+        )
 
 
 def check_names(names: Sequence[str]) -> tuple[str, ...]:

@@ -104,8 +104,10 @@ def _write_report(sens, car, track, rows, header, out: Path) -> list[Path]:
         [
             f"# Lap-time sensitivities: {car.name} @ {track.name}",
             f"Lap time {sens.lap_time:.3f} s (sectors {times} s); mesh {float(track.mesh_size):g} m{curvature}; "
-            f"derivatives by {sens.mode}-mode automatic differentiation (float64). Effect = dT/dp x typical step; "
-            "negative is faster.",
+            f"derivatives by {sens.mode}-mode automatic differentiation (float64). Effect = dT/dp x typical step, "
+            "negative is faster: a linear estimate, exact for small steps (a step across a gear change or a "
+            "torque-curve kink can differ; `jaxlap sweep` gives the real change). A vector's row steps every element "
+            "at once.",
             "## What is worth most lap time",
             f"![ranked]({ranked.name})",
             _markdown(rows, header),

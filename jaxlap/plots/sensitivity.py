@@ -17,20 +17,22 @@ _TOP = 12  # parameters in the ranked charts
 def _label(sens, name: str) -> str:
     step = np.ravel(sens.typical_step[name])[0]
     unit = sens.units[name]
-    each = " each" if np.size(sens.typical_step[name]) > 1 else ""
+    each = " each, all at once" if np.size(sens.typical_step[name]) > 1 else ""
     return f"{name} (+{step:g} {unit}{each})"
 
 
 def plot_ranked(sens, path) -> pathlib.Path:
     """Horizontal bars: the lap-time change (ms) for a typical step of each parameter, the largest first."""
-    names = sens.ranked()[:_TOP][::-1]
+    ranked = sens.ranked()
+    names = ranked[:_TOP][::-1]
     effect = np.array([sens.total_effect(n) for n in names]) * 1e3
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     ax.barh(range(len(names)), effect, color=np.where(effect < 0, "tab:green", "tab:red"))
     ax.set_yticks(range(len(names)), [_label(sens, n) for n in names], fontsize=8)
     ax.axvline(0.0, color="k", linewidth=0.8)
     ax.set_xlabel("lap-time change for a typical step [ms] (green: faster)")
-    ax.set_title(f"What is worth most lap time (lap {sens.lap_time:.3f} s)")
+    top = f", the top {_TOP} of {len(ranked)}" if len(ranked) > _TOP else ""
+    ax.set_title(f"What is worth most lap time (lap {sens.lap_time:.3f} s{top})")
     ax.grid(axis="x", alpha=0.3)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

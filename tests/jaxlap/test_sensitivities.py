@@ -53,7 +53,18 @@ def test_sectors_elasticities_and_typical_effects(case):
         step = jaxlap.parameter_info(name).typical_step
         np.testing.assert_allclose(sens.typical_effect[name], sens[name] * step, rtol=1e-15)
         np.testing.assert_allclose(sens.elasticity[name], sens.value[name] / sens.lap_time * sens[name], rtol=1e-15)
-    assert sens.units["mass"] == "kg" and sens.ranked()[0] == max(WRT, key=lambda n: abs(sens.total_effect(n)))
+    assert sens.units["mass"] == "kg"
+
+    # Ranked by the largest effect, a vector's by the larger of its elements' and its all-at-once one (the gear
+    # ratios' signed sum hides gears that cost and gain time).
+    def worth(n):
+        return max(abs(sens.total_effect(n)), float(np.max(np.abs(sens.typical_effect[n]))))
+
+    assert sens.ranked() == sorted(WRT, key=worth, reverse=True)
+    cancelling = np.zeros(6)
+    cancelling[:2] = (1.0, -1.0)  # s: two gears worth a second each way, a signed sum of 0
+    effects = {**sens.typical_effect, "gear_ratios": cancelling}
+    assert dataclasses.replace(sens, typical_effect=effects).ranked()[0] == "gear_ratios"
 
 
 def test_unknown_name_and_failing_car_are_value_errors(case):
