@@ -121,9 +121,15 @@ def _read_lines(path: Path) -> list[list[str]]:
         text = data.decode("latin-1")
     reader = csv.reader(io.StringIO(text, newline=""))
     try:
-        return list(reader)
+        lines = list(reader)
     except csv.Error as err:
         raise ValueError(f"{path}, line {reader.line_num}: not a readable CSV line ({err})") from None
+    if lines and len(lines[0]) == 1 and ";" in lines[0][0]:
+        raise ValueError(
+            f"{path}, line 1: semicolon-separated (saved in a decimal-comma locale?); an OpenTRACK CSV separates its "
+            "fields by commas and its decimals by points"
+        )
+    return lines
 
 
 def _check_distance(path: Path, distance: np.ndarray, speed: np.ndarray, frequency: float, lines: list[int]):
@@ -236,6 +242,12 @@ def read_logged_data(
             continue
         if len(fields_) < N_COLUMNS:
             raise ValueError(f"{path}, line {line}: expected {N_COLUMNS} columns, found {len(fields_)}")
+        extra = [f for f in fields_[N_COLUMNS:] if f.strip()]
+        if extra:
+            raise ValueError(
+                f"{path}, line {line}: {N_COLUMNS + len(extra)} values, expected {N_COLUMNS} (a comma inside a value, "
+                f"such as a decimal comma?): {', '.join(fields_)}"
+            )
         rows.append(
             [
                 finite_number(text, f"{path}, line {line}, column {column} ({channel})")

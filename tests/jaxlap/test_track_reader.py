@@ -373,6 +373,17 @@ def test_sectors_out_of_order_are_named(tmp_path):
         load_track(path, mesh_size=1.0)
 
 
+def test_a_ninth_value_and_semicolons_are_named(tmp_path):
+    rows = circle_log()
+    rows[20] = rows[20] + ["1"]  # "1,1" typed in the grip cell shifts every later value
+    with pytest.raises(ValueError, match=r"log\.csv, line 34: 9 values, expected 8 \(a comma inside a value"):
+        read_logged_data(write_log(tmp_path / "log.csv", rows))
+    path = write_log(tmp_path / "semi.csv", circle_log())
+    path.write_text(path.read_text().replace(",", ";"))
+    with pytest.raises(ValueError, match=r"semi\.csv, line 1: semicolon-separated"):
+        read_logged_data(path)
+
+
 def test_a_filter_longer_than_the_log_is_an_error(tmp_path):
     path = write_log(tmp_path / "log.csv", circle_log())
     with pytest.raises(
