@@ -151,6 +151,37 @@ def _check_distance(path: Path, distance: np.ndarray, speed: np.ndarray, frequen
         )
 
 
+#: The logged channels agree within this factor either way: the distance with the speed integrated over the samples
+#: at the Export Frequency, and the lateral acceleration with speed x yaw rate (a unit slip is a factor of 3.6 or
+#: 9.81, a wrong frequency one of 2 or more).
+UNIT_AGREEMENT = 1.5
+_TURNING = 0.1  # rad/s: the yaw rates whose samples compare the lateral acceleration with speed x yaw rate
+
+
+def _warn_of_inconsistent_units(path: Path, data: np.ndarray, frequency: float) -> None:
+    """Warnings where the logged channels (SI, one sample per 1 / frequency s) disagree by more than
+    `UNIT_AGREEMENT`: a speed or acceleration unit on line 12 that is not the data's, or a wrong Export Frequency."""
+    distance, speed, yaw, latacc = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+    travelled = float(np.sum(speed[:-1])) / frequency
+    checks = []
+    if travelled > 0:
+        checks.append(
+            ((distance[-1] - distance[0]) / travelled,
+             f"the logged distance runs {{:.3g}} times the distance the logged speed covers at the Export Frequency of "
+             f"{frequency:g} Hz: check the speed unit (line 12, column 2) and the frequency (line 9)")
+        )  # fmt: skip
+    turning = (np.abs(yaw) > _TURNING) & (speed > 0)
+    if np.count_nonzero(turning) >= 10 and np.any(latacc[turning] != 0):
+        checks.append(
+            (float(np.median(latacc[turning] / (speed[turning] * yaw[turning]))),
+             "the lateral acceleration is {:.3g} times speed x yaw rate in the turns: check the units of columns "
+             "2-4 on line 12 (G or m/s^2, deg/s or rad/s, km/h or m/s)")
+        )  # fmt: skip
+    for ratio, text in checks:
+        if not 1 / UNIT_AGREEMENT <= ratio <= UNIT_AGREEMENT:
+            warnings.warn(f"{path}: {text.format(ratio)}", UserWarning, stacklevel=5)
+
+
 def _warn_of_steep_grades(path: Path, distance: np.ndarray, elevation: np.ndarray, lines) -> None:
     """A warning where the smoothed elevation climbs or falls more than `MAX_GRADE` over `GRADE_BASELINE` (the
     steepest such run): GPS altitude steps, or a unit slip. The lap climbs what the data says."""
@@ -290,6 +321,7 @@ def read_logged_data(
         )
 
     _check_distance(path, data[:, 0], data[:, 1], frequency, line_numbers)
+    _warn_of_inconsistent_units(path, data, frequency)
     _, first = np.unique(data[:, 0], return_index=True)
     data, kept_lines = data[first], np.asarray(line_numbers)[first]
     if data.shape[0] < 2:

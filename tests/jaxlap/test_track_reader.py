@@ -3,6 +3,7 @@ track."""
 
 import math
 import os
+import re
 import warnings
 
 import numpy as np
@@ -69,7 +70,7 @@ LOG_HEADER = [
 ]
 
 
-def write_log(path, rows, units="m,km/h,deg/s,G,m,deg", config="Open", mirror="Off", freq=10, newline="\r\n"):
+def write_log(path, rows, units="m,km/h,deg/s,G,m,deg", config="Open", mirror="Off", freq=20, newline="\r\n"):
     """Write an OpenTRACK logged-data CSV with the given data rows (lists of 8 values)."""
     header = "\n".join(LOG_HEADER).format(config=config, mirror=mirror, freq=freq, units=units).split("\n")
     lines = header + [",".join(str(v) for v in row) for row in rows]
@@ -384,10 +385,29 @@ def test_a_ninth_value_and_semicolons_are_named(tmp_path):
         read_logged_data(path)
 
 
+def test_units_the_data_contradict_are_named(tmp_path):
+    # The circle at 72 km/h, 1 m per sample at 20 Hz: its channels agree, so it reads in silence.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        read_logged_data(write_log(tmp_path / "good.csv", circle_log()))
+    # km/h data labelled m/s: the distance runs 1/3.6 of the speed's, and ay is 1/3.6 of v x yaw rate.
+    with pytest.warns(UserWarning) as record:
+        read_logged_data(write_log(tmp_path / "ms.csv", circle_log(), units="m,m/s,deg/s,G,m,deg"))
+    notes = [str(w.message) for w in record]
+    speed_note = r"the logged distance runs 0\.27\d times the distance the logged speed covers at the Export Frequency"
+    assert any(re.search(speed_note + r" of 20 Hz: check the speed unit \(line 12, column 2\)", n) for n in notes)
+    assert any("the lateral acceleration is 0.278 times speed x yaw rate" in n for n in notes)
+    # G labelled m/s^2, and a wrong Export Frequency
+    with pytest.warns(UserWarning, match=r"the lateral acceleration is 0\.102 times speed x yaw rate"):
+        read_logged_data(write_log(tmp_path / "g.csv", circle_log(), units="m,km/h,deg/s,m/s/s,m,deg"))
+    with pytest.warns(UserWarning, match=r"the logged distance runs 0\.497 times .* Export Frequency of 10 Hz"):
+        read_logged_data(write_log(tmp_path / "f.csv", circle_log(), freq=10))
+
+
 def test_a_filter_longer_than_the_log_is_an_error(tmp_path):
     path = write_log(tmp_path / "log.csv", circle_log())
     with pytest.raises(
-        ValueError, match=r"log\.csv: filter_dt 500 s spans 5000 samples at 10 Hz, more than the log's 200"
+        ValueError, match=r"log\.csv: filter_dt 500 s spans 10000 samples at 20 Hz, more than the log's 200"
     ):
         read_logged_data(path, filter_dt=500.0)
 
@@ -486,7 +506,7 @@ def test_logged_shared_distance_steps_are_plausible(tmp_path):
     """Duplicate distances are dropped (as OpenLAP does); a step of 3 x speed / frequency + 10 m is still plausible."""
     rows = circle_log()  # 20 m/s at 10 Hz: 2 m per sample, steps of 1 m
     rows = rows[:100] + [[r[0] + 15] + r[1:] for r in rows[100:]]  # one 16 m step = 3 * 2 m + 10 m
-    assert read_logged_data(write_log(tmp_path / "log.csv", rows)).distance[-1] == 214.0
+    assert read_logged_data(write_log(tmp_path / "log.csv", rows, freq=10)).distance[-1] == 214.0
 
 
 @pytest.mark.parametrize(
@@ -544,7 +564,8 @@ def test_shared_logged_tracks_load(shared, log_mode):
     assert ricard.closed and ricard.info.name == "Paul Ricard"
     assert float(ricard.length) == 5762.0 and ricard.n_points == 11525
     np.testing.assert_allclose([ricard.x[-1], ricard.y[-1]], [ricard.x[0], ricard.y[0]], atol=1e-6)
-    # The hill climb's GPS altitude rises 6 m over 10 m in a hairpin, about 2.1 km up the road.
+    # The hill climb's GPS altitude rises 6 m over 10 m in a hairpin, about 2.1 km up the road; and its distance
+    # runs twice what its speed covers at its Export Frequency of 20 Hz (10 Hz data?).
     with pytest.warns(
         UserWarning, match=r"Portaria Data\.csv, lines 821\.\.831: the smoothed elevation has a grade of 63 %"
     ):
