@@ -1,6 +1,8 @@
 """The `jaxlap sensitivity`, `jaxlap sweep` and `jaxlap optimise` commands (registered by `jaxlap.cli`)."""
 
 import json
+import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -125,9 +127,14 @@ def cmd_sensitivity(args) -> int:
     cli._enable_x64()
     from ._sensitivity import finite_difference_check, sensitivities
 
-    car, track = cli._load_car(args), cli._load_track(args)
-    sens = sensitivities(car, track, _names(args.wrt), **_lap_options(args))
-    fd = finite_difference_check(car, track, list(sens), **_lap_options(args)) if args.fd_check else None
+    with warnings.catch_warnings(record=True) as caught:  # printed as they come, and kept for --json
+        warnings.simplefilter("always")
+        car, track = cli._load_car(args), cli._load_track(args)
+        sens = sensitivities(car, track, _names(args.wrt), **_lap_options(args))
+        fd = finite_difference_check(car, track, list(sens), **_lap_options(args)) if args.fd_check else None
+    notes = [" ".join(str(w.message).split()) for w in caught]
+    for note in notes:
+        print(f"jaxlap: warning: {note}", file=sys.stderr)
     header = _HEADER + (_FD_HEADER if fd is not None else [])
     rows = _table(sens, fd)
     written = _write_report(sens, car, track, rows, header, Path(args.out)) if args.out else []
@@ -140,6 +147,7 @@ def cmd_sensitivity(args) -> int:
         }
         if fd is not None:
             document["finite_differences"] = {k: _jsonable(v) for k, v in fd.items()}
+        document["warnings"] = notes
         print(json.dumps(document, indent=2))
         return 0
     print(f"{car.name} @ {track.name}: lap {sens.lap_time:.3f} s, derivatives by {sens.mode} mode")
@@ -424,8 +432,8 @@ def add_commands(sub) -> None:
     p.add_argument(
         "--json",
         action="store_true",
-        help="print only lap_time_s, gradients (s per unit), units (of the parameters), elasticities and, with "
-        "--fd-check, finite_differences",
+        help="print only lap_time_s, gradients (s per unit), units (of the parameters), elasticities, warnings and, "
+        "with --fd-check, finite_differences",
     )
     p.set_defaults(func=cmd_sensitivity)
 

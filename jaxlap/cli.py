@@ -150,7 +150,7 @@ def _format_lap(result, mesh_size: float) -> str:
         f"{k['speed_max_mps'] * 3.6:6.1f} km/h",
         f"  max lateral acc     {abs(k['lat_acc_max_mps2']) / G:6.2f} g",
         f"  max long. acc/dec   {k['long_acc_max_mps2'] / G:6.2f} / {k['long_acc_min_mps2'] / G:6.2f} g",
-        f"  in corners          {k['percent_in_corners']:6.1f} %",
+        f"  in corners          {k['percent_in_corners']:6.1f} %   (curvature != 0, OpenLAP's definition)",
         f"  accelerating        {k['percent_in_accel']:6.1f} %   full throttle {k['percent_in_full_throttle']:6.1f} %",
         f"  braking             {k['percent_in_decel']:6.1f} %   coasting {k['percent_in_coast']:6.1f} %",
         f"  gear shifts         {k['gear_shifts']:6d}",

@@ -136,12 +136,16 @@ def test_sensitivity_command_json_table_and_report(tmp_path, capsys, case):
     base = ["sensitivity", "--mesh-size", str(MESH), "--wrt", ",".join(WRT), "--friction", "workbook"]
     assert main([*base, "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    assert set(printed) == {"lap_time_s", "gradients", "units", "elasticities"}
+    assert set(printed) == {"lap_time_s", "gradients", "units", "elasticities", "warnings"}
+    assert printed["warnings"] == []
     assert printed["gradients"]["mass"] == pytest.approx(float(sens["mass"]), rel=1e-12)
     assert len(printed["gradients"]["gear_ratios"]) == 6 and printed["units"]["mass"] == "kg"
     # With --fd-check the JSON carries the finite differences, and --out still writes the report.
-    assert main([*base, "--json", "--fd-check", "--out", str(tmp_path / "quiet")]) == 0
-    printed = json.loads(capsys.readouterr().out)
+    assert main([*base, "--json", "--fd-check", "--out", str(tmp_path / "quiet"), "--set", "cg_height=280"]) == 0
+    out = capsys.readouterr()
+    printed = json.loads(out.out)
+    note = "parameter 'cg_height': 280 m is outside 0.05..1.5 m"  # kept in the JSON, and on stderr
+    assert any(note in w for w in printed["warnings"]) and note in out.err
     assert printed["finite_differences"]["mass"] == pytest.approx(printed["gradients"]["mass"], rel=1e-5)
     assert (tmp_path / "quiet" / "sensitivity_report.md").is_file()
     assert main([*base, "--fd-check", "--out", str(tmp_path)]) == 0
