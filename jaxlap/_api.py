@@ -352,7 +352,8 @@ def simulate(
         "solver": "jaxlap two-scan point-mass solver (OpenLAP model)",
     }
     top_speed = float(lap.solution.top_speed)  # from the compiled lap: computed eagerly, each operation would compile
-    result = from_solution(lap.solution, np.asarray(track.mesh.sector), top_speed, car.name, track.name, settings)
+    sector, n_gears = np.asarray(track.mesh.sector), int(np.size(car.gear_ratios))
+    result = from_solution(lap.solution, sector, top_speed, car.name, track.name, settings, n_gears)
     notes = [str(w.message) for w in caught]
     if lap.steady is not None:
         notes += steady_state_warnings(car, lap.steady)

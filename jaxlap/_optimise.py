@@ -119,7 +119,7 @@ def _check_ties(ties: tuple, box: Mapping) -> None:
             low, high = (np.asarray(box[t.on][i]).tolist() for i in (0, 1))
             span = ", ".join(f"{float(x):.4g}" for x in np.sort(np.ravel(ends)))
             raise ValueError(
-                f"fixed {t.kind} {t.dependent}:{t.on}: over the bounds of {t.on} [{low:g}, {high:g}], "
+                f"fixed {t.kind} {t.dependent}:{t.on}: over the bounds of {t.on} [{low}, {high}], "
                 f"{t.dependent} runs over [{span}], which leaves its allowed range ({allowed.expected()}); narrow "
                 f"the bounds of {t.on}"
             )
@@ -289,7 +289,7 @@ def _point(car: Car, track: Track, found: sensitivity.Minimum, exact: dict) -> _
 
 def _warn_of_inset_starts(points: Mapping, box: Mapping, method: str, bound_mode: str | None) -> None:
     """A warning where the sigmoid box (L-BFGS's default) moves a start that lies on or near a bound inside it."""
-    if (bound_mode or ("project" if method == "adam" else "reparametrise")) != "reparametrise":
+    if sensitivity.bound_mode_of(method, bound_mode) != "reparametrise":
         return
     moved = []
     for name, values in points.items():

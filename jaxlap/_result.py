@@ -109,8 +109,9 @@ class LapResult:
                 writer.writerow([f"{x:.8g}" for x in row])
 
 
-def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
-    """OpenLAP's KPIs from the channels (percentages are of mesh points, i.e. of distance on a uniform mesh).
+def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float, n_gears: int) -> dict:
+    """OpenLAP's KPIs from the channels (percentages are of mesh points, i.e. of distance on a uniform mesh;
+    `percent_in_gear` has one entry per gear of the car's `n_gears`, unused ones 0).
 
     `speed_mean_mps` is likewise the mean over the mesh points (over distance; the lap's average speed, length /
     lap time, is lower); `vehicle_top_speed_mps` the rev-limited top speed (OpenLAP's `v_max`).
@@ -126,7 +127,6 @@ def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
     def pct(mask):
         return float(100.0 * np.count_nonzero(mask) / n)
 
-    n_gears = int(gear.max())
     sectors = sorted(set(int(s) for s in sector))
     return {
         "percent_in_corners": pct(channels["curvature"] != 0),
@@ -151,9 +151,15 @@ def kpis(channels: dict, sector: np.ndarray, vehicle_top_speed: float) -> dict:
 
 
 def from_solution(
-    sol: solver.LapSolution, sector: np.ndarray, top_speed: float, car: str, track: str, settings: dict
+    sol: solver.LapSolution,
+    sector: np.ndarray,
+    top_speed: float,
+    car: str,
+    track: str,
+    settings: dict,
+    n_gears: int,
 ) -> LapResult:
-    """Convert the solver's JAX result to a `LapResult`."""
+    """Convert the solver's JAX result to a `LapResult` (`n_gears`: the car's number of gears)."""
     channels = {name: np.asarray(value) for name, value in sol.channels.items()}
     channels["gear"] = channels["gear"].astype(int)
     for flag in ("from_forward_pass", "power_limited_corner"):
@@ -164,7 +170,7 @@ def from_solution(
         sector_times_openlap=np.asarray(sol.sector_times_openlap),
         channels=channels,
         units=dict(solver.CHANNEL_UNITS),
-        kpis=kpis(channels, sector, top_speed),
+        kpis=kpis(channels, sector, top_speed, n_gears),
         car=car,
         track=track,
         settings=settings,

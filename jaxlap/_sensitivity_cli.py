@@ -371,7 +371,8 @@ def cmd_optimise(args) -> int:
             f"  exact-model polish: {result.polish.steps} steps, smoothed optimum {result.polish.smoothed_lap_time:.4f}"
             f" s on the exact model ({kept})"
         )
-    order = [n for n in _names(args.wrt) if n in result.params] + [n for n in result.params if n not in args.wrt]
+    wrt = _names(args.wrt)
+    order = [n for n in wrt if n in result.params] + [n for n in result.params if n not in wrt]  # free, then tied
     for name in order:
         start, end = np.asarray(param_value(car, name)), np.round(np.asarray(result.params[name]), 6)
         unit = parameter_info(name).unit

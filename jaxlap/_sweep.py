@@ -363,13 +363,13 @@ def _check_axes(specs: Mapping, car: Car) -> None:
 
 
 def _warn_of_unusual_values(axes: Mapping[str, np.ndarray]) -> None:
-    """A warning for each scalar parameter axis with values outside the parameter's usual span (a unit
-    mistake, as `with_params` warns of one value)."""
+    """A warning for each scalar parameter axis with values inside the parameter's range but outside its usual
+    span (a unit mistake, as `with_params` warns of one value; `_warn_out_of_range` names the others)."""
     for name, values in axes.items():
         info = parameter_info(name)
         if info.usual is None or values.ndim != 1:
             continue
-        odd = values[~info.usual.contains(values)]
+        odd = values[info.range.contains(values) & ~info.usual.contains(values)]
         if odd.size:
             warnings.warn(f"sweep axis {name!r}: {unusual_value_note(info, odd[0])}", stacklevel=3)
 
@@ -515,7 +515,8 @@ def sweep(
         shape (n, k)), a derived axis (`aero_efficiency`: |CL/CD| by changing CD at fixed CL; `cl_area`:
         |CL| x area in m^2 by changing CL), or any name with `(values, setter)` or `(values, setter, getter)`
         where `setter(car, value) -> car` uses the public API (e.g. `jaxlap.with_params`) and `getter(car)`
-        gives today's value for the baseline mark. Parameters are set first, then the others in order.
+        gives today's value for the baseline mark. Parameters are set first, then the derived axes (`cl_area`
+        before `aero_efficiency`), then the custom ones in order.
       outputs: Names from `OUTPUTS`: "lap_time" (s), "max_lat_acc" (the yaw moment diagram's largest converged
         lateral acceleration, m/s^2), "trim_dN_dbeta" (its yaw stability derivative dN/dbeta at zero steer and
         body slip, N*m/rad), "steady_mu" (the speed-weighted steady-state mu of `jaxlap.steady_mu`, -). The

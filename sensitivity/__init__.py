@@ -27,6 +27,7 @@ from ._optimise import Method as Method
 from ._optimise import Minimum as Minimum
 from ._optimise import Tie as Tie
 from ._optimise import apply_ties as apply_ties
+from ._optimise import bound_mode_of as bound_mode_of
 from ._optimise import check_box as check_box
 from ._optimise import check_learning_rate as check_learning_rate
 from ._optimise import minimise as minimise

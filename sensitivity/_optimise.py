@@ -266,6 +266,14 @@ def screened_starts(
     return {k: np.concatenate([np.asarray(theta0[k])[None], candidates[k][order]]) for k in theta0}
 
 
+def bound_mode_of(method: Method, bound_mode: BoundMode | None) -> BoundMode:
+    """`bound_mode`, or the method's default where None: projected for Adam, the sigmoid for L-BFGS (whose line
+    search needs a smooth objective)."""
+    if bound_mode is not None:
+        return bound_mode
+    return "project" if method == "adam" else "reparametrise"
+
+
 def minimise(
     f: Callable,
     starts: Mapping,
@@ -306,8 +314,7 @@ def minimise(
       components count as 0, a step to a non-finite point is not taken, and a start whose iterate fails stops
       there, not converged (its best finite point stays its result; `value` is inf where no start found one).
     """
-    if bound_mode is None:
-        bound_mode = "project" if method == "adam" else "reparametrise"
+    bound_mode = bound_mode_of(method, bound_mode)
     if bound_mode not in ("project", "reparametrise"):
         raise ValueError(f"bound_mode must be 'project' or 'reparametrise', got {bound_mode!r}")
     if steps < 1:

@@ -95,7 +95,7 @@ def plot_convergence(result, path) -> pathlib.Path:
     top.set_title(f"{result.method}{smoothed}: {result.start_lap_time:.4f} s -> {result.lap_time:.4f} s (exact)")
     top.legend(fontsize=7)
     top.grid(alpha=0.3)
-    bottom.set_ylabel("projected gradient [s per box width]")
+    bottom.set_ylabel("projected gradient\n[s per box width]")
     bottom.set_xlabel("step")
     bottom.grid(alpha=0.3)
     fig.savefig(path, dpi=_DPI)

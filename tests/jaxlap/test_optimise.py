@@ -184,7 +184,7 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
     with pytest.raises(ValueError, match="learning_rate 0.1 is Adam's step: L-BFGS takes none"):
         jaxlap.optimise(car, track, ["final_drive"], method="lbfgs", learning_rate=0.1)
     # A tied parameter that leaves its range inside the box: cd = ratio * cl turns positive (a thrust) for cl > 0.
-    with pytest.raises(ValueError, match=r"fixed ratio cd:cl: over the bounds of cl \[-1, 0.5\], cd runs over \["):
+    with pytest.raises(ValueError, match=r"fixed ratio cd:cl: over the bounds of cl \[-1\.0, 0\.5\], cd runs over \["):
         jaxlap.optimise(car, track, ["cl"], bounds={"cl": (-1.0, 0.5)}, fixed_ratio={"cd": "cl"})
     # The settings of the `final_drive` fixture's run but the bounds (arguments of its compiled step): no new
     # compilation.

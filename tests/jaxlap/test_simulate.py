@@ -34,6 +34,7 @@ def test_fsae_reference_through_readers(shared):
     assert result.kpis["lat_acc_max_mps2"] == pytest.approx(ref["lat_acc_max_mps2"], rel=1e-4)
     assert result.kpis["percent_in_corners"] == pytest.approx(ref["percent_in_corners"])
     assert result.kpis["percent_in_accel"] == pytest.approx(ref["percent_in_accel"], abs=1.0)
+    assert result.kpis["percent_in_gear"] == [pytest.approx(ref["percent_in_gear"])]  # one gear
     # OpenLAP writes an apex's throttle into every pass (quirk 6), so its fuel, an integral of the throttle's
     # power, comes out 1.3 % lower here; jaxlap keeps each point's own throttle.
     assert result.kpis["fuel_used_kg"] == pytest.approx(ref["fuel_cons_total_kg"], rel=0.02)
@@ -191,3 +192,13 @@ def test_the_lap_time_converges_linearly_in_the_mesh_size(example):
     assert (times[0] - times[1]) / (times[1] - times[2]) == pytest.approx(2.0, abs=0.3)
     limit = times[2] - (times[1] - times[2])  # Richardson extrapolation of a first-order error
     assert 0.2 < times[1] - limit < 0.45
+
+
+def test_percent_in_gear_has_an_entry_per_gear_of_the_car(example):
+    # The bundled six-speed car never reaches its top gears on the autocross: they read 0, not absent.
+    car, track = example
+    result = jaxlap.simulate(car, track)
+    share = result.kpis["percent_in_gear"]
+    gear = result.channels["gear"]
+    assert len(share) == 6 and gear.max() < 6 and share[5] == 0.0
+    assert share == [pytest.approx(100 * np.mean(gear == g)) for g in range(1, 7)]

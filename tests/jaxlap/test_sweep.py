@@ -227,7 +227,17 @@ def test_a_failing_baseline_is_named_and_its_percentages_are_nan(car_track, caps
     assert main([*args, "--param", "mass=-5,-1"]) == 0
     out, err = capsys.readouterr()
     assert "2 cases, 2 failed" in out and "no case completed the lap" in out
-    assert "sweep axis 'mass': -5 kg is outside 50..3000 kg, the usual span of race cars; check the unit" in err
+    assert "sweep axis 'mass': 2 of 2 values (-5, -1) outside its range, > 0 kg" in err and "usual span" not in err
+
+
+def test_values_outside_the_usual_span_are_named():
+    from jaxlap._sweep import _warn_of_unusual_values
+
+    with pytest.warns(UserWarning, match=r"sweep axis 'mass': 250000 kg is outside 50..3000 kg, the usual span"):
+        _warn_of_unusual_values({"mass": np.array([250.0, 250000.0])})  # grams typed for kg
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_of_unusual_values({"mass": np.array([250.0, np.nan, -5.0])})  # out of range: named elsewhere
 
 
 def _figure_axes(monkeypatch) -> list:
