@@ -100,7 +100,9 @@ def fd_steps(theta: Theta, rel_step: float = 1e-6, floor: float = 1e-3) -> dict:
 def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mapping | None = None) -> dict:
     """Central finite differences of `f` for every element of every entry of `theta`, as one batched sweep.
 
-    Only meaningful in float64 (float32 lap times carry too few digits for any step size).
+    Only meaningful in float64 (float32 lap times carry too few digits for any step size). Where one side of a
+    step fails (`f` not finite there: a value on the edge of its range, such as a CD of 0), the difference is
+    one-sided to the other; NaN where both fail.
 
     Args:
       steps: Name -> step per element (SI units); default `fd_steps(theta)`.
@@ -110,7 +112,7 @@ def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mappi
     """
     steps = fd_steps(theta) if steps is None else steps
     base = {k: jnp.asarray(v) for k, v in theta.items()}
-    cases, index = [], []
+    cases, index = [base], []  # the point itself first, for one-sided differences
     for name, value in base.items():
         h = np.broadcast_to(np.asarray(steps[name], float), value.shape)
         for i in np.ndindex(value.shape):
@@ -119,9 +121,14 @@ def central_differences(f: Callable, theta: Theta, context=None, *, steps: Mappi
             index.append((name, i, h[i]))
     batch = {k: np.stack([np.asarray(c[k]) for c in cases]) for k in base}
     y = np.asarray(map_batch(f, batch, context, progress=False).values)
+    y0, y = y[0], y[1:]
     out = {name: np.zeros(y.shape[1:] + value.shape) for name, value in base.items()}
     for k, (name, i, h) in enumerate(index):
-        out[name][(...,) + i] = (y[2 * k] - y[2 * k + 1]) / (2 * h)
+        up, down = y[2 * k], y[2 * k + 1]
+        with np.errstate(invalid="ignore"):  # inf - inf in a branch not taken
+            central, forward, backward = (up - down) / (2 * h), (up - y0) / h, (y0 - down) / h
+        one_sided = np.where(np.isfinite(up), forward, np.where(np.isfinite(down), backward, np.nan))
+        out[name][(...,) + i] = np.where(np.isfinite(up) & np.isfinite(down), central, one_sided)
     return out
 
 

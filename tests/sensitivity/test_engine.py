@@ -49,6 +49,18 @@ def test_central_differences_elasticities_and_effects():
     np.testing.assert_allclose(effect["y"], [0.2, -1.0])
 
 
+def edge(theta, c):
+    """x^2 up to x = c, failing (inf) beyond: a parameter at the edge of its range."""
+    return jnp.where(theta["x"] > c, jnp.inf, theta["x"] ** 2)
+
+
+def test_differences_at_the_edge_of_the_range_are_one_sided():
+    theta = {"x": jnp.asarray(0.3)}
+    np.testing.assert_allclose(sensitivity.central_differences(edge, theta, 0.3)["x"], 0.6, rtol=1e-5)
+    np.testing.assert_allclose(sensitivity.central_differences(edge, theta, 1.0)["x"], 0.6, rtol=1e-9)
+    assert np.isnan(sensitivity.central_differences(edge, theta, -1.0)["x"])  # fails on both sides
+
+
 def test_cases_grid_is_c_order_and_zip_needs_equal_lengths():
     batch, shape = sensitivity.cases({"a": [1.0, 2.0], "b": [10.0, 20.0, 30.0]})
     assert shape == (2, 3)
