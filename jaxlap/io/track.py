@@ -354,5 +354,8 @@ def load_track(
             sector=(log.distance, log.sector),
         )
     else:
-        raise ValueError(f"{path}: unsupported track file suffix {path.suffix!r}; expected .xlsx or .csv")
+        raise ValueError(
+            f"{path}: unsupported track file suffix {path.suffix!r}; expected .xlsx (an OpenTRACK shape-data "
+            "workbook), .csv (logged data), .npz or .json (a saved track)"
+        )
     return _mesh(coarse, float(MESH_SIZE if mesh_size is None else mesh_size))
