@@ -126,6 +126,21 @@ def unusual_value_note(info: Parameter, value: float) -> str | None:
     )
 
 
+def gear_order_note(ratios) -> str | None:
+    """Why gear ratios (1st gear first) are most likely out of order, or None: each gear should be taller (a
+    smaller ratio) than the one before it."""
+    ratios = np.atleast_1d(np.asarray(ratios, float))
+    rising = np.flatnonzero(np.diff(ratios) >= 0)
+    if rising.size == 0:
+        return None
+    k = int(rising[0])
+    return (
+        f"gear {k + 2} ({ratios[k + 1]:g}) is not taller than gear {k + 1} ({ratios[k]:g}): gear ratios fall from "
+        "1st to top gear; the lap takes the best gear at each speed, but the gear channel, the shift points and the "
+        "straight-line test follow the order given"
+    )
+
+
 def as_leaf(value) -> jnp.ndarray:
     """A parameter value as a car leaf: a float array of the default float type, never weakly typed (so a value
     set by name compiles like the value read from a workbook). `device_put`: `jnp.asarray` would compile a
@@ -150,7 +165,7 @@ def _check_value(name: str, value):
         raise ValueError(f"parameter {name!r} must be a scalar, got shape {arr.shape}")
     if not np.all(info.range.contains(arr)):
         raise ValueError(range_message(name, value))
-    note = unusual_value_note(info, arr) if arr.ndim == 0 else None
+    note = unusual_value_note(info, arr) if arr.ndim == 0 else gear_order_note(arr) if name == "gear_ratios" else None
     if note:
         warnings.warn(f"parameter {name!r}: {note}", stacklevel=3)
     if name == "engine_speed" and np.any(np.diff(arr) <= 0):

@@ -167,6 +167,7 @@ def straight_line(vehicle: Vehicle, *, dt: float = 1e-3, t_max: float = 60.0) ->
         drag_limited = (shift_left <= 0) & (a_drive <= DRAG_LIMIT_ACCELERATION)
         braking = braking | (v >= v_rev) | drag_limited
         a = jnp.where(stopped, 0.0, jnp.where(braking, brake + resistance, a_drive))
+        a = jnp.where(braking, a, jnp.maximum(a, -v / dt))  # resistance slows the car, never reverses it
         v_next = v + a * dt
         halts = braking & ~stopped & (v_next <= 0)
         # The last braking step ends at rest: cover v^2 / (-2 a) instead of overshooting into negative speed.
@@ -176,7 +177,8 @@ def straight_line(vehicle: Vehicle, *, dt: float = 1e-3, t_max: float = 60.0) ->
         new = (x_next, v_next, gear, shift_left - 1, braking, stopped | halts)
         return new, (x, v, gear, a, braking & ~stopped, stopped)
 
-    init = (zero, zero, jnp.asarray(1), zero, jnp.asarray(False), jnp.asarray(False))
+    start_gear = 1 + jnp.sum(shift_at <= 0)  # the gear that pulls best from rest: no shift standing still
+    init = (zero, zero, start_gear, zero, jnp.asarray(False), jnp.asarray(False))
     final, (x, v, gear, a, braking, stopped) = jax.lax.scan(step, init, length=n_steps)
     x = jnp.append(x, final[0])
     v = jnp.append(v, final[1])

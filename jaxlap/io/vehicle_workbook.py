@@ -27,7 +27,7 @@ import solver
 import tyre
 from jaxlap._car import Car
 from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, Range, unit_key
-from jaxlap._params import as_leaf, range_message, unusual_value_note
+from jaxlap._params import as_leaf, gear_order_note, range_message, unusual_value_note
 from jaxlap._ymd import tested_range_warnings
 from jaxlap.io._cells import finite_number, input_file, open_workbook
 
@@ -202,7 +202,11 @@ def _gear_ratios(gears: list[tuple[int, float, int]], path: Path) -> list[float]
 
 def _warn_of_unusual_gearing(car: Car, path: Path) -> None:
     """A warning where the car's rev-limited top speed (top gear at the torque curve's last engine speed) is
-    outside `USUAL_TOP_SPEED`, naming the rows that set it."""
+    outside `USUAL_TOP_SPEED`, naming the rows that set it, and where its gear ratios do not fall from gear to
+    gear (`gear_order_note`)."""
+    order = gear_order_note(car.gear_ratios)
+    if order:
+        warnings.warn(f"{path}: sheet 'Info', the Gear rows: {order}", UserWarning, stacklevel=3)
     top = float(solver.rev_limited_top_speed(jax.tree.map(np.asarray, car.vehicle)))
     if not USUAL_TOP_SPEED.contains(np.asarray(top)):
         warnings.warn(

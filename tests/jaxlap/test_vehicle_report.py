@@ -75,6 +75,16 @@ def test_a_figure_the_straight_line_test_never_reaches_says_so(car, report):
     assert "nan" not in format_vehicle_report({**report, "braking_distance_m": None}).lower()
 
 
+def test_gears_out_of_order_warn_and_the_straight_line_test_still_runs(car, report):
+    # Gear 2 shorter than gear 1: the car pulls away in gear 2 (no shift standing still, where the rolling
+    # resistance used to push it backwards and end the run at 0 km/h).
+    with pytest.warns(UserWarning, match=r"'gear_ratios': gear 2 \(2\.75\) is not taller than gear 1 \(2\)"):
+        swapped = jaxlap.with_params(car, gear_ratios=[2.0, 2.75, 1.67, 1.44, 1.3, 1.21])
+    drag = vehicle_report(swapped)
+    assert drag["top_speed_reached_mps"] == pytest.approx(report["top_speed_reached_mps"], rel=1e-3)
+    assert drag["time_0_100_kph_s"] == pytest.approx(report["time_0_100_kph_s"], rel=0.02)
+
+
 def test_plot_vehicle_writes_pngs(car, tmp_path):
     paths = plot_vehicle(car, tmp_path / "figures")
     assert [p.name for p in paths] == ["vehicle_tractive_force.png", "vehicle_engine.png", "vehicle_ggv.png"]
