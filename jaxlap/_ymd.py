@@ -517,7 +517,7 @@ def write_diagram(diagram: ymd.Diagram, summary: dict, out_dir: str | pathlib.Pa
     for name, unit in (("lat_acc", "m/s^2"), ("yaw_moment", "N*m"), ("mu", "-"), ("converged", "bool")):
         values = np.asarray(getattr(diagram, name), dtype=float)
         path = out / f"ymd_{name}.csv"
-        header = f"steer_deg \\ slip_deg ({name}, {unit})," + ",".join(f"{b:g}" for b in slip_deg)
+        header = f"steer_deg \\ slip_deg ({name} [{unit}])," + ",".join(f"{b:g}" for b in slip_deg)
         rows = [f"{d:g}," + ",".join(f"{v:.9g}" for v in row) for d, row in zip(steer_deg, values)]
         path.write_text("\n".join([header, *rows]) + "\n", encoding="utf-8")
         paths.append(path)

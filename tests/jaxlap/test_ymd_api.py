@@ -1,5 +1,6 @@
 """jaxlap's yaw moment diagram and steady mu on the bundled car: wiring, errors, gradients, CLI."""
 
+import csv
 import dataclasses
 import json
 import warnings
@@ -125,6 +126,10 @@ def test_cli_ymd_json_and_out(tmp_path, capsys):
     assert summary["steady_mu"]["speeds_m_s"] == list(_ymd.DEFAULT_SPEEDS) and all(summary["steady_mu"]["found"])
     for name in ("ymd.png", "steady_mu.png", "ymd.json", "ymd_yaw_moment.csv", "ymd_lat_acc.csv"):
         assert (tmp_path / name).stat().st_size > 0, name
+    with open(tmp_path / "ymd_lat_acc.csv", newline="") as fh:  # the header cell holds no comma: columns line up
+        rows = list(csv.reader(fh))
+    assert rows[0][0] == "steer_deg \\ slip_deg (lat_acc [m/s^2])"
+    assert {len(row) for row in rows} == {RESOLUTION + 1} and len(rows) == RESOLUTION + 1
     assert main(["ymd", "--speed", "3"]) == 2
     assert "below 5 m/s" in capsys.readouterr().err
     narrow = ["--set", "track_front=0.01", "--set", "track_rear=0.01"]  # no steady mu: the diagram still shows
