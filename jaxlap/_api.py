@@ -18,7 +18,7 @@ import ymd
 from . import _traced
 from ._car import Car, expect_input
 from ._parameters import PARAMETER_NAMES
-from ._params import parameter_violation, range_message
+from ._params import parameter_info, parameter_violation, range_message
 from ._result import LapResult, from_solution
 from ._track import Track
 from ._ymd import steady_mu_state, steady_state_warnings
@@ -35,6 +35,11 @@ def _load_saved(path: Path, cls):
     obj = load(path)
     if not isinstance(obj, cls):
         raise ValueError(f"{path}: holds a {type(obj).__name__}, not a saved {cls.__name__}")
+    if isinstance(obj, Car):  # an edited file is checked as a workbook is (on the host: nothing compiles)
+        for name in PARAMETER_NAMES:
+            value = np.asarray(getattr(obj, name))
+            if not np.all(parameter_info(name).range.contains(value)):
+                raise ValueError(f"{path}: {range_message(name, value)}")
     return obj
 
 

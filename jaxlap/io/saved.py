@@ -190,4 +190,8 @@ def load(path) -> Car | Track | TrackInfo:
         raise ValueError(
             f"{path}: format version {description['version']} is newer than this jaxlap (reads up to {VERSION})"
         )
-    return _build(description["root"], "", arrays)
+    try:
+        return _build(description["root"], "", arrays)
+    except (KeyError, TypeError) as err:
+        missing = f"missing {err}" if isinstance(err, KeyError) else str(err)
+        raise ValueError(f"{path}: a damaged jaxlap saved file ({missing}); save it again from its workbook") from None

@@ -171,3 +171,19 @@ def test_corrupt_files_name_the_file(tmp_path, suffix):
     path.write_bytes(path.read_bytes()[:50])
     with pytest.raises(ValueError, match=rf"car{suffix}: not a readable jaxlap saved file"):
         load(path)
+
+
+def test_an_edited_saved_car_is_checked_as_a_workbook_is(tmp_path):
+    # A JSON file edited by hand: a mass out of range is named (as the workbook reader names it), a deleted field
+    # says the file is damaged.
+    path = jaxlap.save(load_vehicle(examples.vehicle), tmp_path / "car.json")
+    document = json.loads(path.read_text())
+    arrays = document["arrays"]
+    arrays["mass"] = -5.0 if not isinstance(arrays["mass"], dict) else {**arrays["mass"], "data": -5.0}
+    (tmp_path / "negative.json").write_text(json.dumps(document))
+    with pytest.raises(ValueError, match=r"negative\.json: parameter 'mass' must be > 0 kg, got -5\.0"):
+        jaxlap.load_vehicle(tmp_path / "negative.json")
+    del arrays["cl"]
+    (tmp_path / "damaged.json").write_text(json.dumps(document))
+    with pytest.raises(ValueError, match=r"damaged\.json: a damaged jaxlap saved file \(missing 'cl'\)"):
+        jaxlap.load_vehicle(tmp_path / "damaged.json")
