@@ -60,8 +60,9 @@ def vehicle_report(car: Car) -> dict:
       A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times frontal
       area; OpenLAP signs, negative = downforce / drag), drive, rev_limited_top_speed_mps, drag_limited_top_speed_mps,
       top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m (from the top speed reached to rest;
-      each None where the straight-line test does not reach it), gears (list of dicts with gear, ratio, overall_ratio,
-      upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
+      each None where the straight-line test does not reach it), grip (the friction they use, `grip_text`), gears
+      (list of dicts with gear, ratio, overall_ratio, upshift_speed_mps and rpm_before / rpm_after, None in the top
+      gear), peak_torque_Nm, peak_torque_rpm,
       peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name, or
       "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in m/s,
       times in s.
@@ -102,6 +103,7 @@ def vehicle_report(car: Car) -> dict:
         "time_0_100_kph_s": _reached(drag.time_0_100_kph),
         "time_75m_s": _reached(drag.time_75m),
         "braking_distance_m": _reached(drag.braking_distance),
+        "grip": grip_text(car),
         "gears": gears,
         **_engine_peaks(veh),
         "tyres": _tyres(car),
@@ -131,6 +133,17 @@ def _speed(v: float) -> str:
     return f"{v:.2f} m/s ({v / KPH:.1f} km/h)"
 
 
+def grip_text(car: Car) -> str:
+    """The friction of the straight-line test and the GGV figures: the workbook's rows (OpenDRAG's model), and for
+    a car with tyre models that its lap uses another."""
+    text = (
+        f"workbook friction rows (OpenDRAG): mu_x {float(car.mu_x):.3f}, mu_y {float(car.mu_y):.3f} at the rated load"
+    )
+    if car.has_tyre_models:
+        text += "; the lap uses the tyre models' steady-state mu instead (jaxlap lap prints it)"
+    return text
+
+
 def format_vehicle_report(report: dict) -> str:
     """The report of `vehicle_report` as readable text, with units on every figure."""
     r = report
@@ -150,6 +163,7 @@ def format_vehicle_report(report: dict) -> str:
         ("0-100 km/h", straight_line_text(r["time_0_100_kph_s"], ".3f", "s")),
         ("75 m from rest", straight_line_text(r["time_75m_s"], ".3f", "s")),
         ("braking to rest", straight_line_text(r["braking_distance_m"], ".1f", "m") + " from the top speed reached"),
+        ("grip", r["grip"]),
     ]
     if r["tyres"] is not None:
         t = r["tyres"]

@@ -211,6 +211,7 @@ def cmd_drag(args) -> int:
     print(f"  rev-limited top speed    {r['rev_limited_top_speed_mps'] * 3.6:8.1f} km/h")
     braking = straight_line_text(r["braking_distance_m"], "8.1f", "m")
     print(f"  braking to rest          {braking} from the top speed reached")
+    print(f"  grip                     {r['grip']}")
     return 0
 
 

@@ -117,7 +117,7 @@ def _ggv(car: Car, path: pathlib.Path) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(title="speed", fontsize=8)
-    ax.set_title(f"{car.name}: GGV envelope (flat road)")
+    ax.set_title(f"{car.name}: GGV envelope (flat road, workbook friction rows)")
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
