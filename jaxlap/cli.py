@@ -303,14 +303,19 @@ def cmd_ymd(args) -> int:
     _enable_x64()
     from ._ymd import diagram_summary, format_summary, steady_mu, write_diagram, yaw_moment_diagram
 
-    car = _load_car(args)
-    diagram = yaw_moment_diagram(car, args.speed, args.steer_max, args.slip_max, args.resolution)
-    try:
-        steady = steady_mu(car)
-    except ValueError as error:  # the diagram stands on its own: show it, and say why there is no steady mu
-        steady = None
-        print(f"jaxlap: warning: no steady-state mu: {error}", file=sys.stderr)
-    summary = diagram_summary(diagram, steady)
+    with warnings.catch_warnings(record=True) as caught:  # printed, and kept in the JSON and ymd.json
+        warnings.simplefilter("always")
+        car = _load_car(args)
+        diagram = yaw_moment_diagram(car, args.speed, args.steer_max, args.slip_max, args.resolution)
+        try:
+            steady = steady_mu(car)
+        except ValueError as error:  # the diagram stands on its own: show it, and say why there is no steady mu
+            steady = None
+            warnings.warn(f"no steady-state mu: {error}", stacklevel=1)
+    notes = [" ".join(str(w.message).split()) for w in caught]
+    for note in notes:
+        print(f"jaxlap: warning: {note}", file=sys.stderr)
+    summary = diagram_summary(diagram, steady) | {"warnings": notes}
     print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
     if args.out:
         from .plots.ymd import plot_ymd

@@ -137,6 +137,7 @@ def test_cli_ymd_json_and_out(tmp_path, capsys):
     out = capsys.readouterr()
     assert "jaxlap: warning: no steady-state mu: no zero-yaw-moment state with grip" in out.err
     assert json.loads(out.out)["steady_mu"] is None  # the key stays: a script reads null
+    assert any("no steady-state mu" in note for note in json.loads(out.out)["warnings"])
 
 
 def test_corner_loads_above_the_tested_loads_are_named(car, tmp_path):
