@@ -165,7 +165,10 @@ def _check_value(name: str, value):
         raise ValueError(f"parameter {name!r} must be a scalar, got shape {arr.shape}")
     if not np.all(info.range.contains(arr)):
         raise ValueError(range_message(name, value))
-    note = unusual_value_note(info, arr) if arr.ndim == 0 else gear_order_note(arr) if name == "gear_ratios" else None
+    if arr.ndim == 0:
+        note = unusual_value_note(info, arr)
+    else:
+        note = gear_order_note(arr) if name == "gear_ratios" else None
     if note:
         warnings.warn(f"parameter {name!r}: {note}", stacklevel=3)
     if name == "engine_speed" and np.any(np.diff(arr) <= 0):
