@@ -202,6 +202,38 @@ def _warn_of_steep_grades(path: Path, distance: np.ndarray, elevation: np.ndarra
         )
 
 
+def _check_columns(path: Path, data: np.ndarray, lines: list[int]) -> None:
+    """ValueError at the first data line (SI values) with a banking of 90 deg or more, a grip factor that is not a
+    multiplier, a sector that is not a positive integer, or sectors out of order (1, 2, 3, ... along the log)."""
+    bad_grip = np.flatnonzero(~MULTIPLIER.contains(data[:, 6]))
+    bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
+    bad_banking = np.flatnonzero(~(np.abs(data[:, 5]) < np.deg2rad(BANKING_LIMIT_DEG)))
+    if bad_banking.size:
+        line = lines[bad_banking[0]]
+        raise ValueError(
+            f"{path}, line {line}, column 6 (banking): expected an angle within ±{BANKING_LIMIT_DEG:g} deg, got "
+            f"{np.rad2deg(data[bad_banking[0], 5]):g} deg"
+        )
+    if bad_grip.size:
+        line = lines[bad_grip[0]]
+        raise ValueError(
+            f"{path}, line {line}, column 7 (grip factor): expected a value {MULTIPLIER.describe()}, got "
+            f"{data[bad_grip[0], 6]:g}"
+        )
+    if bad_sector.size:
+        i = bad_sector[0]
+        raise ValueError(f"{path}, line {lines[i]}, column 8 (sector): expected a positive integer, got {data[i, 7]:g}")
+    steps = np.diff(np.concatenate([[0.0], data[:, 7]]))  # the first sector is 1
+    bad_order = np.flatnonzero((steps != 0) & (steps != 1))  # (a first step of 0 is a sector 0, refused above)
+    if bad_order.size:
+        i = bad_order[0]
+        before = f"after sector {data[i - 1, 7]:g}" if i else "on the first line"
+        raise ValueError(
+            f"{path}, line {lines[i]}, column 8 (sector): sector {data[i, 7]:g} {before}; sectors are numbered "
+            "1, 2, 3, ... in order along the log"
+        )
+
+
 def read_logged_data(
     path: str | Path, log_mode: str | None = None, filter_dt: float = FILTER_DT, curvature_gain: float = 1.0
 ) -> LoggedTrack:
@@ -290,36 +322,7 @@ def read_logged_data(
         raise ValueError(f"{path}: no data lines (data starts at line {FIRST_DATA_LINE})")
     data = np.asarray(rows, dtype=np.float64)
     data[:, :6] *= np.asarray(factors)
-    bad_grip = np.flatnonzero(~MULTIPLIER.contains(data[:, 6]))
-    bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
-    bad_banking = np.flatnonzero(~(np.abs(data[:, 5]) < np.deg2rad(BANKING_LIMIT_DEG)))
-    if bad_banking.size:
-        line = line_numbers[bad_banking[0]]
-        raise ValueError(
-            f"{path}, line {line}, column 6 (banking): expected an angle within ±{BANKING_LIMIT_DEG:g} deg, got "
-            f"{np.rad2deg(data[bad_banking[0], 5]):g} deg"
-        )
-    if bad_grip.size:
-        line = line_numbers[bad_grip[0]]
-        raise ValueError(
-            f"{path}, line {line}, column 7 (grip factor): expected a value {MULTIPLIER.describe()}, got "
-            f"{data[bad_grip[0], 6]:g}"
-        )
-    if bad_sector.size:
-        i = bad_sector[0]
-        raise ValueError(
-            f"{path}, line {line_numbers[i]}, column 8 (sector): expected a positive integer, got {data[i, 7]:g}"
-        )
-    steps = np.diff(np.concatenate([[0.0], data[:, 7]]))  # the first sector is 1
-    bad_order = np.flatnonzero((steps != 0) & (steps != 1))  # (a first step of 0 is a sector 0, refused above)
-    if bad_order.size:
-        i = bad_order[0]
-        before = f"after sector {data[i - 1, 7]:g}" if i else "on the first line"
-        raise ValueError(
-            f"{path}, line {line_numbers[i]}, column 8 (sector): sector {data[i, 7]:g} {before}; sectors are numbered "
-            "1, 2, 3, ... in order along the log"
-        )
-
+    _check_columns(path, data, line_numbers)
     _check_distance(path, data[:, 0], data[:, 1], frequency, line_numbers)
     _warn_of_inconsistent_units(path, data, frequency)
     _, first = np.unique(data[:, 0], return_index=True)
