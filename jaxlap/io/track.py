@@ -242,6 +242,25 @@ def _check_sectors(coarse: _Coarse, sector: np.ndarray, mesh_size: float) -> Non
         )
 
 
+def _warn_of_an_open_circuit(coarse: _Coarse, mesh_size: float) -> None:
+    """A warning where a Closed track's map, its heading closed, ends more than `CLOSURE_GAP_SHARE` of its length
+    from its start: no circuit. The map is drawn on a mesh no coarser than `MESH_SIZE`, so that a coarse lap mesh
+    (whose corners lose curvature) does not open a circuit."""
+    length = coarse.length
+    x = mesh_points(length, min(mesh_size, MESH_SIZE))
+    dx = np.append(np.diff(x), x[-1] - x[-2])
+    px, py = _map(x, dx, pchip(*coarse.curvature, x), closed=True)
+    gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))
+    if gap > CLOSURE_GAP_SHARE * length:
+        warnings.warn(
+            f"{coarse.info.source}: Config is Closed, but the track's end lies {gap:.0f} m from its start "
+            f"(length {length:g} m), so it is no circuit: the lap joins its end to its start anyway (a flying "
+            "lap); set Config to Open for a sprint or an acceleration run from rest",
+            UserWarning,
+            stacklevel=4,
+        )
+
+
 def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     """Mesh the coarse channels and apply the map edits (`openlap.md` §c Meshing, Map, Apexes, Map edit)."""
     length = coarse.length
@@ -261,16 +280,8 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     _check_sectors(coarse, sector, mesh_size)
     _warn_of_a_coarse_mesh(coarse, x, r, mesh_size)
     px, py = _map(x, dx, r, closed)
-    if closed:  # the map's end gap, after its heading was closed
-        gap = float(np.hypot(px[-1] - px[0], py[-1] - py[0]))
-        if gap > CLOSURE_GAP_SHARE * length:
-            warnings.warn(
-                f"{coarse.info.source}: Config is Closed, but the track's end lies {gap:.0f} m from its start "
-                f"(length {length:g} m), so it is no circuit: the lap joins its end to its start anyway (a flying "
-                "lap); set Config to Open for a sprint or an acceleration run from rest",
-                UserWarning,
-                stacklevel=3,
-            )
+    if closed:
+        _warn_of_an_open_circuit(coarse, mesh_size)
     if coarse.info.direction == "Backward":
         r, bank = -r[::-1], -bank[::-1]
         z, grip, sector, px, py = (a[::-1] for a in (z, grip, sector, px, py))

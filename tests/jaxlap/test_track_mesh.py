@@ -68,6 +68,13 @@ def test_a_closed_track_whose_ends_do_not_meet_is_named(tmp_path):
         warnings.simplefilter("error")
         load_track(write_workbook(tmp_path / "open.xlsx", straight, info=open_info))
         load_track(write_workbook(tmp_path / "circle.xlsx", circle))
+    # A circuit of four tight corners on a 5 m mesh: the mesh misses their curvature (named), but the circuit
+    # still closes (its map is checked on a fine mesh); the map at 5 m would end 420 m from its start.
+    rectangle = [("Straight", 100, 0), ("Left", math.pi / 2 * 5, 5)] * 4
+    with pytest.warns(UserWarning) as record:
+        load_track(write_workbook(tmp_path / "rectangle.xlsx", rectangle), mesh_size=5.0)
+    notes = [str(w.message) for w in record]
+    assert any("misses the tightest corner" in n for n in notes) and not any("Config is Closed" in n for n in notes)
 
 
 def test_mesh_points_end_rule():
