@@ -1,6 +1,7 @@
 """A summary of a car for design reports: mass, aero, driveline, top speeds, straight-line times, engine."""
 
 import math
+import warnings
 
 import jax
 import numpy as np
@@ -8,6 +9,7 @@ import numpy as np
 import solver
 import tyre
 from solver._drag import straight_line
+from solver._forces import friction
 
 from ._car import Car
 from ._tyre_report import side_text
@@ -67,6 +69,8 @@ def vehicle_report(car: Car) -> dict:
       "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in m/s,
       times in s.
     """
+    for note in workbook_grip_warnings(car):
+        warnings.warn(note, stacklevel=2)
     veh = car.vehicle
     table, v_rev = _tables(veh)
     drag = straight_line(veh)
@@ -99,7 +103,7 @@ def vehicle_report(car: Car) -> dict:
         "drive": veh.drive,
         "rev_limited_top_speed_mps": float(v_rev),
         "drag_limited_top_speed_mps": float(drag.drag_limited_top_speed),
-        "top_speed_reached_mps": float(drag.top_speed),
+        "top_speed_reached_mps": _reached(drag.top_speed),
         "time_0_100_kph_s": _reached(drag.time_0_100_kph),
         "time_75m_s": _reached(drag.time_75m),
         "braking_distance_m": _reached(drag.braking_distance),
@@ -133,6 +137,31 @@ def _speed(v: float) -> str:
     return f"{v:.2f} m/s ({v / KPH:.1f} km/h)"
 
 
+def _speed_or_not(v: float | None) -> str:
+    return "not reached" if v is None else _speed(v)
+
+
+def workbook_grip_warnings(car: Car) -> list[str]:
+    """A note where the workbook's load-sensitive friction, mu + sensitivity x (rating - Fz) per tyre, is not
+    positive at the car's static tyre load: the straight-line test's car then has no grip (a mass far above the
+    load rating, or a sensitivity of the wrong size)."""
+    f = friction(jax.tree.map(np.asarray, car.vehicle), 1.0)
+    fz = float(car.mass) * solver.G / 4
+    notes = []
+    for axis, row, mu, slope, rating in (
+        ("x", "Longitudinal", f.mux, f.dmx, f.nx),
+        ("y", "Lateral", f.muy, f.dmy, f.ny),
+    ):
+        at_load = float(mu + slope * (rating - fz))
+        if not at_load > 0:
+            notes.append(
+                f"the workbook's mu_{axis} at the car's static tyre load ({fz:.0f} N) is {at_load:.3g}: its load "
+                f"sensitivity leaves no grip, so the straight-line figures are not reached; check the mass and the "
+                f"'{row} Friction Sensitivity' and '{row} Friction Load Rating' rows"
+            )
+    return notes
+
+
 def grip_text(car: Car) -> str:
     """The friction of the straight-line test and the GGV figures: the workbook's rows (OpenDRAG's model), and for
     a car with tyre models that its lap uses another."""
@@ -159,7 +188,7 @@ def format_vehicle_report(report: dict) -> str:
         ("engine speed limit", f"{r['max_rpm']:.0f} rpm"),
         ("rev-limited top speed", _speed(r["rev_limited_top_speed_mps"])),
         ("drag-limited top speed", _speed(r["drag_limited_top_speed_mps"])),
-        ("top speed reached", _speed(r["top_speed_reached_mps"]) + " (straight-line test)"),
+        ("top speed reached", _speed_or_not(r["top_speed_reached_mps"]) + " (straight-line test)"),
         ("0-100 km/h", straight_line_text(r["time_0_100_kph_s"], ".3f", "s")),
         ("75 m from rest", straight_line_text(r["time_75m_s"], ".3f", "s")),
         ("braking to rest", straight_line_text(r["braking_distance_m"], ".1f", "m") + " from the top speed reached"),

@@ -206,7 +206,8 @@ def cmd_drag(args) -> int:
     print(f"Straight-line test (OpenDRAG model): {car.name}")
     print(f"  0-100 km/h               {straight_line_text(r['time_0_100_kph_s'], '8.3f', 's')}")
     print(f"  75 m from rest           {straight_line_text(r['time_75m_s'], '8.3f', 's')}")
-    print(f"  top speed reached        {r['top_speed_reached_mps'] * 3.6:8.1f} km/h")
+    reached = None if r["top_speed_reached_mps"] is None else r["top_speed_reached_mps"] * 3.6
+    print(f"  top speed reached        {straight_line_text(reached, '8.1f', 'km/h')}")
     print(f"  drag-limited top speed   {r['drag_limited_top_speed_mps'] * 3.6:8.1f} km/h")
     print(f"  rev-limited top speed    {r['rev_limited_top_speed_mps'] * 3.6:8.1f} km/h")
     braking = straight_line_text(r["braking_distance_m"], "8.1f", "m")

@@ -6,7 +6,7 @@ import pytest
 
 import jaxlap
 import solver
-from jaxlap._vehicle_report import format_vehicle_report, vehicle_report
+from jaxlap._vehicle_report import format_vehicle_report, vehicle_report, workbook_grip_warnings
 from jaxlap.plots.vehicle import plot_vehicle
 
 
@@ -86,6 +86,18 @@ def test_gears_out_of_order_warn_and_the_straight_line_test_still_runs(car, repo
     drag = vehicle_report(swapped)
     assert drag["top_speed_reached_mps"] == pytest.approx(report["top_speed_reached_mps"], rel=1e-3)
     assert drag["time_0_100_kph_s"] == pytest.approx(report["time_0_100_kph_s"], rel=0.02)
+
+
+def test_a_car_without_workbook_grip_at_its_weight_is_named(car):
+    # 5000 kg on the bundled car's load-sensitive workbook friction: mu turns negative at its tyre load, so the
+    # straight-line test never moves off; named, and "not reached" rather than nan.
+    with pytest.warns(UserWarning, match="usual span"):
+        heavy = jaxlap.with_params(car, mass=5000.0)
+    with pytest.warns(UserWarning, match=r"the workbook's mu_x at the car's static tyre load \(12262 N\) is -1\.94"):
+        report = vehicle_report(heavy)
+    assert report["top_speed_reached_mps"] is None
+    assert "top speed reached       not reached" in format_vehicle_report(report)
+    assert workbook_grip_warnings(car) == []  # the bundled car at its own mass
 
 
 def test_plot_vehicle_writes_pngs(car, tmp_path):
