@@ -142,17 +142,14 @@ def _speed_or_not(v: float | None) -> str:
 
 
 def workbook_grip_warnings(car: Car) -> list[str]:
-    """A note where the workbook's load-sensitive friction, mu + sensitivity x (rating - Fz) per tyre, is not
-    positive at the car's static tyre load: the straight-line test's car then has no grip (a mass far above the
+    """A note where the workbook's load-sensitive friction (`Friction.mu_x_at`, `mu_y_at`) is not positive at the
+    car's static tyre load: the straight-line test's car then has no grip (a mass far above the
     load rating, or a sensitivity of the wrong size)."""
     f = friction(jax.tree.map(np.asarray, car.vehicle), 1.0)
     fz = float(car.mass) * solver.G / 4
     notes = []
-    for axis, row, mu, slope, rating in (
-        ("x", "Longitudinal", f.mux, f.dmx, f.nx),
-        ("y", "Lateral", f.muy, f.dmy, f.ny),
-    ):
-        at_load = float(mu + slope * (rating - fz))
+    for axis, row, at_load in (("x", "Longitudinal", f.mu_x_at(fz)), ("y", "Lateral", f.mu_y_at(fz))):
+        at_load = float(at_load)
         if not at_load > 0:
             notes.append(
                 f"the workbook's mu_{axis} at the car's static tyre load ({fz:.0f} N) is {at_load:.3g}: its load "

@@ -72,6 +72,14 @@ class Friction(NamedTuple):
     dmy: jnp.ndarray
     ny: jnp.ndarray
 
+    def mu_x_at(self, fz):
+        """Longitudinal friction coefficient at a tyre load `fz` (N), -."""
+        return self.mux + self.dmx * (self.nx - fz)
+
+    def mu_y_at(self, fz):
+        """Lateral friction coefficient at a tyre load `fz` (N), -."""
+        return self.muy + self.dmy * (self.ny - fz)
+
 
 def aero_coefficients(vehicle: Vehicle):
     """Half rho A times the scaled CL and CD, kg/m (multiply by v^2 for N)."""
@@ -130,14 +138,14 @@ def per_kg(force, mass):
 def lateral_limit(f: Friction, loads: PointLoads, sign, mass, include_banking: bool):
     """Maximum lateral acceleration with four tyres at load normal/4 each, m/s^2 (signed by `sign`)."""
     fz = loads.normal
-    return per_kg(sign * (f.muy + f.dmy * (f.ny - fz / 4)) * fz + (loads.wy if include_banking else 0.0), mass)
+    return per_kg(sign * f.mu_y_at(fz / 4) * fz + (loads.wy if include_banking else 0.0), mass)
 
 
 def traction_limit(f: Friction, loads: PointLoads, mass, factors):
     """Maximum driving acceleration the driven wheels can transmit, m/s^2 (> 0)."""
     f_drive, f_aero, wheels = factors
     wd = (f_drive * loads.wz - f_aero * loads.downforce) / wheels
-    return per_kg((f.mux + f.dmx * (f.nx - wd)) * wd * wheels, mass)
+    return per_kg(f.mu_x_at(wd) * wd * wheels, mass)
 
 
 def resistance_coefficients(vehicle: Vehicle, road: Road):
@@ -178,7 +186,7 @@ def friction_ellipse(used, limit):
 def braking_limit(f: Friction, loads: PointLoads, mass):
     """Maximum braking deceleration of all four wheels, m/s^2 (< 0)."""
     fz = loads.normal
-    return per_kg(-(f.mux + f.dmx * (f.nx - fz / 4)) * fz, mass)
+    return per_kg(-f.mu_x_at(fz / 4) * fz, mass)
 
 
 def brake_pressure_per_force(vehicle: Vehicle):
