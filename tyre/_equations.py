@@ -424,6 +424,12 @@ def check_inputs(function: str, uses_pressure: bool, nominal_load=None, **inputs
             warnings.warn(f"tyre.{function}: {problem}", UserWarning, stacklevel=3)
 
 
+def _check_model_inputs(function: str, model: MagicFormula, **inputs) -> None:
+    """`check_inputs` for a Magic Formula model: its pressure terms are used unless it is MF 5.2, and its nominal
+    load FNOMIN is the scale of the loads."""
+    check_inputs(function, model.version != 52, model.params["FNOMIN"], **inputs)
+
+
 def _public_inputs(model: MagicFormula, alpha, gamma, pressure, vx, alpha_star: bool, gamma_star, ey_sign: str):
     """The arguments of `forces` and `lateral_force` in the right-hand tyre's axes, with the file's defaults:
     (sign of the mirror, α, γ, pressure, Vx, γ* choice)."""
@@ -476,17 +482,7 @@ def forces(
       A `Forces` with ``fx, fy, mz, mx, my, mux, muy``, the effective rolling radius ``re`` and the diagnostics
       ``fx0, fy0, kxk, kya, kyg, trail, mzr``.
     """
-    check_inputs(
-        "forces",
-        model.version != 52,
-        model.params["FNOMIN"],
-        fz=fz,
-        kappa=kappa,
-        alpha=alpha,
-        gamma=gamma,
-        pressure=pressure,
-        vx=vx,
-    )
+    _check_model_inputs("forces", model, fz=fz, kappa=kappa, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
     fz, kappa = jnp.asarray(fz), jnp.asarray(kappa)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
@@ -532,16 +528,7 @@ def lateral_force(
     Evaluating only that takes about a third of the work of `forces` to trace and compile, which matters inside
     the yaw moment diagram's nested fixed points. Arguments as for `forces` (broadcast, ISO-W, SI).
     """
-    check_inputs(
-        "lateral_force",
-        model.version != 52,
-        model.params["FNOMIN"],
-        fz=fz,
-        alpha=alpha,
-        gamma=gamma,
-        pressure=pressure,
-        vx=vx,
-    )
+    _check_model_inputs("lateral_force", model, fz=fz, alpha=alpha, gamma=gamma, pressure=pressure, vx=vx)
     fz = jnp.asarray(fz)  # lists too
     sign, alpha, gamma, pressure, vx, gamma_star = _public_inputs(
         model, alpha, gamma, pressure, vx, alpha_star, gamma_star, ey_sign
