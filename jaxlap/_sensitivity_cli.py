@@ -1,7 +1,6 @@
 """The `jaxlap sensitivity`, `jaxlap sweep` and `jaxlap optimise` commands (registered by `jaxlap.cli`)."""
 
 import json
-import sys
 import warnings
 from pathlib import Path
 
@@ -132,9 +131,8 @@ def cmd_sensitivity(args) -> int:
         car, track = cli._load_car(args), cli._load_track(args)
         sens = sensitivities(car, track, _names(args.wrt), **_lap_options(args))
         fd = finite_difference_check(car, track, list(sens), **_lap_options(args)) if args.fd_check else None
-    notes = [" ".join(str(w.message).split()) for w in caught]
-    for note in notes:
-        print(f"jaxlap: warning: {note}", file=sys.stderr)
+    notes = cli.warning_lines(caught)
+    cli.print_warnings(notes)
     header = _HEADER + (_FD_HEADER if fd is not None else [])
     rows = _table(sens, fd)
     written = _write_report(sens, car, track, rows, header, Path(args.out)) if args.out else []

@@ -167,18 +167,16 @@ def cmd_lap(args) -> int:
     with warnings.catch_warnings(record=True) as caught:  # the readers' notes go into the summary too
         car = _load_car(args)
         track = _load_track(args)
-    read = tuple(" ".join(str(w.message).split()) for w in caught)
+    read = tuple(warning_lines(caught))
     try:
         result = simulate(
             car, track, openlap_compat=args.openlap_compat, friction=args.friction, smoothing=args.smoothing
         )
     except ValueError:  # a failed lap: the readers' notes may say why (a steep grade, a unit)
-        for note in read:
-            print(f"jaxlap: warning: {note}", file=sys.stderr)
+        print_warnings(read)
         raise
     result = dataclasses.replace(result, warnings=read + result.warnings)
-    for note in result.warnings:
-        print(f"jaxlap: warning: {note}", file=sys.stderr)
+    print_warnings(result.warnings)
     if args.json:
         print(json.dumps(result.summary(), indent=2))
         if args.out:
@@ -313,9 +311,8 @@ def cmd_ymd(args) -> int:
         except ValueError as error:  # the diagram stands on its own: show it, and say why there is no steady mu
             steady = None
             warnings.warn(f"no steady-state mu: {error}", stacklevel=1)
-    notes = [" ".join(str(w.message).split()) for w in caught]
-    for note in notes:
-        print(f"jaxlap: warning: {note}", file=sys.stderr)
+    notes = warning_lines(caught)
+    print_warnings(notes)
     summary = diagram_summary(diagram, steady) | {"warnings": notes}
     print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
     if args.out:
@@ -379,9 +376,24 @@ def _doc(description: str, *example_lines: str) -> dict:
     )
 
 
+def _one_line(message) -> str:
+    return " ".join(str(message).split())
+
+
+def warning_lines(caught) -> list[str]:
+    """Recorded warnings (`warnings.catch_warnings(record=True)`) as one line each, as the CLI prints them."""
+    return [_one_line(w.message) for w in caught]
+
+
+def print_warnings(notes) -> None:
+    """One 'jaxlap: warning:' line per note on stderr."""
+    for note in notes:
+        print(f"jaxlap: warning: {note}", file=sys.stderr)
+
+
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     """warnings.showwarning for the CLI: one 'jaxlap: warning:' line, no source location."""
-    print(f"jaxlap: warning: {' '.join(str(message).split())}", file=sys.stderr)
+    print_warnings([_one_line(message)])
 
 
 def build_parser() -> argparse.ArgumentParser:
