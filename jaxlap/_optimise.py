@@ -83,10 +83,14 @@ class Optimised:
 
 
 def default_bounds(name: str, value) -> tuple[np.ndarray, np.ndarray]:
-    """Today's value +- `DEFAULT_BOUND_STEPS` typical steps, inside the parameter's allowed range, SI units."""
+    """Today's value +- `DEFAULT_BOUND_STEPS` typical steps, inside the parameter's allowed range, SI units; on
+    today's side of zero for a parameter whose sign is the physics (`Parameter.keeps_sign`: CL stays downforce)."""
     info = parameter_info(name)
     reach = DEFAULT_BOUND_STEPS * info.typical_step
-    low, high = np.asarray(value, float) - reach, np.asarray(value, float) + reach
+    value = np.asarray(value, float)
+    low, high = value - reach, value + reach
+    if info.keeps_sign:
+        low, high = np.where(value > 0, np.maximum(low, 0.0), low), np.where(value < 0, np.minimum(high, 0.0), high)
     allowed = info.range
     if allowed.low is not None:
         # keep an open lower end (e.g. mass > 0) strictly inside
@@ -150,8 +154,8 @@ def optimise(
       track: The meshed track.
       wrt: Canonical names of the free parameters (vectors included).
       bounds: Name -> (low, high) in SI units (scalars, or arrays for a vector); a parameter without bounds gets
-        `default_bounds` (today's value +- 10 typical steps, within its allowed range). No evaluated point is ever
-        outside the bounds.
+        `default_bounds` (today's value +- 10 typical steps, within its allowed range; CL keeps its sign). No
+        evaluated point is ever outside the bounds.
       method: "adam" (cosine-decayed learning rate, projected onto the box) or "lbfgs" (optax's L-BFGS with a zoom
         line search, box by a sigmoid reparametrisation).
       steps: Step limit per start.

@@ -115,6 +115,8 @@ class Parameter:
         four-wheel rows (written after the gear ratios).
       usual: The span of real race cars, from FSAE to F1 (a closed range), outside which a value is most likely a
         unit mistake (1800 m of wheelbase): the workbook reader warns; None where no span says so.
+      keeps_sign: True where the sign is the physics (CL's downforce, a load sensitivity's fall of mu), so a
+        default optimisation box keeps today's sign.
     """
 
     name: str
@@ -132,6 +134,7 @@ class Parameter:
     vector: bool = False
     openlap_row: bool = True
     usual: Range | None = None
+    keeps_sign: bool = False
 
     @property
     def sheet_factor(self) -> float:
@@ -158,7 +161,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("steering_rack_ratio", "-", POSITIVE, "Steering-wheel angle per road-wheel angle.", "Steering", 0.5,
        "none", row="Steering Rack Ratio", aliases=("Steering Ratio",)),
     _P("cl", "-", ANY, "Lift coefficient; negative means downforce.", "Aerodynamics", 0.1,
-       row="Lift Coefficient CL", aliases=("Lift Coefficient", "CL")),
+       row="Lift Coefficient CL", aliases=("Lift Coefficient", "CL"), keeps_sign=True),
     _P("cd", "-", RESISTANCE, "Drag coefficient; negative (drag opposes motion).", "Aerodynamics", 0.05,
        row="Drag Coefficient CD", aliases=("Drag Coefficient", "CD")),
     _P("cl_scale", "-", ANY, "Scales CL; 1 leaves it unchanged.", "Aerodynamics", 0.05,
@@ -199,13 +202,13 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("mu_x_load_rating", "kg", POSITIVE, "Load per tyre (as a mass) where mu_x holds.", "Tyres", 10.0,
        "workbook friction", row="Longitudinal Friction Load Rating", kind="mass", sheet_unit="kg"),
     _P("mu_x_sensitivity", "1/N", ANY, "Drop of mu_x per N above the rated load; positive.", "Tyres", 2e-5,
-       "workbook friction", row="Longitudinal Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
+       "workbook friction", row="Longitudinal Friction Sensitivity", kind="1/N", sheet_unit="1/N", keeps_sign=True),
     _P("mu_y", "-", POSITIVE, "Peak cornering mu at the rated load.", "Tyres", 0.05,
        "workbook friction", row="Lateral Friction Coefficient"),
     _P("mu_y_load_rating", "kg", POSITIVE, "Load per tyre (as a mass) where mu_y holds.", "Tyres", 10.0,
        "workbook friction", row="Lateral Friction Load Rating", kind="mass", sheet_unit="kg"),
     _P("mu_y_sensitivity", "1/N", ANY, "Drop of mu_y per N above the rated load; positive.", "Tyres", 2e-5,
-       "workbook friction", row="Lateral Friction Sensitivity", kind="1/N", sheet_unit="1/N"),
+       "workbook friction", row="Lateral Friction Sensitivity", kind="1/N", sheet_unit="1/N", keeps_sign=True),
     _P("front_cornering_stiffness", "N/rad", POSITIVE, "Per tyre; steering channels only.", "Tyres", 50 / DEG,
        "none", row="Front Cornering Stiffness", kind="stiffness", sheet_unit="N/deg", default=900.0 / DEG),
     _P("rear_cornering_stiffness", "N/rad", POSITIVE, "Per tyre; steering channels only.", "Tyres", 50 / DEG,

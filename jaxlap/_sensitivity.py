@@ -1,6 +1,7 @@
 """Lap-time sensitivities: dT/dp of the lap and of every sector for any parameters, in one compiled call."""
 
 import dataclasses
+import warnings
 from collections.abc import Iterator, Mapping, Sequence
 
 import numpy as np
@@ -132,6 +133,7 @@ def sensitivities(
         raise ValueError(f"car {car.name!r} has no finite lap time on track {track.name!r}")
     gradients = {k: np.asarray(v)[0] for k, v in jac.items()}
     steps = {k: np.broadcast_to(parameter_info(k).typical_step, np.shape(v)).astype(float) for k, v in theta.items()}
+    _warn_of_steps_out_of_range(theta, steps)
     return Sensitivities(
         gradients=gradients,
         lap_time=float(y[0]),
@@ -144,6 +146,30 @@ def sensitivities(
         sectors={k: np.asarray(v)[1:] for k, v in jac.items()},
         mode=used,
     )
+
+
+def _warn_of_steps_out_of_range(theta: Mapping, steps: Mapping) -> None:
+    """A warning naming the parameters (elements of a vector) whose typical step up leaves their allowed range
+    (an efficiency of 1): their effect is that of a change the car cannot make."""
+    out = []
+    for name, value in theta.items():
+        info = parameter_info(name)
+        for label, i in elements(name, value):
+            if not info.range.contains(value[i] + steps[name][i]):
+                out.append(f"{label} (+{steps[name][i]:g} from {float(value[i]):g}; {info.expected()})")
+    if out:
+        warnings.warn(
+            f"a typical step up leaves the allowed range of {', '.join(out)}: the effect shown is for a change the "
+            "car cannot make; a step down changes the lap time by about the opposite amount",
+            stacklevel=3,
+        )
+
+
+def elements(name: str, value) -> list[tuple[str, tuple]]:
+    """(label, index) per element: `name` for a scalar, `name[i]` for each element of a vector."""
+    if np.ndim(value) == 0:
+        return [(name, ())]
+    return [(f"{name}[{i}]", (i,)) for i in range(np.size(value))]
 
 
 def finite_difference_check(car: Car, track: Track, names: Sequence[str], **lap_options) -> dict:

@@ -11,6 +11,7 @@ import sensitivity
 from . import cli
 from ._api import FRICTION_MODELS, friction_model, logged_settings
 from ._optimise import POLISH_STEPS
+from ._sensitivity import elements, finite_difference_check, sensitivities
 from ._params import param_value, parameter_info
 from ._sweep import OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
@@ -25,13 +26,6 @@ def _names(text: str | None) -> list[str] | None:
     return None if text is None else [n.strip() for n in text.split(",") if n.strip()]
 
 
-def _elements(name: str, value) -> list[tuple[str, tuple]]:
-    """(row label, index) per element: `name` for a scalar, `name[i]` for each element of a vector."""
-    if np.ndim(value) == 0:
-        return [(name, ())]
-    return [(f"{name}[{i}]", (i,)) for i in range(np.size(value))]
-
-
 def _jsonable(x):
     x = np.asarray(x, float)
     return float(x) if x.ndim == 0 else x.tolist()
@@ -41,7 +35,7 @@ def _table(sens, fd=None) -> list[list[str]]:
     """Rows of the sensitivity table, ranked by typical effect."""
     rows = []
     for name in sens.ranked():
-        for label, i in _elements(name, sens.value[name]):
+        for label, i in elements(name, sens.value[name]):
             g = float(sens[name][i])
             row = [
                 label,
@@ -124,7 +118,6 @@ def _write_report(sens, car, track, rows, header, out: Path) -> list[Path]:
 
 def cmd_sensitivity(args) -> int:
     cli._enable_x64()
-    from ._sensitivity import finite_difference_check, sensitivities
 
     with warnings.catch_warnings(record=True) as caught:  # printed as they come, and kept for --json
         warnings.simplefilter("always")
@@ -482,7 +475,8 @@ def add_commands(sub) -> None:
         help="minimise the lap time over parameters within bounds",
         **cli._doc(
             "Gradient-based setup optimisation (optax Adam or L-BFGS) within box bounds, from several starts.\n"
-            "A parameter without --bound may move 10 typical steps either way (within its allowed range).",
+            "A parameter without --bound may move 10 typical steps either way (within its allowed range; CL keeps\n"
+            "its sign: downforce stays downforce).",
             "jaxlap optimise --wrt final_drive --bound final_drive=2.5:4.5 --starts 4",
             "jaxlap optimise --wrt final_drive,cl --bound final_drive=2.5:4.5 --fixed-ratio cd:cl --out opt",
         ),

@@ -1,7 +1,7 @@
 """Straight-line acceleration and braking test (OpenLAP's OpenDRAG), as a fixed-step `lax.scan`.
 
 The car starts from rest on a flat road with no bank, accelerates with the gear held and changed at the ideal
-up-shift speeds of the tractive table (no engine force for `shift_time` after each change), stops accelerating
+up-shift speeds (`upshift_speeds`) (no engine force for `shift_time` after each change), stops accelerating
 at the rev limit or when drag-limited, then brakes on all four wheels down to rest. Integration is OpenDRAG's
 explicit Euler step: x += v dt + a dt^2 / 2, v += a dt.
 """
@@ -27,10 +27,10 @@ from ._numerics import interp_zero_outside
 from ._powertrain import (
     TractiveTable,
     driveline_efficiency,
-    gear_curves,
     overall_ratios,
     sustained_speed,
     tractive_table,
+    upshift_speeds,
 )
 from ._vehicle import Vehicle
 
@@ -71,17 +71,6 @@ class DragResult(NamedTuple):
     drag_limited_top_speed: Float[Array, ""]
     braking_time: Float[Array, ""]
     braking_distance: Float[Array, ""]
-
-
-def upshift_speeds(vehicle: Vehicle, table: TractiveTable) -> Float[Array, " n_up"]:
-    """Speed (m/s) at which each gear 1..n_gears-1 is left.
-
-    The first table speed whose ideal gear is higher, or the gear's rev limit if that comes first (the table
-    grid can step past it).
-    """
-    gears = jnp.arange(1, vehicle.n_gears)[:, None]
-    ideal = jnp.min(jnp.where(table.gear[None, :] > gears, table.speed[None, :], jnp.inf), axis=1)
-    return jnp.minimum(ideal, jnp.max(gear_curves(vehicle).speed[:-1], axis=1))
 
 
 def held_gear_force(vehicle: Vehicle, speed, gear):

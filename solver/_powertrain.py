@@ -271,23 +271,59 @@ def engine_state(vehicle: Vehicle, table: TractiveTable):
     return omega, torque, torque * omega
 
 
+SHIFT_BISECTIONS = 48  # halvings of a table step (0.14 m/s) in `upshift_speeds`: well below 1e-12 m/s
+
+
+@jax.jit
+def upshift_speeds(vehicle: Vehicle, table: TractiveTable) -> Float[Array, " n_up"]:
+    """Speed (m/s) at which each gear 1..n_gears-1 is left: the ideal up-shift, where a higher gear first pulls at
+    least as hard as it (its force is 0 past its rev limit, so the rev limit if that comes first).
+
+    The table brackets it (the last table speed before one whose ideal gear is higher, and that one); bisection
+    on the gears' own forces (`gear_forces`) finds it between them, so it moves smoothly with the ratios instead
+    of stepping along the table's grid. A gear the table never leaves is left at its rev limit.
+    """
+    curves = gear_curves(vehicle)
+    n_up = vehicle.n_gears - 1
+    gear = jnp.arange(1, n_up + 1)
+    higher = table.gear[None, :] > gear[:, None]
+    k = jnp.argmax(higher, axis=1)
+    rev = jnp.max(curves.speed[:-1], axis=1)
+
+    def pulls_higher(speed):
+        force = gear_forces(curves, speed)  # (n_gears, n_up)
+        own = force[gear - 1, jnp.arange(n_up)]
+        above = jnp.max(jnp.where(jnp.arange(1, n_up + 2)[:, None] > gear[None, :], force, -jnp.inf), axis=0)
+        return above >= own
+
+    def halve(_, bracket):
+        lo, hi = bracket
+        mid = 0.5 * (lo + hi)
+        up = pulls_higher(mid)
+        return jnp.where(up, lo, mid), jnp.where(up, mid, hi)
+
+    bracket = (table.speed[jnp.maximum(k - 1, 0)], table.speed[k])
+    _, found = jax.lax.fori_loop(0, SHIFT_BISECTIONS, halve, bracket)
+    return jnp.where(jnp.any(higher, axis=1), jnp.minimum(found, rev), rev)
+
+
 def shift_points(vehicle: Vehicle, table: TractiveTable):
-    """Ideal up-shift points along the table (eager, NumPy values).
+    """Ideal up-shift points (`upshift_speeds`) where the table changes to a higher gear (NumPy values).
 
     Returns a list of dicts, one per gear change: from/to gear, speed (m/s) and engine speed before/after (rad/s).
     """
     gear = np.asarray(table.gear)
-    speed = np.asarray(table.speed)
     ratio = np.asarray(overall_ratios(vehicle))
     radius = float(vehicle.tyre_radius)
-    changes = np.nonzero(np.diff(gear) != 0)[0]
+    shift_at = np.asarray(upshift_speeds(vehicle, table))
+    changes = np.nonzero(np.diff(gear) > 0)[0]
     return [
         {
             "from_gear": int(gear[i]),
             "to_gear": int(gear[i + 1]),
-            "speed": float(speed[i + 1]),
-            "engine_speed_before": float(speed[i] / radius * ratio[gear[i] - 1]),
-            "engine_speed_after": float(speed[i + 1] / radius * ratio[gear[i + 1] - 1]),
+            "speed": float(shift_at[gear[i] - 1]),
+            "engine_speed_before": float(shift_at[gear[i] - 1] / radius * ratio[gear[i] - 1]),
+            "engine_speed_after": float(shift_at[gear[i] - 1] / radius * ratio[gear[i + 1] - 1]),
         }
         for i in changes
     ]

@@ -197,6 +197,18 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
             jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (0.02, 0.06)}, starts=4, steps=STEPS)
 
 
+def test_default_box_keeps_downforce_downforce():
+    """CL's default box stops at 0 (downforce never turns into lift); a parameter whose sign is free (camber)
+    keeps +-10 typical steps across zero."""
+    low, high = _optimise.default_bounds("cl", -0.4)
+    assert (float(low), float(high)) == pytest.approx((-1.4, 0.0))
+    low, high = _optimise.default_bounds("cl", 0.3)  # a lifting car stays a lifting car
+    assert (float(low), float(high)) == pytest.approx((0.0, 1.3))
+    step = jaxlap.parameter_info("camber_front").typical_step
+    low, high = _optimise.default_bounds("camber_front", -step)
+    assert (float(low), float(high)) == pytest.approx((-11 * step, 9 * step))
+
+
 def test_a_start_the_sigmoid_box_moves_is_named():
     box = {"final_drive": (np.asarray(1.0), np.asarray(4.0))}
     with pytest.warns(UserWarning, match=r"a start of final_drive lies within 2% of the box's width of a bound"):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import jaxlap
-from jaxlap import examples
+from jaxlap import _sensitivity, examples
 from jaxlap._sensitivity import default_wrt, finite_difference_check
 from jaxlap._sweep import lap_context, warn_without_effect
 from jaxlap.cli import main
@@ -114,6 +114,25 @@ def test_parameters_that_cannot_change_the_lap_are_named_in_a_warning(case):
     assert "mu_y" not in default_wrt(tyre_car) and "mu_y" in default_wrt(tyre_car, "workbook")
     with pytest.warns(UserWarning, match=r"mu_x, mu_y: OpenLAP's friction rows, which this lap replaces"):
         warn_without_effect(lap_context(tyre_car, track, sectors=False), ["mass", "mu_x", "mu_y"])
+
+
+def test_a_typical_step_up_out_of_range_is_named():
+    """An efficiency of 1 cannot rise by its typical step, so its effect is named as a change the car cannot make;
+    the torque curve's first point at 0 rad/s can rise, so it is not named."""
+    theta = {"primary_efficiency": np.asarray(1.0), "engine_speed": np.asarray([0.0, 500.0]), "mass": np.asarray(280.0)}
+    steps = {k: np.broadcast_to(jaxlap.parameter_info(k).typical_step, np.shape(v)) for k, v in theta.items()}
+    with pytest.warns(
+        UserWarning,
+        match=r"step up leaves the allowed range of primary_efficiency \(\+0.01 from 1; "
+        r"within \(0, 1\]\): the effect shown is for a change the car cannot make",
+    ) as caught:
+        _sensitivity._warn_of_steps_out_of_range(theta, steps)
+    assert len(caught) == 1 and "engine_speed" not in str(caught[0].message) and "mass" not in str(caught[0].message)
+    theta["cl"] = np.asarray(0.0)  # no range: never named
+    steps["cl"] = np.asarray(0.1)
+    with pytest.warns(UserWarning) as caught:
+        _sensitivity._warn_of_steps_out_of_range(theta, steps)
+    assert "cl" not in str(caught[0].message)
 
 
 @pytest.mark.parametrize(

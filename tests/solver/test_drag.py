@@ -7,6 +7,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import jaxlap
 import solver
 from solver._drag import (
     DRAG_LIMIT_ACCELERATION,
@@ -172,3 +173,20 @@ def test_drag_limited_below_rev_limit_when_drag_is_large(shared):
     )
     slick = dataclasses.replace(veh, cd_scale=0.0)
     assert float(drag_limited_top_speed(slick)) == pytest.approx(v_rev, rel=1e-12)
+
+
+def test_upshift_speeds_scale_with_the_final_drive_off_the_tables_grid():
+    """A final drive c times longer scales every gear's speeds by 1/c and forces by c, so the ideal up-shift speeds
+    scale exactly by 1/c (on the table's grid they would step with the grid instead); each lies at the rev limit
+    of the gear it leaves (the bundled car's first gear) or where the next gear's force meets it (the others)."""
+    veh = jaxlap.load_vehicle(jaxlap.examples.vehicle).vehicle
+    base = np.asarray(upshift_speeds(veh, solver.tractive_table(veh)))
+    for c in (1.003, 1.01, 0.97):
+        longer = dataclasses.replace(veh, final_drive=veh.final_drive * c)
+        shifted = np.asarray(upshift_speeds(longer, solver.tractive_table(longer)))
+        np.testing.assert_allclose(shifted, base / c, rtol=1e-10)
+    curves = solver.gear_curves(veh)
+    forces = np.asarray(solver.gear_forces(curves, jnp.asarray(base)))
+    gear = np.arange(len(base))
+    assert base[0] == pytest.approx(float(np.max(curves.speed[0])), rel=1e-12)
+    np.testing.assert_allclose(forces[gear + 1, gear][1:], forces[gear, gear][1:], rtol=1e-9)

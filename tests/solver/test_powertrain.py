@@ -85,14 +85,21 @@ def test_shift_points_are_sensible(shared):
     for s in shifts:
         assert float(table.speed[1]) < s["speed"] < float(table.speed[-1])
         assert s["engine_speed_after"] < s["engine_speed_before"] <= top_rpm * (1 + 1e-9)
-    # Each change keeps the engine speed ratio of the two gears.
+    # Each change keeps the engine speed ratio of the two gears, at the speed where the next gear pulls as hard as
+    # the one it leaves (between the table's speeds), or at the rev limit of the one it leaves.
     ratios = np.asarray(veh.gear_ratios)
+    curves = solver.gear_curves(veh)
+    rev = np.asarray(curves.speed).max(axis=1)
     for s in shifts:
         expected = ratios[s["to_gear"] - 1] / ratios[s["from_gear"] - 1]
-        grid_step = float(table.speed[2] - table.speed[1])
-        assert s["engine_speed_after"] / s["engine_speed_before"] == pytest.approx(
-            expected * s["speed"] / (s["speed"] - grid_step), rel=1e-9
+        assert s["engine_speed_after"] / s["engine_speed_before"] == pytest.approx(expected, rel=1e-12)
+        own, below, above = (
+            np.asarray(solver.gear_forces(curves, jnp.asarray(s["speed"] + dv)))[[s["from_gear"] - 1, s["to_gear"] - 1]]
+            for dv in (0.0, -1e-6, 1e-6)
         )
+        at_rev = s["speed"] == pytest.approx(rev[s["from_gear"] - 1], rel=1e-12)
+        assert at_rev or (own[1] == pytest.approx(own[0], rel=1e-9) and below[1] < below[0] and above[1] > above[0])
+    assert any(np.min(np.abs(np.asarray(table.speed) - s["speed"])) > 1e-6 for s in shifts)  # off the table's grid
     assert (
         solver.shift_points(
             vehicle_from_reference(shared, "fsae"),
