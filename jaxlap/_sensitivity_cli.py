@@ -11,8 +11,8 @@ import sensitivity
 from . import cli
 from ._api import FRICTION_MODELS, friction_model, logged_settings
 from ._optimise import POLISH_STEPS
-from ._sensitivity import elements, finite_difference_check, sensitivities
 from ._params import param_value, parameter_info
+from ._sensitivity import elements, finite_difference_check, sensitivities
 from ._sweep import OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
 
