@@ -137,6 +137,9 @@ def _format_lap(result, mesh_size: float) -> str:
         f"  friction            {result.settings['friction_model']}: mu_x {result.settings['mu_x']:.3f}, "
         f"mu_y {result.settings['mu_y']:.3f}",
     ]
+    if "vehicle_changes" in result.settings:
+        changed = ", ".join(f"{k}={v}" for k, v in result.settings["vehicle_changes"].items())
+        lines.append(f"  vehicle changes     {changed} (--set, SI units)")
     if "log_mode" in result.settings:
         lines.append(
             f"  logged curvature    from {result.settings['log_mode']}, smoothed over "
@@ -175,7 +178,9 @@ def cmd_lap(args) -> int:
     except ValueError:  # a failed lap: the readers' notes may say why (a steep grade, a unit)
         print_warnings(read)
         raise
-    result = dataclasses.replace(result, warnings=read + result.warnings)
+    changes = _parse_set(args.set or [])
+    settings = {**result.settings, "vehicle_changes": changes} if changes else result.settings
+    result = dataclasses.replace(result, warnings=read + result.warnings, settings=settings)
     print_warnings(result.warnings)
     if args.json:
         print(json.dumps(result.summary(), indent=2))

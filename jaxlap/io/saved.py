@@ -26,7 +26,8 @@ Two containers are written, chosen by the file suffix:
   the values as (nested) lists of numbers. Python floats print with round-trip precision, so it is exact too.
 
 Loading rebuilds each module with its constructor, so the usual checks run, and `jnp.asarray` turns the stored
-arrays into leaves (under JAX's default 32-bit mode float64 arrays come back as float32).
+arrays into leaves (under JAX's default 32-bit mode float64 arrays come back as float32). The loaded object's
+`source` names the saved file and the one it was first read from: ``car.npz (saved from FSAE Car.xlsx)``.
 """
 
 import dataclasses
@@ -56,6 +57,7 @@ _CLASSES: dict[str, type[eqx.Module]] = {
 }
 _NAMES = {cls: name for name, cls in _CLASSES.items()}
 _RENAMED = {"solver.Track": "solver.Mesh"}  # class names written by earlier versions
+_SAVED_FROM = " (saved from "  # a loaded object's source: "car.npz (saved from FSAE Car.xlsx)"
 _NOT_SAVED = {"tyre.MagicFormula": ("source",), "solver.Mesh": ("road",)}  # "road": derived when built
 
 
@@ -191,7 +193,16 @@ def load(path) -> Car | Track | TrackInfo:
             f"{path}: format version {description['version']} is newer than this jaxlap (reads up to {VERSION})"
         )
     try:
-        return _build(description["root"], "", arrays)
+        loaded = _build(description["root"], "", arrays)
     except (KeyError, TypeError) as err:
         missing = f"missing {err}" if isinstance(err, KeyError) else str(err)
         raise ValueError(f"{path}: a damaged jaxlap saved file ({missing}); save it again from its workbook") from None
+    return _sourced(loaded, path)
+
+
+def _sourced(loaded, path: Path):
+    """`loaded` with its `source` naming the saved file and, in brackets, the file it was first read from."""
+    info = loaded.info if isinstance(loaded, Track) else loaded
+    first = info.source.partition(_SAVED_FROM)[2].removesuffix(")") or info.source
+    info = dataclasses.replace(info, source=f"{path}{_SAVED_FROM}{first})" if first else str(path))
+    return dataclasses.replace(loaded, info=info) if isinstance(loaded, Track) else info

@@ -39,6 +39,11 @@ def test_lap_with_set_and_out(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "lap time" in out and "sector" in out
     assert "mesh size                  0.5 m   (OpenLAP used 1 m" in out
+    assert "vehicle changes     mass=320.0, cl=-2.5 (--set, SI units)" in out  # the summary says what was run
+    assert json.loads((tmp_path / "summary.json").read_text())["settings"]["vehicle_changes"] == {
+        "mass": 320.0,
+        "cl": -2.5,
+    }
     for name in (
         "summary.json",
         "channels.csv",

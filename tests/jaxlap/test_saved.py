@@ -74,6 +74,13 @@ def without_tyre_sources(obj):
     return dataclasses.replace(obj, **strip)
 
 
+def as_loaded(obj, path):
+    """What loading `obj` back from `path` should give: its source names the saved file, then the first file."""
+    if isinstance(obj, Track):
+        return dataclasses.replace(obj, info=as_loaded(obj.info, path))
+    return dataclasses.replace(obj, source=f"{path} (saved from {obj.source})")
+
+
 def example_car() -> Car:
     car = load_vehicle(examples.vehicle)
     return dataclasses.replace(car, extra_rows=(("Anti-roll Bar", "12", "N*m/deg"), ("Colour", "red", "-")))
@@ -85,20 +92,24 @@ def test_round_trip_is_exact(tmp_path, suffix, make):
     obj = make()
     path = save(obj, tmp_path / f"obj{suffix}")
     assert path.suffix == suffix
-    assert_identical(load(path), without_tyre_sources(obj))
+    assert_identical(load(path), as_loaded(without_tyre_sources(obj), path))
 
 
 def test_float32_leaves_keep_their_dtype(tmp_path):
     car = example_car()
     car32 = jax.tree.map(lambda x: x.astype(jnp.float32), car)
     for suffix in (".npz", ".json"):
-        assert_identical(load(save(car32, tmp_path / f"car{suffix}")), without_tyre_sources(car32))
+        path = save(car32, tmp_path / f"car{suffix}")
+        assert_identical(load(path), as_loaded(without_tyre_sources(car32), path))
 
 
 def test_loaded_track_round_trip(tmp_path):
     track_io = pytest.importorskip("jaxlap.io.track")
     track = track_io.load_track(examples.track)
-    assert_identical(load(save(track, tmp_path / "track.npz")), track)
+    path = save(track, tmp_path / "track.npz")
+    assert_identical(load(path), as_loaded(track, path))
+    again = save(load(path), tmp_path / "again.json")  # saved from a saved file: the first file is kept
+    assert load(again).info.source == f"{again} (saved from {examples.track})"
 
 
 def test_a_saved_track_refuses_meshing_settings(tmp_path):
