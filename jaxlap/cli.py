@@ -605,6 +605,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _error_text(err: Exception) -> str:
+    """One line for an error: the message; for an OS error the file first and what went wrong, with the missing
+    folder named (`[Errno 2] No such file or directory: 'x'` is Python's, not a person's)."""
+    if isinstance(err, KeyError) and err.args:
+        return str(err.args[0])
+    if isinstance(err, OSError) and err.filename is not None and err.strerror:
+        path = Path(err.filename)
+        if isinstance(err, FileNotFoundError) and not path.parent.exists():
+            return f"{path}: the folder {path.parent} does not exist"
+        return f"{path}: {err.strerror.lower()}"
+    return str(err)
+
+
 def main(argv=None) -> int:
     """Entry point of the `jaxlap` console script; errors print one line and exit with status 2, warnings print
     one 'jaxlap: warning:' line each."""
@@ -616,8 +629,7 @@ def main(argv=None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # Python's flush at exit would fail again
         return 0
     except (ValueError, OSError, KeyError) as err:
-        message = err.args[0] if isinstance(err, KeyError) and err.args else err
-        print(f"jaxlap: error: {message}", file=sys.stderr)
+        print(f"jaxlap: error: {_error_text(err)}", file=sys.stderr)
         return 2
     finally:
         warnings.showwarning = previous

@@ -91,6 +91,7 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
         (["lap", "--set", "mas=3"], "valid names"),
         (["lap", "--set", "mass=-3"], "must be > 0"),
         (["lap", "--mesh-size", "-1"], "mesh"),
+        (["new", "track", "no-such-folder/t.xlsx"], "no-such-folder/t.xlsx: the folder no-such-folder does not exist"),
     ],
 )
 def test_errors_are_one_line(argv, message, capsys):
@@ -198,3 +199,10 @@ def test_out_takes_a_folder_not_a_file(tmp_path, capsys):
     assert info.value.code == 2 and f"argument --out: {taken / 'plots'}: cannot create the folder" in (
         capsys.readouterr().err
     )
+
+
+def test_an_os_error_names_its_file_first():
+    from jaxlap.cli import _error_text
+
+    assert _error_text(PermissionError(13, "Permission denied", "/results/run1")) == "/results/run1: permission denied"
+    assert _error_text(KeyError("no sheet 'Info'")) == "no sheet 'Info'"
