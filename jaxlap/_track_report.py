@@ -20,7 +20,9 @@ def track_report(track: Track, corner_curvature: float = 1e-3) -> dict:
 
     Args:
       track: The meshed track.
-      corner_curvature: |curvature| above which a point belongs to a corner, 1/m (1e-3: radius below 1 km).
+      corner_curvature: |curvature| above which a point belongs to a corner, 1/m (1e-3: radius below 1 km). A
+        corner is a run of such points turning one way: a left-right chicane counts two, and so do the skidpad's
+        two circles (a closed track's run across the start joins only runs turning the same way).
 
     Returns:
       A dict with name, config, direction, mirror, mode, length_m, n_points, mesh_size_m, n_corners,
@@ -29,7 +31,8 @@ def track_report(track: Track, corner_curvature: float = 1e-3) -> dict:
       min_radius_m (inf for a straight track).
     """
     distance = np.asarray(track.distance)
-    curvature = np.abs(np.asarray(track.curvature))
+    signed = np.asarray(track.curvature)
+    curvature = np.abs(signed)
     elevation = np.asarray(track.elevation)
     sector = np.asarray(track.mesh.sector)
     apex = np.asarray(track.apex)
@@ -55,7 +58,7 @@ def track_report(track: Track, corner_curvature: float = 1e-3) -> dict:
         "length_m": length,
         "n_points": int(track.n_points),
         "mesh_size_m": float(track.mesh_size),
-        "n_corners": len(_runs(curvature > corner_curvature, track.closed)),
+        "n_corners": sum(len(_runs(side * signed > corner_curvature, track.closed)) for side in (1, -1)),
         "corner_curvature_1pm": float(corner_curvature),
         "apex_indices": apex.tolist(),
         "apex_distances_m": distance[apex].tolist(),
@@ -76,7 +79,8 @@ def format_track_report(report: dict) -> str:
         f"{report['mode']})",
         f"  Length:            {report['length_m']:.3f} m",
         f"  Mesh:              {report['n_points']} points at {report['mesh_size_m']:g} m",
-        f"  Corners:           {report['n_corners']} (|curvature| > {report['corner_curvature_1pm']:g} 1/m)",
+        f"  Corners:           {report['n_corners']} (runs of |curvature| > {report['corner_curvature_1pm']:g} 1/m "
+        "turning one way)",
         f"  Geometric apexes:  {len(report['apex_distances_m'])}" + (f" at {apexes} m" if apexes else ""),
         f"  Elevation:         {report['elevation_min_m']:.1f} to {report['elevation_max_m']:.1f} m "
         f"(range {report['elevation_range_m']:.1f} m)",

@@ -111,6 +111,15 @@ def test_circle(tmp_path):
     assert report["n_corners"] == 1 and report["min_radius_m"] == pytest.approx(radius)
 
 
+def test_the_skidpads_two_circles_count_two_corners(shared):
+    """A corner is a run of curvature turning one way: the skidpad (closed) starts in its right circle and ends in
+    its left one, which the run across the start joined into one corner."""
+    track = load_track(shared / "data/openlap/FSAE Skidpad.xlsx")
+    curvature = np.asarray(track.curvature)
+    assert track.closed and curvature[0] > 1e-3 and curvature[-1] < -1e-3
+    assert track_report(track)["n_corners"] == 2
+
+
 def _hilly(tmp_path, name, **info):
     shape = [
         ("Straight", 50, 0),
