@@ -1,4 +1,4 @@
-"""Report figures of a car: tractive force per gear against resistance, the engine curve, the GGV map."""
+"""Report figures of a car: tractive force per gear against resistance and traction, the engine curve, the GGV map."""
 
 import functools
 import math
@@ -39,12 +39,18 @@ def _top_speeds(vehicle: solver.Vehicle):
 
 @jax.jit
 def _forces(vehicle: solver.Vehicle, speed):
-    """Per gear (speed, force) along the torque curve, and at `speed` (m/s) the ideal envelope, the aero drag and the
-    rolling resistance, N (before `power_factor` per gear, with it for the envelope)."""
+    """Per gear (speed, force) along the torque curve, and at `speed` (m/s) the ideal envelope, the aero drag, the
+    rolling resistance and the driven tyres' traction limit on the workbook's grip (OpenDRAG's), N (before
+    `power_factor` per gear, with it for the envelope)."""
+    forces = solver._forces
     curves = solver.gear_curves(vehicle)
-    loads = solver._forces.point_loads(vehicle, speed, solver._forces.FLAT)
+    loads = forces.point_loads(vehicle, speed, forces.FLAT)
     envelope = solver.engine_force(vehicle, solver.tractive_table(vehicle), speed)
-    return curves, envelope, -loads.drag, -loads.rolling
+    traction = (
+        forces.traction_limit(forces.friction(vehicle, 1.0), loads, vehicle.mass, forces.drive_factors(vehicle))
+        * vehicle.mass
+    )
+    return curves, envelope, -loads.drag, -loads.rolling, traction
 
 
 def _plot_top_speed(car: Car, margin: float) -> tuple[float, float]:
@@ -60,7 +66,7 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     v_end, v_drag = _plot_top_speed(car, _TRACTIVE_MARGIN)
     # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
     speed = np.linspace(0.0, v_end, 400)
-    curves, envelope, drag, rolling = jax.tree.map(np.asarray, _forces(veh, speed))
+    curves, envelope, drag, rolling, traction = jax.tree.map(np.asarray, _forces(veh, speed))
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
     for i, (s, f) in enumerate(zip(curves.speed, curves.force)):
         ax.plot(s * 3.6, f * power_factor, linewidth=1.0, alpha=0.8, label=f"gear {i + 1}")
@@ -68,6 +74,7 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
     ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
+    ax.plot(speed * 3.6, traction, color="tab:purple", linestyle="-.", label="traction limit (workbook mu_x)")
     ax.axvline(v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h")
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("force [N]")

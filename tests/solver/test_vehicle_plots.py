@@ -40,3 +40,17 @@ def test_figures_end_at_reachable_top_speed(shared, drawn):
     resistance = -solver._forces.point_loads(car.vehicle, v_rev, solver._forces.FLAT).drag
     assert y_top < 0.5 * float(resistance)
     assert np.isfinite(y_top)
+
+
+def test_tractive_force_figure_shows_the_traction_limit(shared, drawn):
+    """At rest the driven (rear) pair's traction limit is mu_x at its load times that load: the workbook's rows by
+    hand (load-sensitive mu_x = mu_x + sensitivity x (rating - load))."""
+    import jaxlap
+
+    car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
+    assert car.drive == "RWD"
+    ax = drawn(car)["vehicle_tractive_force.png"]
+    (line,) = [line for line in ax.get_lines() if line.get_label() == "traction limit (workbook mu_x)"]
+    load = (1 - float(car.front_mass_fraction)) * float(car.mass) * solver.G / 2  # N per rear tyre
+    mu = float(car.mu_x) + float(car.mu_x_sensitivity) * (float(car.mu_x_load_rating) * solver.G - load)
+    assert line.get_xdata()[0] == 0 and line.get_ydata()[0] == pytest.approx(2 * mu * load, rel=1e-9)
