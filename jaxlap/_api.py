@@ -197,6 +197,33 @@ def point_mass(car: Car, friction: str) -> tuple[solver.Vehicle, ymd.SteadyMu | 
     return with_friction(car.vehicle, steady.mu * _longitudinal_ratio(car), steady.mu), steady
 
 
+def _tyre_friction(car: Car) -> tuple[jax.Array, jax.Array]:
+    """mu_x and mu_y (-) of a tyre-based lap of `car` (`point_mass`)."""
+    vehicle = point_mass(car, "tyre")[0]
+    return vehicle.mu_x, vehicle.mu_y
+
+
+_compiled_tyre_friction = sensitivity.OnePointJit(_tyre_friction)
+
+
+def friction_vehicle(car: Car, friction: Friction = "workbook") -> tuple[solver.Vehicle, str]:
+    """The solver's vehicle with the friction of `friction`, and its model (`friction_model`): the workbook's rows,
+    or the tyre models' steady-state mu as a lap uses it (one compiled call, from a saved trace in the CLI), for
+    the straight-line test and the figures."""
+    model = friction_model(car, friction)
+    if model == "workbook":
+        return car.vehicle, model
+    mu = _traced.call(
+        "tyre_friction",
+        _tyre_friction,
+        (_numbers(car),),
+        (),
+        _compiled_tyre_friction,
+        sensitivity.one_point_compiler_options(),
+    )
+    return with_friction(car.vehicle, *mu), model
+
+
 def with_friction(vehicle: solver.Vehicle, mu_x, mu_y) -> solver.Vehicle:
     """The solver's vehicle with load-independent friction coefficients `mu_x`, `mu_y` (-): a tyre-based lap's."""
     zero = jnp.zeros_like(mu_y)

@@ -11,6 +11,7 @@ import tyre
 from solver._drag import straight_line
 from solver._forces import friction
 
+from ._api import Friction, friction_vehicle
 from ._car import Car
 from ._tyre_report import side_text
 
@@ -52,11 +53,13 @@ def straight_line_text(value: float | None, fmt: str, unit: str) -> str:
     return "not reached" if value is None else f"{value:{fmt}} {unit}"
 
 
-def vehicle_report(car: Car) -> dict:
+def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
     """Summarise a car (figures as OpenVEHICLE and OpenDRAG compute them).
 
     Args:
       car: The car.
+      friction: The straight-line test's grip: "workbook" (its friction rows, OpenDRAG's; the default), "tyre"
+        (the tyre models' steady-state mu, as the lap uses it) or "auto" (tyre when the car has tyre models).
 
     Returns:
       A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times frontal
@@ -69,9 +72,10 @@ def vehicle_report(car: Car) -> dict:
       "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in m/s,
       times in s.
     """
-    for note in workbook_grip_warnings(car):
-        warnings.warn(note, stacklevel=2)
-    veh = car.vehicle
+    veh, model = friction_vehicle(car, friction)
+    if model == "workbook":
+        for note in workbook_grip_warnings(car):
+            warnings.warn(note, stacklevel=2)
     table, v_rev = _tables(veh)
     drag = straight_line(veh)
     shifts = {s["from_gear"]: s for s in solver.shift_points(veh, table)}
@@ -107,7 +111,7 @@ def vehicle_report(car: Car) -> dict:
         "time_0_100_kph_s": _reached(drag.time_0_100_kph),
         "time_75m_s": _reached(drag.time_75m),
         "braking_distance_m": _reached(drag.braking_distance),
-        "grip": grip_text(car),
+        "grip": grip_text(car, veh, model),
         "gears": gears,
         **_engine_peaks(veh),
         "tyres": _tyres(car),
@@ -159,14 +163,20 @@ def workbook_grip_warnings(car: Car) -> list[str]:
     return notes
 
 
-def grip_text(car: Car) -> str:
-    """The friction of the straight-line test and the GGV figures: the workbook's rows (OpenDRAG's model), and for
-    a car with tyre models that its lap uses another."""
+def grip_text(car: Car, vehicle: solver.Vehicle, model: str) -> str:
+    """The friction of the straight-line test and the figures, `vehicle` of `friction_vehicle` with its `model`:
+    the workbook's rows (OpenDRAG's model), saying so where the car's lap uses its tyre models instead, or those
+    models' steady-state mu."""
+    if model == "tyre":
+        return (
+            f"tyre models' steady-state mu (as the lap): mu_x {float(vehicle.mu_x):.3f}, mu_y "
+            f"{float(vehicle.mu_y):.3f}, load transfer included"
+        )
     text = (
         f"workbook friction rows (OpenDRAG): mu_x {float(car.mu_x):.3f}, mu_y {float(car.mu_y):.3f} at the rated load"
     )
     if car.has_tyre_models:
-        text += "; the lap uses the tyre models' steady-state mu instead (jaxlap lap prints it)"
+        text += "; the lap uses the tyre models' steady-state mu instead (--friction tyre)"
     return text
 
 

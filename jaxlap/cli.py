@@ -2,6 +2,7 @@
 
 import argparse
 import dataclasses
+import functools
 import json
 import os
 import sys
@@ -205,7 +206,7 @@ def cmd_drag(args) -> int:
     from ._vehicle_report import straight_line_text, vehicle_report
 
     car = _load_car(args)
-    r = vehicle_report(car)
+    r = vehicle_report(car, args.friction)
     print(f"Straight-line test (OpenDRAG model): {car.name}")
     print(f"  0-100 km/h               {straight_line_text(r['time_0_100_kph_s'], '8.3f', 's')}")
     print(f"  75 m from rest           {straight_line_text(r['time_75m_s'], '8.3f', 's')}")
@@ -236,8 +237,8 @@ def cmd_vehicle(args) -> int:
     from .plots.vehicle import plot_vehicle
 
     car = _load_car(args)
-    print(format_vehicle_report(vehicle_report(car)))
-    _save_and_plot(car, args, plot_vehicle)
+    print(format_vehicle_report(vehicle_report(car, args.friction)))
+    _save_and_plot(car, args, functools.partial(plot_vehicle, friction=args.friction))
     return 0
 
 
@@ -326,6 +327,18 @@ def cmd_ymd(args) -> int:
         for path in write_diagram(diagram, summary, args.out) + plot_ymd(diagram, args.out, steady):
             print(f"  wrote {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
+
+
+def _add_figure_friction(p) -> None:
+    """--friction of the straight-line test and the car's figures: the workbook's rows unless asked."""
+    p.add_argument(
+        "--friction",
+        choices=["workbook", "tyre", "auto"],
+        default="workbook",
+        help="grip of the straight-line test and the figures: OpenLAP's friction rows (workbook, the default: "
+        "OpenDRAG's model), the steady-state mu of the car's tyre models as its lap uses it (tyre), or tyre when "
+        "the car has tyre models (auto)",
+    )
 
 
 def _add_vehicle(p, with_set=True):
@@ -456,6 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     _add_vehicle(p)
+    _add_figure_friction(p)
     p.set_defaults(func=cmd_drag)
 
     p = sub.add_parser(
@@ -469,6 +483,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     _add_vehicle(p)
+    _add_figure_friction(p)
     p.add_argument("--out", type=output_folder, help="write PNG plots here")
     p.add_argument(
         "--save",

@@ -16,6 +16,7 @@ import solver  # noqa: E402
 from solver._drag import drag_limited_top_speed  # noqa: E402
 from solver._ggv import ggv, ggv_speeds  # noqa: E402
 
+from .._api import Friction, friction_vehicle  # noqa: E402
 from .._car import Car  # noqa: E402
 from ..io._cells import output_folder
 
@@ -53,17 +54,19 @@ def _forces(vehicle: solver.Vehicle, speed):
     return curves, envelope, -loads.drag, -loads.rolling, traction
 
 
-def _plot_top_speed(car: Car, margin: float) -> tuple[float, float]:
+def _plot_top_speed(veh: solver.Vehicle, margin: float) -> tuple[float, float]:
     """The speed (m/s) a figure ends at: the reachable (drag-limited) top speed times `margin`, at most the rev
     limit (and the rev limit for a car that cannot move off); and the drag-limited top speed, m/s."""
-    v_rev, v_drag = (float(v) for v in _top_speeds(car.vehicle))
+    v_rev, v_drag = (float(v) for v in _top_speeds(veh))
     return (min(v_drag * margin, v_rev) if v_drag > 0 else v_rev), v_drag
 
 
-def _tractive_force(car: Car, path: pathlib.Path) -> None:
-    veh = car.vehicle
+_GRIP_LABELS = {"workbook": "workbook friction rows", "tyre": "tyre models' steady-state mu"}  # by friction model
+
+
+def _tractive_force(car: Car, veh: solver.Vehicle, grip: str, path: pathlib.Path) -> None:
     power_factor = float(veh.power_factor)
-    v_end, v_drag = _plot_top_speed(car, _TRACTIVE_MARGIN)
+    v_end, v_drag = _plot_top_speed(veh, _TRACTIVE_MARGIN)
     # The resistance curves end with the figure, so that the force axis fits the speeds the car reaches.
     speed = np.linspace(0.0, v_end, 400)
     curves, envelope, drag, rolling, traction = jax.tree.map(np.asarray, _forces(veh, speed))
@@ -74,7 +77,7 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     ax.plot(speed * 3.6, drag, color="tab:blue", linestyle="--", label="aero drag")
     ax.plot(speed * 3.6, rolling, color="tab:green", linestyle="--", label="rolling resistance")
     ax.plot(speed * 3.6, drag + rolling, color="tab:red", linewidth=1.8, label="drag + rolling")
-    ax.plot(speed * 3.6, traction, color="tab:purple", linestyle="-.", label="traction limit (workbook mu_x)")
+    ax.plot(speed * 3.6, traction, color="tab:purple", linestyle="-.", label=f"traction limit ({grip})")
     ax.axvline(v_drag * 3.6, color="0.4", linestyle=":", label=f"drag-limited top speed {v_drag * 3.6:.1f} km/h")
     ax.set_xlabel("vehicle speed [km/h]")
     ax.set_ylabel("force [N]")
@@ -87,8 +90,7 @@ def _tractive_force(car: Car, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _engine(car: Car, path: pathlib.Path) -> None:
-    veh = car.vehicle
+def _engine(car: Car, veh: solver.Vehicle, grip: str, path: pathlib.Path) -> None:
     omega = np.asarray(veh.engine_speed, float)
     torque = np.asarray(veh.engine_torque, float) * float(veh.power_factor)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
@@ -109,10 +111,10 @@ def _engine(car: Car, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _ggv(car: Car, path: pathlib.Path) -> None:
-    all_speeds = ggv_speeds(car.vehicle, _plot_top_speed(car, 1.0)[0])
+def _ggv(car: Car, veh: solver.Vehicle, grip: str, path: pathlib.Path) -> None:
+    all_speeds = ggv_speeds(veh, _plot_top_speed(veh, 1.0)[0])
     speeds = all_speeds[np.unique(np.linspace(0, len(all_speeds) - 1, _GGV_CURVES).round().astype(int))]
-    g = ggv_for_plots(car.vehicle, speeds)
+    g = ggv_for_plots(veh, speeds)
     fig, ax = plt.subplots(figsize=(6.0, 6.0), constrained_layout=True)
     colours = plt.cm.viridis(np.linspace(0, 0.9, len(speeds)))
     for v, ax_row, ay_row, colour in zip(speeds, np.asarray(g.ax), np.asarray(g.ay), colours):
@@ -124,17 +126,18 @@ def _ggv(car: Car, path: pathlib.Path) -> None:
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(title="speed", fontsize=8)
-    ax.set_title(f"{car.name}: GGV envelope (flat road, workbook friction rows)")
+    ax.set_title(f"{car.name}: GGV envelope (flat road, {grip})")
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
 
-def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
+def plot_vehicle(car: Car, out_dir, friction: Friction = "workbook") -> list[pathlib.Path]:
     """Write the car's report figures as PNG files.
 
     Args:
       car: The car.
       out_dir: Folder to write into (created if missing).
+      friction: The grip of the traction limit and the GGV envelope, as `vehicle_report`'s.
 
     Returns:
       The paths written: vehicle_tractive_force.png (force per gear, the ideal envelope, aero drag, rolling
@@ -143,6 +146,7 @@ def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
       speeds up to the reachable top speed).
     """
     out = output_folder(out_dir)
+    veh, model = friction_vehicle(car, friction)
     figures = {
         "vehicle_tractive_force.png": _tractive_force,
         "vehicle_engine.png": _engine,
@@ -150,6 +154,6 @@ def plot_vehicle(car: Car, out_dir) -> list[pathlib.Path]:
     }
     paths = []
     for name, draw in figures.items():
-        draw(car, out / name)
+        draw(car, veh, _GRIP_LABELS[model], out / name)
         paths.append(out / name)
     return paths

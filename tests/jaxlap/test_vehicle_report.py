@@ -1,5 +1,6 @@
 """Vehicle report (figures and text) and the vehicle report figures."""
 
+import dataclasses
 import math
 
 import pytest
@@ -106,3 +107,20 @@ def test_plot_vehicle_writes_pngs(car, tmp_path):
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert p.stat().st_size > 10_000
+
+
+def test_the_straight_line_test_on_the_tyre_models_grip(car, report, capsys, tmp_path):
+    """--friction tyre runs the test on the steady-state mu the lap uses (jaxlap.steady_mu's, load-independent):
+    less grip than the bundled workbook's rows, so a longer stop from the same top speed."""
+    from jaxlap.cli import main
+
+    tyred = vehicle_report(car, "tyre")
+    mu_y = float(jaxlap.steady_mu(car).mu)
+    assert f"mu_y {mu_y:.3f}" in tyred["grip"] and tyred["grip"].startswith("tyre models' steady-state mu")
+    assert mu_y < float(car.mu_y) and tyred["braking_distance_m"] > report["braking_distance_m"]
+    assert "(--friction tyre)" in report["grip"]
+    assert main(["vehicle", "--friction", "tyre", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"mu_y {mu_y:.3f}" in out and (tmp_path / "vehicle_ggv.png").exists()
+    with pytest.raises(ValueError, match="has no tyre models"):
+        vehicle_report(dataclasses.replace(car, tyre_front=None, tyre_rear=None), "tyre")

@@ -50,7 +50,7 @@ def test_tractive_force_figure_shows_the_traction_limit(shared, drawn):
     car = jaxlap.load_vehicle(shared / "data/openlap/caltech-fsae/FSAE Car.xlsx")
     assert car.drive == "RWD"
     ax = drawn(car)["vehicle_tractive_force.png"]
-    (line,) = [line for line in ax.get_lines() if line.get_label() == "traction limit (workbook mu_x)"]
+    (line,) = [line for line in ax.get_lines() if line.get_label() == "traction limit (workbook friction rows)"]
     load = (1 - float(car.front_mass_fraction)) * float(car.mass) * solver.G / 2  # N per rear tyre
     mu = float(car.mu_x) + float(car.mu_x_sensitivity) * (float(car.mu_x_load_rating) * solver.G - load)
     assert line.get_xdata()[0] == 0 and line.get_ydata()[0] == pytest.approx(2 * mu * load, rel=1e-9)
