@@ -42,6 +42,10 @@ def test_gradients_equal_central_differences(case):
     assert_matches_fd(sens, finite_difference_check(car, track, WRT))
     # physics signs: weight and drag cost time, downforce (more negative cl) saves it
     assert sens["mass"] > 0 and sens["cl"] > 0 and sens["cd"] < 0
+    # The lap never leaves 4th gear: 5th gets 0; 6th a small derivative from the tractive table's speed grid, which
+    # ends at its rev limit (README, "Sensitivities").
+    gears = sens["gear_ratios"]
+    assert gears[4] == 0 and 0 < abs(gears[5]) < 0.2 * abs(gears[2])
 
 
 def test_sectors_elasticities_and_typical_effects(case):
