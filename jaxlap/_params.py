@@ -187,9 +187,13 @@ def _tyre_model(car: Car, name: str, axle: str, key: str):
 
 
 def _replace_tyre(car: Car, name: str, axle: str, key: str, value) -> Car:
+    """The car with coefficient `key` of its `axle` tyre model set: through `tyre.replace` for a Magic Formula
+    model (its unit and sign warnings, as a .tir file gets), a column of a coefficient grid as given."""
     model = _tyre_model(car, name, axle, key)
-    field = "params" if isinstance(model, tyre.MagicFormula) else "values"
-    model = dataclasses.replace(model, **{field: {**_tyre_values(model), key: value}})
+    if isinstance(model, tyre.MagicFormula):
+        model = tyre.replace(model, **{key: value})
+    else:
+        model = dataclasses.replace(model, values={**model.values, key: value})
     return dataclasses.replace(car, **{axle: model})
 
 
@@ -213,8 +217,12 @@ def with_params(car: Car, **changes) -> Car:
         if split is None:
             plain[name] = value
             continue
-        for axle in split[0]:
-            car = _replace_tyre(car, name, axle, split[1], value)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            for axle in split[0]:
+                car = _replace_tyre(car, name, axle, split[1], value)
+        for note in dict.fromkeys(str(w.message).partition(": ")[2] for w in caught):  # once for both axles
+            warnings.warn(f"parameter {name!r}: {note}", stacklevel=2)
     if plain:
         speed = plain.get("engine_speed", car.engine_speed)
         torque = plain.get("engine_torque", car.engine_torque)

@@ -99,15 +99,45 @@ def is_multiplier(value) -> bool:
 
 def coefficient_problem(key: str, value) -> str | None:
     """Why `value` cannot be coefficient `key`, or None: a pressure coefficient is 0 (no pressure data) or a tyre
-    pressure (`pressure_problem`), a friction scale factor a multiplier within (0, `GRIP_SCALE_MAX`]; other
-    coefficients have no range here."""
+    pressure (`pressure_problem`), a friction scale factor a multiplier within (0, `GRIP_SCALE_MAX`], a `POSITIVE`
+    one > 0; other coefficients have no range here."""
     values = np.asarray(value, dtype=float)
+    if key in POSITIVE and not np.all(values > 0):
+        return f"{values.ravel()[0]:g} must be > 0 {POSITIVE[key][1]}"
     if key in FRICTION_SCALES and not is_multiplier(values):
         low = values.ravel()[0]
         return f"{low:g} is not a friction multiplier (expected within (0, {GRIP_SCALE_MAX:g}]: 0.75 for 75 %)"
     if key not in PRESSURE_COEFFICIENTS or np.all(values == 0):
         return None
     return pressure_problem(value)
+
+
+def unusual_coefficient_note(key: str, value) -> str | None:
+    """Why `value` of coefficient `key` (SI) is most likely in another unit, outside its `USUAL` span (FNOMIN in kN,
+    the radius in mm), or None."""
+    if key not in USUAL:
+        return None
+    low, high = USUAL[key]
+    value = float(np.asarray(value, dtype=float).ravel()[0])
+    if low <= value <= high:
+        return None
+    unit = POSITIVE[key][1]
+    return f"{key} = {value:g} {unit} is outside {low:g}..{high:g} {unit}, the usual span of tyres: check the unit"
+
+
+#: The coefficients that set the sign of the cornering stiffness at FNOMIN (`iso_w_cornering_stiffness`).
+STIFFNESS_SIGN_KEYS = ("PKY1", "PKY2", "PKY4", "LKY")
+WRONG_STIFFNESS_SIGN = (
+    "the cornering stiffness at FNOMIN is not negative (PKY1, LKY): in ISO-W, the convention jaxlap reads, a "
+    "positive slip angle gives a negative lateral force; are these data in the SAE convention (FY sign flipped)?"
+)
+
+
+def iso_w_cornering_stiffness(params) -> bool:
+    """Whether the cornering stiffness Kya at FNOMIN, no camber and nominal pressure is negative, as in ISO-W: the
+    sign of PKY1 · LKY · sin(PKY4 · atan(1 / PKY2)) (coefficients by name)."""
+    p = {k: float(np.asarray(params[k], dtype=float)) for k in STIFFNESS_SIGN_KEYS}
+    return p["PKY1"] * p["LKY"] * math.sin(p["PKY4"] * math.atan(1 / p["PKY2"])) < 0
 
 
 #: Inclination angles beyond any tyre test (TTC runs reach about 4-6 deg), rad: a larger one is most likely degrees.
@@ -126,6 +156,24 @@ def angle_problem(name: str, value, largest: float) -> str | None:
     return (
         f"{name} {bad[0]:g} rad ({math.degrees(bad[0]):.4g} deg) is beyond {math.degrees(largest):g} deg: angles are "
         f"in radians ({bad[0]:g} deg is {math.radians(bad[0]):.4g} rad)"
+    )
+
+
+#: Slip ratios beyond this magnitude are most likely percentages (a locked wheel is -1; a wheel spinning at twice the
+#: road speed is 1).
+SLIP_RATIO_MAX = 2.0
+
+
+def slip_ratio_problem(value) -> str | None:
+    """Why the slip ratios `value` (-, a concrete number or array) look like percentages, or None: one beyond
+    `SLIP_RATIO_MAX` in magnitude."""
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    bad = values[np.abs(values) > SLIP_RATIO_MAX]
+    if bad.size == 0:
+        return None
+    return (
+        f"slip ratio kappa {bad[0]:g} is beyond +-{SLIP_RATIO_MAX:g}: kappa is a fraction (-1 is a locked wheel; "
+        f"{bad[0]:g} % is {bad[0] / 100:g})"
     )
 
 

@@ -17,7 +17,14 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import INCLINATION_MAX, SLIP_ANGLE_MAX, angle_problem, load_problem, pressure_problem
+from ._coefficients import (
+    INCLINATION_MAX,
+    SLIP_ANGLE_MAX,
+    angle_problem,
+    load_problem,
+    pressure_problem,
+    slip_ratio_problem,
+)
 from ._magic_formula import Forces, MagicFormula
 from ._numerics import cos_atan, guarded_div, safe_hypot, sgn, sign0, signed_combined_slip
 
@@ -397,15 +404,23 @@ def evaluate(
 def check_inputs(function: str, uses_pressure: bool, nominal_load=None, **inputs) -> None:
     """ValueError naming the inputs of `function` whose shapes do not broadcast against each other (shapes are
     known under `jit` too), a concrete `alpha` or `gamma` beyond `SLIP_ANGLE_MAX` or `INCLINATION_MAX` (degrees
-    given for radians), or, where the model `uses_pressure` (MF 5.2 ignores it), a concrete input `pressure`
-    (Pa) that is not a tyre pressure (`pressure_problem`). A warning where concrete loads `fz` look like kN
-    against a concrete `nominal_load` (N; `load_problem`)."""
+    given for radians), a concrete input that is not finite (NaN, inf), or, where the model `uses_pressure`
+    (MF 5.2 ignores it), a concrete input `pressure` (Pa) that is not a tyre pressure (`pressure_problem`). A
+    warning where concrete loads `fz` look like kN against a concrete `nominal_load` (N; `load_problem`), or a
+    concrete slip ratio `kappa` like a percentage (`slip_ratio_problem`)."""
     shapes = {name: np.shape(x) for name, x in inputs.items() if x is not None}
     try:
         jnp.broadcast_shapes(*shapes.values())
     except ValueError:
         listed = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
         raise ValueError(f"tyre.{function}: the inputs' shapes do not broadcast against each other: {listed}") from None
+    for name, x in inputs.items():
+        if x is not None and not isinstance(x, jax.core.Tracer):
+            values = np.atleast_1d(np.asarray(x, dtype=float))
+            bad = np.flatnonzero(~np.isfinite(values.ravel()))
+            if bad.size:
+                at = "" if values.size == 1 else f" (element {int(bad[0])} of {values.size})"
+                raise ValueError(f"tyre.{function}: {name} must be finite, got {values.ravel()[bad[0]]}{at}")
     for name, largest in (("alpha", SLIP_ANGLE_MAX), ("gamma", INCLINATION_MAX)):
         angle = inputs.get(name)
         if angle is not None and not isinstance(angle, jax.core.Tracer):
@@ -417,6 +432,11 @@ def check_inputs(function: str, uses_pressure: bool, nominal_load=None, **inputs
         problem = pressure_problem(pressure)
         if problem:
             raise ValueError(f"tyre.{function}: pressure {problem}")
+    kappa = inputs.get("kappa")
+    if kappa is not None and not isinstance(kappa, jax.core.Tracer):
+        problem = slip_ratio_problem(kappa)
+        if problem:
+            warnings.warn(f"tyre.{function}: {problem}", UserWarning, stacklevel=3)
     fz = inputs.get("fz")
     if not any(isinstance(x, jax.core.Tracer) or x is None for x in (fz, nominal_load)):
         problem = load_problem(fz, float(np.max(np.asarray(nominal_load, dtype=float))))

@@ -5,13 +5,23 @@ The equations are in `_equations`, the coefficient table in `_coefficients`, the
 
 from __future__ import annotations
 
+import warnings
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike
 
-from ._coefficients import FITTYP_LABEL, FITTYP_VERSION, coefficient_problem
+from ._coefficients import (
+    FITTYP_LABEL,
+    FITTYP_VERSION,
+    STIFFNESS_SIGN_KEYS,
+    WRONG_STIFFNESS_SIGN,
+    coefficient_problem,
+    iso_w_cornering_stiffness,
+    unusual_coefficient_note,
+)
 from ._tir import TirFile
 
 
@@ -96,26 +106,51 @@ class Forces(eqx.Module):
 def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
     """A copy of ``model`` with coefficients set by their .tir names, e.g. ``replace(model, LMUY=0.75)``.
 
+    Warns where a concrete value is most likely in another unit (FNOMIN in kN, UNLOADED_RADIUS in mm:
+    `unusual_coefficient_note`), or where the cornering stiffness coefficients leave it positive (SAE-signed
+    data: `iso_w_cornering_stiffness`), as `load_tir` does.
+
     Raises:
       KeyError: for a name the model does not have.
-      ValueError: for a concrete value that is not a finite number (text such as '3' included), a pressure
-        coefficient (NOMPRES, INFLPRES) that is neither 0 nor a pressure in Pa, or a friction scale factor (LMUX,
-        LMUY) outside (0, 5] (traced values are not checked).
+      ValueError: for a concrete value that is not a finite number (text such as '3' included), FNOMIN or
+        UNLOADED_RADIUS not > 0, a pressure coefficient (NOMPRES, INFLPRES) that is neither 0 nor a pressure in
+        Pa, or a friction scale factor (LMUX, LMUY) outside (0, 5] (traced values are not checked).
     """
+    changed = replace_checked(model, **coefficients)
+    label = model.name or "model"
+    for key, value in coefficients.items():
+        note = None if isinstance(value, jax.core.Tracer) else unusual_coefficient_note(key.upper(), value)
+        if note:
+            warnings.warn(f"{label}: coefficient {note}", stacklevel=2)
+    signs = [changed.params[k] for k in STIFFNESS_SIGN_KEYS]
+    touched = {k.upper() for k in coefficients} & set(STIFFNESS_SIGN_KEYS)
+    if (
+        touched
+        and not any(isinstance(v, jax.core.Tracer) for v in signs)
+        and not iso_w_cornering_stiffness(changed.params)
+    ):
+        warnings.warn(f"{label}: {WRONG_STIFFNESS_SIGN}", stacklevel=2)
+    return changed
+
+
+def replace_checked(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
+    """`replace` without its warnings (the errors stay): for a fitter, whose intermediate values may look odd and
+    which judges its result itself."""
+    label = model.name or "model"
     params = dict(model.params)
     for key, value in coefficients.items():
         name = key.upper()
         if name not in params:
-            raise KeyError(f"{model.name or 'model'} has no coefficient {key!r}")
+            raise KeyError(f"{label} has no coefficient {key!r}")
         if not isinstance(value, jax.core.Tracer):
             try:  # a number, not its text ('3' converts to a float but is no JAX array)
                 finite = np.asarray(value).dtype.kind in "iuf" and bool(np.all(np.isfinite(np.asarray(value, float))))
             except (TypeError, ValueError):
                 finite = False
             if not finite:
-                raise ValueError(f"{model.name or 'model'}: coefficient {name} must be a finite number, got {value!r}")
+                raise ValueError(f"{label}: coefficient {name} must be a finite number, got {value!r}")
             problem = coefficient_problem(name, value)
             if problem:
-                raise ValueError(f"{model.name or 'model'}: coefficient {name} = {problem}")
+                raise ValueError(f"{label}: coefficient {name} = {problem}")
         params[name] = jnp.asarray(value)
     return eqx.tree_at(lambda m: m.params, model, params)

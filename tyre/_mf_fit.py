@@ -20,12 +20,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._bin_fit import BinFit, fit_statistics, noise_sigma
+from ._coefficients import WRONG_STIFFNESS_SIGN, iso_w_cornering_stiffness
 from ._equations import forces
 from ._lm import least_squares
-from ._magic_formula import MagicFormula, replace
+from ._magic_formula import MagicFormula
+from ._magic_formula import replace_checked as replace
 from ._segment import TOLERANCE, Bin, levels
 from ._tir import parse_tir
-from ._tir_model import WRONG_STIFFNESS_SIGN, iso_w_cornering_stiffness, model_from_tir
+from ._tir_model import model_from_tir
 
 _WIDE = 100.0
 

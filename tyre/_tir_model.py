@@ -4,7 +4,6 @@ the file text of a model.
 
 from __future__ import annotations
 
-import math
 import pathlib
 import warnings
 
@@ -20,7 +19,10 @@ from ._coefficients import (
     PRESSURE_COEFFICIENTS,
     REQUIRED,
     USUAL,
+    WRONG_STIFFNESS_SIGN,
     coefficient_problem,
+    iso_w_cornering_stiffness,
+    unusual_coefficient_note,
 )
 from ._conventions import as_measured
 from ._magic_formula import MagicFormula
@@ -109,14 +111,10 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
     if missing:
         shown = ", ".join(f"{k}={params[k]:g}" for k in missing)
         warnings.warn(f"{where}: {len(missing)} coefficient(s) missing or blank, defaulted: {shown}", stacklevel=3)
-    for key, (low, high) in USUAL.items():
-        if not low <= params[key] <= high:
-            section, unit = POSITIVE[key]
-            warnings.warn(
-                f"{where}: [{section}] key {key} = {params[key]:g} {unit} is outside {low:g}..{high:g} {unit}, the "
-                "usual span of tyres: check the value and the file's [UNITS]",
-                stacklevel=3,
-            )
+    for key in USUAL:
+        note = unusual_coefficient_note(key, params[key])
+        if note:
+            warnings.warn(f"{where}: [{POSITIVE[key][0]}] key {note} and the file's [UNITS]", stacklevel=3)
     if version == 61 and params["Q_RE0"] <= 0:
         warnings.warn(
             f"{where}: [VERTICAL] key Q_RE0 = {params['Q_RE0']:g} is not a free-radius ratio (expected about 1); "
@@ -153,16 +151,6 @@ def model_from_tir(tir: TirFile, *, fittyp: int | None = None, name: str | None 
 
 
 TYRESIDES = ("LEFT", "RIGHT", "SYMMETRIC", "UNKNOWN")  # the labels MF-Tyre files use; only LEFT mirrors (`right_hand`)
-WRONG_STIFFNESS_SIGN = (
-    "the cornering stiffness at FNOMIN is not negative (PKY1, LKY): in ISO-W, the convention jaxlap reads, a "
-    "positive slip angle gives a negative lateral force; are these data in the SAE convention (FY sign flipped)?"
-)
-
-
-def iso_w_cornering_stiffness(params) -> bool:
-    """Whether the cornering stiffness Kya at FNOMIN, no camber and nominal pressure is negative, as in ISO-W: the
-    sign of PKY1 · LKY · sin(PKY4 · atan(1 / PKY2)) (coefficients by name)."""
-    return params["PKY1"] * params["LKY"] * math.sin(params["PKY4"] * math.atan(1 / params["PKY2"])) < 0
 
 
 def tested_range(model: MagicFormula, key: str, section: str) -> tuple[float | None, float | None]:

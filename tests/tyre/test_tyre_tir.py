@@ -287,6 +287,13 @@ def test_pressures_shapes_and_names_are_checked_where_given():
         warnings.simplefilter("error")
         tyre.forces(model, np.linspace(0.0, 3000.0, 4), 0.0, 0.05, 0.0)
         tyre.forces(model, 0.0, 0.0, 0.05, 0.0)
+    # A slip ratio in percent warns (a wheel can spin); a NaN or an infinite input is an error naming it.
+    with pytest.warns(UserWarning, match=r"tyre\.forces: slip ratio kappa 10 is beyond \+-2: .* 10 % is 0\.1"):
+        tyre.forces(model, 800.0, 10.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"tyre\.forces: fz must be finite, got nan"):
+        tyre.forces(model, np.nan, 0.0, 0.05, 0.0)
+    with pytest.raises(ValueError, match=r"tyre\.lateral_force: alpha must be finite, got inf \(element 1 of 2\)"):
+        tyre.lateral_force(model, 800.0, np.array([0.05, np.inf]), 0.0)
     listed = tyre.forces(model, [800.0, 900.0], 0.0, 0.05, 0.0).fy  # a list is an array
     np.testing.assert_array_equal(listed, tyre.forces(model, np.array([800.0, 900.0]), 0.0, 0.05, 0.0).fy)
 
@@ -306,6 +313,25 @@ def test_a_positive_cornering_stiffness_is_named(tmp_path):
     path.write_text(_core_file().replace("PKY1 = -20.0", "PKY1 = 20.0"))
     with pytest.warns(UserWarning, match=r"sae\.tir: the cornering stiffness at FNOMIN is not negative.*SAE"):
         tyre.load_tir(path)
+
+
+def test_replace_checks_as_a_file_is_checked(tmp_path):
+    """`tyre.replace` (and so `with_params`) names what `load_tir` names: a unit mistake, an SAE sign; FNOMIN of 0
+    is an error (every force divides by it)."""
+    path = tmp_path / "ok.tir"
+    path.write_text(_core_file())
+    model = tyre.load_tir(path)
+    with pytest.warns(UserWarning, match=r"ok\.tir: coefficient FNOMIN = 1\.1 N is outside 100\.\.100000 N"):
+        tyre.replace(model, FNOMIN=1.1)
+    with pytest.warns(UserWarning, match=r"ok\.tir: coefficient UNLOADED_RADIUS = 260 m is outside 0\.1\.\.2 m"):
+        tyre.replace(model, UNLOADED_RADIUS=260.0)
+    with pytest.warns(UserWarning, match=r"ok\.tir: the cornering stiffness at FNOMIN is not negative"):
+        tyre.replace(model, PKY1=20.0)
+    with pytest.raises(ValueError, match=r"ok\.tir: coefficient FNOMIN = 0 must be > 0 N"):
+        tyre.replace(model, FNOMIN=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tyre.replace(model, FNOMIN=1500.0, PKY1=-25.0, LMUY=0.9)
 
 
 def test_core_file_loads_with_neutral_defaults(tmp_path):
