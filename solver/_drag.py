@@ -50,7 +50,8 @@ class DragResult(NamedTuple):
       acceleration: Longitudinal acceleration applied over the step that starts here, m/s^2.
       braking: True where the car is in its braking phase.
       time_0_100_kph: Time from rest to 100 km/h, s (NaN if not reached).
-      time_75m: Time from rest to 75 m, s (FSAE acceleration event; NaN if not covered while accelerating).
+      time_75m: Time from rest to 75 m, s (FSAE acceleration event); a car whose acceleration ends first (at its
+        rev limit) holds that speed to 75 m.
       top_speed: Highest speed reached in the run, m/s.
       drag_limited_top_speed: Speed where the tractive envelope equals drag + rolling resistance, m/s
         (the rev-limited top speed if it never does).
@@ -124,6 +125,15 @@ def _first_crossing(time, value, target, valid):
     return jnp.where(jnp.any(reached), time[k0] + w * (time[k] - time[k0]), jnp.nan)
 
 
+def _time_to_distance(time, x, v, accelerating, k_end, distance):
+    """Time (s) at which the car first covers `distance` (m) from rest. A car whose acceleration ends sooner (at
+    its rev limit, or drag-limited: step `k_end`) holds the speed it ended at, as a driver on the limiter would,
+    instead of braking: the event time of a short-geared car. NaN if it covers no distance."""
+    reached = _first_crossing(time, x, distance, accelerating)
+    held = time[k_end] + (distance - x[k_end]) / jnp.where(v[k_end] > 0, v[k_end], jnp.nan)
+    return jnp.where(jnp.isnan(reached) & (x[k_end] < distance), held, reached)
+
+
 @functools.partial(jax.jit, static_argnames=("dt", "t_max"))
 def straight_line(vehicle: Vehicle, *, dt: float = 1e-3, t_max: float = 60.0) -> DragResult:
     """OpenDRAG's straight-line test: full acceleration from rest, then full braking to rest.
@@ -189,7 +199,7 @@ def straight_line(vehicle: Vehicle, *, dt: float = 1e-3, t_max: float = 60.0) ->
         acceleration=a,
         braking=braking,
         time_0_100_kph=_first_crossing(time, v, KPH_100, accelerating),
-        time_75m=_first_crossing(time, x, FSAE_ACCELERATION_DISTANCE, accelerating),
+        time_75m=_time_to_distance(time, x, v, accelerating, k_brake, FSAE_ACCELERATION_DISTANCE),
         top_speed=jnp.max(v),
         drag_limited_top_speed=drag_limited_top_speed(vehicle, table),
         braking_time=jnp.where(came_to_rest, time[k_rest] - time[k_brake], jnp.nan),

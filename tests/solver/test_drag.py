@@ -190,3 +190,14 @@ def test_upshift_speeds_scale_with_the_final_drive_off_the_tables_grid():
     gear = np.arange(len(base))
     assert base[0] == pytest.approx(float(np.max(curves.speed[0])), rel=1e-12)
     np.testing.assert_allclose(forces[gear + 1, gear][1:], forces[gear, gear][1:], rtol=1e-9)
+
+
+def test_a_car_on_its_rev_limiter_before_75_m_holds_that_speed():
+    """Short gearing (rev limit 15.625 m/s at 8 m/s^2): the car reaches the limiter after 15.3 m, then holds it
+    to the end of the 75 m acceleration event, as a driver on the limiter would."""
+    veh = constant_force_car(engine_speed=jnp.asarray([100.0, 500.0]))
+    r = straight_line(veh, t_max=10.0)
+    a, v_rev = 8.0, 500.0 / 8.0 * 0.25
+    t_rev, x_rev = v_rev / a, v_rev**2 / (2 * a)
+    assert float(r.time_75m) == pytest.approx(t_rev + (75.0 - x_rev) / v_rev, abs=2e-3)  # the 1 ms step's error
+    assert math.isnan(float(r.time_0_100_kph))  # 56 km/h flat out: never reaches 100 km/h
