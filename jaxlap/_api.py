@@ -18,7 +18,7 @@ import ymd
 from . import _traced
 from ._car import Car, expect_input
 from ._parameters import PARAMETER_NAMES
-from ._params import parameter_info, parameter_violation, range_message
+from ._params import parameter_violation, range_message, with_params
 from ._result import LapResult, from_solution
 from ._track import Track
 from ._ymd import steady_mu_state, steady_state_warnings
@@ -35,12 +35,24 @@ def _load_saved(path: Path, cls):
     obj = load(path)
     if not isinstance(obj, cls):
         raise ValueError(f"{path}: holds a {type(obj).__name__}, not a saved {cls.__name__}")
-    if isinstance(obj, Car):  # an edited file is checked as a workbook is (on the host: nothing compiles)
-        for name in PARAMETER_NAMES:
-            value = np.asarray(getattr(obj, name))
-            if not np.all(parameter_info(name).range.contains(value)):
-                raise ValueError(f"{path}: {range_message(name, value)}")
-    return obj
+    return _checked_saved_car(obj, path) if isinstance(obj, Car) else obj
+
+
+def _checked_saved_car(car: Car, path: Path) -> Car:
+    """A saved car (perhaps edited by hand) checked as a workbook is, each message naming the file: every
+    parameter through `with_params` (range, shape, an increasing torque curve as long as its torques; the
+    usual-span and gear-order warnings), its drive and speed grid through the solver's vehicle (on the host:
+    nothing compiles)."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            with_params(car, **{name: np.asarray(getattr(car, name)) for name in PARAMETER_NAMES})
+            car.vehicle
+        except ValueError as err:
+            raise ValueError(f"{path}: {err}") from None
+    for note in caught:
+        warnings.warn(f"{path}: {note.message}", stacklevel=4)
+    return car
 
 
 def load_vehicle(path) -> Car:

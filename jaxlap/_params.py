@@ -172,7 +172,11 @@ def _check_value(name: str, value):
     if note:
         warnings.warn(f"parameter {name!r}: {note}", stacklevel=3)
     if name == "engine_speed" and np.any(np.diff(arr) <= 0):
-        raise ValueError(f"parameter 'engine_speed' must be strictly increasing (rad/s), got {value!r}")
+        k = int(np.flatnonzero(np.diff(arr) <= 0)[0])
+        raise ValueError(
+            f"parameter 'engine_speed' must be strictly increasing (rad/s): point {k + 2} ({arr[k + 1]:.6g}) is not "
+            f"above point {k + 1} ({arr[k]:.6g})"
+        )
     return as_leaf(arr)
 
 

@@ -108,9 +108,9 @@ class Vehicle(eqx.Module):
 
     def __check_init__(self):
         if self.drive not in ("RWD", "FWD", "AWD"):
-            raise ValueError(f"Vehicle.drive must be 'RWD', 'FWD' or 'AWD', got {self.drive!r}")
+            raise ValueError(f"the drive must be 'RWD', 'FWD' or 'AWD', got {self.drive!r}")
         if self.speed_grid_points < 2:
-            raise ValueError(f"Vehicle.speed_grid_points must be >= 2, got {self.speed_grid_points}")
+            raise ValueError(f"speed_grid_points (the speed grid's size) must be >= 2, got {self.speed_grid_points}")
 
     @property
     def n_gears(self) -> int:

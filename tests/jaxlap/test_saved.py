@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -198,3 +199,41 @@ def test_an_edited_saved_car_is_checked_as_a_workbook_is(tmp_path):
     (tmp_path / "damaged.json").write_text(json.dumps(document))
     with pytest.raises(ValueError, match=r"damaged\.json: a damaged jaxlap saved file \(missing 'cl'\)"):
         jaxlap.load_vehicle(tmp_path / "damaged.json")
+
+
+def test_an_edited_saved_car_gets_every_workbook_check(tmp_path):
+    """Engine speeds out of order, a torque curve one point short, a drive of '4WD': each a one-line error naming
+    the file; a mass in grams warns as the workbook reader warns."""
+    path = jaxlap.save(load_vehicle(examples.vehicle), tmp_path / "car.json")
+
+    def edited(name: str, change) -> Path:
+        document = json.loads(path.read_text())
+        change(document)
+        out = tmp_path / f"{name}.json"
+        out.write_text(json.dumps(document))
+        return out
+
+    def set_array(key, transform):
+        def change(document):
+            entry = document["arrays"][key]
+            entry["data"] = transform(entry["data"])
+            entry["shape"] = list(np.shape(entry["data"]))
+
+        return change
+
+    swapped = edited("swapped", set_array("engine_speed", lambda v: [v[0], v[2], v[1], *v[3:]]))
+    with pytest.raises(
+        ValueError,
+        match=r"swapped\.json: parameter 'engine_speed' must be strictly increasing .*: "
+        r"point 3 \([\d.]+\) is not above point 2",
+    ):
+        jaxlap.load_vehicle(swapped)
+    short = edited("short", set_array("engine_torque", lambda v: v[:-1]))
+    with pytest.raises(ValueError, match=r"short\.json: engine_speed and engine_torque must have the same length"):
+        jaxlap.load_vehicle(short)
+    four = edited("four", lambda d: d["root"]["static"].update(drive="4WD"))
+    with pytest.raises(ValueError, match=r"four\.json: the drive must be 'RWD', 'FWD' or 'AWD', got '4WD'"):
+        jaxlap.load_vehicle(four)
+    grams = edited("grams", set_array("mass", lambda v: 295000.0))
+    with pytest.warns(UserWarning, match=r"grams\.json: parameter 'mass': 295000 kg is outside 50\.\.3000 kg"):
+        jaxlap.load_vehicle(grams)
