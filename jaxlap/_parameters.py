@@ -88,6 +88,9 @@ EFFICIENCY = Range(0.0, 1.0, open_low=True)
 MULTIPLIER = Range(0.0, tyre.GRIP_SCALE_MAX, open_low=True, why="a multiplier: 0.75 for 75 %")
 #: Roll stiffness of one axle, N*m/rad: about 17 to 17,000 N*m/deg (FSAE 200-1000, a GT car a few thousand).
 ROLL_STIFFNESS_USUAL = Range(1e3, 1e6)
+#: Lift coefficients of race cars: up to about -5 (downforce, OpenLAP's sign) and at most a little lift; a CL of +3
+#: is downforce typed with the wrong sign.
+CL_USUAL = Range(-8.0, 0.5, why="check the sign: negative CL is downforce (OpenLAP's sign)")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
 #: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
 Effect = Literal["lap", "none", "tyre model", "workbook friction"]
@@ -161,7 +164,7 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("steering_rack_ratio", "-", POSITIVE, "Steering-wheel angle per road-wheel angle.", "Steering", 0.5,
        "none", row="Steering Rack Ratio", aliases=("Steering Ratio",)),
     _P("cl", "-", ANY, "Lift coefficient; negative means downforce.", "Aerodynamics", 0.1,
-       row="Lift Coefficient CL", aliases=("Lift Coefficient", "CL"), keeps_sign=True),
+       row="Lift Coefficient CL", aliases=("Lift Coefficient", "CL"), keeps_sign=True, usual=CL_USUAL),
     _P("cd", "-", RESISTANCE, "Drag coefficient; negative (drag opposes motion).", "Aerodynamics", 0.05,
        row="Drag Coefficient CD", aliases=("Drag Coefficient", "CD")),
     _P("cl_scale", "-", ANY, "Scales CL; 1 leaves it unchanged.", "Aerodynamics", 0.05,

@@ -115,14 +115,15 @@ def range_message(name: str, value) -> str:
 
 
 def unusual_value_note(info: Parameter, value: float) -> str | None:
-    """Why a value (SI) of a parameter is most likely a unit mistake, outside its entry's `usual` span of race
-    cars (280 m of CG height, given in mm), or None; the reader and `with_params` warn with it."""
+    """Why a value (SI) of a parameter is most likely a unit mistake (or a sign mistake, as the span's `why` says),
+    outside its entry's `usual` span of race cars (280 m of CG height, given in mm), or None; the reader and
+    `with_params` warn with it."""
     if info.usual is None or info.usual.contains(np.asarray(value)):
         return None
     unit = "" if info.unit == "-" else f" {info.unit}"
     return (
         f"{float(value):g}{unit} is outside {info.usual.low:g}..{info.usual.high:g}{unit}, the usual span of race "
-        "cars; check the unit"
+        f"cars; {info.usual.why or 'check the unit'}"
     )
 
 

@@ -194,9 +194,14 @@ def test_a_value_in_the_wrong_unit_is_named(tyre_car):
         jaxlap.with_params(tyre_car, cg_height=280.0)
     with pytest.warns(UserWarning, match=r"'front_mass_fraction': 0\.0047 is outside 0\.2\.\.0\.8, the usual"):
         jaxlap.with_params(tyre_car, front_mass_fraction=0.0047)  # 0.47 typed into a % row
+    # Downforce typed as a positive number: OpenLAP's CL is negative for downforce.
+    with pytest.warns(
+        UserWarning, match=r"'cl': 3\.2 is outside -8\.\.0\.5, .*check the sign: negative CL is downforce"
+    ):
+        jaxlap.with_params(tyre_car, cl=3.2)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        jaxlap.with_params(tyre_car, cg_height=0.28, mass=280.0, front_mass_fraction=0.47)
+        jaxlap.with_params(tyre_car, cg_height=0.28, mass=280.0, front_mass_fraction=0.47, cl=-3.2)
     # A grip factor is a multiplier: 75 typed for 75 % is an error, like tyre.scale_grip's.
     with pytest.raises(
         ValueError, match=r"'tyre_grip_factor' must be within \(0, 5\] \(a multiplier: 0\.75 for 75 %\)"
