@@ -136,6 +136,11 @@ def _read_points(sheet, where: str, label: str) -> np.ndarray:
     return np.asarray(points, dtype=np.float64).reshape(-1, 2)
 
 
+#: Corner radii below this are far tighter than any car turns (an FSAE hairpin is about 4.5 m; the 2019 endurance
+#: track's tightest pieces are 1.3 m), m: most likely a unit or typing mistake.
+MIN_CORNER_RADIUS = 0.5
+
+
 def _read_shape(sheet, where: str):
     types, lengths, radii = [], [], []
     columns = ("segment Type", "Section Length [m]", "Corner Radius [m]")
@@ -157,6 +162,13 @@ def _read_shape(sheet, where: str):
         elif radius <= 0:
             raise ValueError(
                 f"{cell}, column C (Corner Radius [m]): a {seg.capitalize()} corner needs a radius > 0 m, got {radius}"
+            )
+        elif radius < MIN_CORNER_RADIUS:
+            warnings.warn(
+                f"{cell}, column C (Corner Radius [m]): a radius of {radius:g} m is tighter than any car turns (below "
+                f"{MIN_CORNER_RADIUS:g} m): check the unit (metres) and the row",
+                UserWarning,
+                stacklevel=3,
             )
         types.append(SEGMENT_TYPES[seg])
         lengths.append(length)

@@ -285,6 +285,12 @@ def test_straight_with_radius_warns(tmp_path):
     assert np.all(np.asarray(track.curvature) == 0)
 
 
+def test_a_corner_radius_in_another_unit_warns(tmp_path):
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Right", 0.0126, 0.008), ("Straight", 50, 0)])
+    with pytest.warns(UserWarning, match=r"row 3, column C \(Corner Radius \[m\]\): a radius of 0\.008 m is tighter"):
+        load_track(path, mesh_size=1.0)
+
+
 def test_a_sector_that_starts_beyond_the_end_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 1), (40, 2), (5000, 3)))
     with pytest.warns(UserWarning, match=r"sheet 'Sectors': sectors that start at or beyond the track's length "
