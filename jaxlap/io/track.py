@@ -211,6 +211,14 @@ def _map(x: np.ndarray, dx: np.ndarray, r: np.ndarray, closed: bool) -> tuple[np
     return np.concatenate(([0.0], np.cumsum(step_x))), np.concatenate(([0.0], np.cumsum(step_y)))
 
 
+def _how_high(peak: float, kept: float) -> str:
+    """How far a corner's apex speed comes out high where the mesh keeps `kept` of its curvature `peak` (1/m): the
+    speed goes as 1/sqrt(curvature), and a corner the mesh misses altogether is no limit."""
+    if kept < 0.01 * peak:
+        return "unlimited by it"
+    return f"about {np.sqrt(peak / kept) - 1:.0%} high"
+
+
 def _warn_of_a_coarse_mesh(coarse: _Coarse, x: np.ndarray, r: np.ndarray, mesh_size: float) -> None:
     """A warning where the mesh points `x` (m) round the data's tightest corner keep less than `CURVATURE_RESOLVED`
     of its curvature (`r` is the mesh's, 1/m)."""
@@ -222,7 +230,7 @@ def _warn_of_a_coarse_mesh(coarse: _Coarse, x: np.ndarray, r: np.ndarray, mesh_s
         warnings.warn(
             f"{coarse.info.source}: mesh_size {mesh_size:g} m misses the tightest corner: its curvature is "
             f"{peak[k]:.4g} 1/m at {at[k]:.0f} m in the data but {kept:.4g} 1/m ({kept / peak[k]:.0%}) on the mesh, "
-            f"so its apex speed comes out about {np.sqrt(peak[k] / max(kept, 1e-12)) - 1:.0%} high; use a finer "
+            f"so its apex speed comes out {_how_high(peak[k], kept)}; use a finer "
             "mesh (OpenLAP used 1 m)",
             UserWarning,
             stacklevel=4,

@@ -287,8 +287,11 @@ def test_straight_with_radius_warns(tmp_path):
 
 def test_a_corner_radius_in_another_unit_warns(tmp_path):
     path = write_workbook(tmp_path / "t.xlsx", [("Straight", 50, 0), ("Right", 0.0126, 0.008), ("Straight", 50, 0)])
-    with pytest.warns(UserWarning, match=r"row 3, column C \(Corner Radius \[m\]\): a radius of 0\.008 m is tighter"):
+    with pytest.warns(UserWarning) as caught:
         load_track(path, mesh_size=1.0)
+    notes = [str(w.message) for w in caught]
+    assert any("row 3, column C (Corner Radius [m]): a radius of 0.008 m is tighter" in n for n in notes)
+    assert any("misses the tightest corner" in n and "apex speed comes out unlimited by it;" in n for n in notes)
 
 
 def test_a_sector_that_starts_beyond_the_end_warns(tmp_path):
