@@ -109,9 +109,14 @@ def param_value(car: Car, name: str):
 
 
 def range_message(name: str, value) -> str:
-    """The one message for an out-of-range value, used by the reader, `with_params`, `--set` and `simulate`."""
-    shown = np.asarray(value, dtype=float).tolist()
-    return f"parameter {name!r} must be {parameter_info(name).expected()}, got {shown!r}"
+    """The one message for an out-of-range value, used by the reader, `with_params`, `--set` and `simulate`; a
+    value that is no finite number (inf, or NaN from a blank) says so."""
+    values = np.asarray(value, dtype=float)
+    shown = values.tolist()
+    expected = parameter_info(name).expected()
+    if not np.all(np.isfinite(values)) and not expected.startswith("a finite number"):
+        expected = f"a finite number, {expected}"
+    return f"parameter {name!r} must be {expected}, got {shown!r}"
 
 
 def unusual_value_note(info: Parameter, value: float) -> str | None:

@@ -64,16 +64,22 @@ def _enable_x64() -> None:
 
 def _parse_set(items: list[str]) -> dict:
     """NAME=VALUE pairs; a comma-separated VALUE is a vector (e.g. gear_ratios=2.6,2.1,1.8)."""
+    from ._params import parameter_info
+
     changes = {}
     for item in items:
         name, sep, text = item.partition("=")
+        name = name.strip()
         if not sep or not name:
             raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
+        parameter_info(name)  # an unknown name (drive, name) lists the valid ones
+        if name in changes:
+            raise ValueError(f"--set {name} is given twice ({changes[name]} and {text}); give it once")
         try:
             values = [float(x) for x in text.split(",")]
         except ValueError:
             raise ValueError(f"--set {name}: {text!r} is not a number (or comma-separated numbers)") from None
-        changes[name.strip()] = values[0] if len(values) == 1 else values
+        changes[name] = values[0] if len(values) == 1 else values
     return changes
 
 

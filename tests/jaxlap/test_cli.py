@@ -90,6 +90,9 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
         ),
         (["lap", "--set", "mas=3"], "valid names"),
         (["lap", "--set", "mass=-3"], "must be > 0"),
+        (["lap", "--set", "mass=inf"], "parameter 'mass' must be a finite number, > 0 kg, got inf"),
+        (["drag", "--set", "drive=AWD"], "unknown parameter 'drive'"),  # not a number to set
+        (["drag", "--set", "mass=280", "--set", "mass=290"], "--set mass is given twice (280.0 and 290)"),
         (["lap", "--mesh-size", "-1"], "mesh"),
         (["new", "track", "no-such-folder/t.xlsx"], "no-such-folder/t.xlsx: the folder no-such-folder does not exist"),
     ],
