@@ -222,7 +222,7 @@ def write_track_workbook(
     sheet.column_dimensions["C"].width = 50
 
     sheet = workbook.create_sheet("Shape")
-    _header(sheet, ("Type (Straight, Left, Right)", "Section Length [m]", "Corner Radius [m]"), (28, 20, 20))
+    _header(sheet, ("Type", "Section Length", "Corner Radius"), (12, 16, 16))  # OpenLAP's own headers
     sheet["A1"].comment = Comment(
         "One row per section in driving order: Straight, Left or Right; length in m along the centreline; "
         "corner radius in m (0 for straights). Split a constant-radius corner into a short entry piece, a long "
