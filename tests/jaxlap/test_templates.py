@@ -94,7 +94,7 @@ def test_blank_track_template(tmp_path):
         (label, None) for label in ("Name", "Country", "City", "Type", "Configuration", "Direction", "Mirror")
     ]
     assert all(row[2] for row in cells(path, "Info")), "help text in column C"
-    assert cells(path, "Shape") == [("Type (Straight, Left, Right)", "Section Length [m]", "Corner Radius [m]")]
+    assert cells(path, "Shape") == [("Type", "Section Length", "Corner Radius")]
     for sheet in TRACK_SHEETS[1:]:
         assert workbook[sheet]["A1"].comment is not None, sheet
         assert workbook[sheet].max_column <= (3 if sheet == "Shape" else 2), sheet
