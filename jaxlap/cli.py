@@ -295,8 +295,13 @@ def cmd_tyre_fit(args) -> int:
     from ._tyre_fit_report import format_fit_report, write_fit_report
 
     options = tyre.SegmentOptions(skip_before_s=args.skip_before, min_tread_temperature=args.min_tread_temperature)
-    fit = tyre.fit_ttc(args.runs, options)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fit = tyre.fit_ttc(args.runs, options)
+    print_warnings([note for note in warning_lines(caught) if note != fit.problem()])  # that one is the error
     print(format_fit_report(fit))
+    if fit.problem():
+        raise ValueError(f"{fit.problem()}; no file written")
     for path in (args.out, args.grid):
         if path:
             Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -24,6 +24,8 @@ from ._ttc import TTCRun, read_ttc
 
 _tabulate = jax.jit(grid_from_model)
 _AXIS_TOL = {k: TOLERANCE[k] for k in ("gamma", "fz", "pressure")}
+#: The least R2 of a fit's lateral force (Fy0 stage) that makes it a tyre model; real TTC fits reach 0.95-0.99.
+MIN_R2 = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +54,17 @@ class TyreFit:
     def model(self) -> MagicFormula:
         """The fitted MF 6.1 tyre."""
         return self.mf.model
+
+    def problem(self) -> str | None:
+        """Why the fit is no tyre model, or None: its MF 6.1 lateral force explains less than `MIN_R2` of the data's
+        (loads in kN labelled N, swapped channels: the reader's warnings say which)."""
+        r2 = next(stage.r2["fy0"] for stage in self.mf.stages if "fy0" in stage.r2)
+        if r2 >= MIN_R2:
+            return None
+        return (
+            f"the fitted tyre explains little of the measured lateral force (R2 {r2:.3f}, below {MIN_R2:g}): not a "
+            "tyre model; check the runs' units and channels (the warnings above)"
+        )
 
     def friction(self) -> dict[str, float | None]:
         """Car friction parameters from the MF 6.1 fit at γ = 0 and NOMPRES (see `friction_parameters`)."""
@@ -171,4 +184,7 @@ def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = S
     aligning = fit_bins([b for b in cornering if "mz" in b.data], "mz")
     mf = fit_mf61(lateral, longitudinal, cornering, combined)
     grid, sources = build_grid(lateral, longitudinal, mf.model)
-    return TyreFit(segs, lateral, longitudinal, aligning, mf, grid, sources)
+    fit = TyreFit(segs, lateral, longitudinal, aligning, mf, grid, sources)
+    if fit.problem():
+        warnings.warn(fit.problem(), stacklevel=2)
+    return fit

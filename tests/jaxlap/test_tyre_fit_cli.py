@@ -104,3 +104,17 @@ def test_fitted_friction_sets_the_cars_parameters():
     assert float(car.mu_y) == pytest.approx(3.0)
     text = format_friction(fit.friction())
     assert f"mu_y_load_rating = {1000.0 / G:.2f} kg" in text and "mu_x: no slip-ratio data" in text
+
+
+def test_a_fit_that_is_no_tyre_model_writes_no_file(tmp_path, capsys):
+    """Loads in kN labelled N: the reader warns, and the fit, which explains almost none of the lateral force, is
+    an error instead of a .tir of nonsense coefficients."""
+    truth = tyre.load_tir(examples.tyre)
+    corner = sweep_run(truth, "cornering", (300.0, 900.0), seed=5)
+    path = write_dat(tmp_path / "K1run1.dat", {**corner, "FZ": corner["FZ"] / 1000})
+    out = tmp_path / "fit.tir"
+    assert main(["tyre", "fit", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "kN" in err  # the reader's warning
+    assert "jaxlap: error: the fitted tyre explains little of the measured lateral force (R2 0.0" in err
+    assert err.count("explains little") == 1 and "no file written" in err and not out.exists()
