@@ -201,6 +201,11 @@ def read_track_workbook(path: str | Path) -> ShapeData:
     path = Path(path)
     workbook = open_workbook(path)
     try:
+        if "Torque Curve" in workbook.sheetnames and "Shape" not in workbook.sheetnames:
+            raise ValueError(
+                f"{path}: a vehicle workbook (sheet 'Torque Curve', no sheet 'Shape'), not a track: the vehicle comes "
+                "first, then the track"
+            )
         sheets = {}
         for name in ("Info", "Shape", "Elevation", "Banking", "Grip Factors", "Sectors"):
             if name not in workbook.sheetnames:

@@ -301,7 +301,7 @@ def load_vehicle(path) -> Car:
     try:
         if "Shape" in workbook.sheetnames and "Torque Curve" not in workbook.sheetnames:
             raise ValueError(
-                f"{path}: a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle: give the vehicle "
+                f"{path}: a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle: the vehicle comes "
                 "first, then the track"
             )
         values, text, gears, extra, blank = _read_info(_sheet(workbook, "Info", path), path)

@@ -84,6 +84,7 @@ def test_drag_vehicle_track_new(tmp_path, capsys):
         (["lap", str(examples.vehicle), "missing.xlsx"], "track file missing.xlsx: not found"),
         (["tyre", "plot", "missing.tir"], "tyre file missing.tir: not found"),
         (["lap", str(examples.track)], "a track workbook (sheet 'Shape', no sheet 'Torque Curve'), not a vehicle"),
+        (["track", str(examples.vehicle)], "a vehicle workbook (sheet 'Torque Curve', no sheet 'Shape'), not a track"),
         (
             ["lap", str(examples.vehicle.parent / "tyres" / "FSAE_Defaults.tir")],
             "unsupported vehicle file suffix '.tir' (a tyre",
