@@ -151,13 +151,13 @@ def steady_state_warnings(car, steady: ymd.SteadyMu, steer_max_deg: float = STEA
             check = "check the chassis (roll stiffness, CG height, track widths) and the tyre data"
         notes.append(
             f"no zero-yaw-moment state with grip at {_listed(missing)} m/s: those speeds get weight 0 in the "
-            f"steady-state mu; {check}, or widen steer_max_deg / slip_max_deg"
+            f"steady-state mu; {check}, or widen the search (jaxlap.steady_mu's steer_max_deg / slip_max_deg)"
         )
     if at_edge.any():
         notes.append(
             f"the best zero-yaw-moment state at {_listed(speeds[at_edge])} m/s lies at the largest steer searched, "
             f"{steer_max_deg:g} deg: the cornering limit may need more steer, so the steady-state mu there is a "
-            "lower bound; widen steer_max_deg"
+            "lower bound (jaxlap.steady_mu(car, steer_max_deg=...) searches further)"
         )
     return notes + cornering_load_warnings(car, steady)
 

@@ -215,7 +215,8 @@ def test_what_limits_a_steady_mu_is_named(car):
     notes = _ymd.steady_state_warnings(car, at_edge, steer_max_deg=15.0)
     assert notes == [
         "the best zero-yaw-moment state at 12 m/s lies at the largest steer searched, 15 deg: the cornering limit "
-        "may need more steer, so the steady-state mu there is a lower bound; widen steer_max_deg"
+        "may need more steer, so the steady-state mu there is a lower bound (jaxlap.steady_mu(car, "
+        "steer_max_deg=...) searches further)"
     ]
 
 
