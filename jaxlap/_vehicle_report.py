@@ -62,15 +62,15 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
         (the tyre models' steady-state mu, as the lap uses it) or "auto" (tyre when the car has tyre models).
 
     Returns:
-      A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times frontal
-      area; OpenLAP signs, negative = downforce / drag), drive, rev_limited_top_speed_mps, drag_limited_top_speed_mps,
-      top_speed_reached_mps, time_0_100_kph_s, time_75m_s, braking_distance_m (from the top speed reached to rest;
-      each None where the straight-line test does not reach it), grip (the friction they use, `grip_text`), gears
-      (list of dicts with gear, ratio, overall_ratio, upshift_speed_mps and rpm_before / rpm_after, None in the top
-      gear), peak_torque_Nm, peak_torque_rpm,
+      A dict with name, type, mass_kg, front_mass_pct, cl, cd, cl_a_m2 and cd_a_m2 (scaled coefficients, times
+      frontal area; OpenLAP signs, negative = downforce / drag), front_aero_pct, cg_height_m, tyre_radius_m, drive,
+      rev_limited_top_speed_mps, drag_limited_top_speed_mps, top_speed_reached_mps, time_0_100_kph_s, time_75m_s,
+      braking_distance_m (from the top speed reached to rest; each None where the straight-line test does not
+      reach it), grip (the friction they use, `grip_text`), gears (list of dicts with gear, ratio, overall_ratio,
+      upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
       peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name, or
-      "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in m/s,
-      times in s.
+      "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in
+      m/s, times in s.
     """
     veh, model = friction_vehicle(car, friction)
     if model == "workbook":
@@ -104,6 +104,9 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
         "cd": cd,
         "cl_a_m2": cl * area,
         "cd_a_m2": cd * area,
+        "front_aero_pct": 100 * float(veh.front_aero_fraction),
+        "cg_height_m": float(car.cg_height),
+        "tyre_radius_m": float(veh.tyre_radius),
         "drive": veh.drive,
         "rev_limited_top_speed_mps": float(v_rev),
         "drag_limited_top_speed_mps": float(drag.drag_limited_top_speed),
@@ -187,8 +190,11 @@ def format_vehicle_report(report: dict) -> str:
         ("mass", f"{r['mass_kg']:.1f} kg, {r['front_mass_pct']:.1f} % on the front axle"),
         (
             "aero",
-            f"CL {r['cl']:.3f}, CD {r['cd']:.3f}, ClA {r['cl_a_m2']:.3f} m^2, CdA {r['cd_a_m2']:.3f} m^2",
+            f"CL {r['cl']:.3f}, CD {r['cd']:.3f}, ClA {r['cl_a_m2']:.3f} m^2, CdA {r['cd_a_m2']:.3f} m^2, "
+            f"{r['front_aero_pct']:.1f} % of the downforce on the front axle",
         ),
+        ("CG height", f"{r['cg_height_m'] * 1e3:.0f} mm"),
+        ("tyre radius", f"{r['tyre_radius_m'] * 1e3:.1f} mm"),
         ("drive", r["drive"]),
         ("peak torque", f"{r['peak_torque_Nm']:.1f} N*m at {r['peak_torque_rpm']:.0f} rpm"),
         ("peak power", f"{r['peak_power_W'] / 1e3:.1f} kW at {r['peak_power_rpm']:.0f} rpm"),

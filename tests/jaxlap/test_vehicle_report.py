@@ -28,6 +28,8 @@ def test_report_fields(car, report):
     assert report["front_mass_pct"] == pytest.approx(100 * float(veh.front_mass_fraction))
     assert report["cl_a_m2"] == pytest.approx(float(veh.cl * veh.cl_scale * veh.frontal_area))
     assert report["cd_a_m2"] == pytest.approx(float(veh.cd * veh.cd_scale * veh.frontal_area))
+    assert report["front_aero_pct"] == pytest.approx(100 * float(veh.front_aero_fraction))
+    assert report["cg_height_m"] == float(car.cg_height) and report["tyre_radius_m"] == float(veh.tyre_radius)
     assert report["drive"] == veh.drive
     assert report["rev_limited_top_speed_mps"] == pytest.approx(float(solver.rev_limited_top_speed(veh)))
     assert 0 < report["top_speed_reached_mps"] <= report["drag_limited_top_speed_mps"] + 1e-3
