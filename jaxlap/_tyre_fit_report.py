@@ -80,13 +80,13 @@ def _bin_table(fits: list[tyre.BinFit]) -> list[str]:
     k_unit, k_factor, sh_unit, sh_factor, sv_unit, rms_unit = _TABLE[fits[0].direction]
     mu_label = f"{mu} [m]" if fits[0].direction == "aligning" else mu
     lines = [
-        f"  {'Fz [N]':>8}{'IA [deg]':>9}{'P [kPa]':>8}{'n':>6}{mu_label:>9}{k_unit:>12}{c:>6}{ep:>8}{en:>8}"
+        f"  {'Fz [N]':>8}{'gamma [deg]':>12}{'P [kPa]':>8}{'n':>6}{mu_label:>9}{k_unit:>12}{c:>6}{ep:>8}{en:>8}"
         f"{sh_unit:>10}{sv_unit:>9}{rms_unit:>10}{'R2':>9}"
     ]
     for f in fits:
         b, v = f.bin, f.values
         lines.append(
-            f"  {b.fz:8.1f}{round(math.degrees(b.gamma), 2) + 0.0:9.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
+            f"  {b.fz:8.1f}{round(math.degrees(b.gamma), 2) + 0.0:12.2f}{b.pressure / 1e3:8.1f}{f.n:6d}{v[mu]:9.4f}"
             f"{v[k] * k_factor:12.1f}{v[c]:6.3f}{v[ep]:8.3f}{v[en]:8.3f}{v[sh] * sh_factor:10.4f}{v[sv]:9.2f}"
             f"{f.rms:10.3f}{f.r2:9.5f}" + (f"  at bound: {', '.join(f.at_bounds)}" if f.at_bounds else "")
         )
@@ -101,7 +101,7 @@ def format_fit_report(fit: tyre.TyreFit) -> str:
     for s in fit.segmentations:
         lines += [s.report(), ""]
     for fits, title in (
-        (fit.lateral, "Per-bin pure lateral fits Fy0(alpha) (ISO-W; K = cornering stiffness):"),
+        (fit.lateral, "Per-bin pure lateral fits Fy0(alpha) (ISO-W: K = cornering stiffness, negative):"),
         (fit.longitudinal, "Per-bin pure longitudinal fits Fx0(kappa) (K = slip stiffness):"),
         (fit.aligning, "Per-bin aligning moment fits Mz0(alpha) (dz = peak Mz / Fz; K = aligning stiffness):"),
     ):

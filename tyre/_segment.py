@@ -138,14 +138,15 @@ class Segmentation:
         for _, _, reason in self.skipped:
             reasons[reason] = reasons.get(reason, 0) + 1
         lines += [f"  skipped: {n} x {reason}" for reason, n in reasons.items()]
-        slip = "SA [deg]" if self.kind == CORNERING else "SL [-]"
-        lines.append(f"  bin    Fz [N]  IA [deg]  P [kPa]  V [km/h]  SA set [deg]  samples  sweeps  {slip} range")
+        slip = "alpha [deg]" if self.kind == CORNERING else "kappa [-]"
+        lines.append("  (ISO-W axes, as the fits: alpha = -SA and kappa = SL of the TTC channels, gamma = IA)")
+        lines.append(f"  bin    Fz [N] gamma [deg]  P [kPa]  V [km/h]  alpha set [deg]  samples  sweeps  {slip} range")
         for i, b in enumerate(self.bins):
             s = np.degrees(b.slip) if self.kind == CORNERING else b.slip
-            set_alpha = "-" if math.isnan(b.alpha) else f"{math.degrees(b.alpha):.2f}"
+            set_alpha = "-" if math.isnan(b.alpha) else f"{math.degrees(b.alpha) + 0.0:.2f}"
             lines.append(
-                f"  {i:3d} {b.fz:9.1f} {math.degrees(b.gamma):9.2f} {b.pressure / 1e3:8.2f} {b.speed * 3.6:9.2f} "
-                f"{set_alpha:>13} {b.n:8d} {b.sweeps:7d}  {s.min():.3g} .. {s.max():.3g}"
+                f"  {i:3d} {b.fz:9.1f} {round(math.degrees(b.gamma), 2) + 0.0:11.2f} {b.pressure / 1e3:8.2f} "
+                f"{b.speed * 3.6:9.2f} {set_alpha:>16} {b.n:8d} {b.sweeps:7d}  {s.min():.3g} .. {s.max():.3g}"
             )
         return "\n".join(lines)
 
