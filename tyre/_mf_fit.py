@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._bin_fit import BinFit, fit_statistics, noise_sigma
-from ._coefficients import WRONG_STIFFNESS_SIGN, iso_w_cornering_stiffness
+from ._coefficients import PRESSURE_SPAN, WRONG_STIFFNESS_SIGN, iso_w_cornering_stiffness, pressure_problem
 from ._equations import forces
 from ._lm import least_squares
 from ._magic_formula import MagicFormula
@@ -171,7 +171,17 @@ def _select(terms: list[tuple[str, float, tuple[float, float], dict[str, int]]],
 def _base_model(
     fnomin: float, pressure: float, radius: float, stiffness: float, speed: float, ranges: dict
 ) -> MagicFormula:
-    """A neutral MF 6.1 model (all coefficients 0 or their defaults) at the data's nominal conditions."""
+    """A neutral MF 6.1 model (all coefficients 0 or their defaults) at the data's nominal conditions.
+
+    Raises:
+      ValueError: where the data's pressure is no tyre pressure (a pressure channel in another unit).
+    """
+    if pressure_problem(pressure):
+        low, high = PRESSURE_SPAN
+        raise ValueError(
+            f"the runs' middle pressure is {pressure / 1e3:.4g} kPa, not a tyre pressure ({low / 1e3:g} to "
+            f"{high / 1e3:g} kPa): check the unit of their channel P (the reader's warning above)"
+        )
     text = f"""[MDI_HEADER]
 FILE_TYPE = 'tir'
 FILE_VERSION = 3.0

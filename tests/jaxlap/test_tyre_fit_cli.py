@@ -118,3 +118,13 @@ def test_a_fit_that_is_no_tyre_model_writes_no_file(tmp_path, capsys):
     assert "kN" in err  # the reader's warning
     assert "jaxlap: error: the fitted tyre explains little of the measured lateral force (R2 0.0" in err
     assert err.count("explains little") == 1 and "no file written" in err and not out.exists()
+
+
+def test_a_pressure_channel_in_another_unit_is_named(tmp_path, capsys):
+    """Bar written into a kPa channel: the fit stops naming the channel, not a .tir key."""
+    truth = tyre.load_tir(examples.tyre)
+    corner = sweep_run(truth, "cornering", (300.0, 900.0), seed=5)
+    path = write_dat(tmp_path / "P1run1.dat", {**corner, "P": corner["P"] / 100})
+    assert main(["tyre", "fit", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "jaxlap: error: the runs' middle pressure is 0." in err and "check the unit of their channel P" in err
