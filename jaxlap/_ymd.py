@@ -495,6 +495,10 @@ def format_summary(summary: dict) -> str:
     for where, values in summary["derivatives"].items():
         terms = ", ".join(f"{name} {value:.4g} {units[name]}" for name, value in values.items())
         lines.append(f"  {where} derivatives: {terms}")
+    lines.append(
+        "    (ISO 8855; beta body slip, delta road-wheel steer; each diagram point is in steady state, its yaw rate "
+        "Ay/V, so dN_ddelta includes the yaw damping of the Ay the steer adds; a stable car has dN_dbeta > 0 at trim)"
+    )
     steady = summary["steady_mu"]
     if steady is None:
         lines.append("  steady mu: none (no zero-yaw-moment state with grip at any speed)")

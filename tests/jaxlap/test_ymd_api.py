@@ -51,6 +51,7 @@ def test_diagram_shapes_limit_and_derivatives(diagram):
     trim = diagram.derivatives["trim"]
     assert set(trim) == set(ymd.DERIVATIVE_NAMES) and set(diagram.derivatives) == {"trim", "limit"}
     assert trim["dN_dbeta"] > 0 and trim["dAy_ddelta"] > 0 and trim["dAy_dbeta"] < 0
+    assert trim["dN_ddelta"] < 0  # total along the steady states: the yaw damping of the added Ay wins (README)
     # Without a steady mu (no grip) the summary keeps its keys: a script reads null, not a missing key.
     without = _ymd.diagram_summary(diagram, None)
     assert without["steady_mu"] is None and "steady mu: none" in _ymd.format_summary(without)
