@@ -59,6 +59,11 @@ class Range:
             ok = ok & ((x < self.high) if self.open_high else (x <= self.high))
         return ok
 
+    def in_unit(self, factor: float) -> "Range":
+        """The range in a unit of `factor` SI units each (a bound of 0.2 rad is 11.46 deg for factor pi / 180)."""
+        low, high = (None if b is None else b / factor for b in (self.low, self.high))
+        return Range(low, high, self.open_low, self.open_high, self.why)
+
     def describe(self, unit: str = "") -> str:
         """E.g. '> 0 kg', 'within 0..1', 'within (0, 1]', 'a finite number', with `why` in brackets."""
         return self._interval(unit) + (f" ({self.why})" if self.why else "")

@@ -112,7 +112,7 @@ def range_message(name: str, value) -> str:
     """The one message for an out-of-range value, used by the reader, `with_params`, `--set` and `simulate`; a
     value that is no finite number (inf, or NaN from a blank) says so."""
     values = np.asarray(value, dtype=float)
-    shown = values.tolist()
+    shown = np.vectorize(lambda x: float(f"{x:.6g}"))(values).tolist()  # 6 digits: -0.261799, not -0.2617993877991494
     expected = parameter_info(name).expected()
     if not np.all(np.isfinite(values)) and not expected.startswith("a finite number"):
         expected = f"a finite number, {expected}"

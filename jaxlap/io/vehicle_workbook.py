@@ -84,7 +84,8 @@ def _read_number(param: Parameter, value, unit, where: str) -> float:
     number = finite_number(value, f"{where} ({param.name})", "a number" if key == "-" else f"a number in {key}")
     si = number * units[key]
     if not param.range.contains(np.asarray(si)):
-        raise ValueError(f"{where}: {range_message(param.name, si)} (cell: {value!r} {key})")
+        in_cell = "" if units[key] == 1 else f": {param.range.in_unit(units[key]).describe(key)}"
+        raise ValueError(f"{where}: {range_message(param.name, si)} (cell: {value!r} {key}{in_cell})")
     note = unusual_value_note(param, si)
     if note:
         warnings.warn(f"{where} ({param.name}): {note} (cell: {value!r} {key})", UserWarning, stacklevel=5)

@@ -176,7 +176,7 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (
             replace("Front Mass Distribution", 120),
             TORQUE,
-            r"row 5.*'front_mass_fraction' must be within 0\.\.1, got 1\.2 \(cell: 120 %\)",
+            r"row 5.*'front_mass_fraction' must be within 0\.\.1, got 1\.2 \(cell: 120 %: within 0\.\.100 %\)",
         ),
         (replace("Front Mass Distribution", -1), TORQUE, r"row 5.*front_mass_fraction"),
         (replace("Tyre Radius", 0), TORQUE, r"row 23, 'Tyre Radius': parameter 'tyre_radius' must be > 0 m, got 0"),
