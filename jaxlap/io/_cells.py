@@ -50,6 +50,15 @@ def open_workbook(path: str | Path) -> openpyxl.Workbook:
             ) from None
 
 
+def _is_decimal_comma(text: str) -> bool:
+    """Whether `text` is a number written with a decimal comma ('-3,2')."""
+    try:
+        float(text.strip().replace(",", "."))
+    except ValueError:
+        return False
+    return text.count(",") == 1
+
+
 def finite_number(value, where: str, expected: str = "a number") -> float:
     """A workbook cell as a finite float, or a ValueError saying where and what was expected."""
     if value is None or (isinstance(value, str) and not value.strip()):
@@ -59,7 +68,9 @@ def finite_number(value, where: str, expected: str = "a number") -> float:
     try:
         number = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected {expected}, got {value!r}") from None
+        comma = isinstance(value, str) and _is_decimal_comma(value)
+        hint = "; write the decimal point as '.' (Excel stored this number as text)" if comma else ""
+        raise ValueError(f"{where}: expected {expected}, got {value!r}{hint}") from None
     if not math.isfinite(number):
         raise ValueError(f"{where}: expected {expected}, got {value!r}")
     return number

@@ -166,6 +166,7 @@ def test_empty_gear_rows_are_dropped(tmp_path):
         (without("Air Density"), TORQUE, r"missing required parameter 'Air Density'.*kg/m3"),
         (without("Drive Type"), TORQUE, r"missing required parameter 'Drive Type'"),
         (replace("Total Mass", "heavy"), TORQUE, r"row 4, 'Total Mass' \(mass\): expected a number in kg, got 'heavy'"),
+        (replace("Total Mass", "300,5"), TORQUE, r"got '300,5'; write the decimal point as '\.'"),
         (
             replace("Total Mass", None),
             TORQUE,
