@@ -141,7 +141,7 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
             stacklevel=3,
         )
     if sectors.shape[0] == 0:
-        raise ValueError(f"{shape.info.source}: sheet 'Sectors': every sector starts at or beyond L = {length} m")
+        raise ValueError(f"{shape.info.source}: sheet 'Sectors': every sector starts at or beyond L = {length:g} m")
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
     bank_x, bank = within(shape.banking)
     return _Coarse(
@@ -275,7 +275,10 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     if not np.isfinite(mesh_size) or mesh_size <= 0:
         raise ValueError(f"mesh_size must be a finite length > 0 m, got {mesh_size}")
     if mesh_size > length:
-        raise ValueError(f"{coarse.info.source}: mesh_size {mesh_size} m is larger than the track length {length} m")
+        raise ValueError(
+            f"{coarse.info.source}: mesh_size {mesh_size:g} m is larger than the track length {length:.4g} m (are "
+            "the section lengths in metres?)"
+        )
     closed = coarse.info.config == "Closed"
     x = mesh_points(length, mesh_size)
     dx = np.diff(x)

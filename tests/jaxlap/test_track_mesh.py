@@ -180,7 +180,7 @@ def test_closed_track_closes(tmp_path):
     [
         (0.0, r"mesh_size must be .* > 0 m, got 0.0"),
         (-1.0, r"got -1.0"),
-        (500.0, r"h\.xlsx: mesh_size 500.0 m is larger than the track length 200.5 m"),
+        (500.0, r"h\.xlsx: mesh_size 500 m is larger than the track length 200.5 m"),
     ],
 )
 def test_mesh_size_errors(tmp_path, mesh_size, match):

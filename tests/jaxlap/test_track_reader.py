@@ -555,7 +555,7 @@ def test_shared_shape_tracks_load(shared, name):
 
 @pytest.mark.parametrize("name", ["Formula 1.xlsx", "OpenVEHICLE tmp.xlsx"])
 def test_shared_vehicle_workbooks_rejected(shared, name):
-    with pytest.raises(ValueError, match=r"missing sheet 'Shape'.*not an OpenTRACK shape-data workbook"):
+    with pytest.raises(ValueError, match=r"a vehicle workbook \(sheet 'Torque Curve', no sheet 'Shape'\), not a track"):
         load_track(shared / "data/openlap" / name)
 
 
