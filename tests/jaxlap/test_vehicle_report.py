@@ -61,7 +61,8 @@ def test_formatted_report_has_units(report):
     for unit in ("kg", "m^2", "N*m", "kW", "rpm", "m/s", "km/h", " s", " m "):
         assert unit in text
     assert f"{report['time_0_100_kph_s']:.3f} s" in text
-    assert len(text.splitlines()) == 17 + len(report["gears"])
+    assert len(text.splitlines()) == 19 + len(report["gears"])
+    assert "CG height               280 mm" in text and "tyre radius             228.0 mm" in text
     # The straight-line figures use the workbook's friction rows, which a tyre-based lap does not: it says so.
     assert "grip                    workbook friction rows (OpenDRAG): mu_x 1.500, mu_y 1.600" in text
     assert "the lap uses the tyre models' steady-state mu instead" in text
@@ -70,7 +71,7 @@ def test_formatted_report_has_units(report):
     grid_rear = {**report["tyres"], "rear": {"name": "coefficient grid", "tyre_side": None}}
     assert "; rear coefficient grid\n" in format_vehicle_report({**report, "tyres": grid_rear})
     plain = format_vehicle_report({**report, "tyres": None})  # an OpenLAP car without tyre models
-    assert "tyres" not in plain and len(plain.splitlines()) == 15 + len(report["gears"])
+    assert "tyres" not in plain and len(plain.splitlines()) == 17 + len(report["gears"])
 
 
 def test_a_figure_the_straight_line_test_never_reaches_says_so(car, report):
