@@ -47,7 +47,7 @@ def _checked_saved_car(car: Car, path: Path) -> Car:
         warnings.simplefilter("always")
         try:
             with_params(car, **{name: np.asarray(getattr(car, name)) for name in PARAMETER_NAMES})
-            car.vehicle
+            car.vehicle  # the solver's checks of the drive and the speed grid
         except ValueError as err:
             raise ValueError(f"{path}: {err}") from None
     for note in caught:

@@ -202,7 +202,7 @@ def load(path) -> Car | Track | TrackInfo:
 
 def _sourced(loaded, path: Path):
     """`loaded` with its `source` naming the saved file and, in brackets, the file it was first read from."""
-    info = loaded.info if isinstance(loaded, Track) else loaded
-    first = info.source.partition(_SAVED_FROM)[2].removesuffix(")") or info.source
-    info = dataclasses.replace(info, source=f"{path}{_SAVED_FROM}{first})" if first else str(path))
-    return dataclasses.replace(loaded, info=info) if isinstance(loaded, Track) else info
+    holder = loaded.info if isinstance(loaded, Track) else loaded  # the Car or TrackInfo with the source
+    first = holder.source.partition(_SAVED_FROM)[2].removesuffix(")") or holder.source
+    holder = dataclasses.replace(holder, source=f"{path}{_SAVED_FROM}{first})" if first else str(path))
+    return dataclasses.replace(loaded, info=holder) if isinstance(loaded, Track) else holder
