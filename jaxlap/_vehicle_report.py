@@ -67,10 +67,10 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
       rev_limited_top_speed_mps, drag_limited_top_speed_mps, top_speed_reached_mps, time_0_100_kph_s, time_75m_s,
       braking_distance_m (from the top speed reached to rest; each None where the straight-line test does not
       reach it), grip (the friction they use, `grip_text`), gears (list of dicts with gear, ratio, overall_ratio,
-      upshift_speed_mps and rpm_before / rpm_after, None in the top gear), peak_torque_Nm, peak_torque_rpm,
-      peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle its file name, or
-      "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with tyre_pressure_Pa. Speeds in
-      m/s, times in s.
+      upshift_speed_mps, upshift_to_gear and rpm_before / rpm_after, None in the top gear), peak_torque_Nm,
+      peak_torque_rpm, peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle
+      its file name, or "coefficient grid", and tyre_side, TYRESIDE upper case or None for a grid) with
+      tyre_pressure_Pa. Speeds in m/s, times in s.
     """
     veh, model = friction_vehicle(car, friction)
     if model == "workbook":
@@ -89,6 +89,7 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
                 "ratio": float(ratio),
                 "overall_ratio": float(ratio) * reduction,
                 "upshift_speed_mps": None if shift is None else shift["speed"],
+                "upshift_to_gear": None if shift is None else shift["to_gear"],
                 "rpm_before": None if shift is None else shift["engine_speed_before"] / RPM,
                 "rpm_after": None if shift is None else shift["engine_speed_after"] / RPM,
             }
@@ -219,5 +220,7 @@ def format_vehicle_report(report: dict) -> str:
         shift = "-"
         if g["upshift_speed_mps"] is not None:
             shift = f"{_speed(g['upshift_speed_mps']):<24}{g['rpm_before']:.0f} -> {g['rpm_after']:.0f} rpm"
+            if g["upshift_to_gear"] != g["gear"] + 1:  # gears out of order, or one the ideal choice skips
+                shift += f" (into gear {g['upshift_to_gear']})"
         lines.append(f"  {g['gear']:<6}{g['ratio']:7.3f}{g['overall_ratio']:9.3f}   {shift}")
     return "\n".join(lines)

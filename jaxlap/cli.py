@@ -62,6 +62,11 @@ def _enable_x64() -> None:
         _traced.set_folder(folder / "traced")
 
 
+def changes_text(changes: dict) -> str:
+    """The --set changes of a command as printed: 'mass=280.0, cl=-2.5 (--set, SI units)'."""
+    return ", ".join(f"{k}={v}" for k, v in changes.items()) + " (--set, SI units)"
+
+
 def _parse_set(items: list[str]) -> dict:
     """NAME=VALUE pairs; a comma-separated VALUE is a vector (e.g. gear_ratios=2.6,2.1,1.8)."""
     from ._params import parameter_info
@@ -145,8 +150,7 @@ def _format_lap(result, mesh_size: float) -> str:
         f"mu_y {result.settings['mu_y']:.3f}",
     ]
     if "vehicle_changes" in result.settings:
-        changed = ", ".join(f"{k}={v}" for k, v in result.settings["vehicle_changes"].items())
-        lines.append(f"  vehicle changes     {changed} (--set, SI units)")
+        lines.append(f"  vehicle changes     {changes_text(result.settings['vehicle_changes'])}")
     if "log_mode" in result.settings:
         lines.append(
             f"  logged curvature    from {result.settings['log_mode']}, smoothed over "
@@ -185,7 +189,7 @@ def cmd_lap(args) -> int:
     except ValueError:  # a failed lap: the readers' notes may say why (a steep grade, a unit)
         print_warnings(read)
         raise
-    changes = _parse_set(args.set or [])
+    changes = _parse_set(args.set or [])  # checked by _load_car
     settings = {**result.settings, "vehicle_changes": changes} if changes else result.settings
     result = dataclasses.replace(result, warnings=read + result.warnings, settings=settings)
     print_warnings(result.warnings)
@@ -223,6 +227,8 @@ def cmd_drag(args) -> int:
     braking = straight_line_text(r["braking_distance_m"], "8.1f", "m")
     print(f"  braking to rest          {braking} from the top speed reached")
     print(f"  grip                     {r['grip']}")
+    if args.set:
+        print(f"  vehicle changes          {changes_text(_parse_set(args.set))}")
     return 0
 
 
@@ -244,6 +250,8 @@ def cmd_vehicle(args) -> int:
 
     car = _load_car(args)
     print(format_vehicle_report(vehicle_report(car, args.friction)))
+    if args.set:
+        print(f"  vehicle changes         {changes_text(_parse_set(args.set))}")
     _save_and_plot(car, args, functools.partial(plot_vehicle, friction=args.friction))
     return 0
 

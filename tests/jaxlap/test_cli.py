@@ -58,6 +58,8 @@ def test_lap_with_set_and_out(tmp_path, capsys):
 def test_drag_vehicle_track_new(tmp_path, capsys):
     assert main(["drag"]) == 0
     assert "0-100 km/h" in capsys.readouterr().out
+    assert main(["drag", "--set", "mass=280"]) == 0  # what was changed is printed, as by jaxlap lap
+    assert "vehicle changes          mass=280.0 (--set, SI units)" in capsys.readouterr().out
     assert main(["vehicle", "--out", str(tmp_path / "v"), "--save", str(tmp_path / "car.npz")]) == 0
     assert "top speed" in capsys.readouterr().out
     assert main(["track", "--out", str(tmp_path / "t"), "--save", str(tmp_path / "track.npz")]) == 0

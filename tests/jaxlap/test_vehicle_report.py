@@ -89,6 +89,10 @@ def test_gears_out_of_order_warn_and_the_straight_line_test_still_runs(car, repo
         swapped = jaxlap.with_params(car, gear_ratios=[2.0, 2.75, 1.67, 1.44, 1.3, 1.21])
     drag = vehicle_report(swapped)
     assert drag["top_speed_reached_mps"] == pytest.approx(report["top_speed_reached_mps"], rel=1e-3)
+    # The shift table says where the ideal gear choice goes (gear 2 pulls best from rest, then 1, then 3).
+    assert [g["upshift_to_gear"] for g in report["gears"]] == [2, 3, 4, 5, 6, None]
+    assert "(into gear" not in format_vehicle_report(report)
+    assert "(into gear" in format_vehicle_report(drag)
     assert drag["time_0_100_kph_s"] == pytest.approx(report["time_0_100_kph_s"], rel=0.02)
 
 
