@@ -81,7 +81,9 @@ def format_track_report(report: dict) -> str:
         f"  Mesh:              {report['n_points']} points at {report['mesh_size_m']:g} m",
         f"  Corners:           {report['n_corners']} (runs of |curvature| > {report['corner_curvature_1pm']:g} 1/m "
         "turning one way)",
-        f"  Geometric apexes:  {len(report['apex_distances_m'])}" + (f" at {apexes} m" if apexes else ""),
+        f"  Geometric apexes:  {len(report['apex_distances_m'])}"
+        + (f" at {apexes} m" if apexes else "")
+        + " (OpenLAP's: the first point of each curvature peak, none at the track's ends)",
         f"  Elevation:         {report['elevation_min_m']:.1f} to {report['elevation_max_m']:.1f} m "
         f"(range {report['elevation_range_m']:.1f} m)",
         f"  Max |curvature|:   {report['max_abs_curvature_1pm']:.4g} 1/m (min radius {report['min_radius_m']:.4g} m)",
