@@ -99,7 +99,7 @@ def _tested(model) -> _TestedRange:
     if isinstance(model, tyre.CoefficientGrid):
         pressures = (float(np.min(model.pressure)), float(np.max(model.pressure)))
         return _TestedRange(
-            "coefficient grid", "the grid holds its edge values beyond them", float(np.max(model.fz)), pressures
+            model.label, "the grid holds its edge values beyond them", float(np.max(model.fz)), pressures
         )
     fz_max = tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
     pressures = tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")

@@ -92,9 +92,11 @@ def without_labels(model):
     """The car's right-hand tyre (`right_hand`) without its labels (file name, parsed source, TYRESIDE), which
     then no longer change its forces.
 
-    Two cars whose tyres differ only by these labels then share one compiled function. A `CoefficientGrid` (no
-    labels) or None is returned as it is.
+    Two cars whose tyres differ only by these labels then share one compiled function. A `CoefficientGrid` loses
+    its name; None is returned as it is.
     """
     if isinstance(model, MagicFormula):
         return dataclasses.replace(right_hand(model), name="", source=None, tyreside="UNKNOWN")
+    if model is not None and model.name:  # a CoefficientGrid
+        return dataclasses.replace(model, name="")
     return model

@@ -39,12 +39,19 @@ class CoefficientGrid(eqx.Module):
         ``ey_pos``/``ey_neg`` (E for αy ≥ 0 / < 0), ``shy`` (rad), ``svy`` (N), and
         optionally the longitudinal set ``mux``, ``kxk`` (N), ``cx``, ``ex_pos``/``ex_neg``, ``shx``,
         ``svx`` (N).
+      name: A label, the file name for a grid read by `load_grid` (static; `without_labels` drops it).
     """
 
     gamma: Array
     fz: Array
     pressure: Array
     values: dict[str, Array]
+    name: str = eqx.field(static=True, default="")
+
+    @property
+    def label(self) -> str:
+        """'coefficient grid', with its name after it when it has one (reports, messages)."""
+        return f"coefficient grid {self.name}".rstrip()
 
     def __check_init__(self):
         for axis in ("gamma", "fz", "pressure"):
@@ -339,7 +346,7 @@ def load_grid(path: str | pathlib.Path) -> CoefficientGrid:
     data = _read_grid_arrays(path)
     axes = {k: jnp.asarray(data.pop(k)) for k in ("gamma", "fz", "pressure")}
     try:
-        return CoefficientGrid(**axes, values={k: jnp.asarray(v) for k, v in data.items()})
+        return CoefficientGrid(**axes, values={k: jnp.asarray(v) for k, v in data.items()}, name=path.name)
     except ValueError as err:
         raise ValueError(f"{path}: {err}") from None
 

@@ -72,6 +72,9 @@ def test_save_load_round_trip(grid, tmp_path, suffix):
         np.testing.assert_array_equal(loaded.values[key], value)
     with pytest.raises(ValueError, match="npz or .json"):
         tyre.save_grid(grid, tmp_path / "grid.csv")
+    # A loaded grid is labelled by its file (reports name it); the label does not reach compiled functions.
+    assert grid.label == "coefficient grid" and loaded.label == f"coefficient grid grid{suffix}"
+    assert tyre.without_labels(loaded).name == ""
 
 
 @pytest.mark.parametrize(
