@@ -35,9 +35,12 @@ def test_fsae_reference_through_readers(shared):
     assert result.kpis["percent_in_corners"] == pytest.approx(ref["percent_in_corners"])
     assert result.kpis["percent_in_accel"] == pytest.approx(ref["percent_in_accel"], abs=1.0)
     assert result.kpis["percent_in_gear"] == [pytest.approx(ref["percent_in_gear"])]  # one gear
-    # OpenLAP writes an apex's throttle into every pass (quirk 6), so its fuel, an integral of the throttle's
-    # power, comes out 1.3 % lower here; jaxlap keeps each point's own throttle.
-    assert result.kpis["fuel_used_kg"] == pytest.approx(ref["fuel_cons_total_kg"], rel=0.02)
+    # OpenLAP writes an apex's throttle into every pass (quirk 6) and jaxlap keeps each point's own, so the KPIs
+    # built on the throttle differ (README, "Accuracy against OpenLAP"): the fuel 1.3 % higher here, the time at
+    # full throttle 79.4 % against 77.9 % of OpenLAP's final trace.
+    assert result.kpis["fuel_used_kg"] / ref["fuel_cons_total_kg"] == pytest.approx(1.013, abs=1e-3)
+    assert result.kpis["percent_in_full_throttle"] == pytest.approx(79.4, abs=0.05)
+    assert ref["percent_in_full_tps_corrected_derived"] == pytest.approx(77.9, abs=0.05)
 
 
 # Each track is a shape of its own, so a compilation of its own: three (a workbook with elevation, a closed and an
