@@ -43,6 +43,7 @@ MAX_RESOLUTION = 401  # angles per axis of a diagram: 401 x 401 points take minu
 #: outer rear wheel beyond the bundled tyre's FZMAX of 2000 N, which hardly moves its mu.
 EXTRAPOLATED_WEIGHT_SHARE = 0.1
 PRESSURE_SCATTER = 2e3  # Pa: a rig's scatter about its set pressure; a pressure this near the tested ones is tested
+CAMBER_SCATTER = math.radians(0.25)  # rad: a rig's scatter about its set inclination, likewise
 ANGLE_LIMIT_DEG = 90.0  # steer and body slip stay below it: at 90 deg a wheel or the car moves sideways
 DIAGRAM_SPEED = 16.0  # m/s: the default speed of a single diagram (`jaxlap ymd`, `jaxlap.sweep`)
 # A single diagram's default steer and body-slip ranges, ± deg: wide enough that the bundled car's limit point at
@@ -86,24 +87,28 @@ def _pressures(low, high) -> str:
 
 
 class _TestedRange(NamedTuple):
-    """What a tyre model's data covers: its name in messages, what it does beyond, the largest tested load (N)
-    and the tested pressures (Pa); None where the file does not say."""
+    """What a tyre model's data covers: its name in messages, what it does beyond, the largest tested load (N),
+    the tested pressures (Pa) and inclinations (rad, ISO-W, of the data as measured); None where the file does not
+    say."""
 
     label: str
     beyond: str
     fz_max: float | None
     pressures: tuple[float | None, float | None]
+    inclinations: tuple[float | None, float | None]
 
 
 def _tested(model) -> _TestedRange:
     if isinstance(model, tyre.CoefficientGrid):
         pressures = (float(np.min(model.pressure)), float(np.max(model.pressure)))
-        return _TestedRange(
-            model.label, "the grid holds its edge values beyond them", float(np.max(model.fz)), pressures
-        )
+        inclinations = (float(np.min(model.gamma)), float(np.max(model.gamma)))
+        beyond = "the grid holds its edge values beyond them"
+        return _TestedRange(model.label, beyond, float(np.max(model.fz)), pressures, inclinations)
     fz_max = tyre.tested_range(model, "FZ", "VERTICAL_FORCE_RANGE")[1]
     pressures = tyre.tested_range(model, "PRES", "INFLATION_PRESSURE_RANGE")
-    return _TestedRange(f"{model.name!r}", "the Magic Formula extrapolates beyond them", fz_max, pressures)
+    inclinations = tyre.tested_range(model, "CAM", "INCLINATION_ANGLE_RANGE")
+    beyond = "the Magic Formula extrapolates beyond them"
+    return _TestedRange(f"{model.name!r}", beyond, fz_max, pressures, inclinations)
 
 
 def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
@@ -111,7 +116,8 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     extrapolated: a static corner load at `speed` (m/s, weight and downforce) above the largest tested load (a
     grid's last load, a .tir's FZMAX), and the tyre pressure more than `PRESSURE_SCATTER` outside the tested
     pressures (a grid's pressure axis, a .tir's PRESMIN..PRESMAX: a fit to one set pressure spans only the rig's
-    scatter about it). Computed on the host: reading a car compiles nothing. The loads at the cornering limit
+    scatter about it), and the static camber outside the tested inclinations (`_static_camber_note`). Computed on
+    the host: reading a car compiles nothing. The loads at the cornering limit
     are checked where the steady-state mu is solved (`cornering_load_warnings`)."""
     loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2
     pressure = float(car.tyre_pressure)
@@ -132,7 +138,28 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
                 f"the {axle} tyre model ({tested.label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
                 f"pressure is {pressure / 1e3:g} kPa: {tested.beyond}, so its friction there is a guess"
             )
+        note = _static_camber_note(axle, model, tested, float(getattr(car, f"camber_{axle}")))
+        if note:
+            notes.append(note)
     return notes
+
+
+def _static_camber_note(axle: str, model, tested: _TestedRange, camber: float) -> str | None:
+    """Where the car's static camber (rad, negative = top inward) runs the tyre's data outside its tested
+    inclinations, by more than `CAMBER_SCATTER`. Both wheels of an axle run the car's right-hand tyre at
+    inclination = camber (ISO-W), which is the data as measured unless the model mirrors a left tyre's (then
+    -camber)."""
+    low, high = tested.inclinations
+    mirrored = isinstance(model, tyre.MagicFormula) and tyre.right_hand(model).mirrored
+    gamma = -camber if mirrored else camber
+    if (low is None or gamma >= low - CAMBER_SCATTER) and (high is None or gamma <= high + CAMBER_SCATTER):
+        return None
+    span = f"{math.degrees(low or 0.0):.3g} to {math.degrees(high or 0.0):.3g} deg"
+    return (
+        f"the {axle} tyre model ({tested.label}) was tested at inclinations {span} (ISO-W, as measured), but the "
+        f"car's static {axle} camber of {math.degrees(camber):.3g} deg runs it at {math.degrees(gamma):.3g} deg: "
+        f"{tested.beyond}, so its friction there is a guess"
+    )
 
 
 def steady_state_warnings(car, steady: ymd.SteadyMu, steer_max_deg: float = STEADY_MU_STEER_MAX_DEG) -> list[str]:

@@ -2,6 +2,7 @@
 
 import csv
 import dataclasses
+import math
 import json
 import warnings
 
@@ -182,7 +183,7 @@ def test_the_steady_states_corner_loads_balance_the_car(car):
 def test_cornering_loads_above_the_tested_loads_are_named(car, tmp_path):
     # Static loads of 700-900 N pass a 1100 N grid, but the outer wheels at the limit carry about 1300-1500 N:
     # the grid holds its 1100 N values there, and every speed weight rests on them.
-    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 600.0, 1100.0])
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[-0.03, 0.02], fz=[200.0, 600.0, 1100.0])
     on_grid = dataclasses.replace(car, tyre_front=grid, tyre_rear=grid)
     assert _ymd.tested_range_warnings(on_grid) == []
     with pytest.warns(UserWarning) as record:
@@ -242,14 +243,32 @@ def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
         notes = _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=pressure))
         assert len(notes) == 2 and f"tyre pressure is {pressure / 1e3:g} kPa" in notes[1]
         assert "the rear tyre model ('FSAE_Defaults.tir') was tested from 50 to 150 kPa" in notes[1]
-    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[70e3, 90e3])
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[-0.03, 0.02], fz=[200.0, 1500.0], pressure=[70e3, 90e3])
     at_grid = dataclasses.replace(car, tyre_front=grid, tyre_rear=grid)
     assert _ymd.tested_range_warnings(at_grid) == []
     notes = _ymd.tested_range_warnings(dataclasses.replace(at_grid, tyre_pressure=100e3))
     assert notes[0].startswith("the front tyre model (coefficient grid) was tested from 70 to 90 kPa")
     # A fit to one set pressure (12 psi) spans only the rig's scatter about it: the car's 83 kPa is tested.
-    one = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[82.73e3, 82.75e3])
+    one = tyre.grid_from_model(car.tyre_front, gamma=[-0.03, 0.02], fz=[200.0, 1500.0], pressure=[82.73e3, 82.75e3])
     assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=one, tyre_rear=one, tyre_pressure=83e3)) == []
+
+
+def test_a_static_camber_outside_the_tested_inclinations_is_named(car):
+    """A TTC-like left tyre tested at 0..4 deg: the car's -1.5 deg runs its data at +1.5 deg (the right-hand
+    tyre mirrors it), inside; +1 deg of camber runs it at -1 deg, outside. A grid is right-hand data as it is."""
+    tested = tyre.replace(car.tyre_front, CAMMIN=0.0, CAMMAX=math.radians(4.0))
+    assert tested.tyreside == "LEFT"
+    ttc_like = dataclasses.replace(car, tyre_front=tested, tyre_rear=tested)
+    assert _ymd.tested_range_warnings(jaxlap.with_params(ttc_like, camber_front=math.radians(-1.5))) == []
+    (note,) = _ymd.tested_range_warnings(jaxlap.with_params(ttc_like, camber_front=math.radians(1.0)))
+    assert note == (
+        "the front tyre model ('FSAE_Defaults.tir') was tested at inclinations 0 to 4 deg (ISO-W, as measured), but "
+        "the car's static front camber of 1 deg runs it at -1 deg: the Magic Formula extrapolates beyond them, so "
+        "its friction there is a guess"
+    )
+    grid = tyre.grid_from_model(car.tyre_front, gamma=[0.0, 0.02], fz=[200.0, 1500.0], pressure=[70e3, 90e3])
+    notes = _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=grid, tyre_rear=grid))
+    assert any("front tyre model (coefficient grid) was tested at inclinations 0 to 1.15 deg" in n for n in notes)
 
 
 def test_steady_mu_searches_every_steer_column_and_converges_with_the_step(car):
