@@ -221,7 +221,7 @@ _compiled_tyre_friction = sensitivity.OnePointJit(_tyre_friction)
 def friction_vehicle(car: Car, friction: Friction = "workbook") -> tuple[solver.Vehicle, str]:
     """The solver's vehicle with the friction of `friction`, and its model (`friction_model`): the workbook's rows,
     or the tyre models' steady-state mu as a lap uses it (one compiled call, from a saved trace in the CLI), for
-    the straight-line test and the figures."""
+    the straight-line test and the figures; a ValueError, as the lap's, where that mu is 0."""
     model = friction_model(car, friction)
     if model == "workbook":
         return car.vehicle, model
@@ -233,6 +233,8 @@ def friction_vehicle(car: Car, friction: Friction = "workbook") -> tuple[solver.
         _compiled_tyre_friction,
         sensitivity.one_point_compiler_options(),
     )
+    if not float(mu[1]) > 0:
+        raise ValueError(f"car {car.name!r}: {_no_steady_mu(car)}")
     return with_friction(car.vehicle, *mu), model
 
 
@@ -316,6 +318,16 @@ def _saved_or_compiled(name: str, fn, compiled, car: Car, track: Track, options:
     )
 
 
+def _no_steady_mu(car: Car) -> str:
+    """Why a tyre-based lap (or straight-line test) of `car` has no grip: its steady-state mu is 0."""
+    tyres = " and ".join(sorted({repr(t.name) for t in (car.tyre_front, car.tyre_rear)}))
+    return (
+        f"the four-wheel model with the tyre model(s) {tyres} found no steady-state friction coefficient (no speed "
+        "reached a zero-yaw-moment state with grip); check the tyre data (signs, scalings such as LMUY) and the "
+        "chassis (track widths, mass, CG height, roll centres) with `jaxlap ymd`"
+    )
+
+
 def failure_message(lap: Lap, car: Car, track: Track) -> str:
     """What went wrong, from the status code and its index (no recomputation)."""
     sol = lap.solution
@@ -327,12 +339,7 @@ def failure_message(lap: Lap, car: Car, track: Track) -> str:
     i = int(sol.failed_at)
     at = f"{float(track.distance[i]):.1f} m (mesh point {i})" if i >= 0 else "an unknown point"
     if car.tyre_front is not None and not float(lap.mu_y) > 0:  # the workbook's mu is range-checked, > 0
-        tyres = " and ".join(sorted({repr(t.name) for t in (car.tyre_front, car.tyre_rear)}))
-        return (
-            f"{where}: the four-wheel model with the tyre model(s) {tyres} found no steady-state friction coefficient "
-            "(no speed reached a zero-yaw-moment state with grip); check the tyre data (signs, scalings such as "
-            "LMUY) and the chassis (track widths, mass, CG height, roll centres) with `jaxlap ymd`"
-        )
+        return f"{where}: {_no_steady_mu(car)}"
     if status == solver.LapStatus.cannot_complete:
         return f"{where}: cannot complete the lap, its speed drops to zero at {at}; check power, grip and gearing"
     if status == solver.LapStatus.drag_not_converged:

@@ -131,3 +131,5 @@ def test_the_straight_line_test_on_the_tyre_models_grip(car, report, capsys, tmp
     assert f"mu_y {mu_y:.3f}" in out and (tmp_path / "vehicle_ggv.png").exists()
     with pytest.raises(ValueError, match="has no tyre models"):
         vehicle_report(dataclasses.replace(car, tyre_front=None, tyre_rear=None), "tyre")
+    with pytest.raises(ValueError, match="found no steady-state friction coefficient"):  # as the lap says, not mu 0
+        vehicle_report(jaxlap.with_params(car, **{"tyre.LMUY": 0.001}), "tyre")

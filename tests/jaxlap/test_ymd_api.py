@@ -2,8 +2,8 @@
 
 import csv
 import dataclasses
-import math
 import json
+import math
 import warnings
 
 import equinox as eqx
