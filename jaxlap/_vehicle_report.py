@@ -69,7 +69,7 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
       reach it), grip (the friction they use, `grip_text`), gears (list of dicts with gear, ratio, overall_ratio,
       upshift_speed_mps, upshift_to_gear and rpm_before / rpm_after, None in the top gear), peak_torque_Nm,
       peak_torque_rpm, peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle
-      its file name (with "(coefficient grid)" for a grid), and tyre_side, TYRESIDE upper case or None for a grid) with
+      its file name, a grid's `label`, and tyre_side, TYRESIDE upper case or None for a grid) with
       tyre_pressure_Pa. Speeds in m/s, times in s.
     """
     veh, model = friction_vehicle(car, friction)
