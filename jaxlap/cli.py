@@ -306,10 +306,11 @@ def cmd_tyre_fit(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         fit = tyre.fit_ttc(args.runs, options)
-    print_warnings([note for note in warning_lines(caught) if note != fit.problem()])  # that one is the error
+    problem = fit.problem()
+    print_warnings([note for note in warning_lines(caught) if note != problem])  # that one is the error
     print(format_fit_report(fit))
-    if fit.problem():
-        raise ValueError(f"{fit.problem()}; no file written")
+    if problem:
+        raise ValueError(f"{problem}; no file written")
     for path in (args.out, args.grid):
         if path:
             Path(path).parent.mkdir(parents=True, exist_ok=True)

@@ -122,13 +122,9 @@ def replace(model: MagicFormula, **coefficients: ArrayLike) -> MagicFormula:
         note = None if isinstance(value, jax.core.Tracer) else unusual_coefficient_note(key.upper(), value)
         if note:
             warnings.warn(f"{label}: coefficient {note}", stacklevel=2)
-    signs = [changed.params[k] for k in STIFFNESS_SIGN_KEYS]
     touched = {k.upper() for k in coefficients} & set(STIFFNESS_SIGN_KEYS)
-    if (
-        touched
-        and not any(isinstance(v, jax.core.Tracer) for v in signs)
-        and not iso_w_cornering_stiffness(changed.params)
-    ):
+    concrete = not any(isinstance(changed.params[k], jax.core.Tracer) for k in STIFFNESS_SIGN_KEYS)
+    if touched and concrete and not iso_w_cornering_stiffness(changed.params):
         warnings.warn(f"{label}: {WRONG_STIFFNESS_SIGN}", stacklevel=2)
     return changed
 

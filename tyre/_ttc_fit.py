@@ -185,6 +185,7 @@ def fit_ttc(runs: list[str | pathlib.Path | TTCRun], options: SegmentOptions = S
     mf = fit_mf61(lateral, longitudinal, cornering, combined)
     grid, sources = build_grid(lateral, longitudinal, mf.model)
     fit = TyreFit(segs, lateral, longitudinal, aligning, mf, grid, sources)
-    if fit.problem():
-        warnings.warn(fit.problem(), stacklevel=2)
+    problem = fit.problem()
+    if problem:
+        warnings.warn(problem, stacklevel=2)
     return fit

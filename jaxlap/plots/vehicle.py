@@ -41,8 +41,8 @@ def _top_speeds(vehicle: solver.Vehicle):
 @jax.jit
 def _forces(vehicle: solver.Vehicle, speed):
     """Per gear (speed, force) along the torque curve, and at `speed` (m/s) the ideal envelope, the aero drag, the
-    rolling resistance and the driven tyres' traction limit on the workbook's grip (OpenDRAG's), N (before
-    `power_factor` per gear, with it for the envelope)."""
+    rolling resistance and the driven tyres' traction limit on the vehicle's grip (`friction_vehicle`'s), N
+    (before `power_factor` per gear, with it for the envelope)."""
     forces = solver._forces
     curves = solver.gear_curves(vehicle)
     loads = forces.point_loads(vehicle, speed, forces.FLAT)
