@@ -28,7 +28,8 @@ CAR = dict(
     mass=280.0, front_mass_fraction=0.47, wheelbase=1.53, cg_height=0.3, track_front=1.22, track_rear=1.18,
     roll_stiffness_front=20000.0, roll_stiffness_rear=17000.0, roll_centre_front=0.03, roll_centre_rear=0.05,
     cl=-3.0, front_aero_fraction=0.45, frontal_area=1.1, air_density=1.2, camber_front=-0.02, camber_rear=-0.01,
-    camber_gain_front=0.6, camber_gain_rear=0.5, tyre_pressure=83e3, tyre_grip_factor=0.75,
+    camber_gain_front=0.6, camber_gain_rear=0.5, tyre_pressure_front=83e3, tyre_pressure_rear=83e3,
+    tyre_grip_factor=0.75,
 )  # fmt: skip
 GRADIENT_PARAMETERS = ("cg_height", "track_front", "roll_stiffness_front", "camber_front", "tyre_grip_factor")
 SPEED = 16.0
@@ -50,11 +51,11 @@ def np_model(c, p, speed, steer, slip, a):
     fy_total, moment = 0.0, 0.0
     axles = (
         ((1 - w) * length, c["track_front"], w, c["front_aero_fraction"], c["roll_stiffness_front"],
-         c["roll_centre_front"], c["camber_front"], c["camber_gain_front"], steer),
+         c["roll_centre_front"], c["camber_front"], c["camber_gain_front"], c["tyre_pressure_front"], steer),
         (-w * length, c["track_rear"], 1 - w, 1 - c["front_aero_fraction"], c["roll_stiffness_rear"],
-         c["roll_centre_rear"], c["camber_rear"], c["camber_gain_rear"], 0.0),
+         c["roll_centre_rear"], c["camber_rear"], c["camber_gain_rear"], c["tyre_pressure_rear"], 0.0),
     )  # fmt: skip
-    for x, track, share, aero, stiffness, rc, camber, gain, delta in axles:
+    for x, track, share, aero, stiffness, rc, camber, gain, pressure, delta in axles:
         load = c["mass"] * G * share + aero * down
         transfer = c["mass"] / track * (arm * stiffness / k_total + share * rc) * a
         for side, mirror in ((0.5, -1.0), (-0.5, 1.0)):  # left (mirrored), right
@@ -65,7 +66,7 @@ def np_model(c, p, speed, steer, slip, a):
             alpha = np.arctan2(vy * cd - vx * sd, vx * cd + vy * sd)
             fz = np.maximum(0.5 * load + mirror * transfer, 0.0)
             gamma = mirror * camber + gain * roll
-            _, fy = numpy_fx_fy(pg, fz, 0.0 * fz, mirror * alpha, mirror * gamma, c["tyre_pressure"])
+            _, fy = numpy_fx_fy(pg, fz, 0.0 * fz, mirror * alpha, mirror * gamma, pressure)
             fy = mirror * fy
             fy_total = fy_total + fy * cd
             moment = moment + x * fy * cd + y * fy * sd

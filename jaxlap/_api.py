@@ -186,13 +186,17 @@ def _longitudinal_ratio(car: Car) -> jax.Array:
     coefficient grid without longitudinal data.
     """
     ratios = []
-    for model, share in ((car.tyre_front, car.front_mass_fraction), (car.tyre_rear, 1 - car.front_mass_fraction)):
+    axles = (
+        (car.tyre_front, car.front_mass_fraction, car.tyre_pressure_front),
+        (car.tyre_rear, 1 - car.front_mass_fraction, car.tyre_pressure_rear),
+    )
+    for model, share, pressure in axles:
         fz = car.mass * solver.G * share / 2
         if isinstance(model, tyre.MagicFormula):
-            out = tyre.forces(model, fz, 0.0, 0.0, 0.0, car.tyre_pressure)
+            out = tyre.forces(model, fz, 0.0, 0.0, 0.0, pressure)
             ratios.append(jnp.abs(out.mux / out.muy))
         elif model.has_longitudinal:
-            values = tyre.interpolate(model, 0.0, fz, car.tyre_pressure)
+            values = tyre.interpolate(model, 0.0, fz, pressure)
             ratios.append(jnp.abs(values["mux"] / values["muy"]))
         else:
             ratios.append(jnp.ones_like(fz))

@@ -83,7 +83,8 @@ class Car(eqx.Module):
     roll_stiffness_rear: Scalar
     roll_centre_front: Scalar
     roll_centre_rear: Scalar
-    tyre_pressure: Scalar
+    tyre_pressure_front: Scalar
+    tyre_pressure_rear: Scalar
     camber_front: Scalar
     camber_rear: Scalar
     camber_gain_front: Scalar

@@ -96,6 +96,8 @@ ROLL_STIFFNESS_USUAL = Range(1e3, 1e6)
 #: Lift coefficients of race cars: up to about -5 (downforce, OpenLAP's sign) and at most a little lift; a CL of +3
 #: is downforce typed with the wrong sign.
 CL_USUAL = Range(-8.0, 0.5, why="check the sign: negative CL is downforce (OpenLAP's sign)")
+#: A tyre's inflation pressure, Pa: the span of the tyre models' pressures (`tyre.PRESSURE_SPAN`).
+TYRE_PRESSURE = Range(*tyre.PRESSURE_SPAN, why="10 to 1000 kPa: 83 kPa is 83000")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
 #: the four-wheel model when the lap uses the tyre models' friction, or only when it uses the workbook's.
 Effect = Literal["lap", "none", "tyre model", "workbook friction"]
@@ -269,10 +271,12 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("roll_centre_rear", "m", ANY, "Rear roll centre height above the ground; 0 = none.", "Chassis", 0.01,
        "tyre model", row="Rear Roll Centre Height", kind="length", sheet_unit="mm", default=0.0,
        aliases=("Rear Roll Center Height",), openlap_row=False),
-    _P("tyre_pressure", "Pa", Range(*tyre.PRESSURE_SPAN, why="10 to 1000 kPa: 83 kPa is 83000"),
-       "Inflation pressure of all four tyres.", "Tyres", 6894.757,
-       "tyre model", row="Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
-       aliases=("Tire Pressure",), openlap_row=False),
+    _P("tyre_pressure_front", "Pa", TYRE_PRESSURE, "Inflation pressure of the front tyres.", "Tyres", 6894.757,
+       "tyre model", row="Front Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
+       aliases=("Front Tire Pressure",), openlap_row=False),
+    _P("tyre_pressure_rear", "Pa", TYRE_PRESSURE, "Inflation pressure of the rear tyres.", "Tyres", 6894.757,
+       "tyre model", row="Rear Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
+       aliases=("Rear Tire Pressure",), openlap_row=False),
     _P("camber_front", "rad", Range(-0.2, 0.2), "Front static camber; negative = top of the wheel inward.",
        "Tyres", 0.25 * DEG, "tyre model", row="Front Static Camber", kind="angle", sheet_unit="deg",
        default=0.0, aliases=("Front Camber",), openlap_row=False),
@@ -291,5 +295,15 @@ PARAMETERS: tuple[Parameter, ...] = (
 )  # fmt: skip
 
 PARAMETER_NAMES: tuple[str, ...] = tuple(p.name for p in PARAMETERS)
+#: Names that set a front and rear pair of parameters to one value (as `tyre.NAME` sets a coefficient of both
+#: tyre models), each with its entry (also a workbook row, read instead of the pair's rows) and the pair it sets.
+AXLE_PAIRS: dict[str, tuple[Parameter, tuple[str, str]]] = {
+    "tyre_pressure": (
+        _P("tyre_pressure", "Pa", TYRE_PRESSURE, "Inflation pressure of all four tyres.", "Tyres", 6894.757,
+           "tyre model", row="Tyre Pressure", kind="pressure", sheet_unit="kPa", aliases=("Tire Pressure",),
+           openlap_row=False),
+        ("tyre_pressure_front", "tyre_pressure_rear"),
+    ),
+}  # fmt: skip
 VECTOR_PARAMETERS: tuple[str, ...] = tuple(p.name for p in PARAMETERS if p.vector)
 TABLE: dict[str, Parameter] = {p.name: p for p in PARAMETERS}

@@ -1,7 +1,8 @@
 """Read and change a car's numbers by canonical name, with the parameter table's range checks.
 
-Names are those of `jaxlap._parameters.PARAMETERS` (`mass`, `cl`, `gear_ratios`, ...) plus Magic Formula
-coefficients of the tyre models: `tyre_front.LMUY`, `tyre_rear.PKY1`, and `tyre.LMUY` for both axles at once.
+Names are those of `jaxlap._parameters.PARAMETERS` (`mass`, `cl`, `gear_ratios`, ...), `tyre_pressure` for
+both axles' pressures at once (`AXLE_PAIRS`), and Magic Formula coefficients of the tyre models:
+`tyre_front.LMUY`, `tyre_rear.PKY1`, and `tyre.LMUY` for both axles at once.
 """
 
 import dataclasses
@@ -16,7 +17,17 @@ import numpy as np
 import tyre
 
 from ._car import Car, expect_input
-from ._parameters import ANY, MULTIPLIER, PARAMETER_NAMES, POSITIVE, TABLE, VECTOR_PARAMETERS, Parameter
+from ._parameters import (
+    ANY,
+    AXLE_PAIRS,
+    MULTIPLIER,
+    PARAMETER_NAMES,
+    POSITIVE,
+    TABLE,
+    TYRE_PRESSURE,
+    VECTOR_PARAMETERS,
+    Parameter,
+)  # fmt: skip
 
 AXLES = ("tyre_front", "tyre_rear")
 BOTH_AXLES = "tyre"
@@ -40,7 +51,7 @@ def parameter_info(name: str) -> Parameter:
 
     Tyre coefficients (`tyre_front.LMUY`, `tyre.PKY1`) get an entry of their own: SI units as in the `.tir`
     file after its [UNITS] conversion, any finite value (> 0 for `tyre.POSITIVE`, such as FNOMIN in N; NOMPRES
-    and INFLPRES within the range of `tyre_pressure`), a typical step of 0.01 in those units (1 % of a scaling
+    and INFLPRES within the range of the tyre pressures), a typical step of 0.01 in those units (1 % of a scaling
     factor such as LMUY, which is about 1).
 
     Raises:
@@ -48,18 +59,21 @@ def parameter_info(name: str) -> Parameter:
     """
     if name in TABLE:
         return TABLE[name]
+    if name in AXLE_PAIRS:
+        return AXLE_PAIRS[name][0]
     split = _split_tyre_name(name)
     if split is None:
-        close = difflib.get_close_matches(str(name).lower(), PARAMETER_NAMES, n=3)
+        close = difflib.get_close_matches(str(name).lower(), (*PARAMETER_NAMES, *AXLE_PAIRS), n=3)
         hint = f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
+        pairs = ", ".join(f"{n} ({' and '.join(pair)})" for n, (_, pair) in AXLE_PAIRS.items())
         raise ValueError(
-            f"unknown parameter {name!r}{hint}; valid names are: {', '.join(PARAMETER_NAMES)}, and tyre coefficients "
-            "as tyre_front.NAME, tyre_rear.NAME or tyre.NAME (both axles)"
+            f"unknown parameter {name!r}{hint}; valid names are: {', '.join(PARAMETER_NAMES)}; {pairs}; and tyre "
+            "coefficients as tyre_front.NAME, tyre_rear.NAME or tyre.NAME (both axles)"
         )
     axles, key = split
     positive = key in tyre.POSITIVE
     if key in tyre.PRESSURE_COEFFICIENTS:  # a tyre pressure, Pa, like the car's own
-        unit, value_range = "Pa", TABLE["tyre_pressure"].range
+        unit, value_range = "Pa", TYRE_PRESSURE
     elif key in tyre.FRICTION_SCALES:  # a multiplier, like the grip factors
         unit, value_range = "-", MULTIPLIER
     else:
@@ -87,25 +101,32 @@ def params(car: Car) -> dict:
 
 
 def param_value(car: Car, name: str):
-    """The value of one parameter of `car` by canonical name (SI units; vectors as arrays). `tyre.NAME` is the
-    coefficient both axles share.
+    """The value of one parameter of `car` by canonical name (SI units; vectors as arrays). `tyre_pressure` and
+    `tyre.NAME` are the value both axles share.
 
     Raises:
       ValueError: an unknown name, a tyre coefficient of a car without tyre models or of a model without it, or
-        `tyre.NAME` where the axles' values differ.
+        `tyre_pressure` or `tyre.NAME` where the axles' values differ.
     """
     parameter_info(name)  # a ValueError listing the valid names
+    if name in AXLE_PAIRS:
+        pair = AXLE_PAIRS[name][1]
+        return _shared_value(name, dict(zip(("front", "rear"), (getattr(car, n) for n in pair))), pair)
     split = _split_tyre_name(name)
     if split is None:
         return getattr(car, name)
     axles, key = split
-    values = [_tyre_values(_tyre_model(car, name, axle, key))[key] for axle in axles]
-    if any(not np.array_equal(np.asarray(v), np.asarray(values[0])) for v in values[1:]):
-        shown = ", ".join(f"{a.removeprefix('tyre_')} {float(np.asarray(v)):g}" for a, v in zip(axles, values))
-        raise ValueError(
-            f"parameter {name!r}: the axles' values differ ({shown}); use {AXLES[0]}.{key} and {AXLES[1]}.{key}"
-        )
-    return values[0]
+    values = {a.removeprefix("tyre_"): _tyre_values(_tyre_model(car, name, a, key))[key] for a in axles}
+    return _shared_value(name, values, [f"{a}.{key}" for a in AXLES])
+
+
+def _shared_value(name: str, values: dict, names):
+    """The value both axles share (`values`: axle -> value), or a ValueError naming the per-axle `names`."""
+    first = next(iter(values.values()))
+    if any(not np.array_equal(np.asarray(v), np.asarray(first)) for v in values.values()):
+        shown = ", ".join(f"{axle} {float(np.asarray(v)):g}" for axle, v in values.items())
+        raise ValueError(f"parameter {name!r}: the axles' values differ ({shown}); use {' and '.join(names)}")
+    return first
 
 
 def range_message(name: str, value) -> str:
@@ -213,17 +234,26 @@ def with_params(car: Car, **changes) -> Car:
     Works eagerly (values are range-checked, errors are `ValueError`) and inside `jit`/`vmap`/`grad` (traced
     values are checked by the compiled lap, which returns `LapStatus.parameter_out_of_range`).
 
-    Example: `with_params(car, mass=260.0, cl=-3.2, final_drive=3.1)`;
-    `with_params(car, **{"tyre.LMUY": 0.9})` for a tyre coefficient of both axles.
+    Example: `with_params(car, mass=260.0, cl=-3.2, final_drive=3.1)`; `with_params(car, tyre_pressure=90e3)`
+    for the pressure of all four tyres, `with_params(car, **{"tyre.LMUY": 0.9})` for a tyre coefficient of both
+    axles.
 
     Raises:
-      ValueError: unknown name (the message lists the valid ones), wrong shape, or an out-of-range value.
+      ValueError: unknown name (the message lists the valid ones), wrong shape, an out-of-range value, or a name
+        for both axles beside one of the per-axle names it sets.
     """
     expect_input("jaxlap.with_params", "car", car, Car, "jaxlap.load_vehicle")
+    for name, (_, pair) in AXLE_PAIRS.items():
+        clash = [n for n in pair if name in changes and n in changes]
+        if clash:
+            raise ValueError(f"parameters {name!r} and {clash[0]!r}: {name} sets {' and '.join(pair)}; give one")
     plain = {}
     for name, value in changes.items():
         value = _check_value(name, value)
         split = _split_tyre_name(name)
+        if name in AXLE_PAIRS:
+            plain |= dict.fromkeys(AXLE_PAIRS[name][1], value)
+            continue
         if split is None:
             plain[name] = value
             continue

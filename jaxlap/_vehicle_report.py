@@ -68,9 +68,9 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
       braking_distance_m (from the top speed reached to rest; each None where the straight-line test does not
       reach it), grip (the friction they use, `grip_text`), gears (list of dicts with gear, ratio, overall_ratio,
       upshift_speed_mps, upshift_to_gear and rpm_before / rpm_after, None in the top gear), peak_torque_Nm,
-      peak_torque_rpm, peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else per axle
-      its file name, a grid's `label`, and tyre_side, TYRESIDE upper case or None for a grid) with
-      tyre_pressure_Pa. Speeds in m/s, times in s.
+      peak_torque_rpm, peak_power_W, peak_power_rpm, max_rpm, and tyres (None without tyre models; else front and
+      rear, each with its file name or a grid's `label`, tyre_side (TYRESIDE upper case, None for a grid) and
+      tyre_pressure_Pa). Speeds in m/s, times in s.
     """
     veh, model = friction_vehicle(car, friction)
     if model == "workbook":
@@ -123,14 +123,19 @@ def vehicle_report(car: Car, friction: Friction = "workbook") -> dict:
 
 
 def _tyres(car: Car) -> dict | None:
-    """The tyre models' names and sides per axle, and the tyre pressure (Pa); None for a car without them."""
+    """Per axle, the tyre model's name and side and the tyre pressure (Pa); None for a car without tyre models."""
     if not car.has_tyre_models:
         return None
     axles = {}
-    for axle, model in (("front", car.tyre_front), ("rear", car.tyre_rear)):
+    for axle in ("front", "rear"):
+        model = getattr(car, f"tyre_{axle}")
         is_grid = isinstance(model, tyre.CoefficientGrid)
-        axles[axle] = {"name": model.label if is_grid else model.name, "tyre_side": None if is_grid else model.tyreside}
-    return {**axles, "tyre_pressure_Pa": float(car.tyre_pressure)}
+        axles[axle] = {
+            "name": model.label if is_grid else model.name,
+            "tyre_side": None if is_grid else model.tyreside,
+            "tyre_pressure_Pa": float(getattr(car, f"tyre_pressure_{axle}")),
+        }
+    return axles
 
 
 def _tyre_text(axle: dict) -> str:
@@ -209,7 +214,8 @@ def format_vehicle_report(report: dict) -> str:
         t = r["tyres"]
         front, rear = _tyre_text(t["front"]), _tyre_text(t["rear"])
         rows.append(("tyres", f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"))
-        rows.append(("tyre pressure", f"{t['tyre_pressure_Pa'] / 1e3:.1f} kPa"))
+        front, rear = (f"{t[axle]['tyre_pressure_Pa'] / 1e3:.1f} kPa" for axle in ("front", "rear"))
+        rows.append(("tyre pressure", f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"))
     title = f"Vehicle: {r['name']}" + (f" ({r['type']})" if r["type"] else "")
     lines = [title, *(f"  {label:<24}{text}" for label, text in rows)]
     lines.append(f"  {'gear':<6}{'ratio':>7}{'overall':>9}   {'up-shift at':<24}rpm before -> after")

@@ -32,8 +32,8 @@ from .io._cells import output_folder
 _SAME_NAME = (
     "mass", "front_mass_fraction", "wheelbase", "cg_height", "track_front", "track_rear", "roll_stiffness_front",
     "roll_stiffness_rear", "roll_centre_front", "roll_centre_rear", "front_aero_fraction", "frontal_area",
-    "air_density", "camber_front", "camber_rear", "camber_gain_front", "camber_gain_rear", "tyre_pressure",
-    "tyre_grip_factor",
+    "air_density", "camber_front", "camber_rear", "camber_gain_front", "camber_gain_rear",
+    "tyre_pressure_front", "tyre_pressure_rear", "tyre_grip_factor",
 )  # fmt: skip
 # m/s: 9, 12, ..., 36 (below about 9 m/s an FSAE car at the limit needs more than the 20 deg of steer searched)
 DEFAULT_SPEEDS = tuple(float(v) for v in range(9, 37, 3))
@@ -120,9 +120,9 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
     the host: reading a car compiles nothing. The loads at the cornering limit
     are checked where the steady-state mu is solved (`cornering_load_warnings`)."""
     loads = ymd.static_loads(four_wheel(jax.tree.map(np.asarray, car)), speed, xp=np) / 2
-    pressure = float(car.tyre_pressure)
+    pressures = (float(car.tyre_pressure_front), float(car.tyre_pressure_rear))
     notes = []
-    for axle, model, load in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads):
+    for axle, model, load, pressure in zip(("front", "rear"), (car.tyre_front, car.tyre_rear), loads, pressures):
         tested = _tested(model)
         if tested.fz_max is not None and load > tested.fz_max:
             notes.append(
@@ -135,8 +135,8 @@ def tested_range_warnings(car, speed: float = DIAGRAM_SPEED) -> list[str]:
             p_max is not None and pressure > p_max + PRESSURE_SCATTER
         ):
             notes.append(
-                f"the {axle} tyre model ({tested.label}) was tested {_pressures(p_min, p_max)}, but the car's tyre "
-                f"pressure is {pressure / 1e3:g} kPa: {tested.beyond}, so its friction there is a guess"
+                f"the {axle} tyre model ({tested.label}) was tested {_pressures(p_min, p_max)}, but the car's {axle} "
+                f"tyre pressure is {pressure / 1e3:g} kPa: {tested.beyond}, so its friction there is a guess"
             )
         note = _static_camber_note(axle, model, tested, float(getattr(car, f"camber_{axle}")))
         if note:

@@ -100,7 +100,8 @@ def fsae_car() -> Car:
         roll_stiffness_rear=300.0 * N_PER_DEG,
         roll_centre_front=0.03,
         roll_centre_rear=0.05,
-        tyre_pressure=83e3,  # 12 psi
+        tyre_pressure_front=83e3,  # 12 psi
+        tyre_pressure_rear=83e3,
         camber_front=math.radians(-1.5),
         camber_rear=math.radians(-1.0),
         camber_gain_front=0.5,

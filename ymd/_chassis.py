@@ -44,7 +44,7 @@ class Chassis(eqx.Module):
       camber_gain_front, camber_gain_rear: Camber change relative to the road per unit body roll, rad/rad
         (positive = the wheel leans with the body, so the outside wheel gains positive camber; 1 = a wheel rigidly
         fixed to the body, 0 = camber held at its static value).
-      tyre_pressure: Inflation pressure of all four tyres, Pa.
+      tyre_pressure_front, tyre_pressure_rear: Inflation pressure of each axle's tyres, Pa.
       tyre_grip_factor: Scales the tyre data (rig belt to road), -; how depends on `grip_scaling`.
       tyre_front, tyre_rear: The tyre of each axle (`tyre.MagicFormula` or `tyre.CoefficientGrid`), kept as the
         right-hand tyre (`tyre.right_hand`); the left tyres are its mirror image. A model labelled TYRESIDE 'LEFT'
@@ -72,7 +72,8 @@ class Chassis(eqx.Module):
     camber_rear: Scalar
     camber_gain_front: Scalar
     camber_gain_rear: Scalar
-    tyre_pressure: Scalar
+    tyre_pressure_front: Scalar
+    tyre_pressure_rear: Scalar
     tyre_grip_factor: Scalar
     tyre_front: TyreModel = eqx.field(converter=evaluation_tyre)
     tyre_rear: TyreModel = eqx.field(converter=evaluation_tyre)
@@ -94,6 +95,7 @@ class Axles(eqx.Module):
         Ay > 0).
       camber: Static camber, rad (negative = top inward).
       camber_gain: Camber change per unit roll, rad/rad (see `Chassis`).
+      pressure: Tyre inflation pressure, Pa.
       force_factor: Multiplier on the tyre forces (the grip factor in ``"force"`` mode, else 1).
       tyres: The right-hand tyre of each axle (front, rear), the grip factor applied in ``"friction"`` mode.
     """
@@ -104,6 +106,7 @@ class Axles(eqx.Module):
     transfer_per_acc: Array
     camber: Array
     camber_gain: Array
+    pressure: Array
     force_factor: Array
     tyres: tuple[TyreModel, TyreModel]
 
@@ -154,6 +157,7 @@ def axles(chassis: Chassis, speed: Scalar) -> Axles:
         transfer_per_acc=c.mass / track * (_roll_arm(c) * stiffness / jnp.sum(stiffness) + w * roll_centre),
         camber=jnp.stack([c.camber_front, c.camber_rear]),
         camber_gain=jnp.stack([c.camber_gain_front, c.camber_gain_rear]),
+        pressure=jnp.stack([c.tyre_pressure_front, c.tyre_pressure_rear]),
         force_factor=jnp.ones_like(w) * (1.0 if friction_mode else factor),
         tyres=tuple(tyre.scale_grip(t, factor) for t in tyres) if friction_mode else tyres,
     )

@@ -76,12 +76,13 @@ def _tyre(model, fz, alpha, gamma, pressure, vx, include_mz: bool):
 
 
 def _tyres(models, fz, alpha, gamma, pressure, vx, include_mz: bool):
-    """`_tyre` for the (2, 2) corners: one vectorised call when both axles' models have the same structure."""
+    """`_tyre` for the (2, 2) corners at each axle's `pressure` (2,), Pa: one vectorised call when both axles'
+    models have the same structure."""
     front, rear = models
     if jax.tree.structure(front) == jax.tree.structure(rear):
         stacked = jax.tree.map(lambda a, b: jnp.stack([jnp.asarray(a), jnp.asarray(b)]), front, rear)
-        return jax.vmap(_tyre, (0, 0, 0, 0, None, 0, None))(stacked, fz, alpha, gamma, pressure, vx, include_mz)
-    pairs = [_tyre(m, fz[i], alpha[i], gamma[i], pressure, vx[i], include_mz) for i, m in enumerate(models)]
+        return jax.vmap(_tyre, (0, 0, 0, 0, 0, 0, None))(stacked, fz, alpha, gamma, pressure, vx, include_mz)
+    pairs = [_tyre(m, fz[i], alpha[i], gamma[i], pressure[i], vx[i], include_mz) for i, m in enumerate(models)]
     return tuple(jnp.stack(q) for q in zip(*pairs))
 
 
@@ -122,9 +123,7 @@ def evaluate(
     alpha = jnp.arctan2(vy * cos_d - vx * sin_d, wheel_vx)
     fz, rolls_over = wheel_loads(axle, lat_acc)
     gamma = mirror * axle.camber[col] + axle.camber_gain[col] * roll  # ISO-W inclination
-    fy, mz = _tyres(
-        axle.tyres, fz, mirror * alpha, mirror * gamma, chassis.tyre_pressure, wheel_vx, include_aligning_moment
-    )
+    fy, mz = _tyres(axle.tyres, fz, mirror * alpha, mirror * gamma, axle.pressure, wheel_vx, include_aligning_moment)
     fy = mirror * fy * axle.force_factor[col]
     fy_body, fx_body = fy * cos_d, -fy * sin_d
     yaw_moment = jnp.sum(x * fy_body - y * fx_body) + jnp.sum(mirror * mz * axle.force_factor[col])

@@ -15,7 +15,8 @@ Format, version 1. Every array leaf is stored under its dotted field path from t
               "children": {"mesh": {...}}}}         # nested modules (None for an absent one), same structure
 
 Version 2 (this one) has the flat car of the parameter table and its tyre models; a Magic Formula model is
-stored without its parsed .tir text (`source`), so writing it back gives a generic .tir header. Version 1 files
+stored without its parsed .tir text (`source`), so writing it back gives a generic .tir header. A car saved with
+one ``tyre_pressure`` for all four tyres loads with it on both axles. Version 1 files
 (cars before the parameter table) are refused with a message saying to save the car again.
 
 Two containers are written, chosen by the file suffix:
@@ -57,6 +58,7 @@ _CLASSES: dict[str, type[eqx.Module]] = {
 }
 _NAMES = {cls: name for name, cls in _CLASSES.items()}
 _RENAMED = {"solver.Track": "solver.Mesh"}  # class names written by earlier versions
+_SPLIT = {("jaxlap.Car", "tyre_pressure"): ("tyre_pressure_front", "tyre_pressure_rear")}  # fields now per axle
 _SAVED_FROM = " (saved from "  # a loaded object's source: "car.npz (saved from FSAE Car.xlsx)"
 _NOT_SAVED = {"tyre.MagicFormula": ("source",), "solver.Mesh": ("road",)}  # "road": derived when built
 
@@ -94,7 +96,10 @@ def _build(node: dict, prefix: str, arrays: dict[str, np.ndarray]) -> eqx.Module
     class_name = _RENAMED.get(node["class"], node["class"])
     if class_name not in _CLASSES:
         raise ValueError(f"unknown class {node['class']!r} in saved file")
-    kwargs = {name: jax.device_put(arrays[prefix + name]) for name in node["arrays"]}
+    kwargs = {}
+    for name in node["arrays"]:
+        value = jax.device_put(arrays[prefix + name])
+        kwargs |= dict.fromkeys(_SPLIT.get((class_name, name), (name,)), value)
     kwargs |= {name: _tuples(value) for name, value in node["static"].items()}
     kwargs |= {
         name: {key: jax.device_put(arrays[f"{prefix}{name}.{key}"]) for key in keys}

@@ -7,10 +7,11 @@ as the Unit column says and range-checked by the table. Rows the reader does not
 `Car.extra_rows` and reported with one warning.
 
 Besides OpenLAP's rows, the reader takes jaxlap's four-wheel rows (CG height, track widths, roll stiffness, roll
-centres, tyre pressure, camber and camber gain, tyre grip factor: see the table), text rows ``Front Tyre File``
+centres, tyre pressures, camber and camber gain, tyre grip factor: see the table), text rows ``Front Tyre File``
 and ``Rear Tyre File`` (or ``Tyre File`` for both axles: a ``.tir`` file or a saved coefficient grid ``.npz``,
-relative to the workbook) and ``Tyre Grip Scaling`` ("friction" or "force"), and ``Centre of Pressure`` (m behind
-the front axle) as an alternative to ``Front Aero Distribution``.
+relative to the workbook) and ``Tyre Grip Scaling`` ("friction" or "force"), ``Centre of Pressure`` (m behind
+the front axle) as an alternative to ``Front Aero Distribution``, and ``Tyre Pressure`` (all four tyres) as an
+alternative to ``Front Tyre Pressure`` and ``Rear Tyre Pressure``.
 """
 
 import dataclasses
@@ -26,7 +27,7 @@ import numpy as np
 import solver
 import tyre
 from jaxlap._car import Car
-from jaxlap._parameters import PARAMETERS, SHEET_UNITS, TABLE, Parameter, Range, unit_key
+from jaxlap._parameters import AXLE_PAIRS, PARAMETERS, SHEET_UNITS, TABLE, Parameter, Range, unit_key
 from jaxlap._params import as_leaf, gear_order_note, range_message, unusual_value_note
 from jaxlap._ymd import tested_range_warnings
 from jaxlap.io._cells import finite_number, input_file, open_workbook
@@ -62,7 +63,8 @@ def _key(text) -> str:
     return " ".join(str(text).replace("_", " ").lower().split())
 
 
-_LOOKUP = {_key(name): p for p in (*PARAMETERS, CENTRE_OF_PRESSURE) if p.row for name in (p.row, p.name, *p.aliases)}
+_ROW_PARAMETERS = (*PARAMETERS, CENTRE_OF_PRESSURE, *(entry for entry, _ in AXLE_PAIRS.values()))
+_LOOKUP = {_key(name): p for p in _ROW_PARAMETERS if p.row for name in (p.row, p.name, *p.aliases)}
 
 
 def _empty(value) -> bool:
@@ -143,6 +145,25 @@ def _aero_balance(values: dict, path: Path) -> None:
             f"(wheelbase {values['wheelbase']:g} m); expected 0..wheelbase"
         )
     values["front_aero_fraction"] = 1.0 - x_cp / values["wheelbase"]
+
+
+def _axle_pairs(values: dict, path: Path) -> None:
+    """Turn a row for both axles (`AXLE_PAIRS`: 'Tyre Pressure') into the front and rear parameters it sets."""
+    for name, (entry, pair) in AXLE_PAIRS.items():
+        if name not in values:
+            continue
+        if any(p in values for p in pair):
+            rows = " and ".join(repr(TABLE[p].row) for p in pair)
+            raise ValueError(f"{path}: sheet 'Info': give either {entry.row!r} (both axles) or {rows}, not both")
+        values |= dict.fromkeys(pair, values.pop(name))
+
+
+def _tyre_file_pressures(values: dict, tyres: dict) -> None:
+    """An axle given no tyre pressure takes its .tir file's INFLPRES (else the table's default)."""
+    for axle in ("front", "rear"):
+        model = tyres.get(f"tyre_{axle}")
+        if isinstance(model, tyre.MagicFormula) and f"tyre_pressure_{axle}" not in values:
+            values[f"tyre_pressure_{axle}"] = float(model["INFLPRES"])  # the file's inflation pressure
 
 
 def _load_tyre(name: str, row_number: int, path: Path):
@@ -307,9 +328,9 @@ def load_vehicle(path) -> Car:
             )
         values, text, gears, extra, blank = _read_info(_sheet(workbook, "Info", path), path)
         _aero_balance(values, path)
+        _axle_pairs(values, path)
         tyres = _tyres(text, path)
-        if isinstance(tyres.get("tyre_front"), tyre.MagicFormula) and "tyre_pressure" not in values:
-            values["tyre_pressure"] = float(tyres["tyre_front"]["INFLPRES"])  # the file's inflation pressure
+        _tyre_file_pressures(values, tyres)
         defaulted = []  # the optional rows that took the table's default
         for param in PARAMETERS:
             if param.name in values or param.vector:

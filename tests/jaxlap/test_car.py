@@ -3,6 +3,7 @@
 import argparse
 import dataclasses
 import math
+import re
 import warnings
 
 import jax
@@ -131,6 +132,57 @@ def test_centre_of_pressure_becomes_the_aero_balance(tyre_workbook):
     workbook.save(tyre_workbook.parent / "cp.xlsx")  # beside the tyre files
     car = jaxlap.load_vehicle(tyre_workbook.parent / "cp.xlsx")
     assert float(car.front_aero_fraction) == pytest.approx(1 - 0.93 / float(car.wheelbase), rel=1e-12)
+
+
+def _pressure_rows(tyre_workbook, out, rows):
+    """The workbook with its two tyre pressure rows replaced by `rows` ((description, kPa) pairs)."""
+    workbook = openpyxl.load_workbook(tyre_workbook)
+    info = workbook["Info"]
+    for row in [r for r in info.iter_rows(min_row=2) if r[1].value in ("Front Tyre Pressure", "Rear Tyre Pressure")]:
+        info.delete_rows(row[0].row)
+    for description, kpa in rows:
+        info.append([None, description, kpa, "kPa"])
+    workbook.save(out)
+    return out
+
+
+def test_tyre_pressures_per_axle_or_one_for_all_four(tyre_workbook):
+    folder = tyre_workbook.parent  # beside the tyre files
+    per_axle = jaxlap.load_vehicle(
+        _pressure_rows(tyre_workbook, folder / "axles.xlsx", [("Front Tyre Pressure", 80), ("Rear Tire Pressure", 95)])
+    )
+    assert (float(per_axle.tyre_pressure_front), float(per_axle.tyre_pressure_rear)) == (80e3, 95e3)
+    one = jaxlap.load_vehicle(_pressure_rows(tyre_workbook, folder / "one.xlsx", [("Tyre Pressure", 90)]))
+    assert float(one.tyre_pressure_front) == float(one.tyre_pressure_rear) == 90e3
+    both = _pressure_rows(tyre_workbook, folder / "both.xlsx", [("Tyre Pressure", 90), ("Rear Tyre Pressure", 95)])
+    expected = "give either 'Tyre Pressure' (both axles) or 'Front Tyre Pressure' and 'Rear Tyre Pressure', not both"
+    with pytest.raises(ValueError, match=re.escape(f"both.xlsx: sheet 'Info': {expected}")):
+        jaxlap.load_vehicle(both)
+
+
+def test_tyre_pressure_names_both_axles(tyre_car):
+    car = jaxlap.with_params(tyre_car, tyre_pressure=90e3)
+    assert float(car.tyre_pressure_front) == float(car.tyre_pressure_rear) == 90e3
+    assert float(param_value(car, "tyre_pressure")) == 90e3
+    split = jaxlap.with_params(car, tyre_pressure_rear=95e3)
+    with pytest.raises(ValueError, match=r"'tyre_pressure': the axles' values differ \(front 90000, rear 95000\); use"):
+        param_value(split, "tyre_pressure")
+    with pytest.raises(ValueError, match="parameters 'tyre_pressure' and 'tyre_pressure_rear': tyre_pressure sets"):
+        jaxlap.with_params(car, tyre_pressure=90e3, tyre_pressure_rear=95e3)
+    with pytest.raises(ValueError, match=r"parameter 'tyre_pressure' must be within 10000..1e\+06 Pa"):
+        jaxlap.with_params(car, tyre_pressure=12.0)  # psi
+    assert jaxlap.parameter_info("tyre_pressure").effect == "tyre model"
+
+
+def test_an_axle_without_a_pressure_row_takes_its_tyre_files_pressure(tyre_workbook, tmp_path):
+    rear_tir = (tyre_workbook.parent / "car_tyre_rear.tir").read_text()
+    assert "INFLPRES" in rear_tir
+    for side, text in (("front", (tyre_workbook.parent / "car_tyre_front.tir").read_text()), ("rear", rear_tir)):
+        lines = [f"INFLPRES = {95000 if side == 'rear' else 85000}" if ln.split("=")[0].strip() == "INFLPRES" else ln
+                 for ln in text.splitlines()]  # fmt: skip
+        (tmp_path / f"car_tyre_{side}.tir").write_text("\n".join(lines) + "\n")
+    car = jaxlap.load_vehicle(_pressure_rows(tyre_workbook, tmp_path / "car.xlsx", []))
+    assert (float(car.tyre_pressure_front), float(car.tyre_pressure_rear)) == (85e3, 95e3)
 
 
 def test_single_gear_from_a_scalar(car):

@@ -37,7 +37,8 @@ def test_example_car():
     # the four-wheel rows and the bundled tyre on both axles
     assert car.has_tyre_models and car.tyre_front.name == car.tyre_rear.name == examples.tyre.name
     assert 0.2 < float(car.cg_height) < 0.35 and 1.1 < float(car.track_front) < 1.3
-    assert float(car.tyre_pressure) == pytest.approx(83e3) and float(car.camber_front) < 0
+    assert float(car.tyre_pressure_front) == float(car.tyre_pressure_rear) == pytest.approx(83e3)
+    assert float(car.camber_front) < 0
 
 
 def test_example_track_shape():

@@ -9,12 +9,14 @@ import jaxlap
 import solver
 import solver._envelope as solver_envelope
 from jaxlap import examples
+from jaxlap._params import param_value
 
 # The parameters that enter the OpenLAP lap (the others have an exactly zero gradient: tests/jaxlap/test_car.py).
 LAP_PARAMETERS = [
     name for name in jaxlap.PARAMETER_NAMES if jaxlap.parameter_info(name).effect in ("lap", "workbook friction")
 ]
-# The four-wheel parameters, through the steady-state mu of the tyre-based lap, and the mass, which both models read.
+# The four-wheel parameters, through the steady-state mu of the tyre-based lap (tyre_pressure and tyre.LMUY: both
+# axles'), and the mass, which both models read.
 TYRE_PARAMETERS = [
     "cg_height", "roll_stiffness_front", "track_front", "tyre_pressure", "camber_front", "tyre.LMUY", "mass"
 ]  # fmt: skip
@@ -93,9 +95,7 @@ def tyre_case():
 def tyre_setup(tyre_case):
     car, track = tyre_case
     lap = jax.jit(lambda p: jaxlap.lap_time(jaxlap.with_params(car, **p), track, friction="tyre"))
-    params = {
-        k: jnp.asarray(jaxlap.params(car)[k.replace("tyre.", "tyre_front.")], jnp.float64) for k in TYRE_PARAMETERS
-    }
+    params = {k: jnp.asarray(param_value(car, k), jnp.float64) for k in TYRE_PARAMETERS}
     return lap, params, jax.grad(lap)(params)
 
 

@@ -156,6 +156,22 @@ def test_track_saved_before_the_mesh_rename_loads(tmp_path):
     np.testing.assert_array_equal(load(path).mesh.curvature, small_track().mesh.curvature)
 
 
+def test_a_car_saved_with_one_tyre_pressure_loads_it_on_both_axles(tmp_path):
+    """Files written when the car had one `tyre_pressure` for all four tyres still load."""
+    pressure = jnp.asarray(91e3, dtype=example_car().tyre_pressure_front.dtype)
+    car = dataclasses.replace(example_car(), tyre_pressure_front=pressure, tyre_pressure_rear=pressure)
+    document = json.loads(save(car, tmp_path / "car.json").read_text())
+    root, arrays = document["root"], document["arrays"]
+    root["arrays"] = [n for n in root["arrays"] if n != "tyre_pressure_rear"]
+    root["arrays"][root["arrays"].index("tyre_pressure_front")] = "tyre_pressure"
+    arrays["tyre_pressure"] = arrays.pop("tyre_pressure_front")
+    del arrays["tyre_pressure_rear"]
+    (tmp_path / "old.json").write_text(json.dumps(document))
+    loaded = load(tmp_path / "old.json")
+    assert float(loaded.tyre_pressure_front) == float(loaded.tyre_pressure_rear) == 91e3
+    assert_identical(_numbers(loaded), _numbers(car))
+
+
 def test_save_refuses_other_formats_and_missing_folders(tmp_path):
     with pytest.raises(ValueError, match=r"car\.xlsx: save writes jaxlap's own \.npz or \.json files, not \.xlsx"):
         save(example_car(), tmp_path / "car.xlsx")

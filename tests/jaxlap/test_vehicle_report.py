@@ -67,9 +67,10 @@ def test_formatted_report_has_units(report):
     assert "grip                    workbook friction rows (OpenDRAG): mu_x 1.500, mu_y 1.600" in text
     assert "the lap uses the tyre models' steady-state mu instead" in text
     side = "FSAE_Defaults.tir (a left tyre: a car mirrors it for its right wheels), both axles"
-    assert f"tyres                   {side}" in text and "tyre pressure           83.0 kPa" in text
-    grid_rear = {**report["tyres"], "rear": {"name": "coefficient grid", "tyre_side": None}}
-    assert "; rear coefficient grid\n" in format_vehicle_report({**report, "tyres": grid_rear})
+    assert f"tyres                   {side}" in text and "tyre pressure           83.0 kPa, both axles" in text
+    grid_rear = {**report["tyres"], "rear": {"name": "coefficient grid", "tyre_side": None, "tyre_pressure_Pa": 95e3}}
+    split = format_vehicle_report({**report, "tyres": grid_rear})
+    assert "; rear coefficient grid\n" in split and "tyre pressure           front 83.0 kPa; rear 95.0 kPa" in split
     plain = format_vehicle_report({**report, "tyres": None})  # an OpenLAP car without tyre models
     assert "tyres" not in plain and len(plain.splitlines()) == 17 + len(report["gears"])
 

@@ -108,10 +108,10 @@ def test_steady_mu_state_is_differentiable_through_the_car(car):
     settings = dict(speeds=(12.0, 20.0), steer_max_deg=15.0, slip_max_deg=6.0, step_deg=3.0)
 
     def mu(values):
-        changed = eqx.tree_at(lambda c: (c.cg_height, c.cl_scale, c.tyre_pressure), car, tuple(values))
+        changed = eqx.tree_at(lambda c: (c.cg_height, c.cl_scale, c.tyre_pressure_front), car, tuple(values))
         return _ymd.steady_mu_state(changed, **settings).mu
 
-    p0 = jnp.stack([car.cg_height, car.cl_scale, car.tyre_pressure])
+    p0 = jnp.stack([car.cg_height, car.cl_scale, car.tyre_pressure_front])
     value, grad = jax.jit(jax.value_and_grad(mu))(p0)
     f = jax.jit(mu)
     for i in range(3):
@@ -238,19 +238,25 @@ def test_set_on_the_command_line_checks_the_tested_ranges_again():
 
 def test_a_tyre_pressure_outside_the_tested_pressures_is_named(car):
     # The bundled tyre's PRESMIN..PRESMAX is 50..150 kPa; a grid's range is its pressure axis.
-    assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=149e3)) == []
+    def pressures(car, front, rear=None):
+        return dataclasses.replace(car, tyre_pressure_front=front, tyre_pressure_rear=front if rear is None else rear)
+
+    assert _ymd.tested_range_warnings(pressures(car, 149e3)) == []
     for pressure in (830e3, 30e3):  # a value in psi x 10, a bicycle-like pressure
-        notes = _ymd.tested_range_warnings(dataclasses.replace(car, tyre_pressure=pressure))
-        assert len(notes) == 2 and f"tyre pressure is {pressure / 1e3:g} kPa" in notes[1]
+        notes = _ymd.tested_range_warnings(pressures(car, pressure))
+        assert len(notes) == 2 and f"rear tyre pressure is {pressure / 1e3:g} kPa" in notes[1]
         assert "the rear tyre model ('FSAE_Defaults.tir') was tested from 50 to 150 kPa" in notes[1]
+    # each axle's own pressure: only the rear one is outside
+    notes = _ymd.tested_range_warnings(pressures(car, 100e3, 160e3))
+    assert len(notes) == 1 and "the car's rear tyre pressure is 160 kPa" in notes[0]
     grid = tyre.grid_from_model(car.tyre_front, gamma=[-0.03, 0.02], fz=[200.0, 1500.0], pressure=[70e3, 90e3])
     at_grid = dataclasses.replace(car, tyre_front=grid, tyre_rear=grid)
     assert _ymd.tested_range_warnings(at_grid) == []
-    notes = _ymd.tested_range_warnings(dataclasses.replace(at_grid, tyre_pressure=100e3))
+    notes = _ymd.tested_range_warnings(pressures(at_grid, 100e3))
     assert notes[0].startswith("the front tyre model (coefficient grid) was tested from 70 to 90 kPa")
     # A fit to one set pressure (12 psi) spans only the rig's scatter about it: the car's 83 kPa is tested.
     one = tyre.grid_from_model(car.tyre_front, gamma=[-0.03, 0.02], fz=[200.0, 1500.0], pressure=[82.73e3, 82.75e3])
-    assert _ymd.tested_range_warnings(dataclasses.replace(car, tyre_front=one, tyre_rear=one, tyre_pressure=83e3)) == []
+    assert _ymd.tested_range_warnings(pressures(dataclasses.replace(car, tyre_front=one, tyre_rear=one), 83e3)) == []
 
 
 def test_a_static_camber_outside_the_tested_inclinations_is_named(car):

@@ -27,7 +27,8 @@ BASE = dict(
     camber_rear=-0.01,
     camber_gain_front=0.6,
     camber_gain_rear=0.5,
-    tyre_pressure=83e3,
+    tyre_pressure_front=83e3,
+    tyre_pressure_rear=83e3,
     tyre_grip_factor=0.75,
 )
 

@@ -39,7 +39,7 @@ def _bicycle(car: ymd.Chassis, speed: float, model: tyre.MagicFormula, force_fac
     load_r = m * ymd.G * (1 - w) + (1 - BASE["front_aero_fraction"]) * down
 
     def axle_stiffness(load):  # N/rad, two tyres (negative in ISO-W: Fy = C·α)
-        return 2 * force_factor * tyre.forces(model, load / 2, 0.0, 0.0, 0.0, BASE["tyre_pressure"]).kya
+        return 2 * force_factor * tyre.forces(model, load / 2, 0.0, 0.0, 0.0, BASE["tyre_pressure_front"]).kya
 
     c_f, c_r = float(axle_stiffness(load_f)), float(axle_stiffness(load_r))
     den = m - (a * c_f - b * c_r) / speed**2
@@ -106,13 +106,13 @@ def test_a_tyre_measured_on_the_left_is_mirrored_for_the_right_wheels():
 
 def _params(car):
     return jnp.stack(
-        [car.cg_height, car.roll_stiffness_front, car.track_front, car.camber_front, car.tyre_pressure,
+        [car.cg_height, car.roll_stiffness_front, car.track_front, car.camber_front, car.tyre_pressure_rear,
          car.tyre_front.params["LMUY"]]
     )  # fmt: skip
 
 
 def _with(car, p):
-    fields = lambda c: (c.cg_height, c.roll_stiffness_front, c.track_front, c.camber_front, c.tyre_pressure)  # noqa: E731
+    fields = lambda c: (c.cg_height, c.roll_stiffness_front, c.track_front, c.camber_front, c.tyre_pressure_rear)  # noqa: E731
     car = eqx.tree_at(fields, car, tuple(p[:5]))
     return eqx.tree_at(lambda c: c.tyre_front.params["LMUY"], car, p[5])
 
