@@ -35,9 +35,9 @@ _LENGTH = {"m": 1.0, "km": 1000.0, "miles": 1609.344, "ft": 0.3048}
 # (channel, factor to SI per accepted unit) for the first six data columns.
 UNITS = (
     ("distance", _LENGTH),
-    ("speed", {"m/s": 1.0, "km/h": 1 / 3.6, "mph": 1609.344 / 3600}),
+    ("speed", {"m/s": 1.0, "km/h": 1 / 3.6, "kph": 1 / 3.6, "mph": 1609.344 / 3600}),
     ("yaw velocity", {"rad/s": 1.0, "deg/s": math.pi / 180, "rpm": 2 * math.pi / 60, "rps": 2 * math.pi}),
-    ("lateral acceleration", {"m/s/s": 1.0, "G": G, "ft/s/s": 0.3048}),
+    ("lateral acceleration", {"m/s/s": 1.0, "m/s^2": 1.0, "m/s²": 1.0, "G": G, "ft/s/s": 0.3048, "ft/s^2": 0.3048}),
     ("elevation", _LENGTH),
     ("banking", {"deg": math.pi / 180, "rad": 1.0}),
 )
@@ -203,8 +203,16 @@ def _warn_of_steep_grades(path: Path, distance: np.ndarray, elevation: np.ndarra
 
 
 def _check_columns(path: Path, data: np.ndarray, lines: list[int]) -> None:
-    """ValueError at the first data line (SI values) with a banking of 90 deg or more, a grip factor that is not a
-    multiplier, a sector that is not a positive integer, or sectors out of order (1, 2, 3, ... along the log)."""
+    """ValueError at the first data line (SI values) with a negative speed, a banking of 90 deg or more, a grip
+    factor that is not a multiplier, a sector that is not a positive integer, or sectors out of order (1, 2, 3, ...
+    along the log)."""
+    bad_speed = np.flatnonzero(data[:, 1] < 0)
+    if bad_speed.size:
+        i = bad_speed[0]
+        raise ValueError(
+            f"{path}, line {lines[i]}, column 2 (speed): expected a speed >= 0, got {data[i, 1]:g} m/s (a logged "
+            "speed has no sign: the direction of travel is the Direction on line 7)"
+        )
     bad_grip = np.flatnonzero(~MULTIPLIER.contains(data[:, 6]))
     bad_sector = np.flatnonzero((data[:, 7] < 1) | (data[:, 7] != np.round(data[:, 7])))
     bad_banking = np.flatnonzero(~(np.abs(data[:, 5]) < np.deg2rad(BANKING_LIMIT_DEG)))
@@ -231,6 +239,58 @@ def _check_columns(path: Path, data: np.ndarray, lines: list[int]) -> None:
         raise ValueError(
             f"{path}, line {lines[i]}, column 8 (sector): sector {data[i, 7]:g} {before}; sectors are numbered "
             "1, 2, 3, ... in order along the log"
+        )
+
+
+def _read_header(path: Path, lines: list[list[str]], log_mode: str, filter_dt: float):
+    """The header's `TrackInfo`, the Export Frequency (Hz) and the SI factors of line 12's units."""
+
+    def header(line: int) -> str:
+        fields = lines[line - 1]
+        return fields[1].strip() if len(fields) > 1 else ""
+
+    fields = {"name": header(2) or path.stem, "country": header(3), "city": header(4), "type": header(5)}
+    for line, field, label in (
+        (6, "config", "Config"),
+        (7, "direction", "Direction"),
+        (8, "mirror", "Mirror"),
+    ):
+        fields[field] = check_choice(header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})")
+    info = TrackInfo(**fields, source=str(path), mode="logged data", log_mode=log_mode, filter_dt=float(filter_dt))
+    try:
+        frequency = float(header(9))
+    except ValueError:
+        frequency = math.nan
+    if not (math.isfinite(frequency) and frequency > 0):
+        raise ValueError(f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}")
+    units = lines[11] + [""] * N_COLUMNS
+    factors = []
+    for column, (channel, accepted) in enumerate(UNITS, start=1):
+        unit = units[column - 1].strip()
+        match = [factor for name, factor in accepted.items() if name.lower() == unit.lower()]
+        if not match:
+            raise ValueError(
+                f"{path}, line 12, column {column} ({channel}): unknown unit {unit!r}; "
+                f"accepted units: {', '.join(accepted)}"
+            )
+        factors.append(match[0])
+    return info, frequency, factors
+
+
+def _warn_of_data_on_line_13(path: Path, lines: list[list[str]]) -> None:
+    """A warning where line 13, which OpenTRACK skips ("Paste data under this line"), holds a row of numbers: a
+    header one line short, whose first sample is then lost."""
+    row = lines[FIRST_DATA_LINE - 2]
+    try:
+        numbers = [float(field) for field in row[:N_COLUMNS]]
+    except ValueError:
+        return
+    if len(numbers) == N_COLUMNS:
+        warnings.warn(
+            f"{path}, line {FIRST_DATA_LINE - 1}: a row of numbers where OpenTRACK's header has its 'Paste data under "
+            f"this line' row; it is skipped, as OpenLAP skips it, and the data start at line {FIRST_DATA_LINE}",
+            UserWarning,
+            stacklevel=4,
         )
 
 
@@ -268,36 +328,17 @@ def read_logged_data(
     if len(lines) < FIRST_DATA_LINE - 1:
         raise ValueError(f"{path}: expected a 13-line header, the file has {len(lines)} lines")
 
-    def header(line: int) -> str:
-        fields = lines[line - 1]
-        return fields[1].strip() if len(fields) > 1 else ""
-
-    fields = {"name": header(2) or path.stem, "country": header(3), "city": header(4), "type": header(5)}
-    for line, field, label in (
-        (6, "config", "Config"),
-        (7, "direction", "Direction"),
-        (8, "mirror", "Mirror"),
-    ):
-        fields[field] = check_choice(header(line), INFO_CHOICES[field], f"{path}, line {line}, field 2 ({label})")
-    info = TrackInfo(**fields, source=str(path), mode="logged data", log_mode=log_mode, filter_dt=float(filter_dt))
     try:
-        frequency = float(header(9))
-    except ValueError:
-        frequency = math.nan
-    if not (math.isfinite(frequency) and frequency > 0):
-        raise ValueError(f"{path}, line 9, field 2 (Export Frequency): expected a number > 0 Hz, got {header(9)!r}")
-
-    units = lines[11] + [""] * N_COLUMNS
-    factors = []
-    for column, (channel, accepted) in enumerate(UNITS, start=1):
-        unit = units[column - 1].strip()
-        match = [factor for name, factor in accepted.items() if name.lower() == unit.lower()]
-        if not match:
-            raise ValueError(
-                f"{path}, line 12, column {column} ({channel}): unknown unit {unit!r}; "
-                f"accepted units: {', '.join(accepted)}"
-            )
-        factors.append(match[0])
+        info, frequency, factors = _read_header(path, lines, log_mode, filter_dt)
+    except ValueError as error:
+        first = [f.strip().lower() for f in lines[0][:2]] if lines else []
+        if first == ["format", "opentrack"]:
+            raise
+        raise ValueError(
+            f"{error}. Line 1 is not 'Format,OpenTRACK': is this an OpenTRACK logged-data CSV (a 13-line header of "
+            "name, configuration, export frequency and units, then the data from line 14)?"
+        ) from None
+    _warn_of_data_on_line_13(path, lines)
 
     rows, line_numbers = [], []
     for line, fields_ in enumerate(lines[FIRST_DATA_LINE - 1 :], start=FIRST_DATA_LINE):

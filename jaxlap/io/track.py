@@ -126,8 +126,16 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
             xs.append(s0 + l_seg / 2)
             rs.append(t / radius)
 
-    def within(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def within(points: np.ndarray, sheet: str) -> tuple[np.ndarray, np.ndarray]:
         keep = points[:, 0] <= length
+        if not keep.all():
+            beyond = ", ".join(f"{x:g} m" for x in points[~keep, 0][:5]) + (", ..." if (~keep).sum() > 5 else "")
+            warnings.warn(
+                f"{shape.info.source}: sheet {sheet!r}: points beyond the track's length L = {length:g} m are "
+                f"ignored ({beyond})",
+                UserWarning,
+                stacklevel=3,
+            )
         return points[keep, 0], points[keep, 1]
 
     inside = shape.sectors[:, 0] < length
@@ -143,14 +151,14 @@ def _coarse_from_shape(shape: ShapeData) -> _Coarse:
     if sectors.shape[0] == 0:
         raise ValueError(f"{shape.info.source}: sheet 'Sectors': every sector starts at or beyond L = {length:g} m")
     sectors = np.vstack([sectors, [length, sectors[-1, 1]]])
-    bank_x, bank = within(shape.banking)
+    bank_x, bank = within(shape.banking, "Banking")
     return _Coarse(
         info=shape.info,
         length=length,
         curvature=(np.asarray(xs), np.asarray(rs)),
-        elevation=within(shape.elevation),
+        elevation=within(shape.elevation, "Elevation"),
         banking=(bank_x, np.deg2rad(bank)),
-        grip=within(shape.grip),
+        grip=within(shape.grip, "Grip Factors"),
         sector=(sectors[:, 0], sectors[:, 1]),
     )
 
@@ -269,6 +277,18 @@ def _warn_of_an_open_circuit(coarse: _Coarse, mesh_size: float) -> None:
         )
 
 
+#: Longer than any track a lap simulation drives, m (the Isle of Man TT course is 60.7 km): a track this long is
+#: most likely in another length unit (a workbook typed in mm is 1000 times its length).
+MAX_TRACK_LENGTH = 100e3
+
+
+def _length_unit_hint(info: TrackInfo) -> str:
+    """Where a track's length unit is set: line 12 of a logged-data CSV, the Shape sheet of a workbook."""
+    if info.mode == "logged data":
+        return "is the distance unit on line 12, column 1, the data's?"
+    return "are the section lengths and corner radii in metres?"
+
+
 def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
     """Mesh the coarse channels and apply the map edits (`openlap.md` §c Meshing, Map, Apexes, Map edit)."""
     length = coarse.length
@@ -276,8 +296,15 @@ def _mesh(coarse: _Coarse, mesh_size: float) -> Track:
         raise ValueError(f"mesh_size must be a finite length > 0 m, got {mesh_size}")
     if mesh_size > length:
         raise ValueError(
-            f"{coarse.info.source}: mesh_size {mesh_size:g} m is larger than the track length {length:.4g} m (are "
-            "the section lengths in metres?)"
+            f"{coarse.info.source}: mesh_size {mesh_size:g} m is larger than the track length {length:.4g} m "
+            f"({_length_unit_hint(coarse.info)})"
+        )
+    if length > MAX_TRACK_LENGTH:
+        warnings.warn(
+            f"{coarse.info.source}: the track is {length / 1e3:.4g} km long, longer than any circuit (the longest "
+            f"road courses are about 60 km): {_length_unit_hint(coarse.info)}",
+            UserWarning,
+            stacklevel=3,
         )
     closed = coarse.info.config == "Closed"
     x = mesh_points(length, mesh_size)

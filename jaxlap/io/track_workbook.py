@@ -128,6 +128,12 @@ def _read_points(sheet, where: str, label: str) -> np.ndarray:
             )
         if label == "Sector" and (value < 1 or value != round(value)):
             raise ValueError(f"{cell}, column B ({label}): expected a positive integer, got {value}")
+        if label == "Sector" and value - (points[-1][1] if points else 0.0) not in (0.0, 1.0):
+            before = f"after sector {points[-1][1]:g}" if points else "in the first row"
+            raise ValueError(
+                f"{cell}, column B ({label}): sector {value:g} {before}; sectors are numbered 1, 2, 3, ... in order "
+                "along the track"
+            )
         points.append((finite_number(a, f"{cell}, column A (point [m])"), value))
         if len(points) > 1 and points[-1][0] <= points[-2][0]:
             raise ValueError(
@@ -195,7 +201,7 @@ def read_track_workbook(path: str | Path) -> ShapeData:
         an Info value other than Closed/Open, Forward/Backward, On/Off, an unknown segment type, a section length
         <= 0, a corner radius <= 0, an empty Shape sheet, a non-numeric cell, point positions that do not
         increase, a grip factor outside (0, 5], a banking of 90 deg or more, or a sector that is not a positive
-        integer.
+        integer or out of order (1, 2, 3, ... along the track).
         The message names the file, sheet, row and parameter.
     """
     path = Path(path)

@@ -302,6 +302,20 @@ def test_a_sector_that_starts_beyond_the_end_warns(tmp_path):
     assert track.n_sectors == 2
 
 
+def test_points_beyond_the_end_and_a_track_in_mm_warn(tmp_path):
+    sprint = (*INFO[:4], "Open", *INFO[5:])
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sprint, elevation=((0, 0), (50, 1), (1000, 10)))
+    with pytest.warns(UserWarning, match=r"sheet 'Elevation': points beyond the track's length L = 100 m are "
+                      r"ignored \(1000 m\)"):  # fmt: skip
+        track = load_track(path, mesh_size=1.0)
+    # OpenLAP's linear extrapolation of the points within the track (towards 1000 m it would reach 1.47 m)
+    assert float(track.mesh.elevation[-1]) == pytest.approx(2.0)
+    path = write_workbook(tmp_path / "mm.xlsx", [("Straight", 300e3, 0), ("Left", 60e3, 20e3)], sprint)  # in mm
+    with pytest.warns(UserWarning, match=r"the track is 360 km long, longer than any circuit .*: are the section "
+                      r"lengths and corner radii in metres\?"):  # fmt: skip
+        load_track(path, mesh_size=100.0)
+
+
 def test_unsupported_suffix(tmp_path):
     with pytest.raises(ValueError, match=r"unsupported track file suffix '.txt'"):
         load_track(tmp_path / "track.txt")
@@ -378,8 +392,14 @@ def test_sectors_out_of_order_are_named(tmp_path):
     rows[50][6] = 7.5
     with pytest.raises(ValueError, match=r"column 7 \(grip factor\): expected a value within \(0, 5\] .*, got 7\.5"):
         read_logged_data(write_log(tmp_path / "log.csv", rows))
-    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 2), (40, 3)))
-    with pytest.raises(ValueError, match=r"t\.xlsx: sector\(s\) 1 of 1\.\.3 hold no mesh point"):
+    # A workbook's sectors follow the same rule, by row.
+    for sectors, match in ((((0, 2), (40, 3)), r"row 2, column B \(Sector\): sector 2 in the first row"),
+                           (((0, 1), (40, 3)), r"row 3, column B \(Sector\): sector 3 after sector 1")):  # fmt: skip
+        path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=sectors)
+        with pytest.raises(ValueError, match=r"t\.xlsx: sheet 'Sectors', " + match + "; sectors are numbered 1, 2"):
+            load_track(path, mesh_size=1.0)
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], sectors=((0, 1), (40.2, 2), (40.5, 3)))
+    with pytest.raises(ValueError, match=r"t\.xlsx: sector\(s\) 2 of 1\.\.3 hold no mesh point"):
         load_track(path, mesh_size=1.0)
 
 
@@ -493,6 +513,7 @@ def test_logged_data_errors(tmp_path):
         (80, 0, 20, r"line 94, column 1 \(distance\): 20 m is less than 78 m on line 93; .* must not decrease"),
         (30, 4, "nan", r"line 44, column 5 \(elevation\): expected a number, got 'nan'"),
         (7, 1, "inf", r"line 21, column 2 \(speed\): expected a number, got 'inf'"),
+        (7, 1, -5, r"line 21, column 2 \(speed\): expected a speed >= 0, got -1\.38889 m/s \(a logged speed has no"),
     ],
 )
 def test_logged_distance_and_value_errors_name_the_line(tmp_path, row, column, value, match):
@@ -503,6 +524,31 @@ def test_logged_distance_and_value_errors_name_the_line(tmp_path, row, column, v
     with pytest.raises(ValueError, match=match) as info:
         load_track(path)
     assert str(path) in str(info.value)
+
+
+def test_a_file_without_the_opentrack_header_says_so(tmp_path):
+    path = write_log(tmp_path / "log.csv", circle_log())
+    lines = path.read_text().splitlines()
+    (tmp_path / "plain.csv").write_text("\n".join(lines[10:]) + "\n")  # channel names, units, then data
+    with pytest.raises(ValueError, match=r"plain\.csv, line 6, field 2 \(Config\): .*\. Line 1 is not "
+                       r"'Format,OpenTRACK': is this an OpenTRACK logged-data CSV"):  # fmt: skip
+        read_logged_data(tmp_path / "plain.csv")
+    with pytest.raises(ValueError, match=r"line 6, field 2 \(Config\): got 'Loop'[^.]*$"):  # no hint: a real header
+        read_logged_data(write_log(tmp_path / "loop.csv", circle_log(), config="Loop"))
+
+
+def test_data_on_line_13_warns_and_other_acceleration_units_read(tmp_path):
+    path = write_log(tmp_path / "log.csv", circle_log())
+    lines = path.read_text().splitlines()
+    del lines[12]  # no "Paste data under this line" row: the first sample sits on line 13
+    (tmp_path / "short.csv").write_text("\n".join(lines) + "\n")
+    with pytest.warns(UserWarning, match=r"short\.csv, line 13: a row of numbers where OpenTRACK's header has"):
+        short = read_logged_data(tmp_path / "short.csv")
+    assert short.distance.shape[0] == read_logged_data(path).distance.shape[0] - 1
+    rows = [[*row[:3], row[3] * 9.81, *row[4:]] for row in circle_log()]
+    for unit in ("m/s/s", "m/s^2", "m/s²"):
+        log = read_logged_data(write_log(tmp_path / "si.csv", rows, units=f"m,kph,deg/s,{unit},m,deg"))
+        np.testing.assert_allclose(log.curvature, read_logged_data(path).curvature, rtol=1e-12)
 
 
 def test_single_distance_log_names_the_file(tmp_path):
