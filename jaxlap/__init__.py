@@ -8,7 +8,10 @@ Typical use:
     result = jaxlap.simulate(car, track)
     result.lap_time, result.sector_times, result.channels["speed"]
 
-The engines are importable as `jaxlap.solver` and `jaxlap.tyre`.
+The five packages: `tyre` (Magic Formula, coefficient grids, TTC fitting), `ymd` (the four-wheel model, yaw
+moment diagrams, steady-state mu), `solver` (the point-mass lap), `sensitivity` (gradients, batched sweeps,
+optimisation) and `jaxlap` (this one: the car, the file readers, the API, plots and the CLI). `jaxlap.solver` and
+`jaxlap.tyre` are the first two; `import ymd` and `import sensitivity` give the others.
 """
 
 from importlib.metadata import version as _version
@@ -17,6 +20,7 @@ import solver as solver
 import tyre as tyre
 
 from . import examples as examples
+from ._api import Lap as Lap
 from ._api import lap_time as lap_time
 from ._api import load_track as load_track
 from ._api import load_vehicle as load_vehicle

@@ -58,6 +58,12 @@ def _checked_saved_car(car: Car, path: Path) -> Car:
 def load_vehicle(path) -> Car:
     """Read a car from a vehicle workbook (.xlsx, OpenLAP layout) or a saved car (.npz or .json).
 
+    Args:
+      path: The file (str or Path); a workbook's tyre files are found relative to it.
+
+    Returns:
+      The `jaxlap.Car` (SI units; its tyre models where the workbook names tyre files).
+
     Raises:
       ValueError: naming the file, sheet, row and parameter of any bad input.
     """
@@ -89,6 +95,13 @@ def load_track(
       log_mode: Curvature source of a logged CSV: "latacc" (r = ay / v^2, the default) or "yaw" (r = yaw / v);
         OpenLAP's spellings "speed & latacc" and "speed & yaw" work too. An error for other tracks.
       filter_dt: Moving-average window of a logged CSV, s (None: 0.1 s). An error for other tracks.
+
+    Returns:
+      The meshed `jaxlap.Track` (SI units: curvature in 1/m, left positive; banking and inclination in rad).
+
+    Raises:
+      ValueError: naming the file, sheet or line, row and parameter of any bad input, or an option that does not
+        apply to the file.
     """
     path = input_file(path, "track")
     if path.suffix.lower() in SAVED_SUFFIXES:
@@ -257,6 +270,12 @@ def lap_vehicle(car: Car, result: LapResult) -> solver.Vehicle:
     return with_friction(car.vehicle, jnp.asarray(result.settings["mu_x"]), jnp.asarray(result.settings["mu_y"]))
 
 
+def _shortest(x) -> float:
+    """A scalar as the shortest Python float that reads back to its value in its own dtype: float32's 1.6 is 1.6,
+    not 1.600000023841858 (exact for float64)."""
+    return float(np.format_float_positional(np.asarray(x)[()], unique=True))
+
+
 def _lap(
     car: Car,
     mesh: solver.Mesh,
@@ -301,8 +320,14 @@ def solve(
     """The compiled lap (one compilation per array shape, drive type and mode; names do not retrace).
 
     Pure and traceable: works under `jax.jit`, `jax.vmap` and `jax.grad` with respect to the car's leaves.
-    `friction` and `smoothing` as in `simulate`; `channels=False` leaves the solution's channels empty (the
-    lap and sector times trace, differentiate and compile faster).
+    `openlap_compat`, `friction` and `smoothing` as in `simulate`; `channels=False` leaves the solution's channels
+    empty (the lap and sector times trace, differentiate and compile faster).
+
+    Returns:
+      A `jaxlap.Lap`: `solution` (the solver's `LapSolution`: status, lap and sector times in s, the
+      channels), `bad_parameter` (index into `PARAMETER_NAMES` of a parameter out of its range, else -1), `mu_x`
+      and `mu_y` (the friction the lap used) and `steady` (the steady state behind a tyre-based mu_y, else None).
+      Nothing raises inside a trace: a failed lap has a status other than `LapStatus.ok` and an infinite lap time.
     """
     smoothing = _checked_lap_options("jaxlap.solve", car, track, openlap_compat, friction, smoothing)
     options = (track.n_sectors, openlap_compat, friction, smoothing, channels)
@@ -402,8 +427,8 @@ def simulate(
         "openlap_compat": openlap_compat,
         "smoothing_mps": float(smoothing),
         "friction_model": FRICTION_MODELS[friction_model(car, friction)],
-        "mu_x": float(lap.mu_x),
-        "mu_y": float(lap.mu_y),
+        "mu_x": _shortest(lap.mu_x),
+        "mu_y": _shortest(lap.mu_y),
         "solver": "jaxlap two-scan point-mass solver (OpenLAP model)",
     }
     top_speed = float(lap.solution.top_speed)  # from the compiled lap: computed eagerly, each operation would compile

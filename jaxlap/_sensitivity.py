@@ -110,10 +110,15 @@ def sensitivities(
       car: The car.
       track: The meshed track.
       wrt: Canonical parameter names (vectors such as `gear_ratios` and `engine_torque` included; tyre
-        coefficients as `tyre_front.LMUY`); default `default_wrt(car, friction)`. A parameter that cannot
-        change the lap (`warn_without_effect`) gets a warning.
+        coefficients as `tyre_front.LMUY`, `tyre_pressure` for both axles); default: every parameter of the
+        table that can change this lap with its friction model. A parameter that cannot change the lap gets a
+        warning (its derivative is exactly 0).
       mode: "forward" (jacfwd), "reverse" (jacrev) or "auto" (forward for few inputs per output).
       lap_options: Keyword options of `jaxlap.lap_time` (`openlap_compat`, `friction`, `smoothing`).
+
+    Returns:
+      `Sensitivities`: a mapping name -> dT/dp (s per SI unit), with the lap and sector times, elasticities,
+      typical steps and their effects, and the per-sector derivatives (see its attributes).
 
     Raises:
       ValueError: an unknown name, or a car that cannot complete the lap (with `simulate`'s message).

@@ -4,6 +4,8 @@ import numpy as np
 
 from ._track import Track
 
+SHOWN_APEXES = 30  # apexes the text lists (noisy logged data may have hundreds; the dict keeps every one)
+
 
 def _runs(mask: np.ndarray, closed: bool) -> list[tuple[int, int]]:
     """(first, last) index of each contiguous run of True; on a closed track a run across the start counts
@@ -73,7 +75,8 @@ def track_report(track: Track, corner_curvature: float = 1e-3) -> dict:
 
 def format_track_report(report: dict) -> str:
     """Format a `track_report` dict as a readable text block with units."""
-    apexes = ", ".join(f"{d:.0f}" for d in report["apex_distances_m"])
+    shown = report["apex_distances_m"][:SHOWN_APEXES]
+    apexes = ", ".join(f"{d:.6g}" for d in shown) + (", ..." if len(report["apex_distances_m"]) > len(shown) else "")
     lines = [
         f"Track: {report['name']} ({report['config']}, {report['direction']}, mirror {report['mirror']}, "
         f"{report['mode']})",

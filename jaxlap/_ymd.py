@@ -419,6 +419,15 @@ def steady_mu(
     lags the best steer and its μ depends on ``step_deg`` (the bundled car: 1.377, 1.411, 1.441 at 0.5, 1, 2°;
     searching every column, 1.450, 1.450, 1.449).
 
+    Args:
+      car: A `jaxlap.Car` with tyre models.
+      speeds: The speeds of the steady states, m/s, each >= 5 (default 9, 12, ..., 36).
+      weighting_speed: The speed the weights peak at, m/s.
+      steer_max_deg, slip_max_deg, step_deg: The road-wheel steer searched (0..steer_max_deg), the body slip
+        (±slip_max_deg) and their step, degrees (defaults 20, 15 and 1: the original tool's).
+      narrow_steer: Search the original tool's narrowing steer window (above).
+      options: The lateral-acceleration fixed point's settings (`ymd.Options`; None: its defaults).
+
     Returns:
       A `ymd.SteadyMu`: ``.mu`` (the weighted value), ``.speeds`` (m/s), ``.mu_per_speed``, ``.found`` (a
       zero-yaw-moment state existed; a speed without one has weight 0), and the steer, slip, Ay and corner loads

@@ -1,4 +1,4 @@
-"""Pacejka Magic Formula 5.2 / 6.1 tyre models: .tir files, JAX evaluation, coefficient grids, grip scaling, and
+"""Pacejka Magic Formula 5.2 / 6.1 / 6.2 tyre models: .tir files, JAX evaluation, coefficient grids, grip scaling, and
 fitting them to FSAE TTC test data (`read_ttc`, `segment`, `fit_ttc`).
 
 All inputs and outputs use ISO-W axes and SI units (N, m, rad, Pa, m/s).

@@ -56,7 +56,8 @@ def check_choice(value, choices: tuple[str, ...], where: str) -> str:
     for choice in choices:
         if text.lower() == choice.lower():
             return choice
-    raise ValueError(f"{where}: got {value!r}, expected one of {', '.join(map(repr, choices))}")
+    got = "a blank cell" if not text else repr(value)
+    raise ValueError(f"{where}: got {got}, expected one of {', '.join(map(repr, choices))}")
 
 
 def _data_rows(sheet, columns: tuple[str, ...], where: str, blank_is_error: bool):

@@ -205,3 +205,11 @@ def test_percent_in_gear_has_an_entry_per_gear_of_the_car(example):
     gear = result.channels["gear"]
     assert len(share) == 6 and gear.max() < 6 and share[5] == 0.0
     assert share == [pytest.approx(100 * np.mean(gear == g)) for g in range(1, 7)]
+
+
+def test_settings_floats_are_the_shortest_that_read_back():
+    """A float32 run's mu_y of 1.6 goes into summary.json as 1.6, not 1.600000023841858; float64 stays exact."""
+    from jaxlap._api import _shortest
+
+    assert _shortest(np.float32(1.6)) == 1.6 and np.float32(_shortest(np.float32(1.6))) == np.float32(1.6)
+    assert _shortest(np.float64(0.1) + np.float64(0.2)) == 0.1 + 0.2

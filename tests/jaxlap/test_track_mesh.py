@@ -227,6 +227,11 @@ def test_report_and_plots(tmp_path):
     assert report["elevation_range_m"] == pytest.approx(5.0, abs=0.1)
     text = format_track_report(report)
     assert "Test Track" in text and "200.500 m" in text and "1/m" in text
+    apexes = ", ".join(f"{d:.6g}" for d in report["apex_distances_m"])
+    assert f"Geometric apexes:  2 at {apexes} m (OpenLAP's" in text
+    many = {**report, "apex_distances_m": [0.5 * k for k in range(100)]}  # noisy logged data: listed in part
+    assert "Geometric apexes:  100 at 0, 0.5, 1, 1.5," in format_track_report(many)
+    assert "14.5, ... m (OpenLAP's" in format_track_report(many)
     paths = plot_track(track, tmp_path / "figures")
     assert [p.name for p in paths] == ["track_map.png", "track_curvature.png", "track_elevation.png"]
     for path in paths:

@@ -605,6 +605,13 @@ def test_shared_vehicle_workbooks_rejected(shared, name):
         load_track(shared / "data/openlap" / name)
 
 
+def test_a_blank_info_choice_says_blank(tmp_path):
+    blank = (*INFO[:4], None, *INFO[5:])
+    path = write_workbook(tmp_path / "t.xlsx", [("Straight", 100, 0)], blank)
+    with pytest.raises(ValueError, match=r"parameter Configuration: got a blank cell, expected one of 'Closed'"):
+        load_track(path)
+
+
 def test_shared_blank_templates_rejected(shared):
     # The blank shape template has three sample Shape rows, but its Info cells hold the instructions.
     with pytest.raises(ValueError, match=r"sheet 'Info', row 5 \(cell B5\), parameter Configuration"):
