@@ -120,6 +120,27 @@ def param_value(car: Car, name: str):
     return _shared_value(name, values, [f"{a}.{key}" for a in AXLES])
 
 
+def _numbers_set(name: str) -> tuple[str, ...]:
+    """The per-axle numbers a parameter name sets: both axles' for `tyre_pressure` and `tyre.NAME`, else its own."""
+    if name in AXLE_PAIRS:
+        return AXLE_PAIRS[name][1]
+    split = _split_tyre_name(name)
+    return (name,) if split is None else tuple(f"{axle}.{split[1]}" for axle in split[0])
+
+
+def check_disjoint(names, what: str = "parameters") -> None:
+    """A ValueError where two of `names` set the same number (`tyre.LMUY` beside `tyre_front.LMUY`, `tyre_pressure`
+    beside `tyre_pressure_rear`): the later would overwrite the earlier, or a derivative count it twice."""
+    first: dict[str, str] = {}
+    for name in names:
+        for number in _numbers_set(name):
+            if first.setdefault(number, name) != name:
+                raise ValueError(
+                    f"{what} {first[number]!r} and {name!r} both set {number} (a name for both axles sets each "
+                    "axle's); give one of them"
+                )
+
+
 def _shared_value(name: str, values: dict, names):
     """The value both axles share (`values`: axle -> value), or a ValueError naming the per-axle `names`."""
     first = next(iter(values.values()))
@@ -239,14 +260,11 @@ def with_params(car: Car, **changes) -> Car:
     axles.
 
     Raises:
-      ValueError: unknown name (the message lists the valid ones), wrong shape, an out-of-range value, or a name
-        for both axles beside one of the per-axle names it sets.
+      ValueError: unknown name (the message lists the valid ones), wrong shape, an out-of-range value, or two
+        names that set the same number (`check_disjoint`).
     """
     expect_input("jaxlap.with_params", "car", car, Car, "jaxlap.load_vehicle")
-    for name, (_, pair) in AXLE_PAIRS.items():
-        clash = [n for n in pair if name in changes and n in changes]
-        if clash:
-            raise ValueError(f"parameters {name!r} and {clash[0]!r}: {name} sets {' and '.join(pair)}; give one")
+    check_disjoint(changes)
     plain = {}
     for name, value in changes.items():
         value = _check_value(name, value)

@@ -12,7 +12,7 @@ from . import _traced
 from ._api import check_car_and_track, simulate
 from ._car import Car
 from ._parameters import PARAMETER_NAMES
-from ._params import param_value, parameter_info
+from ._params import check_disjoint, param_value, parameter_info
 from ._sweep import lap_context, lap_effects, lap_times, warn_without_effect
 from ._track import Track
 
@@ -74,7 +74,7 @@ class Sensitivities(Mapping):
 
 
 def check_names(names: Sequence[str]) -> tuple[str, ...]:
-    """The names as a tuple, or a ValueError for an unknown or repeated one."""
+    """The names as a tuple, or a ValueError for an unknown or repeated one, or two that set the same number."""
     if isinstance(names, str):
         raise TypeError(f"give the parameter names as a list, such as [{names!r}], not the string {names!r}")
     names = tuple(names)
@@ -85,6 +85,7 @@ def check_names(names: Sequence[str]) -> tuple[str, ...]:
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise ValueError(f"parameter(s) {repeated} given more than once")
+    check_disjoint(names)
     return names
 
 

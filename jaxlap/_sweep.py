@@ -22,7 +22,14 @@ import solver
 from . import _api, _traced, _ymd
 from ._car import Car, expect_input
 from ._options import filled_options
-from ._params import param_value, parameter_info, parameter_violation, unusual_value_note, with_params
+from ._params import (
+    check_disjoint,
+    param_value,
+    parameter_info,
+    parameter_violation,
+    unusual_value_note,
+    with_params,
+)  # fmt: skip
 from ._track import Track
 
 Setter = Callable[[Car, object], Car]
@@ -347,6 +354,7 @@ def _numbers(name: str, values) -> np.ndarray:
 def _check_axes(specs: Mapping, car: Car) -> None:
     """ValueError for axes that contradict each other (a parameter beside the derived axis that overrides it), or
     an aero efficiency swept on a car without downforce (CD = |CL| / efficiency would be 0 throughout)."""
+    check_disjoint([name for name, spec in specs.items() if spec[1] is None], "sweep axes")  # parameter axes
     for derived, overridden in OVERRIDDEN.items():
         clash = [name for name in overridden if name in specs and derived in specs]
         if clash:

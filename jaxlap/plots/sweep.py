@@ -73,12 +73,17 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
     vector = x.ndim > 1  # a vector parameter: one case per row, plotted against the case number
     if vector:
         x = np.arange(1, len(x) + 1)
+    order = np.argsort(x, kind="stable")  # values given in any order are drawn left to right
+    x = x[order]
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
-    ax.plot(x, q.values.reshape(-1), color="k", linewidth=1.8, label=q.label.split(" [")[0])
+    ax.plot(x, q.values.reshape(-1)[order], ".-", color="k", linewidth=1.8, label=q.label.split(" [")[0])
     if q.lap and result.sector_times is not None:
-        sectors = 100.0 * result.sector_times.reshape(len(x), -1) / result.baseline_sector_times
+        sectors = 100.0 * result.sector_times.reshape(len(x), -1)[order] / result.baseline_sector_times
+        ok = result.ok.reshape(-1)[order]
         for j in range(sectors.shape[-1]):
-            ax.plot(x, np.where(result.ok.reshape(-1), sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
+            ax.plot(x, np.where(ok, sectors[:, j], np.nan), linewidth=1.0, label=f"sector {j + 1}")
+    if np.isnan(q.values).any():
+        _note(ax, "gaps: cases that failed", top=True)
     base, off = result.baseline[name], _off_slice(result)
     if off:
         _note(ax, f"baseline not on this slice ({off})")
@@ -98,9 +103,18 @@ def _line(result, q: _Quantity, path: pathlib.Path) -> None:
 
 
 def _grid_2d(result, q: _Quantity):
+    """The two varied axes' names, and the case grid (x, y, values) with each axis in increasing order."""
     nx, ny = _varied(result)
-    x, y = np.meshgrid(result.axes[nx], result.axes[ny], indexing="ij")
-    return nx, ny, x, y, q.values.reshape(x.shape)
+    ax, ay = (np.asarray(result.axes[n], float) for n in (nx, ny))
+    ix, iy = np.argsort(ax, kind="stable"), np.argsort(ay, kind="stable")
+    x, y = np.meshgrid(ax[ix], ay[iy], indexing="ij")
+    return nx, ny, x, y, q.values.reshape(x.shape)[np.ix_(ix, iy)]
+
+
+def _has_a_cell(z: np.ndarray) -> bool:
+    """True where some 2 x 2 block of neighbouring cases all completed: what a contour needs to draw anything."""
+    done = np.isfinite(z)
+    return bool(np.any(done[:-1, :-1] & done[1:, :-1] & done[:-1, 1:] & done[1:, 1:]))
 
 
 def _within(result, name: str, value) -> bool:
@@ -110,10 +124,11 @@ def _within(result, name: str, value) -> bool:
     return value is not None and np.nanmin(values) <= value <= np.nanmax(values)
 
 
-def _note(ax, text: str) -> None:
-    """A note in the corner instead of a baseline mark."""
-    ax.text(0.01, 0.01, text, transform=ax.transAxes, fontsize=7, color="tab:red", va="bottom",
-            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})  # fmt: skip
+def _note(ax, text: str, top: bool = False) -> None:
+    """A note in the lower (or upper) left corner, inside the axes: instead of a baseline mark, or on failed
+    cases."""
+    ax.text(0.01, 0.98 if top else 0.02, text, transform=ax.transAxes, fontsize=7, color="tab:red",
+            va="top" if top else "bottom", bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})  # fmt: skip
 
 
 def _note_outside(ax, where: str) -> None:
@@ -139,15 +154,20 @@ def _mark_baseline(ax, result, nx: str, ny: str, *z: float) -> None:
 def _contour(result, q: _Quantity, path: pathlib.Path) -> None:
     nx, ny, x, y, z = _grid_2d(result, q)
     fig, ax = plt.subplots(figsize=_FIGSIZE, constrained_layout=True)
-    filled = ax.contourf(x, y, z, levels=20, cmap=q.cmap)
-    lines = ax.contour(x, y, z, levels=10, colors="k", linewidths=0.5)
-    ax.clabel(lines, fontsize=7, fmt="%.4g")
+    if _has_a_cell(z):
+        filled = ax.contourf(x, y, z, levels=20, cmap=q.cmap)
+        lines = ax.contour(x, y, z, levels=10, colors="k", linewidths=0.5)
+        ax.clabel(lines, fontsize=7, fmt="%.4g")
+        failed = " (blank: cases that failed)" if np.isnan(z).any() else ""
+    else:  # too few neighbouring cases completed for a contour: one marker per case
+        filled = ax.scatter(x[np.isfinite(z)], y[np.isfinite(z)], c=z[np.isfinite(z)], cmap=q.cmap, s=40)
+        ax.scatter(x[~np.isfinite(z)], y[~np.isfinite(z)], marker="x", color="0.6", s=30, label="failed")
+        failed = " (one marker per case; x: failed)"
     fig.colorbar(filled, ax=ax, label=q.label)
     _mark_baseline(ax, result, nx, ny)
     ax.set_xlabel(_axis_label(result, nx))
     ax.set_ylabel(_axis_label(result, ny))
-    failed = " (blank: cases that failed)" if np.isnan(z).any() else ""
-    ax.set_title(f"{q.title}{_fixed(result)}{failed}")
+    ax.set_title(f"{q.title}{_fixed(result)}{failed}", fontsize=9)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 
@@ -161,6 +181,7 @@ def _surface(result, q: _Quantity, path: pathlib.Path) -> None:
     ax.set_xlabel(_axis_label(result, nx))
     ax.set_ylabel(_axis_label(result, ny))
     ax.set_zlabel(q.label)
+    ax.set_title(f"{q.title}{_fixed(result)}", fontsize=9)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)
 

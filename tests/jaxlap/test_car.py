@@ -167,8 +167,18 @@ def test_tyre_pressure_names_both_axles(tyre_car):
     split = jaxlap.with_params(car, tyre_pressure_rear=95e3)
     with pytest.raises(ValueError, match=r"'tyre_pressure': the axles' values differ \(front 90000, rear 95000\); use"):
         param_value(split, "tyre_pressure")
-    with pytest.raises(ValueError, match="parameters 'tyre_pressure' and 'tyre_pressure_rear': tyre_pressure sets"):
+    with pytest.raises(
+        ValueError, match="parameters 'tyre_pressure' and 'tyre_pressure_rear' both set tyre_pressure_r"
+    ):
         jaxlap.with_params(car, tyre_pressure=90e3, tyre_pressure_rear=95e3)
+    # a tyre coefficient of both axles beside one axle's: in with_params, sensitivities, sweeps and optimisations
+    clash = r"'tyre_front.LMUY' and 'tyre.LMUY' both set tyre_front.LMUY"
+    with pytest.raises(ValueError, match="parameters " + clash):
+        jaxlap.with_params(car, **{"tyre_front.LMUY": 1.1, "tyre.LMUY": 0.99})
+    with pytest.raises(ValueError, match="parameters " + clash):
+        jaxlap.sensitivities(car, jaxlap.load_track(examples.track), wrt=["tyre_front.LMUY", "tyre.LMUY"])
+    with pytest.raises(ValueError, match="sweep axes " + clash):
+        jaxlap.sweep(car, jaxlap.load_track(examples.track), {"tyre_front.LMUY": [1.0], "tyre.LMUY": [0.9, 1.0]})
     with pytest.raises(ValueError, match=r"parameter 'tyre_pressure' must be within 10000..1e\+06 Pa"):
         jaxlap.with_params(car, tyre_pressure=12.0)  # psi
     assert jaxlap.parameter_info("tyre_pressure").effect == "tyre model"

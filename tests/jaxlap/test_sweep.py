@@ -287,3 +287,33 @@ def test_a_vector_axis_is_plotted_against_the_case(tmp_path, monkeypatch):
     (curve,) = line.lines
     np.testing.assert_array_equal(curve.get_xdata(), [1, 2, 3])
     assert line.get_xlabel() == "case (row of the gear_ratios axis)"
+
+
+def _result(axes: dict, lap: np.ndarray):
+    from jaxlap._sweep import SweepResult
+
+    ok = np.isfinite(lap)
+    return SweepResult(
+        axes={k: np.asarray(v, float) for k, v in axes.items()}, units=dict.fromkeys(axes, "-"), grid=True,
+        lap_time=lap, ok=ok, sector_times=None, baseline_lap_time=50.0, baseline_sector_times=None,
+        baseline=dict.fromkeys(axes), outputs={"lap_time": lap}, output_units={"lap_time": "s"},
+        baseline_outputs={"lap_time": 50.0},
+    )  # fmt: skip
+
+
+def test_axes_in_any_order_are_drawn_in_order_and_too_few_cases_get_markers(tmp_path, monkeypatch):
+    from jaxlap.plots.sweep import plot_sweep
+
+    drawn = _figure_axes(monkeypatch)
+    plot_sweep(_result({"final_drive": [4.0, 2.5, 3.0]}, np.array([52.0, 51.0, 50.0])), tmp_path)
+    (curve,) = drawn[0].lines
+    np.testing.assert_array_equal(curve.get_xdata(), [2.5, 3.0, 4.0])
+    np.testing.assert_array_equal(curve.get_ydata(), [102.0, 100.0, 104.0])
+    # a 3 x 2 grid given out of order whose mu_x = 0.001 row fails: no 2 x 2 block for a contour, so markers
+    lap = np.array([[np.inf, 50.0], [np.inf, 51.0], [np.inf, 52.0]])
+    plot_sweep(_result({"mu_y": [0.05, 1.5, 0.001], "mu_x": [0.001, 1.5]}, lap), tmp_path)
+    contour = drawn[1]
+    assert "one marker per case; x: failed" in contour.get_title()
+    done, failed = (c.get_offsets() for c in contour.collections[:2])
+    np.testing.assert_array_equal(np.asarray(done)[:, 0], [0.001, 0.05, 1.5])  # sorted along mu_y
+    assert len(failed) == 3
