@@ -285,15 +285,21 @@ def _finite(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
-def _summary(result, car, track) -> dict:
+def _summary(result, car, track, args) -> dict:
     return {
         "vehicle": car.name,
+        "vehicle_source": car.source,
         "track": track.name,
+        "track_source": track.info.source,
+        "mesh_size_m": float(track.mesh_size),
+        "friction": friction_model(car, args.friction),  # the lap's, as optimised and as lap_time_s
+        "openlap_compat": args.openlap_compat,
         "method": result.method,
         "smoothing_mps": result.smoothing,
         "start_lap_time_s": _finite(result.start_lap_time),
         "lap_time_s": result.lap_time,
         "gain_s": _finite(result.start_lap_time - result.lap_time),
+        "units": {k: parameter_info(k).unit for k in result.params},
         "params": {k: _jsonable(v) for k, v in result.params.items()},
         "start_params": {k: _jsonable(np.asarray(param_value(car, k))) for k in result.params},
         "bounds": {k: [_jsonable(b) for b in v] for k, v in result.bounds.items()},
@@ -346,7 +352,7 @@ def cmd_optimise(args) -> int:
         polish_steps=args.polish_steps,
         **_lap_options(args),
     )
-    summary = _summary(result, car, track)
+    summary = _summary(result, car, track, args)
     smoothed = f", optimised with smoothing {result.smoothing:g} m/s" if result.smoothing else ""
     print(f"{car.name} @ {track.name}: {result.method}, {result.steps} steps, {summary['starts']} start(s){smoothed}")
     gain = f" ({summary['gain_s'] * 1e3:+.1f} ms gain)" if summary["gain_s"] is not None else " (the start fails)"
@@ -388,7 +394,18 @@ def cmd_optimise(args) -> int:
         ]
         for path in paths:
             print(f"  wrote {path}")
+        print(f"  its lap time again: jaxlap lap {_reproduce(workbook, track, summary)}")
     return 0
+
+
+def _reproduce(workbook: Path, track, summary: dict) -> str:
+    """The `jaxlap lap` arguments that give the optimised car's lap time again (the lap options it was optimised
+    with: a workbook's default friction may differ)."""
+    arguments = [str(workbook), track.info.source, f"--friction {summary['friction']}"]
+    arguments.append(f"--mesh-size {summary['mesh_size_m']:g}")
+    if summary["openlap_compat"]:
+        arguments.append("--openlap-compat")
+    return " ".join(f"'{a}'" if " " in a and not a.startswith("--") else a for a in arguments)
 
 
 def _add_common(p) -> None:

@@ -233,6 +233,10 @@ def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, fin
     assert summary["lap_time_s"] == pytest.approx(found.lap_time, rel=1e-12)
     assert summary["at_bound"] == {"final_drive": 0}  # the best final drive is inside the box
     assert summary["polish"] is None  # the exact model: nothing to polish
+    # the lap options it was optimised with, which a workbook's default (tyre friction here) would not repeat
+    assert (summary["friction"], summary["mesh_size_m"], summary["units"]) == ("workbook", MESH, {"final_drive": "-"})
+    again = f"{tmp_path / 'optimised_vehicle.xlsx'} {examples.track} --friction workbook --mesh-size {MESH:g}"
+    assert f"its lap time again: jaxlap lap {again}\n" in printed
     written = jaxlap.load_vehicle(tmp_path / "optimised_vehicle.xlsx")
     assert float(written.final_drive) == pytest.approx(float(found.params["final_drive"]), rel=1e-9)
     assert (tmp_path / "optimise_convergence.png").stat().st_size > 0
