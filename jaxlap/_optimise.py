@@ -305,7 +305,7 @@ def _warn_of_inset_starts(points: Mapping, box: Mapping, method: str, bound_mode
         warnings.warn(
             f"a start of {', '.join(moved)} lies within {sensitivity.INSET:.0%} of the box's width of a bound, where "
             "the sigmoid box (L-BFGS's default) has no slope: it starts that far inside, so the history does not "
-            "start at start_lap_time; bound_mode='project' starts on the bound",
+            "start at start_lap_time; bound_mode='project' (--bound-mode project) starts on the bound",
             stacklevel=3,
         )
 

@@ -13,7 +13,7 @@ from ._api import FRICTION_MODELS, friction_model, logged_settings
 from ._optimise import POLISH_STEPS
 from ._params import param_value, parameter_info
 from ._sensitivity import elements, finite_difference_check, sensitivities
-from ._sweep import OUTPUTS, sweep
+from ._sweep import DIAGRAM_OUTPUTS, OUTPUTS, sweep
 from ._ymd import DIAGRAM_SPEED
 
 
@@ -187,6 +187,24 @@ def _case_label(result, index: tuple[int, ...]) -> str:
     return ", ".join(labels)
 
 
+SHOWN_FAILURES = 5  # failed cases a sweep names (the CSV's ok column has every one)
+
+
+def _print_failed_cases(result) -> None:
+    """The first failed cases by their axis values, and how to see why one fails."""
+    failed = list(zip(*np.nonzero(~np.asarray(result.ok))))
+    if not failed:
+        return
+    shown = "; ".join(_case_label(result, index) for index in failed[:SHOWN_FAILURES])
+    more = (
+        f" and {len(failed) - SHOWN_FAILURES} more (the ok column of --out's sweep.csv)"
+        if len(failed) > SHOWN_FAILURES
+        else ""
+    )
+    print(f"  failed        {shown}{more}")
+    print("                (jaxlap lap with --set NAME=VALUE for a parameter axis says why a case fails)")
+
+
 def _check_files_free(out: Path, names: list[str]) -> None:
     """ValueError before any work where an output file's name is taken by a folder."""
     for name in names:
@@ -202,11 +220,18 @@ def cmd_sweep(args) -> int:
             raise ValueError(f"--param {name} given more than once")
         axes[name] = values
     outputs = args.output or ["lap_time"]
+    diagram = {"steer_max_deg": args.steer_max, "slip_max_deg": args.slip_max, "resolution": args.resolution}
+    options = {"--ymd-speed": args.ymd_speed, "--steer-max": args.steer_max, "--slip-max": args.slip_max}
+    given = [option for option, value in {**options, "--resolution": args.resolution}.items() if value is not None]
+    if given and not any(name in DIAGRAM_OUTPUTS for name in outputs):
+        raise ValueError(
+            f"{', '.join(given)}: the yaw moment diagram's settings, for the outputs {', '.join(DIAGRAM_OUTPUTS)} "
+            "(--output), which this sweep does not ask for"
+        )
     if args.out:
         _check_files_free(Path(args.out), ["sweep.csv", "sweep.npz"])
     car = cli._load_car(args)
     track = cli._load_track(args) if "lap_time" in outputs else None
-    diagram = {"steer_max_deg": args.steer_max, "slip_max_deg": args.slip_max, "resolution": args.resolution}
     result = sweep(
         car,
         track,
@@ -214,16 +239,15 @@ def cmd_sweep(args) -> int:
         outputs=outputs,
         grid=not args.zip,
         sectors=args.sectors,
-        ymd_speed=args.ymd_speed,
+        ymd_speed=DIAGRAM_SPEED if args.ymd_speed is None else args.ymd_speed,
         ymd_options={k: v for k, v in diagram.items() if v is not None},
         **_lap_options(args),
     )
     where = f" @ {track.name} (mesh {float(track.mesh_size):g} m)" if track is not None else ""
     cases = result.ok.size
-    friction = FRICTION_MODELS[friction_model(car, args.friction)]
-    print(
-        f"{car.name}{where}: {cases} case{'s' * (cases != 1)}, {int((~result.ok).sum())} failed; friction: {friction}"
-    )
+    friction = f"; friction: {FRICTION_MODELS[friction_model(car, args.friction)]}" if track is not None else ""
+    print(f"{car.name}{where}: {cases} case{'s' * (cases != 1)}, {int((~result.ok).sum())} failed{friction}")
+    _print_failed_cases(result)
     for name, values in result.outputs.items():
         finite = np.isfinite(values)
         if name == "lap_time":
@@ -350,6 +374,7 @@ def cmd_optimise(args) -> int:
         learning_rate=args.learning_rate,
         fixed_ratio=_parse_pairs(args.fixed_ratio, "--fixed-ratio", ":"),
         polish_steps=args.polish_steps,
+        bound_mode=args.bound_mode,
         **_lap_options(args),
     )
     summary = _summary(result, car, track, args)
@@ -476,7 +501,7 @@ def add_commands(sub) -> None:
         choices=list(OUTPUTS),
         help="an output to sweep (repeatable; default lap_time); the YMD ones need a car with tyre models",
     )
-    p.add_argument("--ymd-speed", type=float, default=DIAGRAM_SPEED, help=f"YMD speed, m/s (default {DIAGRAM_SPEED:g})")
+    p.add_argument("--ymd-speed", type=float, help=f"YMD speed, m/s (default {DIAGRAM_SPEED:g})")
     p.add_argument("--steer-max", type=float, help="YMD road-wheel steer range +-, deg (as 'jaxlap ymd')")
     p.add_argument("--slip-max", type=float, help="YMD body slip range +-, deg (as 'jaxlap ymd')")
     p.add_argument("--resolution", type=int, help="YMD points per angle (as 'jaxlap ymd')")
@@ -500,8 +525,19 @@ def add_commands(sub) -> None:
     )
     _add_common(p)
     p.add_argument("--wrt", required=True, help="comma-separated parameter names to optimise")
-    p.add_argument("--bound", action="append", metavar="NAME=LOW:HIGH", help="bounds in SI units (repeatable)")
+    p.add_argument(
+        "--bound",
+        action="append",
+        metavar="NAME=LOW:HIGH",
+        help="bounds in SI units (repeatable; a vector parameter's apply to each of its elements)",
+    )
     p.add_argument("--method", choices=["adam", "lbfgs"], default="adam", help="optimiser (default adam)")
+    p.add_argument(
+        "--bound-mode",
+        choices=["project", "reparametrise"],
+        help="how the box bounds hold: project onto the box after each step (Adam's default), or move in a "
+        "sigmoid map of the box (L-BFGS's default)",
+    )
     p.add_argument("--steps", type=int, default=200, help="step limit per start (default 200)")
     p.add_argument("--starts", type=int, default=4, help="number of starts (default 4)")
     p.add_argument(

@@ -177,7 +177,7 @@ def _lap_times(car: Car, context: LapContext):
 #: of the yaw moment diagram (m/s^2); trim_dN_dbeta: the yaw stability derivative dN/dbeta at zero steer and
 #: body slip (N*m/rad, > 0 stable); steady_mu: the speed-weighted steady-state friction coefficient (-).
 OUTPUTS = {"lap_time": "s", "max_lat_acc": "m/s^2", "trim_dN_dbeta": "N*m/rad", "steady_mu": "-"}
-_DIAGRAM_OUTPUTS = ("max_lat_acc", "trim_dN_dbeta")
+DIAGRAM_OUTPUTS = ("max_lat_acc", "trim_dN_dbeta")
 
 
 class SweepContext(eqx.Module):
@@ -215,9 +215,9 @@ def _ymd_values(car: Car, context: SweepContext) -> dict:
     """The requested four-wheel-model outputs of a car (NaN where a fixed point failed or a parameter is out of
     its range); traceable in the car's leaves."""
     out = {}
-    if any(name in context.outputs for name in _DIAGRAM_OUTPUTS):
+    if any(name in context.outputs for name in DIAGRAM_OUTPUTS):
         values = _ymd.diagram_outputs(car, context.ymd_speed, **dict(context.ymd_options))
-        out |= {name: values[name] for name in _DIAGRAM_OUTPUTS if name in context.outputs}
+        out |= {name: values[name] for name in DIAGRAM_OUTPUTS if name in context.outputs}
     if "steady_mu" in context.outputs:
         out["steady_mu"] = _ymd.steady_mu_output(car, **dict(context.steady_mu_options))
     if not out:
@@ -261,7 +261,7 @@ def sweep_context(
     if with_lap and track is None:
         raise ValueError("the sweep output 'lap_time' needs a track")
     if sectors and not with_lap:
-        raise ValueError("sectors=True needs the output 'lap_time'")
+        raise ValueError("sectors=True (--sectors) needs the output 'lap_time' (--output lap_time)")
     ymd_outputs = [name for name in outputs if name != "lap_time"]
     if ymd_outputs and not car.has_tyre_models:
         raise ValueError(

@@ -222,7 +222,7 @@ def test_a_start_the_sigmoid_box_moves_is_named():
 def test_optimise_command_writes_workbook_plot_and_summary(tmp_path, capsys, final_drive):
     _, found = final_drive
     args = ["optimise", "--mesh-size", str(MESH), "--friction", "workbook", "--wrt", "final_drive"]
-    args += ["--bound", "final_drive=2.5:4.5"]
+    args += ["--bound", "final_drive=2.5:4.5", "--bound-mode", "project"]  # Adam's default, given
     assert main([*args, "--steps", str(STEPS), "--starts", "4", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "lap time" in printed

@@ -224,9 +224,11 @@ def test_a_failing_baseline_is_named_and_its_percentages_are_nan(car_track, caps
     assert main([*args, "--param", "final_drive=0.05,3"]) == 0
     out = capsys.readouterr().out
     assert "baseline lap  failed" in out and "best lap" in out and "% of baseline" not in out
+    assert "  failed        final_drive=0.05\n" in out and "--set NAME=VALUE for a parameter axis says why" in out
     assert main([*args, "--param", "mass=-5,-1"]) == 0
     out, err = capsys.readouterr()
     assert "2 cases, 2 failed" in out and "no case completed the lap" in out
+    assert "  failed        mass=-5 kg; mass=-1 kg\n" in out
     assert "sweep axis 'mass': 2 of 2 values (-5, -1) outside its range, > 0 kg" in err and "usual span" not in err
 
 

@@ -77,7 +77,7 @@ def test_errors(car):
         jaxlap.sweep(car, None, AXES, outputs=["max_lat"])
     with pytest.raises(ValueError, match="'lap_time' needs a track"):
         jaxlap.sweep(car, None, AXES)
-    with pytest.raises(ValueError, match="sectors=True needs the output 'lap_time'"):
+    with pytest.raises(ValueError, match=r"sectors=True \(--sectors\) needs the output 'lap_time' \(--output"):
         jaxlap.sweep(car, None, AXES, outputs=OUTPUTS, sectors=True)
     with pytest.raises(ValueError, match=r"unknown option\(s\) \['points'\] of jaxlap.yaw_moment_diagram"):
         jaxlap.sweep(car, None, AXES, outputs=OUTPUTS, ymd_options={"points": 5})
@@ -104,7 +104,11 @@ def test_sweep_command_writes_the_outputs(result, tmp_path, capsys):
     args += [arg for name in OUTPUTS for arg in ("--output", name)]
     assert main([*args, "--resolution", str(YMD["resolution"]), "--out", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "6 cases, 0 failed" in out and "steady_mu [-]: baseline" in out and "best lap" not in out
+    assert "6 cases, 0 failed\n" in out and "steady_mu [-]: baseline" in out and "best lap" not in out  # no friction
+    # the diagram's settings without a diagram output would be ignored: an error
+    steady_only = ["sweep", "--param", "cg_height=0.24:0.32:2", "--output", "steady_mu", "--ymd-speed", "20"]
+    assert main(steady_only) == 2
+    assert "--ymd-speed: the yaw moment diagram's settings, for the outputs max_lat" in capsys.readouterr().err
     with open(tmp_path / "sweep.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 6 and float(rows[-1]["cg_height [m]"]) == pytest.approx(0.32)
