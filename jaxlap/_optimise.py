@@ -184,9 +184,11 @@ def optimise(
       An `Optimised`; its `lap_time` is that of the optimised car on the exact model (smoothing 0).
 
     Raises:
-      ValueError: unknown names, bad bounds or ties, a starting point outside the bounds, or bad `polish_steps`.
+      ValueError: unknown names, bad bounds or ties, a starting point outside the bounds or without a value for
+        each parameter, or a `steps`, `starts` or `polish_steps` that is not a whole number in range.
     """
     check_car_and_track("jaxlap.optimise", car, track)
+    check_count("steps", steps, 1)
     names = check_names(wrt)
     sensitivity.check_learning_rate(method, learning_rate)
     theta0 = parameter_values(car, names)
@@ -310,12 +312,17 @@ def _warn_of_inset_starts(points: Mapping, box: Mapping, method: str, bound_mode
         )
 
 
+def check_count(name: str, value, minimum: int) -> None:
+    """A ValueError unless `value` is an integer (not a bool, not 2.5) of at least `minimum`."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
 def _polish_steps(polish_steps: int | None, smoothing: float) -> int:
     """The polish's step limit: `POLISH_STEPS` by default when smoothing, else 0; a ValueError for a bad one."""
     if polish_steps is None:
         return POLISH_STEPS if smoothing > 0 else 0
-    if isinstance(polish_steps, bool) or not isinstance(polish_steps, (int, np.integer)) or polish_steps < 0:
-        raise ValueError(f"polish_steps must be an integer >= 0, got {polish_steps!r}")
+    check_count("polish_steps", polish_steps, 0)
     if polish_steps and smoothing == 0:
         raise ValueError(
             f"polish_steps={polish_steps} polishes a smoothed optimum on the exact model: it needs smoothing > 0"
@@ -325,15 +332,14 @@ def _polish_steps(polish_steps: int | None, smoothing: float) -> int:
 
 def _starts(starts: int | Sequence[Mapping], theta0: dict, context, box: dict, ties: tuple, candidates, seed) -> dict:
     """The starting points, name -> (n_starts, ...): the car and screened random points, or the given ones."""
-    if isinstance(starts, int):
-        if starts < 1:
-            raise ValueError(f"starts must be >= 1, got {starts}")
+    if isinstance(starts, (int, np.integer, bool, float)):
+        check_count("starts", starts, 1)
         first = {k: np.clip(v, *map(np.asarray, box[k])) for k, v in theta0.items()}
         moved = [k for k in theta0 if not np.array_equal(first[k], np.asarray(theta0[k]))]
         if moved:
             warnings.warn(
-                f"the car's own {', '.join(moved)} lie(s) outside the bounds: the first start is the nearest point "
-                "of the box, so the history does not start at start_lap_time",
+                f"the car's own {', '.join(moved)} {'lies' if len(moved) == 1 else 'lie'} outside the bounds: the "
+                "first start is the nearest point of the box, so the history does not start at start_lap_time",
                 stacklevel=3,
             )
         if starts == 1:
@@ -343,6 +349,13 @@ def _starts(starts: int | Sequence[Mapping], theta0: dict, context, box: dict, t
             lap_times, first, context, box, ties=ties, n_starts=starts, n_candidates=n_candidates, seed=seed,
             wrap=_traced.wrap,
         )  # fmt: skip
+    for i, start in enumerate(starts):
+        missing = [k for k in theta0 if not isinstance(start, Mapping) or k not in start]
+        if missing:
+            raise ValueError(
+                f"start {i} of starts must be a mapping with a value for each parameter of wrt ({list(theta0)}); "
+                f"it lacks {missing}"
+            )
     points = {k: np.stack([np.asarray(s[k], float) for s in starts]) for k in theta0}
     for k, v in points.items():
         low, high = map(np.asarray, box[k])

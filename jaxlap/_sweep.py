@@ -464,13 +464,18 @@ class SweepResult:
         return cols
 
     def write_csv(self, path) -> Path:
-        """Write `columns()` as a CSV file with a header row."""
+        """Write `columns()` as a CSV file with a header row; numbers to 15 significant digits (a linspace's
+        3.9000000000000004 is 3.9)."""
         path = Path(path)
         cols = self.columns()
+
+        def cell(x):
+            return f"{x:.15g}" if isinstance(x, float) else x
+
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(cols)
-            writer.writerows(zip(*(c.tolist() for c in cols.values())))
+            writer.writerows(zip(*([cell(x) for x in c.tolist()] for c in cols.values())))
         return path
 
     def write_npz(self, path) -> Path:

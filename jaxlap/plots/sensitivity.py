@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 _FIGSIZE = (7.0, 4.5)  # in, fits an A4 text width
 _DPI = 200
@@ -97,6 +98,7 @@ def plot_convergence(result, path) -> pathlib.Path:
     top.grid(alpha=0.3)
     bottom.set_ylabel("projected gradient\n[s per box width]")
     bottom.set_xlabel("step")
+    bottom.xaxis.set_major_locator(MaxNLocator(integer=True))  # steps are whole numbers
     bottom.grid(alpha=0.3)
     fig.savefig(path, dpi=_DPI)
     plt.close(fig)

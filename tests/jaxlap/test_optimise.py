@@ -175,6 +175,11 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
         jaxlap.optimise(car, track, ["final_drive"], polish_steps=10)
     with pytest.raises(ValueError, match="polish_steps must be an integer >= 0"):
         jaxlap.optimise(car, track, ["final_drive"], polish_steps=-1, smoothing=SMOOTHING)
+    for name, value in (("steps", 2.5), ("starts", True), ("starts", 0)):
+        with pytest.raises(ValueError, match=f"{name} must be an integer >= 1, got {value!r}"):
+            jaxlap.optimise(car, track, ["final_drive"], **{name: value})
+    with pytest.raises(ValueError, match=r"start 0 of starts must be a mapping .*\(\['final_drive'\]\); it lacks"):
+        jaxlap.optimise(car, track, ["final_drive"], starts=[{"cl": -3.0}])
     with pytest.raises(ValueError, match=r"bounds of 'mass' \(-10, 300\) leave its allowed range: it must be > 0 kg"):
         jaxlap.optimise(car, track, ["mass"], bounds={"mass": (-10, 300)})
     with pytest.raises(ValueError, match=r"bounds of 'cd' .* must be <= 0 \(OpenLAP's signs"):
@@ -188,7 +193,7 @@ def test_bad_requests_are_value_errors(car_track, final_drive):
         jaxlap.optimise(car, track, ["cl"], bounds={"cl": (-1.0, 0.5)}, fixed_ratio={"cd": "cl"})
     # The settings of the `final_drive` fixture's run but the bounds (arguments of its compiled step): no new
     # compilation.
-    with pytest.warns(UserWarning, match="the car's own final_drive lie.s. outside the bounds"):
+    with pytest.warns(UserWarning, match="the car's own final_drive lies outside the bounds"):
         jaxlap.optimise(car, track, ["final_drive"], bounds={"final_drive": (5.0, 5.5)}, starts=4, steps=STEPS)
     # No point of the box completes the lap (a final drive far too tall to leave the start): an error, not a
     # "converged" car that cannot lap.

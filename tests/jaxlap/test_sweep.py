@@ -319,3 +319,10 @@ def test_axes_in_any_order_are_drawn_in_order_and_too_few_cases_get_markers(tmp_
     done, failed = (c.get_offsets() for c in contour.collections[:2])
     np.testing.assert_array_equal(np.asarray(done)[:, 0], [0.001, 0.05, 1.5])  # sorted along mu_y
     assert len(failed) == 3
+
+
+def test_the_csv_writes_15_significant_digits(tmp_path):
+    result = _result({"final_drive": np.linspace(3.0, 4.5, 6)}, np.array([50.0, 50.1, 50.2, 50.3, 50.4, np.inf]))
+    rows = list(csv.reader(open(result.write_csv(tmp_path / "s.csv"))))
+    assert [row[0] for row in rows[1:]] == ["3", "3.3", "3.6", "3.9", "4.2", "4.5"]  # 3.9000000000000004 in float
+    assert rows[-1][1:] == ["inf", "nan", "0"] and rows[1][2] == "100"
