@@ -291,7 +291,8 @@ def test_a_vector_axis_is_plotted_against_the_case(tmp_path, monkeypatch):
     assert line.get_xlabel() == "case (row of the gear_ratios axis)"
 
 
-def _result(axes: dict, lap: np.ndarray):
+def _made_result(axes: dict, lap: np.ndarray):
+    """A `SweepResult` made by hand (a grid over `axes`, lap times `lap`, inf where failed), for the figures."""
     from jaxlap._sweep import SweepResult
 
     ok = np.isfinite(lap)
@@ -307,13 +308,13 @@ def test_axes_in_any_order_are_drawn_in_order_and_too_few_cases_get_markers(tmp_
     from jaxlap.plots.sweep import plot_sweep
 
     drawn = _figure_axes(monkeypatch)
-    plot_sweep(_result({"final_drive": [4.0, 2.5, 3.0]}, np.array([52.0, 51.0, 50.0])), tmp_path)
+    plot_sweep(_made_result({"final_drive": [4.0, 2.5, 3.0]}, np.array([52.0, 51.0, 50.0])), tmp_path)
     (curve,) = drawn[0].lines
     np.testing.assert_array_equal(curve.get_xdata(), [2.5, 3.0, 4.0])
     np.testing.assert_array_equal(curve.get_ydata(), [102.0, 100.0, 104.0])
     # a 3 x 2 grid given out of order whose mu_x = 0.001 row fails: no 2 x 2 block for a contour, so markers
     lap = np.array([[np.inf, 50.0], [np.inf, 51.0], [np.inf, 52.0]])
-    plot_sweep(_result({"mu_y": [0.05, 1.5, 0.001], "mu_x": [0.001, 1.5]}, lap), tmp_path)
+    plot_sweep(_made_result({"mu_y": [0.05, 1.5, 0.001], "mu_x": [0.001, 1.5]}, lap), tmp_path)
     contour = drawn[1]
     assert "one marker per case; x: failed" in contour.get_title()
     done, failed = (c.get_offsets() for c in contour.collections[:2])
@@ -322,7 +323,7 @@ def test_axes_in_any_order_are_drawn_in_order_and_too_few_cases_get_markers(tmp_
 
 
 def test_the_csv_writes_15_significant_digits(tmp_path):
-    result = _result({"final_drive": np.linspace(3.0, 4.5, 6)}, np.array([50.0, 50.1, 50.2, 50.3, 50.4, np.inf]))
+    result = _made_result({"final_drive": np.linspace(3.0, 4.5, 6)}, np.array([50.0, 50.1, 50.2, 50.3, 50.4, np.inf]))
     rows = list(csv.reader(open(result.write_csv(tmp_path / "s.csv"))))
     assert [row[0] for row in rows[1:]] == ["3", "3.3", "3.6", "3.9", "4.2", "4.5"]  # 3.9000000000000004 in float
     assert rows[-1][1:] == ["inf", "nan", "0"] and rows[1][2] == "100"
