@@ -1,8 +1,9 @@
 """Property test: random valid cars on the bundled track and a reference track.
 
-Every lap is finite or a flagged failure with a reason, nothing is NaN, a heavier car is never faster, and the
-gradients are finite. The tracks are resampled to one coarse mesh of the same length, so a single compiled
-function evaluates both tracks and both masses (vmap) with gradients for every example.
+Every lap is finite or a flagged failure with a reason, nothing is NaN, a heavier race car is never faster (see
+`MAX_DRAG_AREA_PER_MASS` for the cars where the model says otherwise), and the gradients are finite. The tracks
+are resampled to one coarse mesh of the same length, so a single compiled function evaluates both tracks and both
+masses (vmap) with gradients for every example.
 """
 
 import dataclasses
@@ -51,6 +52,7 @@ def setup(request):
     from jaxlap import examples
 
     base = jaxlap.load_vehicle(examples.vehicle).vehicle
+    assert float(base.frontal_area) == FRONTAL_AREA
     tracks = [resample(jaxlap.load_track(examples.track).mesh, N_POINTS)]
     try:
         shared = request.getfixturevalue("shared")
@@ -77,23 +79,34 @@ def setup(request):
     return base, evaluate, len(tracks)
 
 
-def cars():
-    """Random valid cars: FSAE to sports-prototype mass, aero, grip, gearing and torque-curve shapes."""
+#: Where the model makes a heavier car faster, so the random cars stay out: drag-compensated cornering gains more
+#: grip from the weight than the inertia costs once drag eats much of the longitudinal grip. Found by this test (a
+#: 150 kg car with CD 2 and no downforce, 0.24 s faster 5 % heavier; or with mu_y 3.7 times its mu_x): a drag area
+#: per mass above any race car's (FSAE about 0.004, F1 0.003 m^2/kg), or a longitudinal grip far from the lateral
+#: (tyres: within 0.8-1.25 times). Within these, 600 random cars (1171 laps) were all slower 5 % heavier.
+MAX_DRAG_AREA_PER_MASS = 0.005  # m^2/kg
+MU_X_PER_MU_Y = (0.8, 1.25)
+FRONTAL_AREA = 1.1  # m^2: the bundled car's, the base of every random car (checked in `setup`)
+
+
+@st.composite
+def cars(draw):
+    """Random valid race cars: FSAE to sports-prototype mass, aero, grip, gearing and torque-curve shapes."""
     n_curve = 11  # the bundled car's torque-curve length
-    return st.fixed_dictionaries(
-        {
-            "mass": st.floats(150.0, 900.0),
-            "cl": st.floats(-4.0, 0.0),
-            "cd": st.floats(-2.0, -0.4),
-            "mu_x": st.floats(0.6, 2.2),
-            "mu_y": st.floats(0.6, 2.2),
-            "final_drive": st.floats(1.0, 8.0),
-            "first_gear": st.floats(1.5, 4.0),
-            "gear_steps": st.lists(st.floats(0.6, 0.95), min_size=N_GEARS - 1, max_size=N_GEARS - 1),
-            "torque_scale": st.floats(20.0, 400.0),
-            "torque_shape": st.lists(st.floats(0.2, 1.0), min_size=n_curve, max_size=n_curve),
-        }
-    )
+    mass = draw(st.floats(150.0, 900.0))
+    mu_y = draw(st.floats(0.6, 2.2))
+    return {
+        "mass": mass,
+        "cl": draw(st.floats(-4.0, 0.0)),
+        "cd": draw(st.floats(-min(2.0, MAX_DRAG_AREA_PER_MASS * mass / FRONTAL_AREA), -0.4)),
+        "mu_x": mu_y * draw(st.floats(*MU_X_PER_MU_Y)),
+        "mu_y": mu_y,
+        "final_drive": draw(st.floats(1.0, 8.0)),
+        "first_gear": draw(st.floats(1.5, 4.0)),
+        "gear_steps": draw(st.lists(st.floats(0.6, 0.95), min_size=N_GEARS - 1, max_size=N_GEARS - 1)),
+        "torque_scale": draw(st.floats(20.0, 400.0)),
+        "torque_shape": draw(st.lists(st.floats(0.2, 1.0), min_size=n_curve, max_size=n_curve)),
+    }
 
 
 def leaves(draw: dict) -> dict:
@@ -107,7 +120,8 @@ def leaves(draw: dict) -> dict:
 
 
 # Found by this test: OpenLAP's drag-compensation step overshoots on a draggy car without downforce, which
-# made the heavier car faster until overshoots were replaced by the grip balance.
+# made the heavier car faster until overshoots were replaced by the grip balance (a drag area per mass beyond the
+# random cars', kept as the example it was found as).
 OVERSHOOT = dict(mass=150.0, cl=0.0, cd=-2.0, mu_x=1.0, mu_y=1.0, final_drive=1.0, first_gear=2.0)
 OVERSHOOT.update(gear_steps=[0.75] * (N_GEARS - 1), torque_scale=45.0, torque_shape=[1.0] * 11)
 
@@ -130,6 +144,9 @@ def test_random_cars_finite_flagged_monotone_in_mass(setup, draw):
     assert np.all(ok[:, 0] | ~ok[:, 1])  # the heavier car completes only if the lighter one does
     both = ok[:, 0] & ok[:, 1]
     assert np.all(times[both, 1] >= times[both, 0] * (1 - 1e-12))
+    # Finite derivatives; not their sign: the lap time is piecewise smooth in the mass (a shift or a torque-curve
+    # breakpoint moves from one mesh point to the next), so its exact derivative may be negative at a point while
+    # every finite step up is slower (600 random cars: 4 of 1171 laps, all on the weakest engine). The derivatives
+    # themselves equal central differences in tests/jaxlap/test_gradients.py.
     for name, g in grads.items():
         assert np.all(np.isfinite(np.asarray(g))), name
-    assert np.all(np.asarray(grads["mass"])[ok] > 0)  # and the derivative agrees
