@@ -31,6 +31,9 @@ CAR = dict(
     camber_gain_front=0.6, camber_gain_rear=0.5, tyre_pressure_front=83e3, tyre_pressure_rear=83e3,
     tyre_grip_factor=0.75,
 )  # fmt: skip
+#: Largest |JAX - NumPy| of any case (float64: the gradients' central differences are good to about 1e-7); the
+#: run fails above it. float32: the round-off of Ay about 20 m/s^2 and of its gradients.
+AGREEMENT, AGREEMENT_FLOAT32 = 1e-6, 1e-2
 GRADIENT_PARAMETERS = ("cg_height", "track_front", "roll_stiffness_front", "camber_front", "tyre_grip_factor")
 SPEED = 16.0
 SPEEDS = np.linspace(6.0, 33.0, 10)
@@ -39,6 +42,24 @@ SPEEDS = np.linspace(6.0, 33.0, 10)
 # ---------------------------------------------------------------------------------------------------------------
 # NumPy version of the algorithm (friction-mode grip scaling; one tyre on both axles)
 # ---------------------------------------------------------------------------------------------------------------
+def _np_transfers(c, a, arm, down):
+    """Each axle's lateral load transfer (front, rear), N, held to half its load: an axle whose inner wheel lifts
+    passes the roll moment it cannot react to the other axle (ymd._model.wheel_loads)."""
+    w = c["front_mass_fraction"]
+    k_total = c["roll_stiffness_front"] + c["roll_stiffness_rear"]
+    tracks = (c["track_front"], c["track_rear"])
+    caps, transfers = [], []
+    for share, aero, stiffness, rc, track in (
+        (w, c["front_aero_fraction"], c["roll_stiffness_front"], c["roll_centre_front"], tracks[0]),
+        (1 - w, 1 - c["front_aero_fraction"], c["roll_stiffness_rear"], c["roll_centre_rear"], tracks[1]),
+    ):
+        caps.append(0.5 * (c["mass"] * G * share + aero * down))
+        transfers.append(c["mass"] / track * (arm * stiffness / k_total + share * rc) * a)
+    held = [np.clip(t, -cap, cap) for t, cap in zip(transfers, caps)]
+    moved = [(transfers[1] - held[1]) * tracks[1] / tracks[0], (transfers[0] - held[0]) * tracks[0] / tracks[1]]
+    return [np.clip(t + m, -cap, cap) for t, m, cap in zip(transfers, moved, caps)]
+
+
 def np_model(c, p, speed, steer, slip, a):
     """Ay_out, N, μ of the four-wheel model; all arguments broadcast (ymd._model.evaluate in NumPy)."""
     w, length = c["front_mass_fraction"], c["wheelbase"]
@@ -50,21 +71,21 @@ def np_model(c, p, speed, steer, slip, a):
     pg = dict(p, LMUY=p["LMUY"] * c["tyre_grip_factor"], LMUX=p["LMUX"] * c["tyre_grip_factor"])
     fy_total, moment = 0.0, 0.0
     axles = (
-        ((1 - w) * length, c["track_front"], w, c["front_aero_fraction"], c["roll_stiffness_front"],
-         c["roll_centre_front"], c["camber_front"], c["camber_gain_front"], c["tyre_pressure_front"], steer),
-        (-w * length, c["track_rear"], 1 - w, 1 - c["front_aero_fraction"], c["roll_stiffness_rear"],
-         c["roll_centre_rear"], c["camber_rear"], c["camber_gain_rear"], c["tyre_pressure_rear"], 0.0),
+        ((1 - w) * length, c["track_front"], w, c["front_aero_fraction"], c["camber_front"], c["camber_gain_front"],
+         c["tyre_pressure_front"], steer),
+        (-w * length, c["track_rear"], 1 - w, 1 - c["front_aero_fraction"], c["camber_rear"], c["camber_gain_rear"],
+         c["tyre_pressure_rear"], 0.0),
     )  # fmt: skip
-    for x, track, share, aero, stiffness, rc, camber, gain, pressure, delta in axles:
-        load = c["mass"] * G * share + aero * down
-        transfer = c["mass"] / track * (arm * stiffness / k_total + share * rc) * a
+    transfers = _np_transfers(c, a, arm, down)
+    for (x, track, share, aero, camber, gain, pressure, delta), transfer in zip(axles, transfers):
+        half_load = 0.5 * (c["mass"] * G * share + aero * down)
         for side, mirror in ((0.5, -1.0), (-0.5, 1.0)):  # left (mirrored), right
             y = side * track
             vx = speed * np.cos(slip) - yaw_rate * y
             vy = speed * np.sin(slip) + yaw_rate * x
             cd, sd = np.cos(delta), np.sin(delta)
             alpha = np.arctan2(vy * cd - vx * sd, vx * cd + vy * sd)
-            fz = np.maximum(0.5 * load + mirror * transfer, 0.0)
+            fz = half_load + mirror * transfer
             gamma = mirror * camber + gain * roll
             _, fy = numpy_fx_fy(pg, fz, 0.0 * fz, mirror * alpha, mirror * gamma, pressure)
             fy = mirror * fy
@@ -106,7 +127,8 @@ def np_ymd_limit(c, p, steer, slip):
 
 
 def np_steady_mu(c, p, speeds, steer, slip, weighting=16.0, steps=6):
-    """ymd.steady_mu in NumPy: column crossings, a joint (Ay, β) Newton with an FD Jacobian, window, weights."""
+    """ymd.steady_mu in NumPy: column crossings, a joint (Ay, β) Newton with an FD Jacobian, the best column,
+    weights."""
     v = speeds[:, None, None]
     a, n, _, ok = np_fixed_point(c, p, v, steer[None, :, None], slip[None, None, :])
     change = (n[..., :-1] * n[..., 1:] <= 0) & ok[..., :-1] & ok[..., 1:]
@@ -135,19 +157,8 @@ def np_steady_mu(c, p, speeds, steer, slip, weighting=16.0, steps=6):
     r = residual(z)
     found = change.any(-1) & (np.abs(r[0]) <= 1e-3) & (z[1] > low[1]) & (z[1] < high[1])
     mu = np_model(c, p, vv, dd, z[1], z[0])[2]
-    cols, n_cols = np.arange(steer.size), steer.size
-    lo_i, hi_i, prev, prev_j, prev_any = 0, n_cols - 1, np.nan, 0, False
-    best = []
-    for s, speed in enumerate(speeds):
-        if speed != prev:
-            window = found[s] & (cols >= lo_i) & (cols <= hi_i)
-            use_window = window.any()
-            allowed = window if use_window else found[s]
-            j = int(np.argmax(np.where(allowed, mu[s], -np.inf)))
-            lo_b, hi_b = (lo_i, hi_i) if use_window else (0, n_cols - 1)
-            half = max(min(j - lo_b, hi_b - j), 2)
-            lo_i, hi_i, prev, prev_j, prev_any = max(j - half, 0), min(j + half, n_cols - 1), speed, j, allowed.any()
-        best.append(mu[s, prev_j] if prev_any else 0.0)
+    best = np.max(np.where(found, mu, -np.inf), axis=-1)  # every steer column (ymd.steady_mu's default)
+    best = np.where(np.isfinite(best), best, 0.0)  # a speed without a steady state: weight 0
     weights = weighting / np.maximum(np.abs(speeds - weighting), 1.0) * (np.asarray(best) != 0)
     return float(np.sum(weights * np.asarray(best)) / np.sum(weights)), np.asarray(best)
 
@@ -184,7 +195,7 @@ def main():
     model = tyre.load_tir(examples.tyre)
     chassis = ymd.Chassis(**{k: jnp.asarray(v, dtype) for k, v in CAR.items()}, tyre_front=model, tyre_rear=model)
     chassis = jax.tree.map(lambda x: jnp.asarray(x, dtype) if eqx.is_inexact_array_like(x) else x, chassis)
-    p = {k: float(v) for k, v in model.params.items()}
+    p = {k: float(v) for k, v in tyre.right_hand(model).params.items()}  # the car's right-hand tyre, as ymd's
     steer41, slip41 = np.deg2rad(np.linspace(-12, 12, 41)), np.deg2rad(np.linspace(-8, 8, 41))
     steer_mu, slip_mu = np.deg2rad(np.linspace(0, 20, 21)), np.deg2rad(np.linspace(-15, 15, 31))
     j = lambda x: jnp.asarray(x, dtype)  # noqa: E731
@@ -286,6 +297,9 @@ def main():
     }
     pathlib.Path(args.out).write_text(json.dumps(result, indent=2))
     print(f"wrote {args.out}")
+    off = {k: v for k, v in agreement.items() if not v <= (AGREEMENT_FLOAT32 if args.float32 else AGREEMENT)}
+    if off:  # the reference no longer computes the engine's algorithm: its timings compare nothing
+        raise SystemExit(f"JAX and the NumPy reference disagree: {off}")
 
 
 if __name__ == "__main__":
