@@ -96,6 +96,10 @@ ROLL_STIFFNESS_USUAL = Range(1e3, 1e6)
 #: Lift coefficients of race cars: up to about -5 (downforce, OpenLAP's sign) and at most a little lift; a CL of +3
 #: is downforce typed with the wrong sign.
 CL_USUAL = Range(-8.0, 0.5, why="check the sign: negative CL is downforce (OpenLAP's sign)")
+#: Static camber, rad: within ±11.5 deg (more is degrees typed for radians), and usually within ±5.7 deg (FSAE runs
+#: 0.5-3.5 deg).
+CAMBER = Range(-0.2, 0.2, why="SI radians: -2 deg is -0.0349 rad")
+CAMBER_USUAL = Range(-0.1, 0.1, why="race cars run 0.5-4 deg of static camber; the value is in radians")
 #: A tyre's inflation pressure, Pa: the span of the tyre models' pressures (`tyre.PRESSURE_SPAN`).
 TYRE_PRESSURE = Range(*tyre.PRESSURE_SPAN, why="10 to 1000 kPa: 83 kPa is 83000")
 #: Where a parameter changes the lap time: always, never (reports and the straight-line test only), only through
@@ -277,12 +281,12 @@ PARAMETERS: tuple[Parameter, ...] = (
     _P("tyre_pressure_rear", "Pa", TYRE_PRESSURE, "Inflation pressure of the rear tyres.", "Tyres", 6894.757,
        "tyre model", row="Rear Tyre Pressure", kind="pressure", sheet_unit="kPa", default=83e3,
        aliases=("Rear Tire Pressure",), openlap_row=False),
-    _P("camber_front", "rad", Range(-0.2, 0.2), "Front static camber; negative = top of the wheel inward.",
+    _P("camber_front", "rad", CAMBER, "Front static camber; negative = top of the wheel inward.",
        "Tyres", 0.25 * DEG, "tyre model", row="Front Static Camber", kind="angle", sheet_unit="deg",
-       default=0.0, aliases=("Front Camber",), openlap_row=False),
-    _P("camber_rear", "rad", Range(-0.2, 0.2), "Rear static camber; negative = top of the wheel inward.",
+       default=0.0, aliases=("Front Camber",), openlap_row=False, usual=CAMBER_USUAL),
+    _P("camber_rear", "rad", CAMBER, "Rear static camber; negative = top of the wheel inward.",
        "Tyres", 0.25 * DEG, "tyre model", row="Rear Static Camber", kind="angle", sheet_unit="deg",
-       default=0.0, aliases=("Rear Camber",), openlap_row=False),
+       default=0.0, aliases=("Rear Camber",), openlap_row=False, usual=CAMBER_USUAL),
     _P("camber_gain_front", "rad/rad", Range(-5.0, 5.0), "Front camber change per unit body roll.", "Tyres",
        0.05, "tyre model", row="Front Camber Gain", kind="angle ratio", sheet_unit="deg/deg", default=0.0,
        openlap_row=False),

@@ -286,7 +286,8 @@ def yaw_moment_diagram(
       ``.limit_steer``/``.limit_slip`` and ``.derivatives["trim"]``/``["limit"]`` (dN_dbeta, dN_ddelta in N·m/rad,
       dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point) with ``.trim_converged``.
 
-    A limit point on the edge of the grid gets a warning (`limit_edge_warnings`).
+    A limit point on the edge of the grid gets a warning (`limit_edge_warnings`), and so does a diagram of which
+    less than half the points converged (`converged_share_warnings`).
 
     Raises:
       ValueError: speed below 5 m/s, a car without tyre models, or bad angle inputs.
@@ -295,9 +296,26 @@ def yaw_moment_diagram(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
     diagram = _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
-    for note in top_speed_warnings(car, speed) + limit_edge_warnings(diagram):
+    for note in top_speed_warnings(car, speed) + limit_edge_warnings(diagram) + converged_share_warnings(diagram):
         warnings.warn(note, stacklevel=2)
     return diagram
+
+
+#: A diagram with fewer of its points converged gets a warning: its limit and limit derivatives are those of the few
+#: converged points.
+MIN_CONVERGED_SHARE = 0.5
+
+
+def converged_share_warnings(diagram: ymd.Diagram) -> list[str]:
+    """A note where less than `MIN_CONVERGED_SHARE` of the diagram's points reached a steady state."""
+    share = float(np.mean(np.asarray(diagram.converged)))
+    if share >= MIN_CONVERGED_SHARE:
+        return []
+    return [
+        f"only {100 * share:.1f} % of the yaw moment diagram's points reached a steady state: its limit and limit "
+        "derivatives are those of the converged points alone, and the car may not be what it is meant to be (check "
+        "the chassis values)"
+    ]
 
 
 def top_speed_warnings(car, speed: float) -> list[str]:
@@ -486,9 +504,12 @@ def steady_mu_output(car, **steady_mu_options) -> Array:
     return jnp.where(jnp.any(result.found), result.mu, jnp.nan)
 
 
+DERIVATIVE_UNITS = {"dN_dbeta": "N*m/rad", "dN_ddelta": "N*m/rad", "dAy_dbeta": "m/s^2/rad", "dAy_ddelta": "m/s^2/rad"}
+
+
 def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) -> dict:
     """Plain numbers of a diagram (and a steady μ, None where there is none) for printing and JSON: limit point,
-    derivatives, SI/deg; the steady μ's outer corner loads per speed as [front, rear], N."""
+    derivatives with their units, SI/deg; the steady μ's outer corner loads per speed as [front, rear], N."""
     out = {
         "speed_m_s": float(diagram.speed),
         "converged_fraction": float(jnp.mean(diagram.converged)),
@@ -503,6 +524,7 @@ def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) ->
             where: {name: float(value) for name, value in values.items()}
             for where, values in diagram.derivatives.items()
         },
+        "derivative_units": DERIVATIVE_UNITS,
     }
     out["steady_mu"] = (
         None
@@ -521,7 +543,7 @@ def diagram_summary(diagram: ymd.Diagram, steady: ymd.SteadyMu | None = None) ->
 def format_summary(summary: dict) -> str:
     """Human-readable lines of `diagram_summary`."""
     limit = summary["limit"]
-    units = {"dN_dbeta": "N*m/rad", "dN_ddelta": "N*m/rad", "dAy_dbeta": "m/s^2/rad", "dAy_ddelta": "m/s^2/rad"}
+    units = summary["derivative_units"]
     lines = [
         f"yaw moment diagram at {summary['speed_m_s']:g} m/s ({100 * summary['converged_fraction']:.1f} % of "
         "the points converged)",

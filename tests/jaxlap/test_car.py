@@ -383,3 +383,10 @@ def test_a_tyre_file_row_naming_a_folder_says_so(tyre_workbook, tmp_path):
     bad = _edit_row(tyre_workbook, tmp_path / "folder.xlsx", "Front Tyre File", "tyres")
     with pytest.raises(ValueError, match=r"tyre file 'tyres': tyre file \S*tyres: is a folder"):
         jaxlap.load_vehicle(bad)
+
+
+def test_a_static_camber_beyond_race_cars_warns(tyre_car):
+    with pytest.warns(UserWarning, match=r"'camber_front': -0\.15 rad is outside -0\.1\.\.0\.1 rad, the usual span"):
+        jaxlap.with_params(tyre_car, camber_front=-0.15)  # 8.6 deg
+    with pytest.raises(ValueError, match=r"must be within -0\.2\.\.0\.2 rad \(SI radians: -2 deg is -0\.0349 rad\)"):
+        jaxlap.with_params(tyre_car, camber_front=-2.0)  # degrees typed for radians

@@ -297,6 +297,19 @@ def test_a_limit_point_on_the_edge_of_the_grid_is_named(car, diagram):
     assert int(edge.limit_index[0]) == RESOLUTION - 1
 
 
+def test_a_diagram_mostly_unconverged_is_named_and_the_summary_has_units(diagram):
+    assert _ymd.converged_share_warnings(diagram) == []
+    few = np.zeros(diagram.converged.shape, bool)
+    few[: max(1, few.shape[0] // 10)] = True  # a tenth of the rows converged, as with a CG height of 5 m
+    failing = eqx.tree_at(lambda d: d.converged, diagram, jnp.asarray(few))
+    (note,) = _ymd.converged_share_warnings(failing)
+    assert note.startswith(f"only {100 * few.mean():.1f} % of the yaw moment diagram's points reached a steady state")
+    summary = _ymd.diagram_summary(diagram)
+    assert summary["derivative_units"] == {"dN_dbeta": "N*m/rad", "dN_ddelta": "N*m/rad", "dAy_dbeta": "m/s^2/rad",
+                                           "dAy_ddelta": "m/s^2/rad"}  # fmt: skip
+    assert "dN_dbeta" in _ymd.format_summary(summary) and "N*m/rad" in _ymd.format_summary(summary)
+
+
 def test_km_h_typed_for_m_s_is_named(car):
     # The bundled car's rev-limited top speed is 40.5 m/s: a diagram at 57.6 (16 m/s in km/h) is not a state it
     # reaches, and a weighting speed outside the speeds solved does not peak the weights.
