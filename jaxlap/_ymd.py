@@ -286,8 +286,9 @@ def yaw_moment_diagram(
       ``.limit_steer``/``.limit_slip`` and ``.derivatives["trim"]``/``["limit"]`` (dN_dbeta, dN_ddelta in N·m/rad,
       dAy_dbeta, dAy_ddelta in m/s² per rad; exact derivatives of the fixed point) with ``.trim_converged``.
 
-    A limit point on the edge of the grid gets a warning (`limit_edge_warnings`), and so does a diagram of which
-    less than half the points converged (`converged_share_warnings`).
+    A limit point on the edge of the grid gets a warning (`limit_edge_warnings`), and so do a diagram of which less
+    than half the points converged (`converged_share_warnings`) and angles beyond a tyre's tested slip angles
+    (`tested_slip_warnings`).
 
     Raises:
       ValueError: speed below 5 m/s, a car without tyre models, or bad angle inputs.
@@ -296,9 +297,30 @@ def yaw_moment_diagram(
         car, speed, steer_max_deg, slip_max_deg, resolution, steer_deg, slip_deg, include_aligning_moment, options
     )
     diagram = _traced.call("ymd", ymd.diagram, inputs, (), _diagram, sensitivity.one_point_compiler_options())
-    for note in top_speed_warnings(car, speed) + limit_edge_warnings(diagram) + converged_share_warnings(diagram):
+    notes = top_speed_warnings(car, speed) + limit_edge_warnings(diagram) + converged_share_warnings(diagram)
+    for note in notes + tested_slip_warnings(car, diagram):
         warnings.warn(note, stacklevel=2)
     return diagram
+
+
+def tested_slip_warnings(car, diagram: ymd.Diagram) -> list[str]:
+    """A note where the diagram's angles reach beyond a Magic Formula model's tested slip angles (a .tir's
+    ALPMIN..ALPMAX), judged by the body slip for the rear tyres and body slip plus steer for the front ones (their
+    slip angles but for the yaw rate's small share): the forces there are the Magic Formula's extrapolation."""
+    slip, steer = (float(np.max(np.abs(np.asarray(a)))) for a in (diagram.slip, diagram.steer))
+    notes = []
+    for axle, model, reach in (("front", car.tyre_front, slip + steer), ("rear", car.tyre_rear, slip)):
+        if not isinstance(model, tyre.MagicFormula):
+            continue
+        limits = [abs(x) for x in tyre.tested_range(model, "ALP", "SLIP_ANGLE_RANGE") if x is not None]
+        tested = min(limits, default=math.inf)
+        if reach > tested:
+            notes.append(
+                f"the yaw moment diagram's angles (body slip up to {math.degrees(slip):.3g} deg, steer up to "
+                f"{math.degrees(steer):.3g} deg) reach {axle} slip angles beyond the {axle} tyre model's tested ones "
+                f"({model.name!r}: up to {math.degrees(tested):.3g} deg): the Magic Formula extrapolates there"
+            )
+    return notes
 
 
 #: A diagram with fewer of its points converged gets a warning: its limit and limit derivatives are those of the few

@@ -310,6 +310,16 @@ def test_a_diagram_mostly_unconverged_is_named_and_the_summary_has_units(diagram
     assert "dN_dbeta" in _ymd.format_summary(summary) and "N*m/rad" in _ymd.format_summary(summary)
 
 
+def test_angles_beyond_the_tyres_tested_slip_angles_are_named(car, diagram):
+    assert _ymd.tested_slip_warnings(car, diagram) == []  # the bundled tyre: ALPMIN..ALPMAX of +-1.5 rad
+    steer, slip = (np.degrees(float(np.max(np.abs(a)))) for a in (diagram.steer, diagram.slip))
+    tested = np.radians((slip + steer + slip) / 2)  # between the rear tyres' reach and the front ones'
+    narrow = tyre.replace(car.tyre_front, ALPMIN=-tested, ALPMAX=tested)
+    (note,) = _ymd.tested_slip_warnings(dataclasses.replace(car, tyre_front=narrow, tyre_rear=narrow), diagram)
+    assert note.startswith(f"the yaw moment diagram's angles (body slip up to {slip:.3g} deg, steer up to {steer:.3g}")
+    assert "reach front slip angles beyond the front tyre model's tested ones ('FSAE_Defaults.tir': up to" in note
+
+
 def test_km_h_typed_for_m_s_is_named(car):
     # The bundled car's rev-limited top speed is 40.5 m/s: a diagram at 57.6 (16 m/s in km/h) is not a state it
     # reaches, and a weighting speed outside the speeds solved does not peak the weights.
