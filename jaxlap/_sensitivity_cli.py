@@ -221,8 +221,9 @@ def cmd_sweep(args) -> int:
         axes[name] = values
     outputs = args.output or ["lap_time"]
     diagram = {"steer_max_deg": args.steer_max, "slip_max_deg": args.slip_max, "resolution": args.resolution}
-    options = {"--ymd-speed": args.ymd_speed, "--steer-max": args.steer_max, "--slip-max": args.slip_max}
-    given = [option for option, value in {**options, "--resolution": args.resolution}.items() if value is not None]
+    options = {"--ymd-speed": args.ymd_speed, "--steer-max": args.steer_max, "--slip-max": args.slip_max,
+               "--resolution": args.resolution}  # fmt: skip
+    given = [option for option, value in options.items() if value is not None]
     if given and not any(name in DIAGRAM_OUTPUTS for name in outputs):
         raise ValueError(
             f"{', '.join(given)}: the yaw moment diagram's settings, for the outputs {', '.join(DIAGRAM_OUTPUTS)} "

@@ -138,6 +138,11 @@ def _tyres(car: Car) -> dict | None:
     return axles
 
 
+def _per_axle(front: str, rear: str) -> str:
+    """One text for both axles where they are the same, else each axle's."""
+    return f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"
+
+
 def _tyre_text(axle: dict) -> str:
     """A tyre model's name and what its side means on the car."""
     return axle["name"] if axle["tyre_side"] is None else f"{axle['name']} ({side_text(axle['tyre_side'])})"
@@ -212,10 +217,9 @@ def format_vehicle_report(report: dict) -> str:
     ]
     if r["tyres"] is not None:
         t = r["tyres"]
-        front, rear = _tyre_text(t["front"]), _tyre_text(t["rear"])
-        rows.append(("tyres", f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"))
-        front, rear = (f"{t[axle]['tyre_pressure_Pa'] / 1e3:.1f} kPa" for axle in ("front", "rear"))
-        rows.append(("tyre pressure", f"{front}, both axles" if front == rear else f"front {front}; rear {rear}"))
+        rows.append(("tyres", _per_axle(*(_tyre_text(t[axle]) for axle in ("front", "rear")))))
+        pressures = (f"{t[axle]['tyre_pressure_Pa'] / 1e3:.1f} kPa" for axle in ("front", "rear"))
+        rows.append(("tyre pressure", _per_axle(*pressures)))
     title = f"Vehicle: {r['name']}" + (f" ({r['type']})" if r["type"] else "")
     lines = [title, *(f"  {label:<24}{text}" for label, text in rows)]
     lines.append(f"  {'gear':<6}{'ratio':>7}{'overall':>9}   {'up-shift at':<24}rpm before -> after")
